@@ -1,0 +1,93 @@
+"""Finding and compiling the lab's MJCF models.
+
+Models live in the repository's top-level ``models/`` folder; an installed wheel carries the
+same files as ``lab/models``. A domain is addressed by name (``"cartpole"`` ->
+``models/cartpole.xml``) or by an explicit path. Compilation goes through ``mujoco.MjSpec`` so
+that callers can edit a model procedurally (sensor delays, generated scenery) before it
+compiles, without string surgery on XML.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import mujoco
+
+from lab.sim.errors import ModelError
+
+_PACKAGE_DIR = Path(__file__).resolve().parent.parent
+
+
+def models_dir() -> Path:
+    """The folder holding the MJCF models (inside the wheel, or the repository's ``models/``)."""
+    for candidate in (_PACKAGE_DIR / "models", _PACKAGE_DIR.parent / "models"):
+        if candidate.is_dir():
+            return candidate
+    raise ModelError(f"no models folder found next to {_PACKAGE_DIR}; is lfd-lab installed correctly?")
+
+
+def list_models() -> list[str]:
+    """Names of the domains that have an MJCF file."""
+    return sorted(p.stem for p in models_dir().glob("*.xml"))
+
+
+def model_path(name_or_path: str | Path) -> Path:
+    """Resolve a domain name (``"cartpole"``) or a path to an existing MJCF file."""
+    path = Path(name_or_path)
+    if path.suffix == ".xml" or path.parent != Path("."):
+        if not path.is_file():
+            raise ModelError(f"MJCF file not found: {path}")
+        return path
+    path = models_dir() / f"{name_or_path}.xml"
+    if not path.is_file():
+        raise ModelError(f"unknown model {name_or_path!r}; available: {', '.join(list_models())}")
+    return path
+
+
+def history_samples(delay: float, timestep: float) -> int:
+    """Length of the sensor history buffer MuJoCo needs to serve readings ``delay`` s old."""
+    # One sample per physics step; two spare so interpolation always has a bracket.
+    return math.ceil(delay / timestep - 1e-9) + 2
+
+
+def load_model(
+    name_or_path: str | Path,
+    *,
+    sensor_delays: Mapping[str, float] | None = None,
+    edit: Callable[[mujoco.MjSpec], None] | None = None,
+) -> mujoco.MjModel:
+    """Compile a domain's MJCF into an ``MjModel``.
+
+    Args:
+        name_or_path: a domain name from ``list_models()`` or a path to an MJCF file.
+        sensor_delays: seconds of delay per sensor name, implemented by MuJoCo's own sensor
+            history (``delay``/``nsample``), so readings are exactly ``delay`` seconds old.
+        edit: a function that modifies the ``MjSpec`` before compilation (procedural models).
+
+    Raises:
+        ModelError: the file is missing, does not parse or compile (MuJoCo's message with its
+            element and line is included), or a delayed sensor does not exist.
+    """
+    path = model_path(name_or_path)
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except ValueError as exc:
+        raise ModelError(f"{path}: {exc}") from None
+    for sensor_name, delay in (sensor_delays or {}).items():
+        if not (math.isfinite(delay) and delay >= 0):
+            raise ModelError(f"{path}: delay for sensor {sensor_name!r} must be finite and >= 0, got {delay}")
+        sensor = spec.sensor(sensor_name)
+        if sensor is None:
+            names = [s.name for s in spec.sensors]
+            raise ModelError(f"{path}: no sensor named {sensor_name!r} to delay; sensors: {names}")
+        if delay > 0:
+            sensor.delay = delay
+            sensor.nsample = max(sensor.nsample, history_samples(delay, spec.option.timestep))
+    if edit is not None:
+        edit(spec)
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"{path}: {exc}") from None

@@ -1,0 +1,141 @@
+"""Off-screen rendering with ``mujoco.Renderer`` and MP4 writing with OpenCV.
+
+Shadows and reflections are off unless asked for: with Mesa's software rasteriser they cost
+more than the rest of the frame and carry no information for learning.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import cv2
+import mujoco
+import numpy as np
+
+
+class Renderer:
+    """Renders RGB frames of a model from named cameras.
+
+    Args:
+        model: the compiled model.
+        width, height: frame size in pixels (must fit the model's off-screen buffer,
+            ``<visual><global offwidth offheight>``).
+        shadows, reflections: enable the costly lighting effects.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        width: int = 320,
+        height: int = 240,
+        *,
+        shadows: bool = False,
+        reflections: bool = False,
+    ):
+        offw, offh = model.vis.global_.offwidth, model.vis.global_.offheight
+        if width > offw or height > offh:
+            raise ValueError(
+                f"frame {width}x{height} exceeds the model's off-screen buffer {offw}x{offh}; "
+                "raise <visual><global offwidth offheight> in the MJCF"
+            )
+        self.model = model
+        self.camera_names = tuple(model.camera(i).name for i in range(model.ncam))
+        self._renderer = mujoco.Renderer(model, height=height, width=width)
+        flags = self._renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = reflections
+
+    def render(self, data: mujoco.MjData, camera: str | int = -1) -> np.ndarray:
+        """An ``(height, width, 3)`` uint8 RGB frame; ``camera`` is a name, an index or -1 (free)."""
+        if isinstance(camera, str) and camera not in self.camera_names:
+            raise ValueError(f"no camera named {camera!r}; cameras: {list(self.camera_names)}")
+        self._renderer.update_scene(data, camera=camera)
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        self._renderer.close()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class VideoWriter:
+    """Writes RGB frames to an MP4 file, atomically: the file appears only on a clean close.
+
+    Use as a context manager; if the block raises, no partial video is left behind.
+    """
+
+    def __init__(self, path: str | Path, fps: float):
+        self.path = Path(path)
+        if self.path.suffix.lower() != ".mp4":
+            raise ValueError(f"video path must end in .mp4, got {self.path}")
+        if not (np.isfinite(fps) and fps > 0):
+            raise ValueError(f"fps must be positive, got {fps}")
+        self.fps = float(fps)
+        self.frames_written = 0
+        self._writer: cv2.VideoWriter | None = None
+        self._size: tuple[int, int] | None = None
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(suffix=".mp4", prefix=f".{self.path.stem}.", dir=self.path.parent)
+        os.close(fd)
+        self._tmp = Path(tmp)
+
+    def write(self, frame: np.ndarray) -> None:
+        frame = np.asarray(frame)
+        if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+            raise ValueError(f"frame must be (height, width, 3) uint8 RGB, got {frame.shape} {frame.dtype}")
+        size = (frame.shape[1], frame.shape[0])
+        if self._writer is None:
+            self._writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, size)
+            if not self._writer.isOpened():
+                raise RuntimeError(f"OpenCV could not open an MP4 writer for {self.path}")
+            self._size = size
+        elif size != self._size:
+            raise ValueError(f"frame {self.frames_written} is {size[0]}x{size[1]}, earlier frames {self._size}")
+        self._writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+        self.frames_written += 1
+
+    def close(self) -> None:
+        if self._writer is None:
+            self._tmp.unlink(missing_ok=True)
+            raise ValueError(f"no frames written; {self.path} not created")
+        self._writer.release()
+        os.replace(self._tmp, self.path)
+
+    def abort(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+        self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, exc_type, *rest) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def read_video(path: str | Path) -> np.ndarray:
+    """All frames of a video as an ``(n, height, width, 3)`` uint8 RGB array."""
+    capture = cv2.VideoCapture(str(path))
+    if not capture.isOpened():
+        raise ValueError(f"cannot open video {path}")
+    frames = []
+    try:
+        while True:
+            ok, frame = capture.read()
+            if not ok:
+                break
+            frames.append(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
+    finally:
+        capture.release()
+    if not frames:
+        raise ValueError(f"video {path} has no readable frames")
+    return np.stack(frames)

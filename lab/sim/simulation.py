@@ -1,0 +1,223 @@
+"""Control-rate stepping of a compiled MuJoCo model, with divergence checks.
+
+A ``Simulation`` advances physics in blocks of ``n_substeps`` timesteps per control step,
+holding the command constant (zero-order hold), and refuses to hide a blow-up: every MuJoCo
+warning and every non-finite position or velocity raises ``SimulationError``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import mujoco
+import numpy as np
+
+from lab.sim.errors import SimulationError
+from lab.sim.model import load_model
+
+# Relative slack when checking that the control period is a whole number of physics steps:
+# 60 Hz on a 1/600 s timestep gives 10.000000000000002 in floating point.
+_RATIO_TOLERANCE = 1e-9
+
+
+def substeps_per_control_step(control_dt: float, timestep: float) -> int:
+    """Physics steps per control step; refuses a control period that is not a whole multiple."""
+    if not (np.isfinite(control_dt) and control_dt > 0):
+        raise ValueError(f"control period must be a positive finite number of seconds, got {control_dt}")
+    ratio = control_dt / timestep
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > _RATIO_TOLERANCE * max(1.0, ratio):
+        raise ValueError(
+            f"control rate {1 / control_dt:.6g} Hz (period {control_dt:.6g} s) is not an integer "
+            f"multiple of the physics timestep {timestep:.6g} s (ratio {ratio:.6g}); "
+            f"use a rate that divides {1 / timestep:.6g} Hz"
+        )
+    return n
+
+
+class Simulation:
+    """A MuJoCo model stepped at a control rate.
+
+    Args:
+        model: a compiled ``MjModel`` (see ``lab.sim.load_model``).
+        control_dt: control period in seconds; must be a whole multiple of the model's timestep.
+    """
+
+    def __init__(self, model: mujoco.MjModel, control_dt: float):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.control_dt = float(control_dt)
+        self.n_substeps = substeps_per_control_step(self.control_dt, model.opt.timestep)
+        self._warnings_seen = np.zeros(len(mujoco.mjtWarning.__members__) - 1, dtype=np.int64)
+        self.sensor_names = tuple(model.sensor(i).name for i in range(model.nsensor))
+        self.joint_names = tuple(model.joint(i).name for i in range(model.njnt))
+        self.camera_names = tuple(model.camera(i).name for i in range(model.ncam))
+        lo, hi = model.actuator_ctrlrange.T
+        limited = model.actuator_ctrllimited.astype(bool)
+        self.ctrl_low = np.where(limited, lo, -np.inf)
+        self.ctrl_high = np.where(limited, hi, np.inf)
+
+    @classmethod
+    def from_name(
+        cls,
+        name: str,
+        *,
+        control_rate_hz: float,
+        sensor_delays: Mapping[str, float] | None = None,
+    ) -> Simulation:
+        """Load a domain's MJCF by name and step it at ``control_rate_hz``."""
+        if not (np.isfinite(control_rate_hz) and control_rate_hz > 0):
+            raise ValueError(f"control_rate_hz must be positive and finite, got {control_rate_hz}")
+        return cls(load_model(name, sensor_delays=sensor_delays), 1.0 / control_rate_hz)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def nu(self) -> int:
+        return self.model.nu
+
+    def qpos(self) -> np.ndarray:
+        return self.data.qpos.copy()
+
+    def qvel(self) -> np.ndarray:
+        return self.data.qvel.copy()
+
+    def reset(
+        self,
+        *,
+        qpos: Sequence[float] | None = None,
+        qvel: Sequence[float] | None = None,
+        keyframe: str | None = "home",
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        """Reset to a keyframe (default ``home``), then override ``qpos``/``qvel`` if given.
+
+        ``rng`` is unused here; noise wrappers take their generator from it.
+        """
+        if keyframe is None:
+            mujoco.mj_resetData(self.model, self.data)
+        else:
+            key = self.model.key(keyframe)  # raises KeyError naming the keyframe
+            mujoco.mj_resetDataKeyframe(self.model, self.data, key.id)
+        if qpos is not None:
+            self.data.qpos[:] = _checked_vector(qpos, self.model.nq, "qpos")
+        if qvel is not None:
+            self.data.qvel[:] = _checked_vector(qvel, self.model.nv, "qvel")
+        mujoco.mj_forward(self.model, self.data)
+        self._initialise_sensor_history()
+        self._warnings_seen[:] = [w.number for w in self.data.warning]
+
+    def _initialise_sensor_history(self) -> None:
+        # After a reset MuJoCo's history buffers hold zeros, so a delayed sensor would read 0
+        # for its first `delay` seconds. The world existed before t = 0: fill the buffer with
+        # the initial (undelayed) reading instead, at the times of the preceding physics steps.
+        delayed = np.flatnonzero(self.model.sensor_history[:, 0] > 0)
+        if delayed.size == 0:
+            return
+        delays = self.model.sensor_delay.copy()
+        self.model.sensor_delay[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        undelayed = self.data.sensordata.copy()
+        self.model.sensor_delay[:] = delays
+        dt = self.model.opt.timestep
+        for i in delayed:
+            n, dim = self.model.sensor_history[i, 0], self.model.sensor_dim[i]
+            adr, sadr = self.model.sensor_historyadr[i], self.model.sensor_adr[i]
+            # Layout per sensor (MuJoCo 4): [interval clock, cursor, times[n], values[n, dim]];
+            # the cursor marks the newest sample, the next step writes after it.
+            block = self.data.history[adr : adr + 2 + n * (dim + 1)]
+            block[1] = n - 1
+            block[2 : 2 + n] = self.data.time - dt * np.arange(n, 0, -1)
+            block[2 + n :] = np.tile(undelayed[sadr : sadr + dim], n)
+        mujoco.mj_forward(self.model, self.data)
+
+    # --------------------------------------------------------------- stepping
+    def step(self, ctrl: Sequence[float]) -> None:
+        """Hold ``ctrl`` for one control period (``n_substeps`` physics steps)."""
+        self.data.ctrl[:] = _checked_vector(ctrl, self.model.nu, "action")
+        for _ in range(self.n_substeps):
+            mujoco.mj_step(self.model, self.data)
+        # mj_step evaluates sensors before integrating, so sensordata would lag one physics
+        # step; a forward pass makes readings (and delayed readings) refer to the current time.
+        mujoco.mj_forward(self.model, self.data)
+        self.check_divergence()
+
+    def executed_ctrl(self) -> np.ndarray:
+        """The command the actuators actually apply (MuJoCo clamps to ``ctrlrange``)."""
+        return np.clip(self.data.ctrl, self.ctrl_low, self.ctrl_high)
+
+    def check_divergence(self) -> None:
+        """Raise ``SimulationError`` on any new MuJoCo warning or non-finite state."""
+        counts = np.array([w.number for w in self.data.warning], dtype=np.int64)
+        fired = np.flatnonzero(counts > self._warnings_seen)
+        if fired.size:
+            kind = mujoco.mjtWarning(int(fired[0]))
+            info = self.data.warning[int(fired[0])].lastinfo
+            self._warnings_seen[:] = counts
+            raise SimulationError(f"MuJoCo warning {kind.name} (info {info})", time=self.time, quantity=kind.name)
+        for field in ("qpos", "qvel"):
+            values = getattr(self.data, field)
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                raise SimulationError(
+                    f"non-finite {field}[{bad[0]}] = {values[bad[0]]}", time=self.time, quantity=f"{field}[{bad[0]}]"
+                )
+
+    # ---------------------------------------------------------------- sensors
+    def sensor(self, name: str) -> np.ndarray:
+        """A copy of one sensor's reading, by name."""
+        try:
+            s = self.model.sensor(name)
+        except KeyError:
+            raise KeyError(f"no sensor named {name!r}; sensors: {list(self.sensor_names)}") from None
+        return self.data.sensordata[s.adr[0] : s.adr[0] + s.dim[0]].copy()
+
+    def sensors(self, names: Sequence[str]) -> np.ndarray:
+        """Readings of several sensors, concatenated in the given order."""
+        return np.concatenate([self.sensor(n) for n in names]) if names else np.zeros(0)
+
+    # ---------------------------------------------------------- linearisation
+    def linearize(self, ctrl: Sequence[float], *, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+        """Discrete-time Jacobians of one control step about the current state.
+
+        Returns ``(A, B)`` in MuJoCo's state coordinates (position tangent, then velocity):
+        ``dx_{k+1} = A dx_k + B du_k`` over one control period with ``ctrl`` held. Each
+        physics step is linearised by ``mujoco.mjd_transitionFD`` (centred differences) along
+        the nominal substep trajectory and the steps are chained, so the result is exact to
+        first order wherever the state is, not only at an equilibrium. The simulation state is
+        left unchanged.
+        """
+        u = _checked_vector(ctrl, self.model.nu, "ctrl")
+        nx = 2 * self.model.nv + self.model.na
+        saved = np.empty(mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION))
+        mujoco.mj_getState(self.model, self.data, saved, mujoco.mjtState.mjSTATE_INTEGRATION)
+        A_total, B_total = np.eye(nx), np.zeros((nx, self.model.nu))
+        A = np.zeros((nx, nx))
+        B = np.zeros((nx, self.model.nu))
+        try:
+            self.data.ctrl[:] = u
+            for _ in range(self.n_substeps):
+                mujoco.mjd_transitionFD(self.model, self.data, eps, True, A, B, None, None)
+                A_total = A @ A_total
+                B_total = A @ B_total + B
+                mujoco.mj_step(self.model, self.data)
+        finally:
+            mujoco.mj_setState(self.model, self.data, saved, mujoco.mjtState.mjSTATE_INTEGRATION)
+            mujoco.mj_forward(self.model, self.data)
+        return A_total, B_total
+
+
+def _checked_vector(values: Sequence[float], size: int, name: str) -> np.ndarray:
+    """``values`` as a finite float vector of length ``size``, or a ValueError naming the fault."""
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.ndim == 0 and size == 1:
+        arr = arr.reshape(1)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise ValueError(f"{name}[{bad[0]}] is {arr[bad[0]]}; every entry must be finite")
+    return arr

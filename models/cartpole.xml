@@ -1,0 +1,52 @@
+<!-- Cart-pole of Schaal (1997), "Learning From Demonstration", Fig. 1b.
+     l = 0.75 m (pivot to the pole's centre of mass), m = 0.15 kg, m_c = 1.0 kg.
+     Units: SI. State (x, x_dot, theta, theta_dot); theta = 0 upright, positive tilts the tip
+     toward +x. Command: horizontal force F on the cart (N). See cartpole.md for sources. -->
+<mujoco model="cartpole">
+  <include file="common/scene.xml"/>
+  <compiler angle="radian" autolimits="true"/>
+  <!-- 600 Hz physics: 60 Hz control (the paper) is 10 substeps; RK4 because the model is
+       smooth and contact-free, so the integrator is the only error source. -->
+  <option timestep="0.00166666666666667" integrator="RK4" gravity="0 0 -9.81"/>
+
+  <worldbody>
+    <light name="key" pos="0 -2 4" dir="0 0.4 -1" diffuse="0.6 0.6 0.6"/>
+    <geom name="floor" class="visual" type="plane" size="10 10 0.05" pos="0 0 -0.12" material="grid"/>
+    <geom name="rail" class="visual" type="box" size="2.6 0.02 0.02" pos="0 0 -0.06" material="rail"/>
+    <geom name="stop_left" class="visual" type="box" size="0.02 0.06 0.08" pos="-2.6 0 -0.02" material="mark"/>
+    <geom name="stop_right" class="visual" type="box" size="0.02 0.06 0.08" pos="2.6 0 -0.02" material="mark"/>
+    <camera name="side" pos="0 -5.5 1.4" xyaxes="1 0 0 0 0.2 1" fovy="45"/>
+
+    <body name="cart">
+      <!-- Rails end at +-2.5 m; the task fails earlier (at +-2.4 m, the env's config). -->
+      <joint name="slider" type="slide" axis="1 0 0" range="-2.5 2.5"/>
+      <inertial pos="0 0 0" mass="1.0" diaginertia="0.01 0.01 0.01"/>
+      <geom name="cart" class="visual" type="box" size="0.2 0.1 0.05" material="body"/>
+      <camera name="track" mode="trackcom" pos="0 -3.5 0.75" xyaxes="1 0 0 0 0 1" fovy="45"/>
+
+      <body name="pole">
+        <joint name="hinge" type="hinge" axis="0 1 0"/>
+        <!-- Uniform rod of length 2l = 1.5 m: COM at l, inertia m (2l)^2 / 12 about the COM. -->
+        <inertial pos="0 0 0.75" mass="0.15" diaginertia="0.028125 0.028125 1e-6"/>
+        <geom name="pole" class="visual" type="capsule" fromto="0 0 0 0 0 1.5" size="0.02" material="pole"/>
+        <site name="pole_tip" pos="0 0 1.5" size="0.03" rgba="0.85 0.15 0.15 1"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <motor name="force" joint="slider" gear="1" ctrlrange="-50 50"/>
+  </actuator>
+
+  <sensor>
+    <jointpos name="cart_position" joint="slider"/>
+    <jointvel name="cart_velocity" joint="slider"/>
+    <jointpos name="pole_angle" joint="hinge"/>
+    <jointvel name="pole_angular_velocity" joint="hinge"/>
+    <framepos name="pole_tip_position" objtype="site" objname="pole_tip"/>
+  </sensor>
+
+  <keyframe>
+    <key name="home" qpos="0 0" qvel="0 0"/>
+  </keyframe>
+</mujoco>

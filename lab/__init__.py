@@ -10,14 +10,14 @@ __version__ = "0.1.0"
 
 def make(env_id: str, **config):
     """Build a registered environment (see `lab.list_envs()`); `config` overrides its defaults."""
-    from lab.envs.registry import make as _make
+    from lab.envs import make as _make
 
     return _make(env_id, **config)
 
 
 def list_envs() -> list[str]:
     """The ids of every registered environment, sorted."""
-    from lab.envs.registry import list_envs as _list_envs
+    from lab.envs import list_envs as _list_envs
 
     return _list_envs()
 

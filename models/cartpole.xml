@@ -5,9 +5,9 @@
 <mujoco model="cartpole">
   <include file="common/scene.xml"/>
   <compiler angle="radian" autolimits="true"/>
-  <!-- 600 Hz physics: 60 Hz control (the paper) is 10 substeps; RK4 because the model is
-       smooth and contact-free, so the integrator is the only error source. -->
-  <option timestep="0.00166666666666667" integrator="RK4" gravity="0 0 -9.81"/>
+  <!-- 600 Hz physics: 60 Hz control (the paper) is 10 substeps. implicitfast is MuJoCo's
+       recommended integrator and, unlike RK4, has analytic/FD derivatives (mjd_transitionFD). -->
+  <option timestep="0.00166666666666667" integrator="implicitfast" gravity="0 0 -9.81"/>
 
   <worldbody>
     <light name="key" pos="0 -2 4" dir="0 0.4 -1" diffuse="0.6 0.6 0.6"/>

@@ -5,7 +5,7 @@
 <mujoco model="pendulum">
   <include file="common/scene.xml"/>
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.00166666666666667" integrator="RK4" gravity="0 0 -9.81"/>
+  <option timestep="0.00166666666666667" integrator="implicitfast" gravity="0 0 -9.81"/>
 
   <worldbody>
     <light name="key" pos="0 -2 4" dir="0 0.4 -1" diffuse="0.6 0.6 0.6"/>

@@ -72,6 +72,11 @@ class Simulation:
 
     # ------------------------------------------------------------------ state
     @property
+    def unwrapped(self) -> Simulation:
+        """The simulation itself (wrappers return the innermost simulation)."""
+        return self
+
+    @property
     def time(self) -> float:
         return float(self.data.time)
 

@@ -1,0 +1,189 @@
+"""The ``lab`` command: list what exists, record demonstrations, render videos.
+
+    lab list
+    lab demo cartpole --seconds 30 --out demo.npz [--seed 0] [--episodes 1] [--set key=value ...]
+    lab render cartpole --policy expert --seconds 10 --out video.mp4 [--camera side]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
+    """``key=value`` pairs; values are JSON when they parse (numbers, lists, dicts), else strings."""
+    overrides: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, raw = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"lab: --set expects key=value, got {pair!r}")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        overrides[key] = tuple(value) if isinstance(value, list) else value
+    return overrides
+
+
+def _make_env(name: str, overrides: dict[str, Any], steps: int, *, for_expert: bool, **kwargs):
+    import lab.envs as envs
+    from lab.experts import EXPERTS
+
+    entry = envs.resolve(name)
+    # An expert may demonstrate from its own start distribution (a balancer starts near the top).
+    expert_config = EXPERTS[entry.domain].env_overrides if for_expert and entry.domain in EXPERTS else {}
+    config = {**expert_config, **overrides}
+    # The registered time limit must not cut a recording shorter than asked for.
+    return entry, envs.make(entry.env_id, max_episode_steps=max(steps, entry.max_episode_steps), **config, **kwargs)
+
+
+def _steps(seconds: float, name: str) -> tuple[int, float]:
+    import lab.envs as envs
+
+    entry = envs.resolve(name)
+    rate = envs.make(entry.env_id).unwrapped.config.control_rate_hz
+    if not (np.isfinite(seconds) and seconds > 0):
+        raise SystemExit(f"lab: --seconds must be positive, got {seconds}")
+    return int(round(seconds * rate)), rate
+
+
+def _policy(kind: str, entry, env, seed: int):
+    from lab.experts import make_expert
+    from lab.policy import Policy
+
+    if kind == "expert":
+        return make_expert(entry.domain, env)
+
+    class _Constant(Policy):
+        def __init__(self, space, rng):
+            self.space, self.rng, self.zero = space, rng, kind == "zero"
+
+        def act(self, observation):
+            return np.zeros(self.space.shape) if self.zero else self.rng.uniform(self.space.low, self.space.high)
+
+    return _Constant(env.action_space, np.random.default_rng(seed))
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    import lab.envs as envs
+    from lab.experts import EXPERTS
+    from lab.sim import list_models
+
+    print("environments:")
+    for e in envs.entries():
+        print(f"  {e.env_id:<20} {e.domain:<10} {e.description}")
+    print("experts:")
+    for domain, x in sorted(EXPERTS.items()):
+        print(f"  {domain:<20} {x.name:<12} {x.description}")
+    print("models:")
+    print("  " + ", ".join(list_models()))
+    try:
+        from lab.harness.registry import list_experiments
+    except ImportError:
+        list_experiments = None
+    print("experiments:")
+    for exp in list_experiments() if list_experiments else []:
+        print(f"  {exp.name:<20} {exp.figure}")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from lab.data import save_npz
+    from lab.rollout import demonstrations_from, rollout
+
+    steps, _ = _steps(args.seconds, args.env)
+    entry, env = _make_env(args.env, _parse_overrides(args.set), steps, for_expert=True)
+    expert = _policy("expert", entry, env, args.seed)
+    trajectories = []
+    for i in range(args.episodes):
+        traj = rollout(env, expert, steps=steps, seed=args.seed + i, name=f"{entry.domain}-{i}")
+        if traj.T < steps:
+            print(f"lab demo: warning: episode {i} ended after {traj.T} of {steps} steps (terminated)", file=sys.stderr)
+        trajectories.append(traj)
+    demos = demonstrations_from(env, trajectories, source=f"expert:{_expert_name(entry.domain)}")
+    save_npz(demos, args.out)
+    total = sum(t.T for t in trajectories)
+    print(f"wrote {args.out}: {len(trajectories)} trajectories, {total} steps at {demos.rate_hz:g} Hz "
+          f"({total / demos.rate_hz:.1f} s) of {entry.env_id}, channels {demos.observation_names} -> {demos.action_names}")
+    return 0
+
+
+def _expert_name(domain: str) -> str:
+    from lab.experts import EXPERTS
+
+    return EXPERTS[domain].name
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from lab.rollout import rollout
+    from lab.sim import VideoWriter
+
+    steps, rate = _steps(args.seconds, args.env)
+    overrides = _parse_overrides(args.set)
+    overrides.update(render_width=args.width, render_height=args.height)
+    if args.camera:
+        overrides["render_camera"] = args.camera
+    entry, env = _make_env(args.env, overrides, steps, for_expert=args.policy == "expert", render_mode="rgb_array")
+    policy = _policy(args.policy, entry, env, args.seed)
+    with VideoWriter(args.out, fps=rate) as video:
+        traj = rollout(env, policy, steps=steps, seed=args.seed, on_frame=video.write)
+    env.close()
+    print(f"wrote {args.out}: {video.frames_written} frames at {rate:g} fps ({traj.T} steps, "
+          f"{'terminated early' if traj.info['terminated'] else 'ran to the end'})")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from lab import __version__
+
+    parser = argparse.ArgumentParser(prog="lab", description="lfd-lab: learning from demonstration in MuJoCo")
+    parser.add_argument("--version", action="version", version=f"lfd-lab {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("list", help="environments, experts, models and experiments")
+    p.set_defaults(func=cmd_list)
+
+    set_help = "override an env config field, e.g. --set actuator_noise_std=0.5 (JSON values)"
+    p = sub.add_parser("demo", help="record expert demonstrations to .npz")
+    p.add_argument("env", help="env id or domain name, e.g. cartpole")
+    p.add_argument("--seconds", type=float, default=30.0)
+    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=set_help)
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("render", help="render a policy's rollout to MP4 (off-screen)")
+    p.add_argument("env", help="env id or domain name, e.g. cartpole")
+    p.add_argument("--policy", choices=["expert", "random", "zero"], default="expert")
+    p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--camera", default="", help="named camera (default: the env's)")
+    p.add_argument("--width", type=int, default=480)
+    p.add_argument("--height", type=int, default=360)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=set_help)
+    p.set_defaults(func=cmd_render)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, KeyError, TypeError) as exc:
+        # Bad input from the user: say what is wrong in one line, no traceback.
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"lab {args.command}: error: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,203 @@
+"""The shared machinery of the lab's MuJoCo environments.
+
+A domain module subclasses ``MujocoEnv``, names its MJCF model, the sensors that make up the
+observation and the joints that make up the state, and supplies the task: initial state,
+reward and failure. Configuration is a frozen dataclass next to the env (rates, noise,
+delays, episode length), never literals in step code. Noise and delay are not flags inside
+the env: they are ``lab.sim`` wrappers and MuJoCo sensor delays composed from the config.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from lab.sim import ActuatorNoise, Renderer, SensorNoise, Simulation, load_model
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings every environment has. Domains subclass it with their task's settings.
+
+    Attributes:
+        control_rate_hz: rate of ``step`` calls; a whole divisor of the physics rate.
+        episode_seconds: episode length for the registered time limit.
+        sensor_noise_std: Gaussian noise per observation sensor name, in the sensor's units.
+        actuator_noise_std: Gaussian noise added to each command before execution.
+        observation_delay: seconds by which every observation sensor lags the state
+            (MuJoCo's own sensor history, exact to the physics step).
+        render_camera, render_width, render_height: what ``render()`` shows.
+    """
+
+    control_rate_hz: float = 60.0
+    episode_seconds: float = 60.0
+    sensor_noise_std: Mapping[str, float] = field(default_factory=dict)
+    actuator_noise_std: float = 0.0
+    observation_delay: float = 0.0
+    render_camera: str = ""
+    render_width: int = 320
+    render_height: int = 240
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.episode_seconds * self.control_rate_hz))
+
+
+class MujocoEnv(gym.Env):
+    """A Gymnasium environment over one MJCF domain.
+
+    Subclasses set the class attributes and implement ``initial_state``, ``reward`` and
+    ``failed``; they add named accessors for their physics (``pole_angle()`` ...).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 60}
+    model_name: ClassVar[str]
+    config_class: ClassVar[type[EnvConfig]] = EnvConfig
+    observation_sensors: ClassVar[tuple[str, ...]]
+    # Channel names of the observation vector and the action vector, and their units.
+    observation_names: ClassVar[tuple[str, ...]]
+    action_names: ClassVar[tuple[str, ...]]
+    units: ClassVar[dict[str, str]]
+    # The task state, in order, as indices into MuJoCo's [qpos, qvel] vector.
+    state_names: ClassVar[tuple[str, ...]]
+    state_index: ClassVar[tuple[int, ...]]
+
+    def __init__(self, render_mode: str | None = None, config: EnvConfig | None = None, **overrides: Any):
+        config = config if config is not None else self.config_class()
+        if not isinstance(config, self.config_class):
+            raise TypeError(f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}")
+        known = {f.name for f in dataclasses.fields(config)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise TypeError(f"{type(self).__name__}: unknown config fields {unknown}; known: {sorted(known)}")
+        self.config = dataclasses.replace(config, **overrides)
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": self.config.control_rate_hz}
+
+        cfg = self.config
+        if not (np.isfinite(cfg.observation_delay) and cfg.observation_delay >= 0):
+            raise ValueError(f"observation_delay must be finite and >= 0 s, got {cfg.observation_delay}")
+        delays = {name: cfg.observation_delay for name in self.observation_sensors} if cfg.observation_delay else {}
+        model = load_model(self.model_name, sensor_delays=delays)
+        if model.nq != model.nv:
+            raise NotImplementedError("MujocoEnv assumes qpos and qvel have the same size (no free/ball joints)")
+        sim = Simulation(model, 1.0 / cfg.control_rate_hz)
+        unknown_noise = sorted(set(cfg.sensor_noise_std) - set(self.observation_sensors))
+        if unknown_noise:
+            raise ValueError(f"sensor_noise_std names {unknown_noise}; observation sensors: {list(self.observation_sensors)}")
+        if any(s > 0 for s in cfg.sensor_noise_std.values()):
+            sim = SensorNoise(sim, cfg.sensor_noise_std)
+        if np.any(np.asarray(cfg.actuator_noise_std) > 0):
+            sim = ActuatorNoise(sim, cfg.actuator_noise_std)
+        self.sim = sim
+        self._physics = sim.unwrapped  # noise-free physics, for the true state
+
+        self.action_space = gym.spaces.Box(sim.ctrl_low, sim.ctrl_high, dtype=np.float64)
+        obs_dim = sum(int(model.sensor(n).dim[0]) for n in self.observation_sensors)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float64)
+        self._renderer: Renderer | None = None
+        self._last_action = np.zeros(model.nu)
+
+    # --------------------------------------------------------------- task hooks
+    def initial_state(self, rng: np.random.Generator) -> np.ndarray:
+        """A task state (``state_names`` order) to start an episode from."""
+        raise NotImplementedError
+
+    def reward(self, state: np.ndarray, action: np.ndarray) -> float:
+        raise NotImplementedError
+
+    def failed(self, state: np.ndarray) -> bool:
+        """True when the episode has ended in failure (a terminal state)."""
+        return False
+
+    def observation_from_readings(self, readings: np.ndarray) -> np.ndarray:
+        """Turn concatenated sensor readings into the observation (e.g. wrap an angle)."""
+        return readings
+
+    # ------------------------------------------------------------- state maps
+    @property
+    def dt(self) -> float:
+        return self._physics.control_dt
+
+    def state(self) -> np.ndarray:
+        """The true task state (noise-free, undelayed), in ``state_names`` order."""
+        full = np.concatenate([self._physics.data.qpos, self._physics.data.qvel])
+        return full[list(self.state_index)]
+
+    def _qpos_qvel(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        state = np.asarray(state, dtype=np.float64)
+        if state.shape != (len(self.state_names),):
+            raise ValueError(f"state must have shape ({len(self.state_names)},) {self.state_names}, got {state.shape}")
+        if not np.all(np.isfinite(state)):
+            raise ValueError(f"state must be finite, got {state}")
+        model = self._physics.model
+        full = np.concatenate([model.key("home").qpos, model.key("home").qvel])
+        full[list(self.state_index)] = state
+        return full[: model.nq], full[model.nq :]
+
+    def linearize(self, state: np.ndarray, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Discrete-time ``(A, B)`` of one control step about ``(state, action)``, in task coordinates.
+
+        Computed on a fresh noise-free copy of the model, so the running episode is untouched.
+        """
+        physics = Simulation(self._physics.model, self.dt)
+        qpos, qvel = self._qpos_qvel(state)
+        physics.reset(qpos=qpos, qvel=qvel)
+        A, B = physics.linearize(np.atleast_1d(np.asarray(action, dtype=np.float64)))
+        idx = list(self.state_index)
+        return A[np.ix_(idx, idx)], B[idx, :]
+
+    # --------------------------------------------------------------- gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode; ``options={"state": s}`` starts from task state ``s`` exactly."""
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = sorted(set(options) - {"state"})
+        if unknown:
+            raise ValueError(f"unknown reset options {unknown}; supported: ['state']")
+        state = options["state"] if "state" in options else self.initial_state(self.np_random)
+        qpos, qvel = self._qpos_qvel(state)
+        self.sim.reset(qpos=qpos, qvel=qvel, rng=self.np_random)
+        self._last_action = np.zeros(self._physics.model.nu)
+        return self._observation(), self._info()
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64).reshape(-1)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+        bad = np.flatnonzero(~np.isfinite(action))
+        if bad.size:
+            raise ValueError(f"action[{bad[0]}] is {action[bad[0]]}; actions must be finite")
+        self.sim.step(action)
+        executed = self._physics.executed_ctrl()
+        self._last_action = executed
+        state = self.state()
+        reward = float(self.reward(state, executed))
+        terminated = bool(self.failed(state))
+        return self._observation(), reward, terminated, False, self._info()
+
+    def _observation(self) -> np.ndarray:
+        return self.observation_from_readings(self.sim.sensors(self.observation_sensors)).astype(np.float64)
+
+    def _info(self) -> dict[str, Any]:
+        return {"time": self._physics.time, "state": self.state(), "executed_action": self._last_action.copy()}
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = Renderer(self._physics.model, self.config.render_width, self.config.render_height)
+        camera = self.config.render_camera or (self._renderer.camera_names[0] if self._renderer.camera_names else -1)
+        return self._renderer.render(self._physics.data, camera)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,19 @@
+"""The demonstrators: controllers that stand in for a paper's teacher.
+
+``make_expert(domain_or_env_id, env)`` builds the default expert of a domain; ``EXPERTS``
+lists them. Later domains add CasADi swing-up, slotcar driver, moth and human-like balancer.
+"""
+
+from lab.experts.lqr import LQRPolicy, LQRSolution, continuous_from_discrete, discrete_from_continuous, lqr
+from lab.experts.registry import EXPERTS, ExpertEntry, make_expert
+
+__all__ = [
+    "EXPERTS",
+    "ExpertEntry",
+    "LQRPolicy",
+    "LQRSolution",
+    "continuous_from_discrete",
+    "discrete_from_continuous",
+    "lqr",
+    "make_expert",
+]

@@ -18,6 +18,10 @@ import mujoco
 from lab.sim.errors import ModelError
 
 _PACKAGE_DIR = Path(__file__).resolve().parent.parent
+# MJCF interp="linear": delayed readings interpolate between stored physics-step samples, so a
+# delay that is a whole number of timesteps reads a stored sample exactly even when the float
+# clock drifts by an ulp (zero-order hold would then jump back a whole step).
+_INTERP_LINEAR = 1
 
 
 def models_dir() -> Path:
@@ -85,6 +89,7 @@ def load_model(
         if delay > 0:
             sensor.delay = delay
             sensor.nsample = max(sensor.nsample, history_samples(delay, spec.option.timestep))
+            sensor.interp = _INTERP_LINEAR
     if edit is not None:
         edit(spec)
     try:

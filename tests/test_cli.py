@@ -1,0 +1,69 @@
+"""The `lab` command as a user runs it: list, demo, render."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+
+import lab
+from lab.cli import main
+from lab.data import equal, from_minari, load_npz, to_minari
+from lab.sim import read_video
+
+
+def test_console_script_lists_envs_experts_and_models():
+    exe = shutil.which("lab", path=str(__import__("pathlib").Path(sys.executable).parent))
+    assert exe, "the `lab` console script is not installed next to this Python"
+    out = subprocess.run([exe, "list"], capture_output=True, text=True, check=True).stdout
+    for env_id in lab.list_envs():
+        assert env_id in out
+    assert "lqr" in out and "cartpole" in out
+
+
+def test_demo_records_30_s_at_60_hz_that_round_trips_through_npz_and_minari(tmp_path, capsys):
+    out = tmp_path / "demo.npz"
+    assert main(["demo", "cartpole", "--seconds", "30", "--out", str(out), "--set", "actuator_noise_std=0.5"]) == 0
+    assert "1800 steps at 60 Hz" in capsys.readouterr().out
+    demos = load_npz(out)
+    (traj,) = demos
+    assert traj.T == 1800 and traj.observations.shape == (1800, 4) and traj.actions.shape == (1800, 1)
+    np.testing.assert_allclose(np.diff(traj.t), 1 / 60, rtol=1e-9)
+    assert demos.observation_names == ("x", "x_dot", "theta", "theta_dot") and demos.action_names == ("F",)
+    assert demos.units["F"] == "N" and demos.rate_hz == 60.0 and demos.source == "expert:lqr"
+    assert not traj.info["terminated"]
+    # The expert balanced: the pole stayed well inside 12 degrees.
+    assert np.max(np.abs(traj.states[:, 2])) < np.deg2rad(12)
+    back = from_minari(to_minari(demos, "lab/cartpole-demo-v0", data_path=tmp_path / "minari"))
+    assert equal(back, demos)
+
+
+def test_demo_is_deterministic_per_seed(tmp_path):
+    paths = [tmp_path / f"{i}.npz" for i in range(3)]
+    for path, seed in zip(paths, [3, 3, 4]):
+        main(["demo", "pendulum", "--seconds", "2", "--seed", str(seed), "--out", str(path)])
+    a, b, c = (load_npz(p) for p in paths)
+    assert equal(a, b) and not equal(a, c)
+
+
+def test_render_writes_a_playable_mp4(tmp_path, capsys):
+    out = tmp_path / "video.mp4"
+    assert main(["render", "cartpole", "--policy", "expert", "--seconds", "2", "--width", "160", "--height", "120",
+                 "--camera", "track", "--out", str(out)]) == 0
+    frames = read_video(out)
+    assert frames.shape == (121, 120, 160, 3)  # the initial frame plus one per control step
+    assert frames.std() > 10
+    assert "121 frames" in capsys.readouterr().out
+
+
+def test_bad_input_fails_clearly_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "demo.npz"
+    assert main(["demo", "cartpole", "--out", str(out), "--set", "no_such_field=1"]) == 2
+    assert "no_such_field" in capsys.readouterr().err
+    assert main(["render", "cartpole", "--camera", "nope", "--seconds", "1", "--out", str(tmp_path / "v.mp4")]) == 2
+    assert "no camera named 'nope'" in capsys.readouterr().err
+    assert main(["demo", "nowhere", "--out", str(out)]) == 2
+    assert "unknown environment" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

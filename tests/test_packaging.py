@@ -1,0 +1,48 @@
+"""The wheel carries the MJCF models, so an installed (non-editable) lab finds them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(ROOT)],
+        check=True,
+    )
+    (built,) = out.glob("lfd_lab-*.whl")
+    return built
+
+
+def test_wheel_ships_models_and_console_script(wheel):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for model in (ROOT / "models").rglob("*.xml"):
+        assert f"lab/models/{model.relative_to(ROOT / 'models')}" in names
+    assert "lab/sim/simulation.py" in names
+    entry_points = next(n for n in names if n.endswith("entry_points.txt"))
+    assert "lab = lab.cli:main" in zipfile.ZipFile(wheel).read(entry_points).decode()
+
+
+def test_installed_wheel_loads_models_outside_the_repository(wheel, tmp_path):
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(wheel)], check=True)
+    probe = (
+        "import lab, lab.sim; "
+        "assert lab.__file__.startswith(%r), lab.__file__; "
+        "print(lab.sim.models_dir()); "
+        "env = lab.make('cartpole'); env.reset(seed=0); env.step([0.0])"
+    ) % str(target)
+    out = subprocess.run(
+        [sys.executable, "-c", probe], cwd=tmp_path, env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"},
+        capture_output=True, text=True, check=True,
+    ).stdout
+    assert out.strip() == str(target / "lab" / "models")

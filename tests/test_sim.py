@@ -1,0 +1,153 @@
+"""lab.sim: control-rate stepping, noise wrappers, sensor delay, divergence checks, linearisation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lab
+from lab.sim import ActuatorNoise, SensorNoise, Simulation, SimulationError, load_model
+
+
+def test_control_rate_must_be_a_multiple_of_the_timestep():
+    model = load_model("cartpole")  # 600 Hz physics
+    assert Simulation(model, 1 / 60).n_substeps == 10
+    assert Simulation(model, 1 / 600).n_substeps == 1
+    with pytest.raises(ValueError, match=r"not an integer multiple of the physics timestep"):
+        Simulation(model, 1 / 70)
+    with pytest.raises(ValueError, match=r"70 Hz"):
+        lab.make("cartpole", control_rate_hz=70.0)
+    with pytest.raises(ValueError, match="positive"):
+        Simulation(model, 0.0)
+
+
+def test_sensor_readout_by_name():
+    sim = Simulation.from_name("cartpole", control_rate_hz=60)
+    sim.reset(qpos=[0.3, -0.2], qvel=[0.1, 0.5])
+    assert sim.sensor("cart_position")[0] == pytest.approx(0.3)
+    assert sim.sensor("pole_angle")[0] == pytest.approx(-0.2)
+    assert sim.sensors(["cart_velocity", "pole_angular_velocity"]) == pytest.approx([0.1, 0.5])
+    # The pole tip of a 1.5 m pole tilted by -0.2 rad.
+    assert sim.sensor("pole_tip_position") == pytest.approx([0.3 + 1.5 * np.sin(-0.2), 0.0, 1.5 * np.cos(-0.2)])
+    with pytest.raises(KeyError, match="pole_angle"):
+        sim.sensor("pole_angel")
+
+
+def test_non_finite_or_misshapen_action_is_refused_and_nothing_moves():
+    sim = Simulation.from_name("cartpole", control_rate_hz=60)
+    sim.reset()
+    with pytest.raises(ValueError, match=r"action\[0\] is nan"):
+        sim.step([np.nan])
+    with pytest.raises(ValueError, match=r"shape \(1,\)"):
+        sim.step([1.0, 2.0])
+    assert sim.time == 0.0
+    env = lab.make("cartpole")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action\[0\] is inf"):
+        env.step(np.array([np.inf]))
+
+
+def test_divergence_raises_simulation_error_with_time_and_quantity():
+    sim = Simulation.from_name("pendulum", control_rate_hz=60)
+    sim.reset(qvel=[1e12])  # MuJoCo flags the velocity as bad and would silently reset
+    with pytest.raises(SimulationError) as err:
+        sim.step([0.0])
+    assert err.value.quantity.startswith("mjWARN_BAD")
+    assert err.value.time >= 0 and "t = " in str(err.value)
+
+    sim.reset()
+    sim.data.qpos[0] = np.nan  # a state gone non-finite some other way
+    with pytest.raises(SimulationError, match=r"qpos\[0\]|mjWARN_BADQPOS"):
+        sim.step([0.0])
+
+
+def _delay_run(control_rate_hz: float, delay: float, steps: int = 240):
+    env = lab.make("pendulum", control_rate_hz=control_rate_hz, observation_delay=delay, initial_angle=0.3,
+                   initial_angle_spread=0.0)
+    obs, info = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    observations, states = [obs], [info["state"]]
+    for _ in range(steps):
+        obs, _, _, _, info = env.step(rng.uniform(-5, 5, size=1))
+        observations.append(obs)
+        states.append(info["state"])
+    return np.array(observations)[:, 0], np.array(states)[:, 0]
+
+
+def _best_lag(observed: np.ndarray, true: np.ndarray, max_lag: int) -> int:
+    errors = [np.mean((observed[max_lag:] - true[max_lag - k : len(true) - k]) ** 2) for k in range(max_lag + 1)]
+    return int(np.argmin(errors))
+
+
+def test_configured_observation_delay_of_120_ms_is_observed():
+    # At 600 Hz control, 120 ms is exactly 72 physics steps: readings equal the state 72 steps ago.
+    observed, true = _delay_run(600.0, 0.12, steps=600)
+    np.testing.assert_allclose(observed[72:], true[:-72], atol=1e-12)
+    assert _best_lag(observed, true, 100) == 72
+    # Until the delay has passed, the reading is the initial state (the world existed before t = 0).
+    np.testing.assert_allclose(observed[:72], true[0], atol=1e-12)
+    # At the paper's 60 Hz, 120 ms is 7.2 control steps: the observed lag is 7 (within one step).
+    observed, true = _delay_run(60.0, 0.12)
+    assert abs(_best_lag(observed, true, 20) * (1 / 60) - 0.12) <= 1 / 60
+    # And with no delay configured the observation is the state itself.
+    observed, true = _delay_run(60.0, 0.0)
+    np.testing.assert_allclose(observed, true, atol=1e-12)
+
+
+def test_sensor_noise_is_seeded_consistent_within_a_step_and_has_the_configured_size():
+    sim = SensorNoise(Simulation.from_name("cartpole", control_rate_hz=60), {"pole_angle": 0.01})
+    sim.reset(rng=np.random.default_rng(1))
+    first = sim.sensor("pole_angle")
+    assert sim.sensor("pole_angle") == first  # one draw per step, not per read
+    assert sim.sensor("cart_position")[0] == 0.0  # unlisted sensors stay clean
+    readings = []
+    for _ in range(2000):
+        sim.step([0.0])
+        readings.append(sim.sensor("pole_angle")[0] - sim.unwrapped.sensor("pole_angle")[0])
+    assert np.std(readings) == pytest.approx(0.01, rel=0.1)
+    assert abs(np.mean(readings)) < 0.001
+    again = SensorNoise(Simulation.from_name("cartpole", control_rate_hz=60), {"pole_angle": 0.01})
+    again.reset(rng=np.random.default_rng(1))
+    assert again.sensor("pole_angle") == first
+    with pytest.raises(KeyError, match="pole_angel"):
+        SensorNoise(Simulation.from_name("cartpole", control_rate_hz=60), {"pole_angel": 0.01})
+
+
+def test_actuator_noise_composes_with_sensor_noise_and_perturbs_the_executed_command():
+    base = Simulation.from_name("cartpole", control_rate_hz=60)
+    sim = ActuatorNoise(SensorNoise(base, {"pole_angle": 0.01}), std=2.0)
+    assert sim.unwrapped is base
+    sim.reset(rng=np.random.default_rng(3))
+    executed = []
+    for _ in range(500):
+        sim.step([1.0])
+        executed.append(sim.executed_ctrl()[0])
+    assert np.mean(executed) == pytest.approx(1.0, abs=0.3)
+    assert np.std(executed) == pytest.approx(2.0, rel=0.15)
+    with pytest.raises(ValueError, match="std"):
+        ActuatorNoise(base, std=-1.0)
+
+
+def test_linearize_leaves_the_state_untouched():
+    sim = Simulation.from_name("cartpole", control_rate_hz=60)
+    sim.reset(qpos=[0.1, 0.05], qvel=[0.2, -0.1])
+    before = (sim.qpos(), sim.qvel(), sim.time, sim.sensors(sim.sensor_names))
+    A, B = sim.linearize([0.0])
+    assert A.shape == (4, 4) and B.shape == (4, 1)
+    after = (sim.qpos(), sim.qvel(), sim.time, sim.sensors(sim.sensor_names))
+    for x, y in zip(before, after):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_linearization_predicts_a_small_perturbation():
+    sim = Simulation.from_name("cartpole", control_rate_hz=60)
+    sim.reset(qpos=[0.0, 0.1], qvel=[0.0, 0.0])
+    A, B = sim.linearize([0.5])
+    x0 = np.concatenate([sim.qpos(), sim.qvel()])
+    delta = np.array([0.0, 1e-4, 0.0, 1e-4])
+    sim.step([0.5])
+    nominal = np.concatenate([sim.qpos(), sim.qvel()])
+    sim.reset(qpos=x0[:2] + delta[:2], qvel=x0[2:] + delta[2:])
+    sim.step([0.5 + 1e-4])
+    perturbed = np.concatenate([sim.qpos(), sim.qvel()])
+    np.testing.assert_allclose(perturbed - nominal, A @ delta + B[:, 0] * 1e-4, rtol=1e-3, atol=1e-9)

@@ -1,8 +1,12 @@
-"""The ``lab`` command: list what exists, record demonstrations, render videos.
+"""The ``lab`` command.
 
     lab list
     lab demo cartpole --seconds 30 --out demo.npz [--seed 0] [--episodes 1] [--set key=value ...]
     lab render cartpole --policy expert --seconds 10 --out video.mp4 [--camera side]
+    lab run NAME [--quick] [--seeds N] [--jobs N] [--scheduler ADDR] [--out DIR] [--force]
+    lab reproduce [--quick] [--jobs N] [--scheduler ADDR] [--out DIR]
+    lab golden update|check NAME
+    lab bench [--quick] [--out DIR] [NAME ...]
 """
 
 from __future__ import annotations
@@ -84,13 +88,15 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  {domain:<20} {x.name:<12} {x.description}")
     print("models:")
     print("  " + ", ".join(list_models()))
-    try:
-        from lab.harness.registry import list_experiments
-    except ImportError:
-        list_experiments = None
+    from lab.harness.bench import list_benchmarks
+    from lab.harness.registry import list_experiments
+
     print("experiments:")
-    for exp in list_experiments() if list_experiments else []:
+    for exp in list_experiments():
         print(f"  {exp.name:<20} {exp.figure}")
+    print("benchmarks:")
+    for bench in list_benchmarks():
+        print(f"  {bench.name:<20} {bench.description}")
     return 0
 
 
@@ -140,6 +146,47 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from lab.harness.runner import cli_run
+
+    return cli_run(args.name, args)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from lab.harness.runner import reproduce
+
+    report, ok = reproduce(quick=args.quick, out_dir=args.out, jobs=args.jobs, scheduler=args.scheduler,
+                           force=args.force, progress=not args.no_progress)
+    print(f"wrote {report}")
+    return 0 if ok else 1
+
+
+def cmd_golden(args: argparse.Namespace) -> int:
+    from lab.harness import golden
+    from lab.harness.registry import get_experiment
+
+    experiment = get_experiment(args.name)
+    if args.action == "update":
+        print(f"wrote {golden.update(experiment)} (review the diff before committing)")
+        return 0
+    problems = golden.check(experiment)
+    for line in problems:
+        print(line)
+    print(f"{experiment.name}: {'matches' if not problems else f'{len(problems)} value(s) moved'} "
+          f"{golden.golden_path(experiment.name)}")
+    return 1 if problems else 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from lab.harness.bench import run_benchmarks
+
+    metrics = run_benchmarks(args.out, quick=args.quick, names=args.names or None)
+    for name, result in metrics["benchmarks"].items():
+        print(f"{name}: {json.dumps(result['measurements'], default=str)}")
+    print(f"wrote {args.out / 'bench' / 'metrics.json'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from lab import __version__
 
@@ -171,6 +218,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=set_help)
     p.set_defaults(func=cmd_render)
+
+    from lab.harness.runner import add_run_arguments
+
+    p = sub.add_parser("run", help="run an experiment's sweep (resumable) and write its outputs")
+    p.add_argument("name", help="experiment name (see lab list)")
+    add_run_arguments(p)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("reproduce", help="run every experiment and write REPORT.md")
+    add_run_arguments(p)
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("golden", help="golden learning curves for the regression tests")
+    p.add_argument("action", choices=["update", "check"])
+    p.add_argument("name")
+    p.set_defaults(func=cmd_golden)
+
+    p = sub.add_parser("bench", help="run benchmarks (speed as side-by-side ratios)")
+    p.add_argument("names", nargs="*", help="benchmarks to run (default: all)")
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--out", type=Path, default=Path("results"))
+    p.set_defaults(func=cmd_bench)
     return parser
 
 

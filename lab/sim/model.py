@@ -15,9 +15,9 @@ from pathlib import Path
 
 import mujoco
 
+from lab.resources import resource_dir
 from lab.sim.errors import ModelError
 
-_PACKAGE_DIR = Path(__file__).resolve().parent.parent
 # MJCF interp="linear": delayed readings interpolate between stored physics-step samples, so a
 # delay that is a whole number of timesteps reads a stored sample exactly even when the float
 # clock drifts by an ulp (zero-order hold would then jump back a whole step).
@@ -26,10 +26,10 @@ _INTERP_LINEAR = 1
 
 def models_dir() -> Path:
     """The folder holding the MJCF models (inside the wheel, or the repository's ``models/``)."""
-    for candidate in (_PACKAGE_DIR / "models", _PACKAGE_DIR.parent / "models"):
-        if candidate.is_dir():
-            return candidate
-    raise ModelError(f"no models folder found next to {_PACKAGE_DIR}; is lfd-lab installed correctly?")
+    try:
+        return resource_dir("models")
+    except FileNotFoundError as exc:
+        raise ModelError(str(exc)) from None
 
 
 def list_models() -> list[str]:

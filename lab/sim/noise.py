@@ -65,12 +65,11 @@ class SensorNoise(SimulationWrapper):
         if unknown:
             raise KeyError(f"SensorNoise: no sensors named {unknown}; sensors: {list(sim.sensor_names)}")
         self.std = {name: _non_negative(s, f"noise std of sensor {name!r}") for name, s in std.items()}
+        self._dims = {name: sim.sensor(name).shape for name in std}
         self._noise: dict[str, np.ndarray] = {}
 
     def _draw(self) -> None:
-        self._noise = {
-            name: s * self.rng.standard_normal(self.sim.sensor(name).shape) for name, s in self.std.items() if s > 0
-        }
+        self._noise = {name: s * self.rng.standard_normal(self._dims[name]) for name, s in self.std.items() if s > 0}
 
     def reset(self, *, rng: np.random.Generator | None = None, **kwargs) -> None:
         super().reset(rng=rng, **kwargs)

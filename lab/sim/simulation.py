@@ -113,7 +113,7 @@ class Simulation:
             self.data.qvel[:] = _checked_vector(qvel, self.model.nv, "qvel")
         mujoco.mj_forward(self.model, self.data)
         self._initialise_sensor_history()
-        self._warnings_seen[:] = [w.number for w in self.data.warning]
+        self._warnings_seen[:] = self.data.warning.number
 
     def _initialise_sensor_history(self) -> None:
         # After a reset MuJoCo's history buffers hold zeros, so a delayed sensor would read 0
@@ -156,19 +156,19 @@ class Simulation:
 
     def check_divergence(self) -> None:
         """Raise ``SimulationError`` on any new MuJoCo warning or non-finite state."""
-        counts = np.array([w.number for w in self.data.warning], dtype=np.int64)
-        fired = np.flatnonzero(counts > self._warnings_seen)
-        if fired.size:
-            kind = mujoco.mjtWarning(int(fired[0]))
-            info = self.data.warning[int(fired[0])].lastinfo
+        counts = self.data.warning.number.astype(np.int64)  # vectorised view: per-warning access is slow
+        if np.any(counts > self._warnings_seen):
+            first = int(np.flatnonzero(counts > self._warnings_seen)[0])
+            kind = mujoco.mjtWarning(first)
+            info = self.data.warning[first].lastinfo
             self._warnings_seen[:] = counts
             raise SimulationError(f"MuJoCo warning {kind.name} (info {info})", time=self.time, quantity=kind.name)
         for field in ("qpos", "qvel"):
             values = getattr(self.data, field)
-            bad = np.flatnonzero(~np.isfinite(values))
-            if bad.size:
+            if not np.isfinite(values).all():
+                bad = int(np.flatnonzero(~np.isfinite(values))[0])
                 raise SimulationError(
-                    f"non-finite {field}[{bad[0]}] = {values[bad[0]]}", time=self.time, quantity=f"{field}[{bad[0]}]"
+                    f"non-finite {field}[{bad}] = {values[bad]}", time=self.time, quantity=f"{field}[{bad}]"
                 )
 
     # ---------------------------------------------------------------- sensors

@@ -1,0 +1,133 @@
+"""The cart-pole LQR expert under increasing sensor noise (a lab experiment, not a paper figure).
+
+It exercises the harness end to end until the paper experiments land, and it is a useful
+baseline: every cart-pole demonstration in the lab comes from this expert, so how its
+balance and cost degrade with sensor noise bounds what a learner can be shown.
+
+Theory gives one sharp prediction to check: the closed loop is linear near the upright, so
+the steady-state expected cost grows with the square of the sensor noise (slope 2 on log-log
+axes) for as long as the pole stays up.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+import lab
+from lab.experts import make_expert
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim
+from lab.harness.plots import bars
+from lab.rollout import rollout
+
+# Nominal encoder noise (our choice; 001 only says "noisy"): 5 mm, 2 cm/s, 5 mrad, 20 mrad/s.
+NOMINAL_STD = {"cart_position": 0.005, "cart_velocity": 0.02, "pole_angle": 0.005, "pole_angular_velocity": 0.02}
+NOISE_SCALES = (0.0, 1.0, 4.0, 16.0, 32.0)
+SETTLE_SECONDS = 2.0  # the start transient (|theta0| <= 0.1 rad) is excluded from the steady cost
+
+
+def run(condition: Condition, seed: int, scale: Scale) -> dict:
+    steps = int(round(scale.trial_seconds * 60))
+    std = {name: s * condition.noise_scale for name, s in NOMINAL_STD.items()}
+    env = lab.make("cartpole", sensor_noise_std=std, max_episode_steps=steps)
+    expert = make_expert("cartpole", env)
+    base = env.unwrapped
+    Q = np.asarray(base.config.Q_diag)
+    settle = int(round(SETTLE_SECONDS / base.dt))
+    balance_seconds, steady_cost = [], []
+    for trial in range(scale.trials):
+        trial_seed = int(np.random.SeedSequence([seed, trial]).generate_state(1)[0])
+        traj = rollout(env, expert, steps=steps, seed=trial_seed)
+        balanced = traj.T == steps and not traj.info["terminated"]
+        balance_seconds.append(traj.T * base.dt)
+        cost = np.einsum("ij,j,ij->i", traj.states, Q, traj.states) + base.config.R * traj.actions[:, 0] ** 2
+        steady_cost.append(float(np.mean(cost[settle:])) if balanced else float("nan"))
+    balance_seconds = np.asarray(balance_seconds)
+    return {
+        "curves": {"balance_seconds": balance_seconds, "steady_cost": steady_cost},
+        "metrics": {
+            "balanced_fraction": float(np.mean(balance_seconds >= scale.trial_seconds - 1e-9)),
+            "balance_seconds": float(np.mean(balance_seconds)),
+            "steady_cost": float(np.nanmean(steady_cost)) if np.any(np.isfinite(steady_cost)) else float("nan"),
+        },
+    }
+
+
+def _name(scale: float) -> str:
+    return f"noise_x{scale:g}"
+
+
+CONDITIONS = tuple(Condition(_name(s), {"noise_scale": s}) for s in NOISE_SCALES)
+
+
+@claim(
+    "expert_balances_at_moderate_noise",
+    "Up to 4x the nominal sensor noise the LQR expert never drops the pole",
+    expected="every trial balanced for its whole length",
+)
+def balances_at_moderate_noise(records: Records):
+    fractions = {c: float(np.mean(records.metric(c, "balanced_fraction"))) for c in map(_name, (0.0, 1.0, 4.0))}
+    return all(f == 1.0 for f in fractions.values()), fractions
+
+
+@claim(
+    "steady_cost_quadratic_in_noise",
+    "Steady-state cost grows as the square of the sensor noise while the pole stays up (linear closed loop)",
+    expected="log-log slope of cost vs noise between 1.8 and 2.2 over 1x..16x",
+)
+def cost_quadratic(records: Records):
+    scales = np.array([1.0, 4.0, 16.0])
+    costs = np.array([np.nanmean(records.metric(_name(s), "steady_cost")) for s in scales])
+    slope = float(np.polyfit(np.log(scales), np.log(costs), 1)[0])
+    return 1.8 <= slope <= 2.2, {"slope": slope, **{_name(s): float(c) for s, c in zip(scales, costs)}}
+
+
+@claim(
+    "noise_eventually_defeats_expert",
+    "At 32x the nominal noise the expert drops the pole in some trials (its robustness is finite)",
+    expected="balanced fraction < 1",
+)
+def eventually_fails(records: Records):
+    fraction = float(np.mean(records.metric(_name(32.0), "balanced_fraction")))
+    return fraction < 1.0, {"balanced_fraction": fraction}
+
+
+def figure_cost(records: Records, out_dir):
+    return [bars(records, "steady_cost", out_dir / "steady_cost.png", logy=True,
+                 title="LQR expert: steady-state one-step cost vs sensor noise", ylabel="cost  sᵀQs + Ru²")]
+
+
+def figure_balance(records: Records, out_dir):
+    return [bars(records, "balance_seconds", out_dir / "balance_seconds.png",
+                 title="LQR expert: time balanced per trial vs sensor noise", ylabel="seconds balanced")]
+
+
+EXPERIMENT = Experiment(
+    name="cartpole-noise",
+    figure="lab baseline: cart-pole LQR expert vs sensor noise (no paper figure)",
+    description=(
+        "The LQR expert that produces every cart-pole demonstration, run from perturbed starts "
+        "(|theta0| <= 0.1 rad) under sensor noise of 0 to 32 times a nominal encoder level. "
+        "It exercises the harness until the paper experiments land and bounds what a learner "
+        "can be shown. Near the upright the closed loop is linear, so the steady-state cost "
+        "should grow as the square of the noise while the pole stays up."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=3, params={"trials": 2, "trial_seconds": 10.0}),
+        "full": Scale("full", seeds=10, params={"trials": 5, "trial_seconds": 60.0}),
+    },
+    run=run,
+    figures=(figure_cost, figure_balance),
+    claims=(balances_at_moderate_noise, cost_quadratic, eventually_fails),
+    # Same seeds, same versions: the curves are bit-identical. 1e-9 relative absorbs only
+    # summation-order differences of BLAS builds, far below any behavioural change.
+    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation; only float summation order may differ"),
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

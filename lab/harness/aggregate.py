@@ -1,0 +1,199 @@
+"""From job records to ``curves.csv``, ``metrics.json`` and the claims.
+
+``Records`` is what figures and claims read: per condition, the metrics and curves of the
+successful seeds, as numpy arrays. Confidence intervals are 95 % Student-t intervals of the
+mean over seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import platform
+import sys
+from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from lab.harness.experiment import Experiment, Scale
+from lab.harness.store import write_json_atomic, write_text_atomic
+
+CURVE_COLUMNS = ("condition", "seed", "trial", "metric", "value")
+
+
+def mean_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
+    """Mean and Student-t confidence interval over the finite values (NaN bounds if n < 2)."""
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    n = int(x.size)
+    if n == 0:
+        return {"mean": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "n": 0}
+    mean = float(np.mean(x))
+    if n < 2:
+        return {"mean": mean, "ci_low": float("nan"), "ci_high": float("nan"), "n": n}
+    half = float(stats.t.ppf(0.5 + level / 2, n - 1) * np.std(x, ddof=1) / np.sqrt(n))
+    return {"mean": mean, "ci_low": mean - half, "ci_high": mean + half, "n": n}
+
+
+class Records:
+    """The records of a sweep, grouped by condition (successful jobs only, seed order)."""
+
+    def __init__(self, experiment: Experiment, records: Sequence[dict[str, Any]]):
+        self.experiment = experiment
+        self.all = list(records)
+        self.ok = [r for r in self.all if r["status"] == "ok"]
+        self.failed = [r for r in self.all if r["status"] != "ok"]
+        present = {r["condition"] for r in self.ok}
+        self.conditions = [c.name for c in experiment.conditions if c.name in present]
+
+    def of(self, condition: str) -> list[dict[str, Any]]:
+        if condition not in {c.name for c in self.experiment.conditions}:
+            raise KeyError(f"no condition {condition!r} in {self.experiment.name!r}")
+        return [r for r in self.ok if r["condition"] == condition]
+
+    def seeds(self, condition: str) -> list[int]:
+        return [r["seed"] for r in self.of(condition)]
+
+    def metric(self, condition: str, name: str) -> np.ndarray:
+        """One value per successful seed."""
+        rows = self.of(condition)
+        if not rows:
+            raise ValueError(f"no successful runs of condition {condition!r}")
+        return np.array([float("nan") if r["metrics"][name] is None else r["metrics"][name] for r in rows])
+
+    def curve(self, condition: str, metric: str) -> np.ndarray:
+        """``(seeds, trials)``; shorter curves are padded with NaN."""
+        rows = [np.asarray(r["curves"][metric], dtype=np.float64) for r in self.of(condition)]
+        if not rows:
+            raise ValueError(f"no successful runs of condition {condition!r}")
+        out = np.full((len(rows), max(len(c) for c in rows)), np.nan)
+        for i, c in enumerate(rows):
+            out[i, : len(c)] = c
+        return out
+
+    def arrays(self, condition: str, name: str) -> list[np.ndarray]:
+        return [np.asarray(r["arrays"][name]) for r in self.of(condition)]
+
+    def metric_names(self) -> list[str]:
+        names: dict[str, None] = {}
+        for r in self.ok:
+            names.update(dict.fromkeys(r.get("metrics", {})))
+        return list(names)
+
+    def curve_names(self) -> list[str]:
+        names: dict[str, None] = {}
+        for r in self.ok:
+            names.update(dict.fromkeys(r.get("curves", {})))
+        return list(names)
+
+
+def curves_csv(records: Records) -> str:
+    """The tidy long table, ordered by condition, seed, metric, trial (independent of the
+    order jobs finished in); values in full precision (``repr``)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(CURVE_COLUMNS)
+    for condition in records.conditions:
+        for record in records.of(condition):
+            for metric, values in record.get("curves", {}).items():
+                for trial, value in enumerate(values):
+                    writer.writerow([condition, record["seed"], trial, metric, repr(float(value))])
+    return buffer.getvalue()
+
+
+def read_curves_csv(path: Path) -> dict[tuple[str, int, int, str], float]:
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != CURVE_COLUMNS:
+            raise ValueError(f"{path}: expected columns {CURVE_COLUMNS}, got {reader.fieldnames}")
+        return {
+            (row["condition"], int(row["seed"]), int(row["trial"]), row["metric"]): float(row["value"])
+            for row in reader
+        }
+
+
+def environment_info() -> dict[str, Any]:
+    """Versions and machine, so a result can be traced to what produced it."""
+    def version(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    import lab
+
+    return {
+        "versions": {
+            "lab": lab.__version__,
+            "python": sys.version.split()[0],
+            **{d: version(d) for d in ("mujoco", "numpy", "scipy", "gymnasium", "control", "casadi", "dm-control")},
+        },
+        "machine": {
+            "platform": platform.platform(),
+            "machine": platform.machine(),
+            "processor": platform.processor(),
+            "cpus": os.cpu_count(),
+            "mujoco_gl": os.environ.get("MUJOCO_GL", ""),
+        },
+    }
+
+
+def summarise(records: Records) -> dict[str, Any]:
+    """Per condition, the number of seeds and the mean and CI of every scalar metric."""
+    summary: dict[str, Any] = {}
+    for condition in records.conditions:
+        block: dict[str, Any] = {"seeds": len(records.of(condition))}
+        for name in records.metric_names():
+            if all(name in r.get("metrics", {}) for r in records.of(condition)):
+                block[name] = mean_ci(records.metric(condition, name))
+        summary[condition] = block
+    return summary
+
+
+def write_outputs(
+    experiment: Experiment,
+    scale: Scale,
+    records_list: Sequence[dict[str, Any]],
+    out_dir: Path,
+    *,
+    wall_time_s: float,
+    notes: Sequence[str] = (),
+) -> dict[str, Any]:
+    """Write curves.csv, the figures and metrics.json under ``out_dir/NAME``; return the metrics."""
+    root = Path(out_dir) / experiment.name
+    records = Records(experiment, records_list)
+    write_text_atomic(root / "curves.csv", curves_csv(records))
+    figures, figure_errors = [], []
+    for make_figure in experiment.figures:
+        try:
+            figures += [str(Path(p).relative_to(root)) for p in make_figure(records, root)]
+        except Exception as exc:  # a figure that cannot be drawn is reported, not fatal
+            figure_errors.append(f"{getattr(make_figure, '__name__', 'figure')}: {type(exc).__name__}: {exc}")
+    metrics_block = summarise(records)
+    if experiment.aggregates is not None:
+        metrics_block.update(experiment.aggregates(records))
+    metrics = {
+        "experiment": experiment.name,
+        "figure": experiment.figure,
+        "description": experiment.description,
+        "scale": {"name": scale.name, "seeds": scale.seeds, **dict(scale.params)},
+        "jobs": {"total": len(records.all), "ok": len(records.ok), "failed": len(records.failed)},
+        "failed_jobs": [
+            {"condition": r["condition"], "seed": r["seed"], "error": r.get("error", "")} for r in records.failed
+        ],
+        "metrics": metrics_block,
+        "claims": [c.evaluate(records) for c in experiment.claims],
+        "figures": figures,
+        "figure_errors": figure_errors,
+        "notes": list(notes),
+        "wall_time_s": wall_time_s,
+        "job_time_s": float(sum(r.get("wall_time_s") or 0.0 for r in records.all)),
+        **environment_info(),
+    }
+    write_json_atomic(root / "metrics.json", metrics, strict=True)
+    return metrics

@@ -1,0 +1,159 @@
+"""What an experiment declares: conditions, scales, a run function, figures and claims.
+
+An experiment is one module in ``experiments/`` defining ``EXPERIMENT = Experiment(...)``.
+Everything about its size lives in its ``scales`` (data, not flags): ``quick`` for tests and
+first looks, ``full`` for the paper's scale.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+def _param(obj: Any, key: str, kind: str) -> Any:
+    """Attribute access to ``obj.params`` (called only for names that are not fields)."""
+    params = obj.__dict__.get("params")
+    if params is None or key.startswith("__"):  # mid-unpickling, or a dunder probe
+        raise AttributeError(key)
+    try:
+        return params[key]
+    except KeyError:
+        raise AttributeError(f"{kind} {obj.__dict__.get('name')!r} has no parameter {key!r}") from None
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One experimental condition: a name and its parameters (JSON-serialisable)."""
+
+    name: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def __getattr__(self, key: str) -> Any:
+        return _param(self, key, "condition")
+
+
+@dataclass(frozen=True)
+class Scale:
+    """The size of a sweep: how many seeds and the experiment's own size parameters
+    (trials, seconds, steps ...), readable as attributes (``scale.trials``)."""
+
+    name: str
+    seeds: int
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def __getattr__(self, key: str) -> Any:
+        return _param(self, key, "scale")
+
+    def fingerprint(self) -> str:
+        """Identifies the scale's parameters (not its seed count): records made at another
+        scale are not reused."""
+        text = json.dumps({"name": self.name, "params": dict(self.params)}, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A statement from a paper, checked against the collected records.
+
+    ``check(records)`` returns ``(holds, measured)``: whether the statement holds in these
+    runs, and what was measured (a number, a string, or a small dict).
+    """
+
+    id: str
+    statement: str
+    expected: str
+    check: Callable[[Any], tuple[bool, Any]]
+
+    def evaluate(self, records) -> dict[str, Any]:
+        result = {"id": self.id, "statement": self.statement, "expected": self.expected}
+        try:
+            holds, measured = self.check(records)
+        except Exception as exc:  # a claim that cannot be computed does not hold
+            return {**result, "holds": False, "measured": None, "error": f"{type(exc).__name__}: {exc}"}
+        return {**result, "holds": bool(holds), "measured": measured}
+
+
+def claim(id: str, statement: str, *, expected: str) -> Callable[[Callable], Claim]:
+    """Decorator: turn ``check(records) -> (holds, measured)`` into a ``Claim``."""
+
+    def wrap(check: Callable) -> Claim:
+        return Claim(id=id, statement=statement, expected=expected, check=check)
+
+    return wrap
+
+
+@dataclass(frozen=True)
+class GoldenTolerance:
+    """How far a quick-scale curve may move before the regression test fails.
+
+    ``|now - golden| <= atol + rtol * |golden|`` per value; ``why`` says why that is enough
+    (and is printed with every mismatch).
+    """
+
+    atol: float = 0.0
+    rtol: float = 0.0
+    why: str = "bit-identical: same seed and versions give the same numbers"
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A registered experiment.
+
+    Attributes:
+        name: the id used by ``lab run NAME``.
+        figure: the paper figure or table it reproduces (e.g. "001 Fig. 4").
+        description: one paragraph for the report.
+        conditions: the conditions, in the order figures and tables show them.
+        scales: at least ``quick`` and ``full``.
+        run: ``run(condition, seed, scale) -> record``; the record is a JSON-serialisable dict
+            with optional keys ``curves`` ({metric: [value per trial]}), ``metrics``
+            ({name: number}) and ``arrays`` ({name: list}) for figures.
+        figures: functions ``(records, out_dir) -> list[Path]``.
+        claims: ``Claim`` objects.
+        aggregates: optional ``records -> dict`` of extra named numbers for metrics.json.
+        golden: tolerance of the golden-curve regression test.
+    """
+
+    name: str
+    figure: str
+    description: str
+    conditions: Sequence[Condition]
+    scales: Mapping[str, Scale]
+    run: Callable[[Condition, int, Scale], dict[str, Any]]
+    figures: Sequence[Callable[[Any, Path], list[Path]]] = ()
+    claims: Sequence[Claim] = ()
+    aggregates: Callable[[Any], dict[str, Any]] | None = None
+    golden: GoldenTolerance = GoldenTolerance()
+    source_file: str = ""
+
+    def __post_init__(self):
+        for required in ("quick", "full"):
+            if required not in self.scales:
+                raise ValueError(f"experiment {self.name!r}: scales must include {required!r}")
+        names = [c.name for c in self.conditions]
+        if len(set(names)) != len(names) or not names:
+            raise ValueError(f"experiment {self.name!r}: condition names must be unique and non-empty, got {names}")
+        ids = [c.id for c in self.claims]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"experiment {self.name!r}: claim ids must be unique, got {ids}")
+
+    def condition(self, name: str) -> Condition:
+        for c in self.conditions:
+            if c.name == name:
+                return c
+        raise KeyError(f"experiment {self.name!r} has no condition {name!r}; conditions: {[c.name for c in self.conditions]}")
+
+    def scale(self, name: str, seeds: int | None = None) -> Scale:
+        if name not in self.scales:
+            raise KeyError(f"experiment {self.name!r} has no scale {name!r}; scales: {sorted(self.scales)}")
+        base = self.scales[name]
+        if seeds is None:
+            return base
+        if seeds < 1:
+            raise ValueError(f"--seeds must be >= 1, got {seeds}")
+        return Scale(name=base.name, seeds=seeds, params=base.params)

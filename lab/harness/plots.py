@@ -1,0 +1,99 @@
+"""Figures in the form of the papers': learning curves as mean +- 95 % CI bands over seeds,
+and bar charts of errors with CIs. Matplotlib's Agg backend: no display needed."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from lab.harness.aggregate import Records, mean_ci  # noqa: E402
+
+
+def _band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    stats = [mean_ci(curves[:, j]) for j in range(curves.shape[1])]
+    mean = np.array([s["mean"] for s in stats])
+    low = np.array([s["ci_low"] for s in stats])
+    high = np.array([s["ci_high"] for s in stats])
+    return mean, np.where(np.isfinite(low), low, mean), np.where(np.isfinite(high), high, mean)
+
+
+def smooth(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average over ``window`` trials (the papers show smoothed curves)."""
+    if window <= 1:
+        return values
+    kernel = np.ones(window)
+    padded = np.concatenate([np.full(window - 1, values[0]), values])
+    return np.convolve(padded, kernel / window, mode="valid")
+
+
+def learning_curves(
+    records: Records,
+    metric: str,
+    path: Path,
+    *,
+    title: str,
+    ylabel: str,
+    xlabel: str = "trial",
+    conditions: Sequence[str] | None = None,
+    x: np.ndarray | None = None,
+    hline: float | None = None,
+    smoothing: int = 1,
+    logy: bool = False,
+) -> Path:
+    """One line per condition: mean over seeds with a shaded 95 % CI band."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    for condition in conditions or records.conditions:
+        curves = records.curve(condition, metric)
+        if smoothing > 1:
+            curves = np.array([smooth(c, smoothing) for c in curves])
+        mean, low, high = _band(curves)
+        xs = np.arange(len(mean)) if x is None else x[: len(mean)]
+        ax.plot(xs, mean, label=f"{condition} (n={curves.shape[0]})")
+        ax.fill_between(xs, low, high, alpha=0.25)
+    if hline is not None:
+        ax.axhline(hline, color="k", linestyle="--", linewidth=0.8)
+    if logy:
+        ax.set_yscale("log")
+    ax.set(title=title, xlabel=xlabel, ylabel=ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def bars(
+    records: Records,
+    metric: str,
+    path: Path,
+    *,
+    title: str,
+    ylabel: str,
+    conditions: Sequence[str] | None = None,
+    logy: bool = False,
+) -> Path:
+    """One bar per condition: mean over seeds with a 95 % CI error bar."""
+    names = list(conditions or records.conditions)
+    stats = [mean_ci(records.metric(c, metric)) for c in names]
+    means = np.array([s["mean"] for s in stats])
+    err = np.array([[m - s["ci_low"], s["ci_high"] - m] if s["n"] > 1 else [0, 0] for m, s in zip(means, stats)]).T
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    ax.bar(np.arange(len(names)), means, yerr=err, capsize=4, color="tab:blue", alpha=0.8)
+    ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right")
+    if logy:
+        ax.set_yscale("log")
+    ax.set(title=title, ylabel=ylabel)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

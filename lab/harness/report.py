@@ -1,0 +1,80 @@
+"""``REPORT.md``: per experiment, the paper's claims beside what was measured, the figures,
+and how to rerun it; a summary table at the top."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from lab.harness.store import write_text_atomic
+
+
+def format_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, dict):
+        return ", ".join(f"{k} = {format_value(v)}" for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
+    if value is None:
+        return "—"
+    return str(value)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def rerun_command(name: str, scale: str, out_dir: Path) -> str:
+    return f"lab run {name}{' --quick' if scale == 'quick' else ''} --out {out_dir}"
+
+
+def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: str = "lfd-lab report") -> str:
+    lines = [f"# {title}", ""]
+    if results:
+        r0 = results[0]
+        v = r0["versions"]
+        lines += [
+            f"Scale: **{r0['scale']['name']}**. lab {v['lab']}, mujoco {v['mujoco']}, numpy {v['numpy']}, "
+            f"python {v['python']} on {r0['machine']['platform']} ({r0['machine']['cpus']} CPUs).",
+            "",
+        ]
+    lines += ["| experiment | reproduces | claims holding | failed jobs | wall time |", "|---|---|---|---|---|"]
+    for r in results:
+        held = sum(c["holds"] for c in r["claims"])
+        lines.append(
+            f"| [{r['experiment']}](#{r['experiment']}) | {_cell(r['figure'])} | {held}/{len(r['claims'])} "
+            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {r['wall_time_s']:.1f} s |"
+        )
+    lines.append("")
+    for r in results:
+        name = r["experiment"]
+        lines += [f"## {name}", "", f"Reproduces: {r['figure']}.", ""]
+        if r.get("description"):
+            lines += [r["description"], ""]
+        if r["claims"]:
+            lines += ["| | claim | expected (paper) | measured |", "|---|---|---|---|"]
+            for c in r["claims"]:
+                measured = format_value(c["measured"]) if "error" not in c else f"not computable: {c['error']}"
+                mark = "✓" if c["holds"] else "✗"
+                lines.append(f"| {mark} | `{c['id']}`: {_cell(c['statement'])} | {_cell(c['expected'])} | {_cell(measured)} |")
+            lines.append("")
+        if r["failed_jobs"]:
+            lines += [f"**{len(r['failed_jobs'])} job(s) failed** (tracebacks in `{name}/runs/<condition>/<seed>.json`):", ""]
+            lines += [f"- {f['condition']} seed {f['seed']}: `{_cell(f['error'])}`" for f in r["failed_jobs"]]
+            lines.append("")
+        for error in r.get("figure_errors", []):
+            lines += [f"Figure failed: `{_cell(error)}`", ""]
+        for figure in r["figures"]:
+            lines += [f"![{name}: {Path(figure).stem}]({name}/{figure})", ""]
+        lines += ["Rerun:", "", "```", rerun_command(name, r["scale"]["name"], out_dir), "```", ""]
+    return "\n".join(lines)
+
+
+def write_report(results: Sequence[dict[str, Any]], out_dir: Path) -> Path:
+    path = Path(out_dir) / "REPORT.md"
+    write_text_atomic(path, render_report(results, out_dir))
+    return path

@@ -1,0 +1,88 @@
+"""``lab run`` and ``lab reproduce``: a sweep, then its outputs, for one or all experiments."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from lab.harness.aggregate import write_outputs
+from lab.harness.experiment import Experiment
+from lab.harness.registry import get_experiment, list_experiments
+from lab.harness.report import write_report
+from lab.harness.sweep import SweepResult, run_sweep
+
+DEFAULT_OUT = Path("results")
+
+
+def run_experiment(
+    experiment: Experiment | str,
+    *,
+    quick: bool = False,
+    seeds: int | None = None,
+    out_dir: Path = DEFAULT_OUT,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> tuple[dict[str, Any], SweepResult]:
+    """Sweep every job not yet recorded, then write curves.csv, figures and metrics.json."""
+    if isinstance(experiment, str):
+        experiment = get_experiment(experiment)
+    scale = experiment.scale("quick" if quick else "full", seeds)
+    result = run_sweep(experiment, scale, out_dir, jobs=jobs, scheduler=scheduler, force=force, progress=progress)
+    metrics = write_outputs(experiment, scale, result.records, out_dir, wall_time_s=result.wall_time_s, notes=result.notes)
+    return metrics, result
+
+
+def summary_line(metrics: dict[str, Any], result: SweepResult, out_dir: Path) -> str:
+    held = sum(c["holds"] for c in metrics["claims"])
+    return (
+        f"{metrics['experiment']}: ran {result.ran} job(s), kept {result.skipped} recorded, "
+        f"{len(result.failed)} failed; claims holding {held}/{len(metrics['claims'])}; "
+        f"outputs in {Path(out_dir) / metrics['experiment']}"
+    )
+
+
+def reproduce(*, quick: bool, out_dir: Path = DEFAULT_OUT, jobs: int = 1, scheduler: str | None = None,
+              force: bool = False, progress: bool = True) -> tuple[Path, bool]:
+    """Run every registered experiment and write REPORT.md; True if no job failed."""
+    all_metrics, ok = [], True
+    for experiment in list_experiments():
+        metrics, result = run_experiment(experiment, quick=quick, out_dir=out_dir, jobs=jobs, scheduler=scheduler,
+                                         force=force, progress=progress)
+        print(summary_line(metrics, result, out_dir))
+        all_metrics.append(metrics)
+        ok &= not result.failed
+    return write_report(all_metrics, out_dir), ok
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true", help="the small, honest scale (tests, first looks)")
+    parser.add_argument("--seeds", type=int, default=None, help="number of seeds (default: the scale's)")
+    parser.add_argument("--jobs", type=int, default=1, help="parallel worker processes (joblib) or Dask workers")
+    parser.add_argument("--scheduler", default=None,
+                        help="run on Dask: tcp://HOST:PORT of a running scheduler, or local-cluster")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: results)")
+    parser.add_argument("--force", action="store_true", help="recompute jobs that are already recorded")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def cli_run(name: str, args: argparse.Namespace) -> int:
+    metrics, result = run_experiment(name, quick=args.quick, seeds=args.seeds, out_dir=args.out, jobs=args.jobs,
+                                     scheduler=args.scheduler, force=args.force, progress=not args.no_progress)
+    print(summary_line(metrics, result, args.out))
+    for claim in metrics["claims"]:
+        print(f"  {'✓' if claim['holds'] else '✗'} {claim['id']}: measured {claim['measured']}")
+    for failure in result.failed:
+        print(f"  FAILED {failure['condition']} seed {failure['seed']}: {failure.get('error')}", file=sys.stderr)
+    return 1 if result.failed else 0
+
+
+def experiment_script_main(experiment_name: str, argv: Sequence[str] | None = None) -> int:
+    """``python experiments/<name>.py [--quick] ...`` does what ``lab run <name>`` does."""
+    parser = argparse.ArgumentParser(prog=f"experiments/{experiment_name}", description=f"run {experiment_name}")
+    add_run_arguments(parser)
+    return cli_run(experiment_name, parser.parse_args(argv))

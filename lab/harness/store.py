@@ -1,0 +1,118 @@
+"""The result store: one JSON record per job, written atomically.
+
+``DIR/NAME/runs/<condition>/<seed>.json`` appears only complete: the record is written to a
+temporary file in the same folder, flushed to disk, then renamed over the target, so a sweep
+killed at any instant leaves either the old state or the whole new record, never half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+TEMP_SUFFIX = ".partial"
+
+
+class RecordError(ValueError):
+    """A record file exists but cannot be used (truncated, not JSON, wrong shape)."""
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays turned into plain Python for JSON."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def finite_or_none(value: Any) -> Any:
+    """Like ``jsonable`` but NaN/inf become None, for files read outside Python."""
+    value = jsonable(value)
+    if isinstance(value, dict):
+        return {k: finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [finite_or_none(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_json_atomic(path: Path, data: Any, *, strict: bool = False) -> None:
+    """Write ``data`` as JSON to ``path`` atomically (temp file, fsync, rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = finite_or_none(data) if strict else jsonable(data)
+    text = json.dumps(payload, indent=1, sort_keys=False, allow_nan=not strict)
+    write_text_atomic(path, text + "\n")
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TEMP_SUFFIX, dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def remove_stale_temporaries(folder: Path) -> int:
+    """Delete temp files left by a writer that was killed mid-write; returns how many."""
+    count = 0
+    for tmp in Path(folder).rglob(f".*{TEMP_SUFFIX}"):
+        tmp.unlink(missing_ok=True)
+        count += 1
+    return count
+
+
+class RunStore:
+    """The records of one experiment under ``root = DIR/NAME``."""
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+        self.runs = self.root / "runs"
+
+    def path(self, condition: str, seed: int) -> Path:
+        return self.runs / condition / f"{seed}.json"
+
+    def write(self, record: dict[str, Any]) -> Path:
+        path = self.path(record["condition"], record["seed"])
+        write_json_atomic(path, record)
+        return path
+
+    def read(self, condition: str, seed: int) -> dict[str, Any] | None:
+        """The record of a job, None if there is none; RecordError naming the file if it is unusable."""
+        path = self.path(condition, seed)
+        if not path.exists():
+            return None
+        try:
+            record = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise RecordError(f"{path}: not a complete JSON record ({exc})") from None
+        if not isinstance(record, dict):
+            raise RecordError(f"{path}: expected a JSON object, got {type(record).__name__}")
+        for key in ("condition", "seed", "status"):
+            if key not in record:
+                raise RecordError(f"{path}: record has no {key!r} field")
+        if record["condition"] != condition or record["seed"] != seed:
+            raise RecordError(
+                f"{path}: record says condition {record['condition']!r} seed {record['seed']}, "
+                f"but lives at condition {condition!r} seed {seed}"
+            )
+        return record

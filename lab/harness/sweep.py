@@ -1,0 +1,190 @@
+"""Running every (condition, seed) job of an experiment, resumably, on one of three engines.
+
+- ``jobs == 1``: in this process, one job after the other;
+- ``jobs > 1``: joblib worker processes (loky) on this machine;
+- ``scheduler="tcp://host:port"`` or ``"local-cluster"``: a Dask distributed cluster (the
+  engine for more than one machine; Slurm or Kubernetes clusters from dask-jobqueue /
+  dask-kubernetes expose the same address and need no change here).
+
+Workers only compute; this process writes each record the moment its job finishes, so the
+store has one writer and a remote cluster needs no shared file system. A job that raises is
+recorded as failed with its traceback and the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+import warnings
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from lab.harness.experiment import Experiment, Scale
+from lab.harness.registry import get_experiment, load_file
+from lab.harness.store import RecordError, RunStore, jsonable, remove_stale_temporaries
+
+
+@dataclass(frozen=True)
+class Job:
+    """Everything a worker needs to run one job (picklable, small)."""
+
+    experiment: str
+    source_file: str
+    condition: str
+    seed: int
+    scale: Scale
+
+
+def execute_job(job: Job) -> dict[str, Any]:
+    """Run one job and return its record; never raises (a failure is a record too)."""
+    started = time.perf_counter()
+    record: dict[str, Any] = {
+        "experiment": job.experiment,
+        "condition": job.condition,
+        "seed": job.seed,
+        "scale": job.scale.name,
+        "scale_fingerprint": job.scale.fingerprint(),
+    }
+    try:
+        experiment = load_file(Path(job.source_file)) if job.source_file else get_experiment(job.experiment)
+        result = experiment.run(experiment.condition(job.condition), job.seed, job.scale)
+        if not isinstance(result, dict):
+            raise TypeError(f"run() must return a dict record, got {type(result).__name__}")
+        unknown = sorted(set(result) - {"curves", "metrics", "arrays"})
+        if unknown:
+            raise ValueError(f"run() returned unknown record keys {unknown}; use curves, metrics, arrays")
+        record.update(status="ok", **jsonable(result))
+    except Exception as exc:
+        record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    record["wall_time_s"] = time.perf_counter() - started
+    return record
+
+
+@dataclass
+class SweepResult:
+    experiment: Experiment
+    scale: Scale
+    records: list[dict[str, Any]]  # every job of the sweep, in condition then seed order
+    ran: int
+    skipped: int
+    wall_time_s: float
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def failed(self) -> list[dict[str, Any]]:
+        return [r for r in self.records if r["status"] != "ok"]
+
+
+def _serial(jobs: list[Job]) -> Iterator[dict[str, Any]]:
+    for job in jobs:
+        yield execute_job(job)
+
+
+def _joblib(jobs: list[Job], n_jobs: int) -> Iterator[dict[str, Any]]:
+    from joblib import Parallel, delayed
+
+    yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(delayed(execute_job)(j) for j in jobs)
+
+
+def _dask(jobs: list[Job], scheduler: str, n_jobs: int) -> Iterator[dict[str, Any]]:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler == "local-cluster":
+        cluster = LocalCluster(n_workers=max(1, n_jobs), threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = client.map(execute_job, jobs, pure=False)
+        by_key = {f.key: j for f, j in zip(futures, jobs)}
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except Exception as exc:  # the worker itself died: record it against its job
+                job = by_key[future.key]
+                yield {
+                    "experiment": job.experiment, "condition": job.condition, "seed": job.seed,
+                    "scale": job.scale.name, "scale_fingerprint": job.scale.fingerprint(), "status": "failed",
+                    "error": f"worker lost: {type(exc).__name__}: {exc}", "traceback": traceback.format_exc(),
+                    "wall_time_s": float("nan"),
+                }
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) -> tuple[list[Job], list[dict], list[str]]:
+    """Which jobs still need running, and the finished records that can be kept."""
+    todo, kept, notes = [], [], []
+    for condition in experiment.conditions:
+        for seed in range(scale.seeds):
+            try:
+                record = store.read(condition.name, seed)
+            except RecordError as exc:
+                notes.append(f"{exc}; recomputing it")
+                warnings.warn(notes[-1], stacklevel=2)
+                record = None
+            reusable = (
+                record is not None
+                and not force
+                and record["status"] == "ok"
+                and record.get("scale_fingerprint") == scale.fingerprint()
+            )
+            if reusable:
+                kept.append(record)
+            else:
+                todo.append(Job(experiment.name, experiment.source_file, condition.name, seed, scale))
+    return todo, kept, notes
+
+
+def run_sweep(
+    experiment: Experiment,
+    scale: Scale,
+    out_dir: Path,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> SweepResult:
+    """Run the jobs of ``experiment`` at ``scale`` not yet recorded under ``out_dir/NAME``."""
+    if jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {jobs}")
+    started = time.perf_counter()
+    store = RunStore(Path(out_dir) / experiment.name)
+    notes = []
+    if store.runs.exists():
+        stale = remove_stale_temporaries(store.runs)
+        if stale:
+            notes.append(f"removed {stale} partial file(s) left by an interrupted sweep")
+    todo, kept, plan_notes = plan(experiment, scale, store, force=force)
+    notes += plan_notes
+    engine: Iterable[dict[str, Any]]
+    if not todo:
+        engine = iter(())
+    elif scheduler:
+        engine = _dask(todo, scheduler, jobs)
+    elif jobs > 1:
+        engine = _joblib(todo, jobs)
+    else:
+        engine = _serial(todo)
+    finished = list(kept)
+    failed = 0
+    bar = tqdm(total=len(todo), desc=experiment.name, unit="job", disable=not progress or not todo, leave=True)
+    with bar:
+        for record in engine:
+            store.write(record)  # the moment it finishes
+            finished.append(record)
+            failed += record["status"] != "ok"
+            bar.set_postfix(done=len(finished) - len(kept), failed=failed, refresh=False)
+            bar.update(1)
+    order = {(c.name, s): i for i, (c, s) in enumerate((c, s) for c in experiment.conditions for s in range(scale.seeds))}
+    finished.sort(key=lambda r: order[(r["condition"], r["seed"])])
+    return SweepResult(experiment, scale, finished, ran=len(todo), skipped=len(kept),
+                       wall_time_s=time.perf_counter() - started, notes=notes)

@@ -1,0 +1,218 @@
+"""The experiment harness: engines agree, sweeps resume after SIGKILL, failures are recorded,
+corrupt records are caught, claims are computed, the report and golden mechanism work."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lab.harness import Records, get_experiment, run_sweep
+from lab.harness.aggregate import mean_ci
+from lab.harness.bench import side_by_side
+from lab.harness.golden import compare
+from lab.harness.runner import reproduce, run_experiment
+from lab.harness.store import RecordError, RunStore
+
+FIXTURES = Path(__file__).parent / "fixtures" / "experiments"
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def toy_experiments(monkeypatch):
+    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(FIXTURES))
+
+
+def _lab(*args, env=None, **kwargs):
+    return subprocess.run([sys.executable, "-m", "lab.cli", *args], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})}, **kwargs)
+
+
+def test_jobs_1_jobs_2_and_a_real_dask_local_cluster_give_the_same_curves(tmp_path):
+    outputs = {}
+    for label, kwargs in {"serial": {"jobs": 1}, "joblib": {"jobs": 2},
+                          "dask": {"jobs": 2, "scheduler": "local-cluster"}}.items():
+        run_experiment("cartpole-noise", quick=True, out_dir=tmp_path / label, progress=False, **kwargs)
+        outputs[label] = (tmp_path / label / "cartpole-noise" / "curves.csv").read_text()
+    assert outputs["serial"].count("\n") > 50
+    assert outputs["joblib"] == outputs["serial"]
+    assert outputs["dask"] == outputs["serial"]
+
+
+def test_a_sweep_killed_with_sigkill_resumes_without_losing_finished_jobs(tmp_path, toy_experiments):
+    out = tmp_path / "killed"
+    env = {"LAB_EXPERIMENTS_PATH": str(FIXTURES)}
+    proc = subprocess.Popen([sys.executable, "-m", "lab.cli", "run", "toy-sweep", "--out", str(out), "--no-progress"],
+                            env={**os.environ, **env}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs = out / "toy-sweep" / "runs"
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list(runs.rglob("*.json"))) < 3:
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = {p: p.stat().st_mtime_ns for p in runs.rglob("*.json")}
+    assert 3 <= len(finished) < 16, "the sweep must be caught part-way"
+    for path in finished:  # every record on disk is complete
+        assert json.loads(path.read_text())["status"] == "ok"
+
+    result = _lab("run", "toy-sweep", "--out", str(out), "--no-progress", env=env)
+    assert result.returncode == 0, result.stderr
+    assert f"ran {16 - len(finished)} job(s), kept {len(finished)} recorded" in result.stdout
+    for path, mtime in finished.items():  # the finished jobs were not run again
+        assert path.stat().st_mtime_ns == mtime
+    assert not [p for p in runs.rglob("*") if p.name.startswith(".")], "partial files remain"
+
+    clean = tmp_path / "clean"
+    run_experiment("toy-sweep", out_dir=clean, progress=False)
+    assert (out / "toy-sweep" / "curves.csv").read_text() == (clean / "toy-sweep" / "curves.csv").read_text()
+
+
+def test_a_failing_job_is_recorded_the_rest_finish_and_the_exit_code_says_so(tmp_path, toy_experiments):
+    result = _lab("run", "toy-failing", "--quick", "--out", str(tmp_path), "--no-progress",
+                  env={"LAB_EXPERIMENTS_PATH": str(FIXTURES)})
+    assert result.returncode == 1
+    assert "FAILED boom seed 0" in result.stderr
+    store = RunStore(tmp_path / "toy-failing")
+    for seed in range(3):
+        assert store.read("flat", seed)["status"] == "ok"
+        failed = store.read("boom", seed)
+        assert failed["status"] == "failed"
+        assert "deliberate failure" in failed["error"] and "Traceback" in failed["traceback"]
+    metrics = json.loads((tmp_path / "toy-failing" / "metrics.json").read_text())
+    assert metrics["jobs"] == {"total": 6, "ok": 3, "failed": 3}
+
+    report_dir = tmp_path / "report"
+    path, ok = reproduce(quick=True, out_dir=report_dir, progress=False)
+    assert not ok
+    report = path.read_text()
+    assert "3 job(s) failed" in report and "deliberate failure in seed 0" in report
+
+
+def test_failed_jobs_are_retried_on_the_next_run(tmp_path, toy_experiments):
+    experiment = get_experiment("toy-failing")
+    first = run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)
+    second = run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)
+    assert (first.ran, second.ran, second.skipped) == (6, 3, 3)
+
+
+def test_a_truncated_record_is_named_and_recomputed_never_aggregated(tmp_path, toy_experiments):
+    experiment = get_experiment("toy-sweep")
+    scale = experiment.scale("quick")
+    run_sweep(experiment, scale, tmp_path, progress=False)
+    store = RunStore(tmp_path / "toy-sweep")
+    victim = store.path("up", 2)
+    good = victim.read_text()
+    victim.write_text(good[: len(good) // 2])
+    with pytest.raises(RecordError, match=str(victim)):
+        store.read("up", 2)
+    with pytest.warns(UserWarning, match=f"{victim}.*recomputing"):
+        result = run_sweep(experiment, scale, tmp_path, progress=False)
+    assert result.ran == 1 and result.skipped == 7
+    recomputed, original = json.loads(victim.read_text()), json.loads(good)
+    recomputed.pop("wall_time_s"), original.pop("wall_time_s")
+    recomputed["metrics"].pop("pid"), original["metrics"].pop("pid")
+    assert recomputed == original
+
+
+def test_records_from_another_scale_are_not_reused(tmp_path, toy_experiments):
+    experiment = get_experiment("toy-sweep")
+    run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)
+    result = run_sweep(experiment, experiment.scale("full", seeds=4), tmp_path, progress=False)
+    assert result.ran == 8 and result.skipped == 0
+
+
+def _fake_records(experiment, finals: dict[str, list[float]]):
+    return Records(experiment, [
+        {"condition": c, "seed": s, "status": "ok", "metrics": {"final": v}, "curves": {"value": [v]}}
+        for c, values in finals.items() for s, v in enumerate(values)
+    ])
+
+
+def test_claims_are_computed_from_the_records(toy_experiments):
+    experiment = get_experiment("toy-sweep")
+    (claim,) = experiment.claims
+    holds = claim.evaluate(_fake_records(experiment, {"flat": [0.0, 1.0], "up": [5.0, 6.0]}))
+    fails = claim.evaluate(_fake_records(experiment, {"flat": [5.0, 6.0], "up": [0.0, 1.0]}))
+    assert holds["holds"] is True and fails["holds"] is False
+    assert fails["measured"] == {"up": 0.5, "flat": 5.5}
+    missing = claim.evaluate(_fake_records(experiment, {"flat": [1.0]}))  # 'up' never ran
+    assert missing["holds"] is False and "no successful runs" in missing["error"]
+
+
+def test_cartpole_noise_claims_fail_on_records_that_contradict_them():
+    experiment = get_experiment("cartpole-noise")
+    rows = []
+    for c in experiment.conditions:
+        scale = c.params["noise_scale"]
+        # Cost linear (not quadratic) in noise, drops at low noise, none at high noise.
+        rows += [{"condition": c.name, "seed": s, "status": "ok",
+                  "metrics": {"balanced_fraction": 0.5 if scale <= 4 else 1.0, "steady_cost": 0.01 * (scale + 1),
+                              "balance_seconds": 5.0}} for s in range(3)]
+    results = {cl.id: cl.evaluate(Records(experiment, rows)) for cl in experiment.claims}
+    assert not any(r["holds"] for r in results.values()), results
+    assert results["steady_cost_quadratic_in_noise"]["measured"]["slope"] < 1.5
+
+
+def test_reproduce_quick_writes_a_report_whose_figures_exist(tmp_path):
+    path, ok = reproduce(quick=True, out_dir=tmp_path, progress=False)
+    assert ok
+    report = path.read_text()
+    assert report.startswith("# lfd-lab report") and "| experiment |" in report
+    assert "cartpole-noise" in report and "lab run cartpole-noise --quick" in report
+    images = [line[line.index("(") + 1 : -1] for line in report.splitlines() if line.startswith("![")]
+    assert images and all((tmp_path / image).is_file() for image in images)
+    metrics = json.loads((tmp_path / "cartpole-noise" / "metrics.json").read_text())
+    assert {"lab", "mujoco", "numpy", "python"} <= set(metrics["versions"])
+    assert all(isinstance(c["holds"], bool) for c in metrics["claims"])
+    cond = metrics["metrics"]["noise_x1"]["steady_cost"]
+    assert cond["ci_low"] <= cond["mean"] <= cond["ci_high"] and cond["n"] == 3
+
+
+def test_experiment_module_runs_as_a_script(tmp_path):
+    result = subprocess.run([sys.executable, str(ROOT / "experiments" / "cartpole_noise.py"), "--quick", "--out",
+                             str(tmp_path), "--no-progress"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "cartpole-noise" / "curves.csv").is_file()
+    assert "claims holding" in result.stdout
+
+
+def test_golden_compare_names_what_moved(tmp_path):
+    from lab.harness.experiment import GoldenTolerance
+
+    header = "condition,seed,trial,metric,value\n"
+    (tmp_path / "g.csv").write_text(header + "a,0,0,m,1.0\na,0,1,m,2.0\nb,1,0,m,3.0\n")
+    (tmp_path / "n.csv").write_text(header + "a,0,0,m,1.0\na,0,1,m,2.5\nc,0,0,m,1.0\n")
+    problems = compare(tmp_path / "n.csv", tmp_path / "g.csv", GoldenTolerance(atol=0.1, why="test"))
+    assert any("condition=a, seed=0, trial=1, metric=m: golden 2.0, now 2.5" in p for p in problems)
+    assert any("condition=b, seed=1, trial=0" in p and "missing" in p for p in problems)
+    assert any("condition=c" in p and "new value" in p for p in problems)
+    assert len(problems) == 3
+    assert compare(tmp_path / "g.csv", tmp_path / "g.csv", GoldenTolerance()) == []
+
+
+def test_mean_ci_is_a_student_t_interval():
+    ci = mean_ci([1.0, 2.0, 3.0])
+    assert ci["mean"] == 2.0 and ci["ci_high"] - 2.0 == pytest.approx(4.302653 / np.sqrt(3), rel=1e-6)
+    assert np.isnan(mean_ci([1.0])["ci_low"])
+
+
+def test_side_by_side_interleaves_and_reports_ratios():
+    calls = []
+    timing = side_by_side({"a": lambda: calls.append("a"), "b": lambda: calls.append("b")}, repeats=3, warmup=0)
+    assert calls == ["a", "b"] * 3
+    assert timing["ratio_to_a"]["a"] == 1.0 and timing["ratio_to_a"]["b"] > 0
+
+
+def test_bench_quick_writes_metrics(tmp_path):
+    result = _lab("bench", "--quick", "--out", str(tmp_path), "sim-wrappers")
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((tmp_path / "bench" / "metrics.json").read_text())
+    ratio = metrics["benchmarks"]["sim-wrappers"]["measurements"]["ratio_to_bare"]["noisy"]
+    assert ratio > 0

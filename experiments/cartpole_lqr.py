@@ -1,0 +1,238 @@
+"""Cart-pole LQR from a demonstration (001 §2.2, Figure 4).
+
+A modelled human balances the noisy cart-pole for 30 s; from that demonstration the learners
+take a policy ``K_demo`` (regression of F on the state) and a model ``f_demo = [A B]``
+(regression of x_t on x_{t-1}, F_{t-1}), then learn online in one continuous trial:
+
+- ``q_learning``: Bradtke's Q-learning, RLS policy evaluation, from K_demo (001 §2.2.1);
+- ``q_lstd``: the same with LSTD-Q, unbiased under process noise;
+- ``v_model_online``: model-based V-learning (001 Eq. 6) from K_demo, model refined online;
+- ``v_model_offline``: off-line policy iteration from H = I on f_demo (no initial policy),
+  re-planned on the refined model after every phase;
+- ``q_from_unstable``: Q-learning (RLS) from a non-stabilising gain.
+
+Choices where 001 is silent (each also in the module constants below):
+the demonstrator is an LQR for a gentler cost (Q = I, R = 1), stabilising but 70 % away from
+the task's optimal gain, standing in for 001's human; "noisy" is an unmeasured Gaussian
+disturbance of 0.2 N on the commanded force (process noise; the state is measured exactly);
+gamma = 1 and the reference gain is the undiscounted Riccati solution of the MJCF
+linearisation; a policy-evaluation phase is 600 transitions (10 s), so 12 phases are 001's
+"about 120 seconds (12 policy iteration steps)".
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+import lab
+from lab.experts import LQRPolicy, lqr
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.plots import learning_curves
+from lab.learners.linear_fit import fit_linear_model, fit_linear_policy
+from lab.learners.lqr_q import QLearningLQR
+from lab.learners.lqr_v import ModelBasedVLearningLQR, offline_policy_iteration
+from lab.paper_facts import CARTPOLE
+from lab.rollout import rollout
+
+PROCESS_NOISE_N = 0.2  # std of the unmeasured force disturbance (N), ours
+DEMONSTRATOR_Q, DEMONSTRATOR_R = np.eye(4), 1.0  # the modelled human's (gentler) cost, ours
+STEPS_PER_ITERATION = 600  # 10 s at 60 Hz: 001's 12 steps in ~120 s
+EXPLORATION_Q = 2.0  # N; Q-learning must excite u to tell H12 from H22
+GAMMA = 1.0
+GAIN_TOLERANCE = 0.05  # "basically indistinguishable from the optimal policy": < 5 % error
+SUCCESS_FRACTION = 0.9  # a claim over seeds holds in at least 90 % of them
+
+CONDITIONS = (
+    Condition("q_learning", {"learner": "q", "estimator": "rls", "start": "demo"}),
+    Condition("q_lstd", {"learner": "q", "estimator": "lstd", "start": "demo"}),
+    Condition("v_model_online", {"learner": "v", "planner": "td", "start": "demo"}),
+    Condition("v_model_offline", {"learner": "v", "planner": "mental", "start": "none"}),
+    Condition("q_from_unstable", {"learner": "q", "estimator": "rls", "start": "unstable"}),
+)
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence(list(parts)).generate_state(1)[0])
+
+
+def run(condition: Condition, seed: int, scale: Scale) -> dict:
+    steps = int(round(scale.trial_seconds * CARTPOLE.control_rate_hz))
+    env = lab.make("cartpole", actuator_noise_std=PROCESS_NOISE_N, max_episode_steps=steps)
+    base = env.unwrapped
+    Q, R = np.diag(base.config.Q_diag), np.array([[base.config.R]])
+    A, B = base.linearize(np.zeros(4), np.zeros(1))
+    K_opt = lqr(np.sqrt(GAMMA) * A, np.sqrt(GAMMA) * B, Q, R, discrete=True).K
+
+    def gain_error(K):
+        return float(np.linalg.norm(K - K_opt) / np.linalg.norm(K_opt))
+
+    demonstrator = LQRPolicy(lqr(A, B, DEMONSTRATOR_Q, DEMONSTRATOR_R, discrete=True).K,
+                             action_low=base.action_space.low, action_high=base.action_space.high)
+    demo = rollout(env, demonstrator, steps=int(CARTPOLE.demo_seconds * CARTPOLE.control_rate_hz), seed=_seed(seed, 0))
+    K_demo, _ = fit_linear_policy(demo)
+    A_demo, B_demo, model_fit = fit_linear_model(demo)
+    scale_zu = np.append(demo.observations.std(axis=0), demo.actions.std(axis=0))
+    common = dict(gamma=GAMMA, steps_per_iteration=STEPS_PER_ITERATION, seed=_seed(seed, 1),
+                  learn_from_executed=False, feature_scale=scale_zu)
+    metrics = {"demo_gain_error": gain_error(K_demo)}
+
+    if condition.learner == "q":
+        K0 = K_demo if condition.start == "demo" else K_demo * np.array([-1.0, -1.0, 1.0, 1.0])
+        metrics["initial_closed_loop_radius"] = float(np.max(np.abs(np.linalg.eigvals(A - B @ K0))))
+        learner = QLearningLQR(Q, R, K0, estimator=condition.estimator, exploration_std=EXPLORATION_Q, **common)
+    else:
+        if condition.start == "none":
+            K_off, _, offline_gains = offline_policy_iteration(A_demo, B_demo, Q, R, gamma=GAMMA)
+            metrics.update(offline_gain_error=gain_error(K_off), offline_iterations=len(offline_gains))
+        # A model-based learner needs no action exploration (the model supplies dx'/du), and
+        # exploration only adds variance to its value estimate; process noise excites the model.
+        learner = ModelBasedVLearningLQR(Q, R, K_demo if condition.start == "demo" else None, A_demo, B_demo,
+                                         model_gram=model_fit.gram, planner=condition.planner,
+                                         exploration_std=0.0, **common)
+    trial = rollout(env, learner, steps=steps, seed=_seed(seed, 2))
+
+    dt = base.dt
+    errors = [gain_error(it.K) for it in learner.history_]
+    iteration_steps = [it.step for it in learner.history_]
+    theta = trial.states[:, 2]
+    dropped = bool(trial.info["terminated"]) or trial.T < steps
+    cost = np.einsum("ij,j,ij->i", trial.states, np.diag(Q), trial.states) + R[0, 0] * trial.actions[:, 0] ** 2
+    per_second = int(round(1 / dt))
+    n_seconds = len(cost) // per_second
+    reached = [k for k, e in enumerate(errors) if e < GAIN_TOLERANCE]
+    first = reached[0] if reached else None
+    metrics.update(
+        dropped=float(dropped),
+        seconds_balanced=trial.T * dt,
+        max_abs_theta_deg=float(np.degrees(np.max(np.abs(theta)))),
+        max_abs_x=float(np.max(np.abs(trial.states[:, 0]))),
+        pi_steps_to_5pct=float(first) if first is not None else float("nan"),
+        seconds_to_5pct=iteration_steps[first] * dt if first is not None else float("nan"),
+        final_gain_error=errors[-1],
+        min_gain_error=min(errors),
+    )
+    return {
+        "curves": {
+            "gain_error": errors,
+            "cost_per_second": cost[: n_seconds * per_second].reshape(n_seconds, per_second).mean(axis=1),
+        },
+        "metrics": metrics,
+    }
+
+
+def _one_shot(records: Records, condition: str):
+    dropped = records.metric(condition, "dropped")
+    steps = records.metric(condition, "pi_steps_to_5pct")
+    ok = (dropped == 0) & np.isfinite(steps)
+    seconds = records.metric(condition, "seconds_to_5pct")
+    return bool(np.mean(ok) >= SUCCESS_FRACTION), {
+        "seeds_one_shot": f"{int(ok.sum())}/{ok.size}",
+        "seeds_dropped": f"{int(dropped.sum())}/{dropped.size}",
+        "median_pi_steps_to_5pct": float(np.nanmedian(steps)) if np.any(np.isfinite(steps)) else None,
+        "median_seconds_to_5pct": float(np.nanmedian(seconds)) if np.any(np.isfinite(seconds)) else None,
+        "median_min_gain_error": float(np.median(records.metric(condition, "min_gain_error"))),
+    }
+
+
+ONE_SHOT_EXPECTED = ("pole never dropped and gain error < 5 % in >= 90 % of seeds; "
+                     "001: about 12 policy-iteration steps in 120 s")
+
+
+@claim("q_one_shot", "Q-learning (RLS) from K_demo learns balancing in one trial without dropping the pole",
+       expected=ONE_SHOT_EXPECTED)
+def q_one_shot(records):
+    return _one_shot(records, "q_learning")
+
+
+@claim("q_lstd_one_shot", "LSTD-Q from K_demo learns balancing in one trial without dropping the pole (lab extension)",
+       expected=ONE_SHOT_EXPECTED)
+def q_lstd_one_shot(records):
+    return _one_shot(records, "q_lstd")
+
+
+@claim("v_one_shot", "Model-based V-learning from K_demo and f_demo learns in one trial without dropping the pole",
+       expected="001: qualitatively indistinguishable from Figure 4 (same criterion as q_one_shot)")
+def v_one_shot(records):
+    return _one_shot(records, "v_model_online")
+
+
+@claim("offline_from_identity", "Off-line policy iteration from H = I on f_demo reaches the optimal gain with no "
+       "stabilising initial policy", expected="gain error < 5 % in >= 90 % of seeds")
+def offline_from_identity(records):
+    errors = records.metric("v_model_offline", "offline_gain_error")
+    ok = errors < GAIN_TOLERANCE
+    return bool(np.mean(ok) >= SUCCESS_FRACTION), {
+        "seeds_below_5pct": f"{int(ok.sum())}/{ok.size}",
+        "median_gain_error": float(np.median(errors)),
+        "median_iterations": float(np.median(records.metric("v_model_offline", "offline_iterations"))),
+    }
+
+
+@claim("q_needs_stabilising_policy", "Q-learning from a non-stabilising gain drops the pole or diverges",
+       expected="dropped in >= 90 % of seeds (001: 'cannot learn without a stabilizing initial policy')")
+def q_needs_stabilising_policy(records):
+    dropped = records.metric("q_from_unstable", "dropped")
+    return bool(np.mean(dropped) >= SUCCESS_FRACTION), {
+        "seeds_dropped": f"{int(dropped.sum())}/{dropped.size}",
+        "median_seconds_balanced": float(np.median(records.metric("q_from_unstable", "seconds_balanced"))),
+    }
+
+
+def aggregates(records: Records) -> dict:
+    """``metrics.q.*`` (q_learning), ``metrics.q_lstd.*`` and ``metrics.v.*`` (v_model_online)."""
+    out = {}
+    for key, condition in (("q", "q_learning"), ("q_lstd", "q_lstd"), ("v", "v_model_online")):
+        if condition not in records.conditions:
+            continue
+        block = {}
+        for name in ("pi_steps_to_5pct", "seconds_to_5pct", "final_gain_error"):
+            values = records.metric(condition, name)
+            finite = values[np.isfinite(values)]
+            block[name] = {**mean_ci(values), "median": float(np.median(finite)) if finite.size else None,
+                           "reached": f"{finite.size}/{values.size}"}
+        out[key] = block
+    return out
+
+
+def figure_cost(records: Records, out_dir):
+    return [learning_curves(records, "cost_per_second", out_dir / "fig4_cost_first_trial.png", logy=True,
+                            title="001 Fig. 4: one-step cost over the first learning trial",
+                            xlabel="time (s)", ylabel="one-step cost (1 s means)")]
+
+
+def figure_gain(records: Records, out_dir):
+    return [learning_curves(records, "gain_error", out_dir / "gain_error_per_iteration.png", logy=True,
+                            hline=GAIN_TOLERANCE, title="Gain error per policy-iteration step",
+                            xlabel="policy-iteration step", ylabel="‖K − K_opt‖ / ‖K_opt‖")]
+
+
+EXPERIMENT = Experiment(
+    name="cartpole-lqr",
+    figure="001 Fig. 4 (cart-pole LQR from demonstration, §2.2)",
+    description=(
+        "A 30 s demonstration by a modelled human (an LQR for a gentler cost, 70 % from the optimal gain) "
+        "gives K_demo and f_demo; Q-learning (RLS or LSTD-Q) and model-based V-learning then learn online in "
+        "one 150 s trial of the cart-pole with an unmeasured 0.2 N force disturbance. Gain errors are "
+        "against the Riccati gain of the MJCF linearisation."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=3, params={"trial_seconds": 150.0}),
+        "full": Scale("full", seeds=10, params={"trial_seconds": 150.0}),
+    },
+    run=run,
+    figures=(figure_cost, figure_gain),
+    claims=(q_one_shot, q_lstd_one_shot, v_one_shot, offline_from_identity, q_needs_stabilising_policy),
+    aggregates=aggregates,
+    # Deterministic given seed and versions; the learners' least-squares solves are the most
+    # round-off-sensitive step, and 1e-6 relative still flags any change of behaviour.
+    golden=GoldenTolerance(atol=1e-12, rtol=1e-6, why="deterministic; LSQ round-off only"),
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

@@ -65,8 +65,9 @@ class ModelBasedVLearningLQR(OnlinePolicyIteration):
             iteration on the refined model, from H = I).
         estimator: for ``planner="td"``, ``"rls"`` or ``"lstd"`` (see ``td_estimators``).
         backup: for ``planner="td"``, the next-state features in the TD regression:
-            ``"model"`` uses the model's expected next state ``A x + B u`` (process noise then
-            never enters the regressors), ``"sample"`` the observed next state (plain TD).
+            ``"model"`` backs up the policy's action ``-K x`` through the model,
+            ``(A - B K) x`` (exact for every visited state: no noise enters), ``"sample"`` the
+            observed next state and executed action (plain TD).
             On the cart-pole the sample backup's value estimate stays 15-45 % off after 600-9600
             transitions and Eq. (6) amplifies that, so ``"model"`` is the default.
         K0: the initial gain; for ``planner="mental"`` it may be None (computed from f_demo).
@@ -113,7 +114,11 @@ class ModelBasedVLearningLQR(OnlinePolicyIteration):
         if self.planner == "td":
             scale = self.feature_scale[: self.n]
             if self.backup == "model":
+                # Back up the policy's own action through the model: the TD equation then holds
+                # exactly for every visited state, so neither process noise nor exploration
+                # enters the regression (exploration only serves the model's identification).
                 A, B = self.model()
+                u = -self.K_ @ x
                 x_next = A @ x + B @ u
             self._td.update(quadratic_features(x / scale), quadratic_features(x_next / scale), self.cost(x, u))
 

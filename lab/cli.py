@@ -155,8 +155,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from lab.harness.runner import reproduce
 
-    report, ok = reproduce(quick=args.quick, out_dir=args.out, jobs=args.jobs, scheduler=args.scheduler,
-                           force=args.force, progress=not args.no_progress)
+    report, ok = reproduce(quick=args.quick, out_dir=args.out, seeds=args.seeds, jobs=args.jobs,
+                           scheduler=args.scheduler, force=args.force, progress=not args.no_progress)
     print(f"wrote {report}")
     return 0 if ok else 1
 

@@ -36,14 +36,29 @@ def _lab(*args, env=None, **kwargs):
 
 
 def test_jobs_1_jobs_2_and_a_real_dask_local_cluster_give_the_same_curves(tmp_path):
+    from distributed import LocalCluster
+
     outputs = {}
-    for label, kwargs in {"serial": {"jobs": 1}, "joblib": {"jobs": 2},
-                          "dask": {"jobs": 2, "scheduler": "local-cluster"}}.items():
+    for label, kwargs in {"serial": {"jobs": 1}, "joblib": {"jobs": 2}}.items():
         run_experiment("cartpole-noise", quick=True, out_dir=tmp_path / label, progress=False, **kwargs)
         outputs[label] = (tmp_path / label / "cartpole-noise" / "curves.csv").read_text()
+    # A real cluster, started here and reached by its tcp:// address like a remote one.
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://")
+        run_experiment("cartpole-noise", quick=True, out_dir=tmp_path / "dask", progress=False,
+                       scheduler=cluster.scheduler_address)
+    outputs["dask"] = (tmp_path / "dask" / "cartpole-noise" / "curves.csv").read_text()
     assert outputs["serial"].count("\n") > 50
     assert outputs["joblib"] == outputs["serial"]
     assert outputs["dask"] == outputs["serial"]
+
+
+def test_scheduler_local_cluster_starts_its_own_cluster(tmp_path, toy_experiments):
+    metrics, result = run_experiment("toy-sweep", quick=True, out_dir=tmp_path, progress=False, jobs=2,
+                                     scheduler="local-cluster")
+    assert result.ran == 8 and not result.failed
+    assert len({r["metrics"]["pid"] for r in result.records}) >= 1  # ran in worker processes
+    assert all(r["metrics"]["pid"] != os.getpid() for r in result.records)
 
 
 def test_a_sweep_killed_with_sigkill_resumes_without_losing_finished_jobs(tmp_path, toy_experiments):

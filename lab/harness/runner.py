@@ -46,13 +46,13 @@ def summary_line(metrics: dict[str, Any], result: SweepResult, out_dir: Path) ->
     )
 
 
-def reproduce(*, quick: bool, out_dir: Path = DEFAULT_OUT, jobs: int = 1, scheduler: str | None = None,
-              force: bool = False, progress: bool = True) -> tuple[Path, bool]:
+def reproduce(*, quick: bool, out_dir: Path = DEFAULT_OUT, seeds: int | None = None, jobs: int = 1,
+              scheduler: str | None = None, force: bool = False, progress: bool = True) -> tuple[Path, bool]:
     """Run every registered experiment and write REPORT.md; True if no job failed."""
     all_metrics, ok = [], True
     for experiment in list_experiments():
-        metrics, result = run_experiment(experiment, quick=quick, out_dir=out_dir, jobs=jobs, scheduler=scheduler,
-                                         force=force, progress=progress)
+        metrics, result = run_experiment(experiment, quick=quick, seeds=seeds, out_dir=out_dir, jobs=jobs,
+                                         scheduler=scheduler, force=force, progress=progress)
         print(summary_line(metrics, result, out_dir))
         all_metrics.append(metrics)
         ok &= not result.failed

@@ -197,26 +197,25 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="environments, experts, models and experiments")
     p.set_defaults(func=cmd_list)
 
-    set_help = "override an env config field, e.g. --set actuator_noise_std=0.5 (JSON values)"
+    def add_rollout_arguments(p: argparse.ArgumentParser, seconds: float, out_help: str) -> None:
+        p.add_argument("env", help="env id or domain name, e.g. cartpole")
+        p.add_argument("--seconds", type=float, default=seconds)
+        p.add_argument("--seed", type=int, default=0)
+        p.add_argument("--out", type=Path, required=True, help=out_help)
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override an env config field, e.g. --set actuator_noise_std=0.5 (JSON values)")
+
     p = sub.add_parser("demo", help="record expert demonstrations to .npz")
-    p.add_argument("env", help="env id or domain name, e.g. cartpole")
-    p.add_argument("--seconds", type=float, default=30.0)
+    add_rollout_arguments(p, 30.0, "the .npz file to write")
     p.add_argument("--episodes", type=int, default=1)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=set_help)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("render", help="render a policy's rollout to MP4 (off-screen)")
-    p.add_argument("env", help="env id or domain name, e.g. cartpole")
+    add_rollout_arguments(p, 10.0, "the .mp4 file to write")
     p.add_argument("--policy", choices=["expert", "random", "zero"], default="expert")
-    p.add_argument("--seconds", type=float, default=10.0)
-    p.add_argument("--seed", type=int, default=0)
     p.add_argument("--camera", default="", help="named camera (default: the env's)")
     p.add_argument("--width", type=int, default=480)
     p.add_argument("--height", type=int, default=360)
-    p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=set_help)
     p.set_defaults(func=cmd_render)
 
     from lab.harness.runner import add_run_arguments

@@ -15,13 +15,13 @@ Layout (format version 1)::
 from __future__ import annotations
 
 import os
-import tempfile
 import zipfile
 import zlib
 from pathlib import Path
 
 import numpy as np
 
+from lab.atomic_io import atomic_open
 from lab.data import _meta
 from lab.data.trajectory import DemonstrationError, Demonstrations, Trajectory
 
@@ -59,33 +59,9 @@ def save_npz(demos: Demonstrations, path: str | os.PathLike[str]) -> Path:
         for field_name in _meta.encode_fields(traj):
             arrays[_array_key(i, field_name)] = getattr(traj, field_name)
 
-    # Same directory, so os.replace is an atomic rename on one file system.
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as file:
-            np.savez_compressed(file, **arrays)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    _fsync_directory(path.parent)
+    with atomic_open(path, "wb") as file:
+        np.savez_compressed(file, **arrays)
     return path
-
-
-def _fsync_directory(directory: Path) -> None:
-    # Makes the rename itself durable; not every platform lets a directory be opened.
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def load_npz(path: str | os.PathLike[str]) -> Demonstrations:

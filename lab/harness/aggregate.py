@@ -21,7 +21,8 @@ import numpy as np
 from scipy import stats
 
 from lab.harness.experiment import Experiment, Scale
-from lab.harness.store import write_json_atomic, write_text_atomic
+from lab.atomic_io import write_text_atomic
+from lab.harness.store import write_json_atomic
 
 CURVE_COLUMNS = ("condition", "seed", "trial", "metric", "value")
 

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from lab.harness.store import write_text_atomic
+from lab.atomic_io import write_text_atomic
 
 
 def format_value(value: Any) -> str:

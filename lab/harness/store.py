@@ -1,7 +1,6 @@
 """The result store: one JSON record per job, written atomically.
 
-``DIR/NAME/runs/<condition>/<seed>.json`` appears only complete: the record is written to a
-temporary file in the same folder, flushed to disk, then renamed over the target, so a sweep
+``DIR/NAME/runs/<condition>/<seed>.json`` appears only complete (``lab.atomic_io``), so a sweep
 killed at any instant leaves either the old state or the whole new record, never half a file.
 """
 
@@ -9,14 +8,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-TEMP_SUFFIX = ".partial"
+from lab.atomic_io import write_text_atomic
 
 
 class RecordError(ValueError):
@@ -55,30 +52,6 @@ def write_json_atomic(path: Path, data: Any, *, strict: bool = False) -> None:
     payload = finite_or_none(data) if strict else jsonable(data)
     text = json.dumps(payload, indent=1, sort_keys=False, allow_nan=not strict)
     write_text_atomic(path, text + "\n")
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TEMP_SUFFIX, dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def remove_stale_temporaries(folder: Path) -> int:
-    """Delete temp files left by a writer that was killed mid-write; returns how many."""
-    count = 0
-    for tmp in Path(folder).rglob(f".*{TEMP_SUFFIX}"):
-        tmp.unlink(missing_ok=True)
-        count += 1
-    return count
 
 
 class RunStore:

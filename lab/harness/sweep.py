@@ -25,7 +25,8 @@ from tqdm import tqdm
 
 from lab.harness.experiment import Experiment, Scale
 from lab.harness.registry import get_experiment, load_file
-from lab.harness.store import RecordError, RunStore, jsonable, remove_stale_temporaries
+from lab.atomic_io import remove_partial_files
+from lab.harness.store import RecordError, RunStore, jsonable
 
 
 @dataclass(frozen=True)
@@ -160,7 +161,7 @@ def run_sweep(
     store = RunStore(Path(out_dir) / experiment.name)
     notes = []
     if store.runs.exists():
-        stale = remove_stale_temporaries(store.runs)
+        stale = remove_partial_files(store.runs)
         if stale:
             notes.append(f"removed {stale} partial file(s) left by an interrupted sweep")
     todo, kept, plan_notes = plan(experiment, scale, store, force=force)

@@ -9,7 +9,9 @@ take a policy ``K_demo`` (regression of F on the state) and a model ``f_demo = [
 - ``v_model_online``: model-based V-learning (001 Eq. 6) from K_demo, model refined online;
 - ``v_model_offline``: off-line policy iteration from H = I on f_demo (no initial policy),
   re-planned on the refined model after every phase;
-- ``q_from_unstable``: Q-learning (RLS) from a non-stabilising gain.
+- ``q_from_unstable``: Q-learning (RLS) from a non-stabilising gain;
+- ``q_learning_no_process_noise``: Q-learning (RLS) with the disturbance switched off
+  (an investigation of why RLS fails under process noise).
 
 Choices where 001 is silent (each also in the module constants below):
 the demonstrator is an LQR for a gentler cost (Q = I, R = 1), stabilising but 70 % away from
@@ -50,6 +52,9 @@ CONDITIONS = (
     Condition("v_model_online", {"learner": "v", "planner": "td", "start": "demo"}),
     Condition("v_model_offline", {"learner": "v", "planner": "mental", "start": "none"}),
     Condition("q_from_unstable", {"learner": "q", "estimator": "rls", "start": "unstable"}),
+    # Investigation: Bradtke's RLS without the force disturbance, to separate its
+    # errors-in-variables bias under process noise from everything else.
+    Condition("q_learning_no_process_noise", {"learner": "q", "estimator": "rls", "start": "demo", "process_noise": 0.0}),
 )
 
 
@@ -91,6 +96,8 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         learner = ModelBasedVLearningLQR(Q, R, K_demo if condition.start == "demo" else None, A_demo, B_demo,
                                          model_gram=model_fit.gram, planner=condition.planner,
                                          exploration_std=0.0, **common)
+    if "process_noise" in condition.params:  # the demonstration stays noisy; only the trial changes
+        env = lab.make("cartpole", actuator_noise_std=condition.process_noise, max_episode_steps=steps)
     trial = rollout(env, learner, steps=steps, seed=_seed(seed, 2))
 
     dt = base.dt
@@ -183,7 +190,8 @@ def q_needs_stabilising_policy(records):
 def aggregates(records: Records) -> dict:
     """``metrics.q.*`` (q_learning), ``metrics.q_lstd.*`` and ``metrics.v.*`` (v_model_online)."""
     out = {}
-    for key, condition in (("q", "q_learning"), ("q_lstd", "q_lstd"), ("v", "v_model_online")):
+    for key, condition in (("q", "q_learning"), ("q_lstd", "q_lstd"), ("v", "v_model_online"),
+                           ("q_no_process_noise", "q_learning_no_process_noise")):
         if condition not in records.conditions:
             continue
         block = {}

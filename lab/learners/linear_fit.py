@@ -49,7 +49,8 @@ def least_squares(X: np.ndarray, Y: np.ndarray, *, what: str, names: tuple[str, 
     if singular[-1] <= singular[0] * np.finfo(float).eps * max(X.shape):
         _, _, Vt = np.linalg.svd(X)
         direction = Vt[-1]
-        label = ", ".join(f"{w:+.2f} {n}" for w, n in zip(direction, names)) if names else str(direction.round(3))
+        label = ", ".join(f"{w:+.2f} {n}" for w, n in zip(direction, names)) if names else \
+            ", ".join(f"{w:+.3f}" for w in direction)
         raise ValueError(f"{what}: the regressors are rank-deficient (rank {int(np.sum(singular > singular[0] * 1e-12))} "
                          f"of {n_cols}); the demonstration never excites the direction [{label}]")
     condition = float(singular[0] / singular[-1])

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import lab
-from lab.experts import EXPERTS, LQRPolicy, continuous_from_discrete, discrete_from_continuous, lqr, make_expert
+from lab.experts import LQRPolicy, continuous_from_discrete, discrete_from_continuous, lqr, make_expert
+from lab.experts.registry import pendulum_balance_expert
 from lab.paper_facts import CARTPOLE, GRAVITY
 from lab.rollout import rollout
 from tests.conftest import NOISY
@@ -90,8 +91,8 @@ def test_cartpole_expert_balances_for_60_s_under_sensor_noise(theta0):
 
 
 def test_pendulum_balance_expert_holds_the_upright():
-    env = lab.make("pendulum", **{**EXPERTS["pendulum"].env_overrides, **NOISY["lab/Pendulum-v0"]})
-    expert = make_expert("pendulum", env)
+    env = lab.make("pendulum", **NOISY["lab/Pendulum-v0"])
+    expert = pendulum_balance_expert(env)
     for seed, theta0 in enumerate([-0.3, 0.3, 0.1]):
         traj = rollout(env, expert, steps=3600, seed=seed, options={"state": [theta0, 0.0]})
         assert traj.T == 3600

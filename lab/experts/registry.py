@@ -46,13 +46,19 @@ def pendulum_balance_expert(env) -> LQRPolicy:
     )
 
 
+def pendulum_swingup_teacher(env):
+    """001's swing-up teacher: CasADi plan + time-varying LQR tracking + balance LQR catch."""
+    from lab.experts.swingup import make_swingup_teacher
+
+    return make_swingup_teacher(env)
+
+
 EXPERTS: dict[str, ExpertEntry] = {
     "cartpole": ExpertEntry("lqr", cartpole_lqr_expert, "LQR, Q = diag(1.25, 1, 12, 0.25), R = 0.01 (001)"),
     "pendulum": ExpertEntry(
-        "lqr-balance",
-        pendulum_balance_expert,
-        "LQR balance about the upright (swing-up teacher comes with the swing-up experiment)",
-        env_overrides={"initial_angle": 0.0, "initial_angle_spread": 0.2},
+        "casadi-swingup",
+        pendulum_swingup_teacher,
+        "swing-up teacher: CasADi optimal plan, time-varying LQR tracking, LQR catch at the top",
     ),
 }
 

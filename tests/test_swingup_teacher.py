@@ -1,0 +1,45 @@
+"""The swing-up teacher (001 §2.1's demonstrator) swings up and holds the MJCF pendulum."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lab
+from lab.experts import make_expert
+from lab.experts.swingup import plan_swingup
+from lab.paper_facts import PENDULUM
+from lab.rollout import rollout
+from tests.conftest import NOISY
+
+# Five different starts (the paper's teacher gave "5 successful trials starting from
+# different initial conditions"); the first is hanging at rest.
+STARTS = [(np.pi, 0.0), (np.pi - 0.6, 0.0), (np.pi + 0.6, 0.0), (np.pi, 1.5), (np.pi + 1.2, -1.0)]
+
+
+@pytest.fixture(scope="module")
+def teacher_env():
+    env = lab.make("pendulum", **NOISY["lab/Pendulum-v0"], max_episode_steps=600)
+    return env, make_expert("pendulum", env)
+
+
+@pytest.mark.parametrize("start", STARTS, ids=lambda s: f"theta{s[0]:.2f}_rate{s[1]:.1f}")
+def test_teacher_swings_up_and_holds_within_the_torque_limit(teacher_env, start):
+    env, teacher = teacher_env
+    traj = rollout(env, teacher, steps=600, seed=0, options={"state": list(start)})  # 10 s
+    theta = traj.states[:, 0]
+    assert np.all(np.abs(traj.actions) <= PENDULUM.max_torque + 1e-12)
+    # It has to pump: the motor cannot lift the pendulum straight up.
+    assert np.max(np.abs(traj.actions)) == pytest.approx(PENDULUM.max_torque)
+    up = np.abs(theta) <= np.pi / 2
+    first_up = int(np.argmax(np.abs(theta) < 0.1))
+    assert 0 < first_up < 6 * 60, "not upright within 6 s"
+    assert np.all(up[first_up:]), "fell after reaching the top"
+    assert np.max(np.abs(theta[-120:])) < 0.05  # held still at the end
+
+
+def test_plan_respects_the_limit_and_ends_at_rest_upright():
+    plan = plan_swingup((np.pi, 0.0), horizon=4.0)
+    assert np.max(np.abs(plan.u)) <= PENDULUM.max_torque + 1e-6
+    np.testing.assert_allclose(plan.x[-1], [0.0, 0.0], atol=1e-6)
+    assert plan.K.shape == (len(plan.u), 1, 2)

@@ -43,7 +43,8 @@ def test_demo_records_30_s_at_60_hz_that_round_trips_through_npz_and_minari(tmp_
 def test_demo_is_deterministic_per_seed(tmp_path):
     paths = [tmp_path / f"{i}.npz" for i in range(3)]
     for path, seed in zip(paths, [3, 3, 4]):
-        main(["demo", "pendulum", "--seconds", "2", "--seed", str(seed), "--out", str(path)])
+        main(["demo", "cartpole", "--seconds", "2", "--seed", str(seed), "--out", str(path),
+              "--set", "actuator_noise_std=0.5"])
     a, b, c = (load_npz(p) for p in paths)
     assert equal(a, b) and not equal(a, c)
 

@@ -19,10 +19,12 @@ $(STAMP): pyproject.toml | $(BIN)/python
 install: $(STAMP)
 
 reproduce: $(STAMP)
-	$(BIN)/lab reproduce --quick
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/lab reproduce --quick
 
+# One BLAS thread per process: the lab's matrices are small, parallelism comes from jobs, and
+# multi-threaded OpenBLAS on small matrices is 10-100x slower on a shared 2-core machine.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q
 
 clean:
 	rm -rf $(VENV) results build dist *.egg-info

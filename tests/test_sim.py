@@ -151,3 +151,10 @@ def test_linearization_predicts_a_small_perturbation():
     sim.step([0.5 + 1e-4])
     perturbed = np.concatenate([sim.qpos(), sim.qvel()])
     np.testing.assert_allclose(perturbed - nominal, A @ delta + B[:, 0] * 1e-4, rtol=1e-3, atol=1e-9)
+
+
+def test_an_env_with_an_observation_delay_still_linearises():
+    delayed = lab.make("cartpole", observation_delay=0.12).unwrapped
+    plain = lab.make("cartpole").unwrapped
+    for a, b in zip(delayed.linearize(np.zeros(4), np.zeros(1)), plain.linearize(np.zeros(4), np.zeros(1))):
+        np.testing.assert_array_equal(a, b)

@@ -145,9 +145,10 @@ class MujocoEnv(gym.Env):
     def linearize(self, state: np.ndarray, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Discrete-time ``(A, B)`` of one control step about ``(state, action)``, in task coordinates.
 
-        Computed on a fresh noise-free copy of the model, so the running episode is untouched.
+        Computed on a fresh noise- and delay-free copy of the model (MuJoCo's finite
+        differences do not support sensor delays), so the running episode is untouched.
         """
-        physics = Simulation(self._physics.model, self.dt)
+        physics = Simulation(load_model(self.model_name), self.dt)
         qpos, qvel = self._qpos_qvel(state)
         physics.reset(qpos=qpos, qvel=qvel)
         A, B = physics.linearize(np.atleast_1d(np.asarray(action, dtype=np.float64)))

@@ -150,6 +150,7 @@ class SwingUpTeacher(Policy):
         self.balance_K = np.atleast_2d(np.asarray(balance_K, dtype=np.float64))
         self.dt, self.catch_angle, self.catch_rate, self.horizon = dt, catch_angle, catch_rate, horizon
         self.terminal_S = terminal_S
+        self.reset()  # usable without an explicit reset (cheap: no planning happens here)
 
     def reset(self) -> None:
         self.plan_: SwingUpPlan | None = None

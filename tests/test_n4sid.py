@@ -1,0 +1,278 @@
+"""Subspace identification of dynamic policies (lab.learners.n4sid).
+
+- A known random LQG controller (python-control), run in closed loop with its plant:
+  observations are its inputs, actions its outputs. The identified policy's Markov
+  parameters and frequency response match the controller's, and its one-step prediction
+  error approaches the Kalman-optimal one (the action noise) as the data grow.
+- When the action noise is what excites the loop, plain N4SID is biased (it assumes inputs
+  uncorrelated with past output noise) and the predictor-based method is not.
+- Eigenvalues of 10 random open-loop systems within 2 %, the order from the singular
+  values, and agreement with the ``nfoursid`` package on the same data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.optimize import linear_sum_assignment
+
+import control
+from lab.data import Trajectory
+from lab.learners.n4sid import N4SIDPolicy, markov_parameters, n4sid, pbsid, svc_order
+
+# --------------------------------------------------------------------------- LQG set-up
+
+
+def random_plant(rng: np.random.Generator, n: int = 4, p: int = 2, m: int = 1):
+    """A controllable, observable, stable random plant (spectral radius 0.8-0.97)."""
+    while True:
+        A = rng.standard_normal((n, n))
+        A *= rng.uniform(0.8, 0.97) / np.max(np.abs(np.linalg.eigvals(A)))
+        B, C = rng.standard_normal((n, m)), rng.standard_normal((p, n))
+        if np.linalg.matrix_rank(control.ctrb(A, B)) == n and np.linalg.matrix_rank(control.obsv(A, C)) == n:
+            return A, B, C
+
+
+def lqg_controller(A, B, C, W, V):
+    """The LQG controller as a policy in innovation form (observations in, actions out).
+
+    Plant ``x' = A x + B a + w``, ``o = C x + v``; LQR gain L (Q = I, R = I) from
+    python-control, steady-state Kalman filter gain M; ``a_t = -L xhat_{t|t} + nu_t``. With
+    ``z_t = xhat_{t|t-1}``: ``a = Cc z + Dc o + nu``, ``z' = Ac z + Bc o + Kc nu``.
+    """
+    n = A.shape[0]
+    L, _, _ = control.dlqr(A, B, np.eye(n), np.eye(B.shape[1]))
+    P = scipy.linalg.solve_discrete_are(A.T, C.T, W, V)
+    M = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
+    Cc, Dc = -L @ (np.eye(n) - M @ C), -L @ M
+    Ac, Bc = A @ (np.eye(n) - M @ C) + B @ Cc, A @ M + B @ Dc
+    return Ac, Bc, Cc, Dc, B
+
+
+def closed_loop(plant, controller, W, V, nu, T, rng):
+    """Observations, executed actions and the controller's expected actions."""
+    A, B, C = plant
+    Ac, Bc, Cc, Dc, Kc = controller
+    Wc, Vc = np.linalg.cholesky(W), np.linalg.cholesky(V)
+    x, z = np.zeros(A.shape[0]), np.zeros(A.shape[0])
+    obs, act, mean = np.zeros((T, C.shape[0])), np.zeros((T, B.shape[1])), np.zeros((T, B.shape[1]))
+    for t in range(T):
+        o = C @ x + Vc @ rng.standard_normal(C.shape[0])
+        expected = Cc @ z + Dc @ o
+        a = expected + nu * rng.standard_normal(B.shape[1])
+        obs[t], act[t], mean[t] = o, a, expected
+        z = Ac @ z + Bc @ o + Kc @ (a - expected)
+        x = A @ x + B @ a + Wc @ rng.standard_normal(A.shape[0])
+    return obs, act, mean
+
+
+def trajectory(o, a) -> Trajectory:
+    return Trajectory(t=np.arange(len(o)) * 0.01, observations=o, actions=a)
+
+
+def relative(a, b) -> float:
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+@pytest.fixture(scope="module")
+def lqg_results():
+    """Per plant: Markov and frequency-response errors at 20 000 samples, and the excess of
+    the held-out one-step MSE over the Kalman-optimal MSE at 2 000 and 20 000 samples."""
+    n, W, V, nu = 4, 0.1 * np.eye(4), 1.0 * np.eye(2), 0.1  # noisy observations: memory matters
+    results = []
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        plant = random_plant(rng)
+        ctrl = lqg_controller(*plant, W, V)
+        o_test, a_test, mean_test = closed_loop(plant, ctrl, W, V, nu, 20_000, np.random.default_rng(100 + seed))
+        optimal = np.mean((a_test - mean_test) ** 2)  # the innovation: nothing predicts it
+        row = {"seed": seed}
+        for N in (2_000, 20_000):
+            o, a, _ = closed_loop(plant, ctrl, W, V, nu, N, np.random.default_rng(10 * seed + N))
+            policy = N4SIDPolicy(order=n, horizon=10).fit(trajectory(o, a))
+            mse = np.mean((policy.predict_actions(trajectory(o_test, a_test)) - a_test) ** 2)
+            row[f"excess_{N}"] = mse / optimal - 1.0
+            if N == 20_000:
+                row["markov"] = relative(policy.markov_parameters(30), markov_parameters(*ctrl[:4], 30))
+                z = np.exp(1j * np.linspace(0.0, np.pi, 64))
+                truth = control.ss(*ctrl[:4], True)
+                true_response = np.stack([truth(zk) for zk in z]).reshape(policy.transfer_function(z).shape)
+                row["frequency"] = relative(policy.transfer_function(z), true_response)
+                row["eig_predictor"] = policy.predictor_radius_
+        results.append(row)
+    return results
+
+
+def test_lqg_policy_matches_the_true_controller(lqg_results):
+    for row in lqg_results:
+        assert row["markov"] < 0.08, row
+        assert row["frequency"] < 0.08, row
+        assert row["eig_predictor"] < 1.0, row
+
+
+def test_prediction_error_approaches_the_kalman_optimum(lqg_results):
+    small = np.mean([r["excess_2000"] for r in lqg_results])
+    large = np.mean([r["excess_20000"] for r in lqg_results])
+    # Consistency: the excess error shrinks roughly as 1/N (10x more data), and at 20 000
+    # samples the policy predicts within 1 % of the optimal mean squared error.
+    assert large < 0.3 * small, lqg_results
+    assert all(r["excess_20000"] < 0.01 for r in lqg_results), lqg_results
+
+
+def test_plain_n4sid_breaks_in_closed_loop_and_pbsid_does_not():
+    # The action noise drives the loop (small plant noise), so the observations correlate with
+    # past action noise: N4SID's open-loop assumption fails, the predictor-based one holds.
+    # N4SID is mostly close but now and then identifies a spurious (unstable) mode; over the
+    # same 8 data sets PBSID stays within 1 % of the optimal error every time.
+    W, V, nu = 0.01 * np.eye(4), 0.01 * np.eye(2), 1.0
+    excess: dict[str, list[float]] = {"pbsid": [], "n4sid": []}
+    for seed in range(2):
+        plant = random_plant(np.random.default_rng(seed))
+        ctrl = lqg_controller(*plant, W, V)
+        o_test, a_test, mean_test = closed_loop(plant, ctrl, W, V, nu, 10_000, np.random.default_rng(70 + seed))
+        optimal = np.mean((a_test - mean_test) ** 2)
+        for data_seed in range(4):
+            o, a, _ = closed_loop(plant, ctrl, W, V, nu, 20_000, np.random.default_rng(1000 * seed + data_seed))
+            for method in excess:
+                policy = N4SIDPolicy(order=4, horizon=10, method=method).fit(trajectory(o, a))
+                mse = np.mean((policy.predict_actions(trajectory(o_test, a_test)) - a_test) ** 2)
+                excess[method].append(mse / optimal - 1.0)
+    assert max(excess["pbsid"]) < 0.01, excess
+    assert max(excess["n4sid"]) > 0.3, excess
+    assert np.mean(excess["n4sid"]) > 10 * np.mean(excess["pbsid"]), excess
+
+
+# --------------------------------------------------------------------------- open loop
+
+
+def random_system(rng: np.random.Generator, n: int, m: int = 2, l: int = 2):
+    """Innovation-form system with chosen eigenvalues (|lambda| in 0.5-0.95), random basis."""
+    eig: list[complex] = []
+    while len(eig) < n:
+        r = rng.uniform(0.5, 0.95)
+        if n - len(eig) >= 2 and rng.random() < 0.5:
+            theta = rng.uniform(0.2, 2.5)
+            eig += [r * np.exp(1j * theta), r * np.exp(-1j * theta)]
+        else:
+            eig.append(r * rng.choice([-1.0, 1.0]))
+    J = np.zeros((n, n))
+    k = 0
+    while k < n:
+        if abs(np.imag(eig[k])) > 0:
+            a, b = np.real(eig[k]), np.imag(eig[k])
+            J[k: k + 2, k: k + 2] = [[a, b], [-b, a]]
+            k += 2
+        else:
+            J[k, k] = np.real(eig[k])
+            k += 1
+    T = rng.standard_normal((n, n))
+    A = T @ J @ np.linalg.inv(T)
+    B, C, D = rng.standard_normal((n, m)), rng.standard_normal((l, n)), rng.standard_normal((l, m))
+    K = 0.3 * rng.standard_normal((n, l))
+    return (A, B, C, D, K), np.array(eig)
+
+
+def simulate(system, u, rng, noise=0.3):
+    A, B, C, D, K = system
+    e = noise * rng.standard_normal((u.shape[0], C.shape[0]))
+    x, y = np.zeros(A.shape[0]), np.zeros((u.shape[0], C.shape[0]))
+    for t in range(u.shape[0]):
+        y[t] = C @ x + D @ u[t] + e[t]
+        x = A @ x + B @ u[t] + K @ e[t]
+    return y
+
+
+def eigenvalue_error(true, estimated) -> float:
+    """Largest relative error after matching eigenvalues one to one."""
+    rows, cols = linear_sum_assignment(np.abs(true[:, None] - estimated[None, :]))
+    return float(np.max(np.abs(true[rows] - estimated[cols]) / np.abs(true[rows])))
+
+
+@pytest.fixture(scope="module")
+def random_systems():
+    out = []
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        n = (2, 3, 4)[seed % 3]
+        system, eig = random_system(rng, n)
+        u = rng.standard_normal((10_000, 2))
+        out.append((system, eig, u, simulate(system, u, rng)))
+    return out
+
+
+def test_eigenvalues_of_10_random_systems_within_2_percent(random_systems):
+    errors = []
+    for system, eig, u, y in random_systems:
+        policy = N4SIDPolicy(order=len(eig), horizon=10, method="n4sid").fit(trajectory(u, y))
+        errors.append(eigenvalue_error(eig, policy.eigenvalues_))
+        np.testing.assert_allclose(policy.markov_parameters(1)[0], system[3], atol=0.03)  # D
+    assert max(errors) < 0.02, np.round(errors, 4)
+
+
+def test_order_from_the_singular_values(random_systems):
+    for system, eig, u, y in random_systems:
+        assert n4sid([u], [y], 10, "auto").order == len(eig)
+        assert pbsid([u], [y], 10, "auto").order == len(eig)
+    # The criterion itself: a clear drop after three correlations, noise after.
+    assert svc_order(np.array([0.99, 0.9, 0.7, 0.05, 0.04, 0.03]), 5000, 4, 5) == 3
+
+
+def test_agrees_with_nfoursid_on_the_same_data(random_systems):
+    pd = pytest.importorskip("pandas")
+    nfoursid = pytest.importorskip("nfoursid.nfoursid")
+    for system, eig, u, y in random_systems[:5]:
+        u, y = u[:3000], y[:3000]  # nfoursid's SVD keeps an N x N factor: keep N small
+        frame = pd.DataFrame(np.hstack([u, y]), columns=["u0", "u1", "y0", "y1"])
+        peer = nfoursid.NFourSID(frame, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=10)
+        peer.subspace_identification()
+        theirs, _ = peer.system_identification(rank=len(eig))
+        ours = N4SIDPolicy(order=len(eig), horizon=10, method="n4sid").fit(trajectory(u, y))
+        # The input-output behaviour: much closer to each other than either is to the truth.
+        truth = markov_parameters(*system[:4], 20)
+        theirs_markov = markov_parameters(theirs.a, theirs.b, theirs.c, theirs.d, 20)
+        assert relative(ours.markov_parameters(20), theirs_markov) < 0.01
+        assert relative(ours.markov_parameters(20), truth) < 0.03
+        # Eigenvalues: within 2 %, or (a weakly excited mode at this N) no further apart than
+        # twice the larger of the two estimation errors.
+        theirs_eig = np.linalg.eigvals(theirs.a)
+        apart = eigenvalue_error(theirs_eig, ours.eigenvalues_)
+        spread = max(eigenvalue_error(eig, ours.eigenvalues_), eigenvalue_error(eig, theirs_eig))
+        assert apart < max(0.02, 2 * spread), (apart, spread)
+
+
+# --------------------------------------------------------------------------- the policy face
+
+
+def test_filter_uses_the_executed_actions_and_the_steady_state_gain(random_systems):
+    system, eig, u, y = random_systems[0]
+    policy = N4SIDPolicy(order=len(eig), horizon=10, method="n4sid").fit(trajectory(u, y))
+    # K is the steady-state Kalman gain: the predictor A - K C is stable and the gain solves
+    # the Riccati equation's fixed point for the identified noise model.
+    assert policy.predictor_radius_ < 1.0
+    policy.reset()
+    first = policy.act(u[0])
+    policy.observe(y[0])
+    second = policy.act(u[1])
+    policy.reset()
+    policy.act(u[0])
+    policy.observe(y[0] + 1.0)  # a different executed action moves the state by K
+    moved = policy.act(u[1])
+    np.testing.assert_allclose(moved - second, policy.C_ @ policy.K_ @ np.ones(2), rtol=1e-9)
+    np.testing.assert_allclose(first, policy.D_ @ (u[0] - policy.observation_mean_) + policy.action_mean_)
+    with pytest.raises(ValueError, match="without a preceding act"):
+        policy.reset()
+        policy.observe(y[0])
+
+
+def test_statespace_export_and_means(random_systems):
+    system, eig, u, y = random_systems[1]
+    offset_u, offset_y = np.array([5.0, -2.0]), np.array([10.0, 1.0])
+    policy = N4SIDPolicy(order=len(eig), horizon=10).fit(trajectory(u + offset_u, y + offset_y))
+    np.testing.assert_allclose(policy.observation_mean_, u.mean(0) + offset_u)
+    ss = policy.to_statespace()
+    np.testing.assert_allclose(np.sort_complex(ss.poles()), np.sort_complex(policy.eigenvalues_))
+    # Offsets are learned: predictions on the shifted data match the unshifted ones.
+    plain = N4SIDPolicy(order=len(eig), horizon=10).fit(trajectory(u, y))
+    np.testing.assert_allclose(policy.predict_actions(trajectory(u + offset_u, y + offset_y)) - offset_y,
+                               plain.predict_actions(trajectory(u, y)), atol=1e-6)

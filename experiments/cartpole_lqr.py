@@ -159,6 +159,13 @@ def q_lstd_one_shot(records):
     return _one_shot(records, "q_lstd")
 
 
+@claim("q_one_shot_without_process_noise", "Investigation: with the force disturbance off, Q-learning (RLS) from "
+       "K_demo is one-shot, so its failure under noise is the estimator's bias, not the setup (lab extension)",
+       expected=ONE_SHOT_EXPECTED)
+def q_one_shot_without_process_noise(records):
+    return _one_shot(records, "q_learning_no_process_noise")
+
+
 @claim("v_one_shot", "Model-based V-learning from K_demo and f_demo learns in one trial without dropping the pole",
        expected="001: qualitatively indistinguishable from Figure 4 (same criterion as q_one_shot)")
 def v_one_shot(records):
@@ -232,7 +239,8 @@ EXPERIMENT = Experiment(
     },
     run=run,
     figures=(figure_cost, figure_gain),
-    claims=(q_one_shot, q_lstd_one_shot, v_one_shot, offline_from_identity, q_needs_stabilising_policy),
+    claims=(q_one_shot, q_lstd_one_shot, q_one_shot_without_process_noise, v_one_shot, offline_from_identity,
+            q_needs_stabilising_policy),
     aggregates=aggregates,
     # Deterministic given seed and versions; the learners' least-squares solves are the most
     # round-off-sensitive step, and 1e-6 relative still flags any change of behaviour.

@@ -16,7 +16,9 @@ take a policy ``K_demo`` (regression of F on the state) and a model ``f_demo = [
 Choices where 001 is silent (each also in the module constants below):
 the demonstrator is an LQR for a gentler cost (Q = I, R = 1), stabilising but 70 % away from
 the task's optimal gain, standing in for 001's human; "noisy" is an unmeasured Gaussian
-disturbance of 0.2 N on the commanded force (process noise; the state is measured exactly);
+force of 0.2 N on the cart, redrawn every control step (process noise: neither the
+demonstration's recorded force nor the learner sees it; the state is measured exactly), and
+the demonstrator executes its own force with a 0.2 N error that the recording does capture;
 gamma = 1 and the reference gain is the undiscounted Riccati solution of the MJCF
 linearisation; a policy-evaluation phase is 600 transitions (10 s), so 12 phases are 001's
 "about 120 seconds (12 policy iteration steps)".
@@ -38,7 +40,8 @@ from lab.learners.lqr_v import ModelBasedVLearningLQR, offline_policy_iteration
 from lab.paper_facts import CARTPOLE
 from lab.rollout import rollout
 
-PROCESS_NOISE_N = 0.2  # std of the unmeasured force disturbance (N), ours
+PROCESS_NOISE_N = 0.2  # std of the unmeasured force on the cart (N), ours
+HUMAN_FORCE_NOISE_N = 0.2  # the demonstrator's imprecision on its own force (N), measured, ours
 DEMONSTRATOR_Q, DEMONSTRATOR_R = np.eye(4), 1.0  # the modelled human's (gentler) cost, ours
 STEPS_PER_ITERATION = 600  # 10 s at 60 Hz: 001's 12 steps in ~120 s
 EXPLORATION_Q = 2.0  # N; Q-learning must excite u to tell H12 from H22
@@ -64,7 +67,11 @@ def _seed(*parts: int) -> int:
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     steps = int(round(scale.trial_seconds * CARTPOLE.control_rate_hz))
-    env = lab.make("cartpole", actuator_noise_std=PROCESS_NOISE_N, max_episode_steps=steps)
+    env = lab.make("cartpole", disturbance_std={"slider": PROCESS_NOISE_N}, max_episode_steps=steps)
+    # The demonstrator's own actions are exploration-free but executed imprecisely; the force it
+    # applied is what a demonstration records (and what excites f_demo's regression).
+    demo_env = lab.make("cartpole", disturbance_std={"slider": PROCESS_NOISE_N},
+                        actuator_noise_std=HUMAN_FORCE_NOISE_N, max_episode_steps=steps)
     base = env.unwrapped
     Q, R = np.diag(base.config.Q_diag), np.array([[base.config.R]])
     A, B = base.linearize(np.zeros(4), np.zeros(1))
@@ -75,12 +82,11 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
 
     demonstrator = LQRPolicy(lqr(A, B, DEMONSTRATOR_Q, DEMONSTRATOR_R, discrete=True).K,
                              action_low=base.action_space.low, action_high=base.action_space.high)
-    demo = rollout(env, demonstrator, steps=int(CARTPOLE.demo_seconds * CARTPOLE.control_rate_hz), seed=_seed(seed, 0))
+    demo = rollout(demo_env, demonstrator, steps=int(CARTPOLE.demo_seconds * CARTPOLE.control_rate_hz), seed=_seed(seed, 0))
     K_demo, _ = fit_linear_policy(demo)
     A_demo, B_demo, model_fit = fit_linear_model(demo)
     scale_zu = np.append(demo.observations.std(axis=0), demo.actions.std(axis=0))
-    common = dict(gamma=GAMMA, steps_per_iteration=STEPS_PER_ITERATION, seed=_seed(seed, 1),
-                  learn_from_executed=False, feature_scale=scale_zu)
+    common = dict(gamma=GAMMA, steps_per_iteration=STEPS_PER_ITERATION, seed=_seed(seed, 1), feature_scale=scale_zu)
     metrics = {"demo_gain_error": gain_error(K_demo)}
 
     if condition.learner == "q":
@@ -97,7 +103,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
                                          model_gram=model_fit.gram, planner=condition.planner,
                                          exploration_std=0.0, **common)
     if "process_noise" in condition.params:  # the demonstration stays noisy; only the trial changes
-        env = lab.make("cartpole", actuator_noise_std=condition.process_noise, max_episode_steps=steps)
+        env = lab.make("cartpole", disturbance_std={"slider": condition.process_noise}, max_episode_steps=steps)
     trial = rollout(env, learner, steps=steps, seed=_seed(seed, 2))
 
     dt = base.dt
@@ -105,13 +111,17 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     iteration_steps = [it.step for it in learner.history_]
     theta = trial.states[:, 2]
     dropped = bool(trial.info["terminated"]) or trial.T < steps
+    pole_fell = bool(np.any(np.abs(theta) > base.config.fail_angle))
+    left_rails = bool(np.any(np.abs(trial.states[:, 0]) > base.config.rail_limit))
     cost = np.einsum("ij,j,ij->i", trial.states, np.diag(Q), trial.states) + R[0, 0] * trial.actions[:, 0] ** 2
     per_second = int(round(1 / dt))
     n_seconds = len(cost) // per_second
     reached = [k for k, e in enumerate(errors) if e < GAIN_TOLERANCE]
     first = reached[0] if reached else None
     metrics.update(
-        dropped=float(dropped),
+        dropped=float(dropped),  # the episode failed: pole past 12 degrees or cart off the rails
+        pole_fell=float(pole_fell),
+        left_rails=float(left_rails),
         seconds_balanced=trial.T * dt,
         max_abs_theta_deg=float(np.degrees(np.max(np.abs(theta)))),
         max_abs_x=float(np.max(np.abs(trial.states[:, 0]))),
@@ -132,19 +142,23 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
 def _one_shot(records: Records, condition: str):
     dropped = records.metric(condition, "dropped")
     steps = records.metric(condition, "pi_steps_to_5pct")
-    ok = (dropped == 0) & np.isfinite(steps)
+    final = records.metric(condition, "final_gain_error")
+    # Learned = got within 5 % and is still there at the end of the trial, without a failure.
+    ok = (dropped == 0) & np.isfinite(steps) & (final < GAIN_TOLERANCE)
     seconds = records.metric(condition, "seconds_to_5pct")
     return bool(np.mean(ok) >= SUCCESS_FRACTION), {
         "seeds_one_shot": f"{int(ok.sum())}/{ok.size}",
         "seeds_dropped": f"{int(dropped.sum())}/{dropped.size}",
+        "seeds_pole_fell": f"{int(records.metric(condition, 'pole_fell').sum())}/{dropped.size}",
+        "median_final_gain_error": float(np.median(final)),
         "median_pi_steps_to_5pct": float(np.nanmedian(steps)) if np.any(np.isfinite(steps)) else None,
         "median_seconds_to_5pct": float(np.nanmedian(seconds)) if np.any(np.isfinite(seconds)) else None,
         "median_min_gain_error": float(np.median(records.metric(condition, "min_gain_error"))),
     }
 
 
-ONE_SHOT_EXPECTED = ("pole never dropped and gain error < 5 % in >= 90 % of seeds; "
-                     "001: about 12 policy-iteration steps in 120 s")
+ONE_SHOT_EXPECTED = ("no failure (pole past 12 deg or cart off the rails), gain error below 5 % and still below "
+                     "it at the end, in >= 90 % of seeds; 001: about 12 policy-iteration steps in 120 s")
 
 
 @claim("q_one_shot", "Q-learning (RLS) from K_demo learns balancing in one trial without dropping the pole",
@@ -185,11 +199,15 @@ def offline_from_identity(records):
 
 
 @claim("q_needs_stabilising_policy", "Q-learning from a non-stabilising gain drops the pole or diverges",
-       expected="dropped in >= 90 % of seeds (001: 'cannot learn without a stabilizing initial policy')")
+       expected="start gain unstable (closed-loop spectral radius > 1) in every seed and a failure in >= 90 % of "
+                "seeds (001: 'cannot learn without a stabilizing initial policy')")
 def q_needs_stabilising_policy(records):
     dropped = records.metric("q_from_unstable", "dropped")
-    return bool(np.mean(dropped) >= SUCCESS_FRACTION), {
+    radius = records.metric("q_from_unstable", "initial_closed_loop_radius")
+    return bool(np.all(radius > 1) and np.mean(dropped) >= SUCCESS_FRACTION), {
+        "min_initial_radius": float(np.min(radius)),
         "seeds_dropped": f"{int(dropped.sum())}/{dropped.size}",
+        "seeds_pole_fell": f"{int(records.metric('q_from_unstable', 'pole_fell').sum())}/{dropped.size}",
         "median_seconds_balanced": float(np.median(records.metric("q_from_unstable", "seconds_balanced"))),
     }
 
@@ -229,7 +247,7 @@ EXPERIMENT = Experiment(
     description=(
         "A 30 s demonstration by a modelled human (an LQR for a gentler cost, 70 % from the optimal gain) "
         "gives K_demo and f_demo; Q-learning (RLS or LSTD-Q) and model-based V-learning then learn online in "
-        "one 150 s trial of the cart-pole with an unmeasured 0.2 N force disturbance. Gain errors are "
+        "one 150 s trial of the cart-pole with an unmeasured 0.2 N random force on the cart. Gain errors are "
         "against the Riccati gain of the MJCF linearisation."
     ),
     conditions=CONDITIONS,

@@ -35,19 +35,20 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     base = env.unwrapped
     Q = np.asarray(base.config.Q_diag)
     settle = int(round(SETTLE_SECONDS / base.dt))
-    balance_seconds, steady_cost = [], []
+    balance_seconds, steady_cost, balanced_trials = [], [], []
     for trial in range(scale.trials):
         trial_seed = int(np.random.SeedSequence([seed, trial]).generate_state(1)[0])
         traj = rollout(env, expert, steps=steps, seed=trial_seed)
         balanced = traj.T == steps and not traj.info["terminated"]
         balance_seconds.append(traj.T * base.dt)
+        balanced_trials.append(balanced)
         cost = np.einsum("ij,j,ij->i", traj.states, Q, traj.states) + base.config.R * traj.actions[:, 0] ** 2
         steady_cost.append(float(np.mean(cost[settle:])) if balanced else float("nan"))
     balance_seconds = np.asarray(balance_seconds)
     return {
         "curves": {"balance_seconds": balance_seconds, "steady_cost": steady_cost},
         "metrics": {
-            "balanced_fraction": float(np.mean(balance_seconds >= scale.trial_seconds - 1e-9)),
+            "balanced_fraction": float(np.mean(balanced_trials)),
             "balance_seconds": float(np.mean(balance_seconds)),
             "steady_cost": float(np.nanmean(steady_cost)) if np.any(np.isfinite(steady_cost)) else float("nan"),
         },

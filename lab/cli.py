@@ -48,11 +48,11 @@ def _make_env(name: str, overrides: dict[str, Any], steps: int, *, for_expert: b
     return entry, envs.make(entry.env_id, max_episode_steps=max(steps, entry.max_episode_steps), **config, **kwargs)
 
 
-def _steps(seconds: float, name: str) -> tuple[int, float]:
+def _steps(seconds: float, name: str, overrides: dict[str, Any]) -> tuple[int, float]:
     import lab.envs as envs
 
     entry = envs.resolve(name)
-    rate = envs.make(entry.env_id).unwrapped.config.control_rate_hz
+    rate = float(overrides.get("control_rate_hz") or envs.make(entry.env_id).unwrapped.config.control_rate_hz)
     if not (np.isfinite(seconds) and seconds > 0):
         raise SystemExit(f"lab: --seconds must be positive, got {seconds}")
     return int(round(seconds * rate)), rate
@@ -104,8 +104,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from lab.data import save_npz
     from lab.rollout import demonstrations_from, rollout
 
-    steps, _ = _steps(args.seconds, args.env)
-    entry, env = _make_env(args.env, _parse_overrides(args.set), steps, for_expert=True)
+    overrides = _parse_overrides(args.set)
+    steps, _ = _steps(args.seconds, args.env, overrides)
+    entry, env = _make_env(args.env, overrides, steps, for_expert=True)
     expert = _policy("expert", entry, env, args.seed)
     trajectories = []
     for i in range(args.episodes):
@@ -114,6 +115,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             print(f"lab demo: warning: episode {i} ended after {traj.T} of {steps} steps (terminated)", file=sys.stderr)
         trajectories.append(traj)
     demos = demonstrations_from(env, trajectories, source=f"expert:{_expert_name(entry.domain)}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     save_npz(demos, args.out)
     total = sum(t.T for t in trajectories)
     print(f"wrote {args.out}: {len(trajectories)} trajectories, {total} steps at {demos.rate_hz:g} Hz "
@@ -131,8 +133,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     from lab.rollout import rollout
     from lab.sim import VideoWriter
 
-    steps, rate = _steps(args.seconds, args.env)
     overrides = _parse_overrides(args.set)
+    steps, rate = _steps(args.seconds, args.env, overrides)
     overrides.update(render_width=args.width, render_height=args.height)
     if args.camera:
         overrides["render_camera"] = args.camera
@@ -246,7 +248,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError, OSError) as exc:
         # Bad input from the user: say what is wrong in one line, no traceback.
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"lab {args.command}: error: {message}", file=sys.stderr)

@@ -68,3 +68,22 @@ def test_bad_input_fails_clearly_and_writes_nothing(tmp_path, capsys):
     assert main(["demo", "nowhere", "--out", str(out)]) == 2
     assert "unknown environment" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_demo_into_a_new_folder_and_at_another_rate(tmp_path, capsys):
+    out = tmp_path / "new" / "folder" / "demo.npz"
+    assert main(["demo", "cartpole", "--seconds", "1", "--out", str(out), "--set", "control_rate_hz=30"]) == 0
+    assert "30 steps at 30 Hz (1.0 s)" in capsys.readouterr().out
+    assert load_npz(out)[0].T == 30
+    assert oct(out.stat().st_mode & 0o777) != oct(0o600)  # readable by others, not owner-only
+
+
+def test_episode_length_follows_the_config():
+    env = lab.make("cartpole", episode_seconds=1.0, initial_angle_spread=0.0)
+    env.reset(seed=0)
+    steps = 0
+    truncated = False
+    while not truncated:
+        *_, truncated, _ = env.step([0.0])
+        steps += 1
+    assert steps == 60

@@ -21,6 +21,7 @@ from lab.harness.golden import compare
 from lab.harness.report import write_report
 from lab.harness.runner import reproduce, run_experiment
 from lab.harness.store import RecordError, RunStore
+from lab.harness.sweep import ScaleMismatchError
 
 FIXTURES = Path(__file__).parent / "fixtures" / "experiments"
 ROOT = Path(__file__).resolve().parent.parent
@@ -58,8 +59,7 @@ def test_scheduler_local_cluster_starts_its_own_cluster(tmp_path, toy_experiment
     metrics, result = run_experiment("toy-sweep", quick=True, out_dir=tmp_path, progress=False, jobs=2,
                                      scheduler="local-cluster")
     assert result.ran == 8 and not result.failed
-    assert len({r["metrics"]["pid"] for r in result.records}) >= 1  # ran in worker processes
-    assert all(r["metrics"]["pid"] != os.getpid() for r in result.records)
+    assert all(r["metrics"]["pid"] != os.getpid() for r in result.records)  # ran in worker processes
 
 
 def test_a_sweep_killed_with_sigkill_resumes_without_losing_finished_jobs(tmp_path, toy_experiments):
@@ -135,11 +135,33 @@ def test_a_truncated_record_is_named_and_recomputed_never_aggregated(tmp_path, t
     assert recomputed == original
 
 
-def test_records_from_another_scale_are_not_reused(tmp_path, toy_experiments):
+def test_records_of_another_scale_are_never_overwritten_silently(tmp_path, toy_experiments):
     experiment = get_experiment("toy-sweep")
-    run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)
-    result = run_sweep(experiment, experiment.scale("full", seeds=4), tmp_path, progress=False)
+    run_sweep(experiment, experiment.scale("full", seeds=4), tmp_path, progress=False)
+    before = (tmp_path / "toy-sweep" / "runs" / "up" / "0.json").read_text()
+    with pytest.raises(ScaleMismatchError, match=r"scale 'full'.*--force"):
+        run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)
+    assert (tmp_path / "toy-sweep" / "runs" / "up" / "0.json").read_text() == before
+    result = run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False, force=True)
     assert result.ran == 8 and result.skipped == 0
+
+
+def test_records_computed_by_other_code_are_recomputed(tmp_path, monkeypatch):
+    source = (FIXTURES / "toy_sweep.py").read_text()
+    folder = tmp_path / "experiments"
+    folder.mkdir()
+    (folder / "toy_sweep.py").write_text(source)
+    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(folder))
+    from lab.harness import registry
+
+    experiment = registry.load_file(folder / "toy_sweep.py")
+    run_sweep(experiment, experiment.scale("quick"), tmp_path / "out", progress=False)
+    (folder / "toy_sweep.py").write_text(source + "\n# a change of code\n")
+    registry._CACHE.clear()
+    changed = registry.load_file(folder / "toy_sweep.py")
+    with pytest.warns(UserWarning, match="other code"):
+        result = run_sweep(changed, changed.scale("quick"), tmp_path / "out", progress=False)
+    assert result.ran == 8
 
 
 def _fake_records(experiment, finals: dict[str, list[float]]):
@@ -230,3 +252,30 @@ def test_bench_quick_writes_metrics(tmp_path):
     metrics = json.loads((tmp_path / "bench" / "metrics.json").read_text())
     ratio = metrics["benchmarks"]["sim-wrappers"]["measurements"]["ratio_to_bare"]["noisy"]
     assert ratio > 0
+
+
+def test_claims_do_not_hold_when_a_job_failed(toy_experiments):
+    experiment = get_experiment("toy-sweep")
+    (claim,) = experiment.claims
+    rows = [{"condition": c, "seed": s, "status": "ok", "metrics": {"final": v}, "curves": {"value": [v]}}
+            for c, v in (("flat", 0.0), ("up", 5.0)) for s in range(2)]
+    rows.append({"condition": "up", "seed": 2, "status": "failed", "error": "boom"})
+    result = claim.evaluate(Records(experiment, rows))
+    assert result["holds"] is False and "incomplete" in result["error"]
+
+
+def test_cartpole_lqr_claims_fail_on_records_that_contradict_them():
+    experiment = get_experiment("cartpole-lqr")
+    bad = {"dropped": 1.0, "pole_fell": 1.0, "pi_steps_to_5pct": float("nan"), "seconds_to_5pct": float("nan"),
+           "final_gain_error": 0.5, "min_gain_error": 0.3, "offline_gain_error": 0.2, "offline_iterations": 10.0,
+           "initial_closed_loop_radius": 0.9, "seconds_balanced": 150.0}
+    rows = [{"condition": c.name, "seed": s, "status": "ok",
+             "metrics": bad | ({"dropped": 0.0, "pole_fell": 0.0} if c.name == "q_from_unstable" else {})}
+            for c in experiment.conditions for s in range(3)]
+    results = {cl.id: cl.evaluate(Records(experiment, rows)) for cl in experiment.claims}
+    assert not any(r["holds"] for r in results.values()), results
+    # A learner that touches 5 % but drifts away again has not learned.
+    drifted = bad | {"dropped": 0.0, "pi_steps_to_5pct": 3.0, "seconds_to_5pct": 30.0, "final_gain_error": 0.2}
+    rows = [{"condition": c.name, "seed": s, "status": "ok", "metrics": drifted}
+            for c in experiment.conditions for s in range(3)]
+    assert experiment.claims[0].evaluate(Records(experiment, rows))["holds"] is False

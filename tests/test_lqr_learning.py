@@ -165,3 +165,24 @@ def test_learners_validate_their_arguments(known_problem):
         QLearningLQR(np.eye(2), R, K0)
     with pytest.raises(ValueError, match="stabilising initial gain"):
         ModelBasedVLearningLQR(Q, R, None, A, B, planner="td")
+
+
+def test_v_learning_refines_a_wrong_model_online_and_still_converges(known_problem):
+    A, B, Q, R, K_opt, _, K0 = known_problem
+    rng = np.random.default_rng(7)
+    A_wrong, B_wrong = A + 0.05 * rng.normal(size=A.shape), B * 1.1
+    # A weak prior on the wrong model: online RLS on (x, u) -> x' must correct it; exploration
+    # makes the closed-loop data identifiable.
+    learner = ModelBasedVLearningLQR(Q, R, K0, A_wrong, B_wrong, model_gram=1e-8 * np.eye(4), exploration_std=0.5,
+                                     steps_per_iteration=100, seed=3)
+    _drive(learner, A, B, steps=100 * 10)
+    A_hat, B_hat = learner.model()
+    np.testing.assert_allclose(A_hat, A, atol=1e-6)
+    np.testing.assert_allclose(B_hat, B, atol=1e-6)
+    assert np.max(np.abs(learner.history_[-1].K - K_opt)) < 1e-5
+
+
+def test_offline_policy_iteration_reports_non_convergence():
+    A = np.array([[1.1, 0.1], [0.0, 1.05]])
+    with pytest.raises(ValueError, match="did not converge"):
+        offline_policy_iteration(A, np.array([[0.0], [0.1]]), np.eye(2), np.eye(1), max_iterations=3)

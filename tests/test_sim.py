@@ -158,3 +158,22 @@ def test_an_env_with_an_observation_delay_still_linearises():
     plain = lab.make("cartpole").unwrapped
     for a, b in zip(delayed.linearize(np.zeros(4), np.zeros(1)), plain.linearize(np.zeros(4), np.zeros(1))):
         np.testing.assert_array_equal(a, b)
+
+
+def test_force_disturbance_moves_the_system_but_is_not_measured_as_an_action():
+    quiet = lab.make("cartpole", initial_angle_spread=0.0).unwrapped
+    windy = lab.make("cartpole", initial_angle_spread=0.0, disturbance_std={"slider": 2.0}).unwrapped
+    quiet.reset(seed=0)
+    windy.reset(seed=0)
+    for _ in range(60):
+        _, _, _, _, info_q = quiet.step(np.zeros(1))
+        _, _, _, _, info_w = windy.step(np.zeros(1))
+    assert info_w["executed_action"] == pytest.approx([0.0])  # not in the recorded action
+    assert abs(info_w["state"][0] - info_q["state"][0]) > 1e-3  # but the cart moved
+    again = lab.make("cartpole", initial_angle_spread=0.0, disturbance_std={"slider": 2.0}).unwrapped
+    again.reset(seed=0)
+    for _ in range(60):
+        _, _, _, _, info_a = again.step(np.zeros(1))
+    np.testing.assert_array_equal(info_a["state"], info_w["state"])  # seeded
+    with pytest.raises(KeyError, match="slidr"):
+        lab.make("cartpole", disturbance_std={"slidr": 1.0})

@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from lab.sim import ActuatorNoise, Renderer, SensorNoise, Simulation, load_model
+from lab.sim import ActuatorNoise, ForceDisturbance, Renderer, SensorNoise, Simulation, load_model
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,10 @@ class EnvConfig:
         control_rate_hz: rate of ``step`` calls; a whole divisor of the physics rate.
         episode_seconds: episode length for the registered time limit.
         sensor_noise_std: Gaussian noise per observation sensor name, in the sensor's units.
-        actuator_noise_std: Gaussian noise added to each command before execution.
+        actuator_noise_std: Gaussian noise added to each command before execution (it shows in
+            ``info["executed_action"]``: a measured, imprecise execution).
+        disturbance_std: unmeasured Gaussian generalised forces per joint name (process noise
+            that no observation or recorded action reveals).
         observation_delay: seconds by which every observation sensor lags the state
             (MuJoCo's own sensor history, exact to the physics step).
         render_camera, render_width, render_height: what ``render()`` shows.
@@ -38,6 +41,7 @@ class EnvConfig:
     episode_seconds: float = 60.0
     sensor_noise_std: Mapping[str, float] = field(default_factory=dict)
     actuator_noise_std: float = 0.0
+    disturbance_std: Mapping[str, float] = field(default_factory=dict)
     observation_delay: float = 0.0
     render_camera: str = ""
     render_width: int = 320
@@ -96,6 +100,8 @@ class MujocoEnv(gym.Env):
             sim = SensorNoise(sim, cfg.sensor_noise_std)
         if np.any(np.asarray(cfg.actuator_noise_std) > 0):
             sim = ActuatorNoise(sim, cfg.actuator_noise_std)
+        if any(s > 0 for s in cfg.disturbance_std.values()):
+            sim = ForceDisturbance(sim, cfg.disturbance_std)
         self.sim = sim
         self._physics = sim.unwrapped  # noise-free physics, for the true state
 

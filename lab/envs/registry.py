@@ -8,6 +8,8 @@ order enforcing and passive checker. Plain Gymnasium users can write
 
 from __future__ import annotations
 
+import dataclasses
+import importlib
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -53,5 +55,13 @@ def resolve(name: str) -> EnvEntry:
 
 def make(name: str, **kwargs) -> gym.Env:
     """Build a registered environment by id or domain name; ``kwargs`` override config fields
-    (and may set ``render_mode`` and ``max_episode_steps``)."""
-    return gym.make(resolve(name).env_id, **kwargs)
+    (and may set ``render_mode`` and ``max_episode_steps``). The time limit follows the
+    config's ``episode_seconds * control_rate_hz`` unless ``max_episode_steps`` is given."""
+    entry = resolve(name)
+    if "max_episode_steps" not in kwargs and ({"episode_seconds", "control_rate_hz"} & set(kwargs)):
+        module, _, cls = entry.entry_point.partition(":")
+        env_class = getattr(importlib.import_module(module), cls)
+        config = kwargs.get("config") or env_class.config_class()
+        timing = {k: kwargs[k] for k in ("episode_seconds", "control_rate_hz") if k in kwargs}
+        kwargs["max_episode_steps"] = dataclasses.replace(config, **timing).max_episode_steps
+    return gym.make(entry.env_id, **kwargs)

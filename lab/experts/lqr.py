@@ -47,7 +47,10 @@ def lqr(A, B, Q, R, *, discrete: bool) -> LQRSolution:
     A = np.atleast_2d(np.asarray(A, dtype=np.float64))
     n = A.shape[0]
     A = _as_matrix(A, (n, n), "A")
-    B = np.asarray(B, dtype=np.float64).reshape(n, -1)
+    B = np.asarray(B, dtype=np.float64)
+    if B.ndim not in (1, 2) or B.shape[0] != n:
+        raise ValueError(f"B must have shape ({n}, m) for a {n}-state A, got {B.shape}")
+    B = B.reshape(n, -1)
     m = B.shape[1]
     B = _as_matrix(B, (n, m), "B")
     Q = np.diag(Q) if np.ndim(Q) == 1 else Q

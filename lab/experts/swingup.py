@@ -6,7 +6,8 @@ The plan is a direct multiple-shooting optimal control problem on Doya's pendulu
 minimising ``integral (1 - cos theta) + rho u^2`` subject to ``|u| <= u_max`` and ending at rest
 upright. Energy pumping gives IPOPT its initial guess. In closed loop the teacher applies the
 planned torque plus a time-varying LQR correction along the plan, and hands over to the
-balance LQR once it is near the top (or the plan has run out).
+balance LQR once it is near the top; if the plan runs out first it keeps applying the last
+planned torque with tracking about the plan's final (upright) state until the catch.
 """
 
 from __future__ import annotations

@@ -71,6 +71,10 @@ class Claim:
 
     def evaluate(self, records) -> dict[str, Any]:
         result = {"id": self.id, "statement": self.statement, "expected": self.expected}
+        failed = getattr(records, "failed", [])
+        if failed:  # a claim on the seeds that happened to succeed is not a claim on the sweep
+            return {**result, "holds": False, "measured": None,
+                    "error": f"incomplete: {len(failed)} job(s) failed; claims need every job"}
         try:
             holds, measured = self.check(records)
         except Exception as exc:  # a claim that cannot be computed does not hold

@@ -13,6 +13,8 @@ recorded as failed with its traceback and the sweep goes on.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 import traceback
 import warnings
@@ -40,6 +42,23 @@ class Job:
     scale: Scale
 
 
+def code_fingerprint(experiment: Experiment, condition: str) -> str:
+    """Identifies what a record was computed by: the experiment module's source, the
+    condition's parameters and the lab's version. A record whose fingerprint differs is stale."""
+    import lab
+
+    source = Path(experiment.source_file).read_bytes() if experiment.source_file else b""
+    params = json.dumps(dict(experiment.condition(condition).params), sort_keys=True, default=str)
+    return hashlib.sha256(source + params.encode() + lab.__version__.encode()).hexdigest()[:16]
+
+
+def _load(job: Job) -> Experiment:
+    # A worker with its own checkout (a remote Dask cluster) may not have the parent's path.
+    if job.source_file and Path(job.source_file).is_file():
+        return load_file(Path(job.source_file))
+    return get_experiment(job.experiment)
+
+
 def execute_job(job: Job) -> dict[str, Any]:
     """Run one job and return its record; never raises (a failure is a record too)."""
     started = time.perf_counter()
@@ -51,7 +70,8 @@ def execute_job(job: Job) -> dict[str, Any]:
         "scale_fingerprint": job.scale.fingerprint(),
     }
     try:
-        experiment = load_file(Path(job.source_file)) if job.source_file else get_experiment(job.experiment)
+        experiment = _load(job)
+        record["code_fingerprint"] = code_fingerprint(experiment, job.condition)
         result = experiment.run(experiment.condition(job.condition), job.seed, job.scale)
         if not isinstance(result, dict):
             raise TypeError(f"run() must return a dict record, got {type(result).__name__}")
@@ -120,10 +140,20 @@ def _dask(jobs: list[Job], scheduler: str, n_jobs: int) -> Iterator[dict[str, An
             cluster.close()
 
 
+class ScaleMismatchError(ValueError):
+    """The output folder holds records of another scale; overwriting them needs --force."""
+
+
 def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) -> tuple[list[Job], list[dict], list[str]]:
-    """Which jobs still need running, and the finished records that can be kept."""
+    """Which jobs still need running, and the finished records that can be kept.
+
+    Records of another scale are never overwritten silently (a quick run must not destroy a
+    full one): that raises ``ScaleMismatchError`` unless ``force``. Records computed by other
+    code or condition parameters are stale and recomputed, with a warning.
+    """
     todo, kept, notes = [], [], []
     for condition in experiment.conditions:
+        current_code = code_fingerprint(experiment, condition.name)
         for seed in range(scale.seeds):
             try:
                 record = store.read(condition.name, seed)
@@ -131,12 +161,18 @@ def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) 
                 notes.append(f"{exc}; recomputing it")
                 warnings.warn(notes[-1], stacklevel=2)
                 record = None
-            reusable = (
-                record is not None
-                and not force
-                and record["status"] == "ok"
-                and record.get("scale_fingerprint") == scale.fingerprint()
-            )
+            if record is not None and not force and record.get("scale_fingerprint") != scale.fingerprint():
+                raise ScaleMismatchError(
+                    f"{store.path(condition.name, seed)} was computed at scale {record.get('scale')!r} "
+                    f"with other parameters; this run is {scale.name!r}. Use another --out, or --force to overwrite."
+                )
+            if record is not None and not force and record["status"] == "ok" \
+                    and record.get("code_fingerprint") != current_code:
+                notes.append(f"{store.path(condition.name, seed)}: computed by other code or condition "
+                             "parameters; recomputing it")
+                warnings.warn(notes[-1], stacklevel=2)
+                record = None
+            reusable = record is not None and not force and record["status"] == "ok"
             if reusable:
                 kept.append(record)
             else:

@@ -31,7 +31,8 @@ def offline_policy_iteration(A, B, Q, R, *, gamma: float = 1.0, H0=None, max_ite
     iteration, which converges to the DARE solution from any PSD start when (A, B) is
     stabilisable, so no stabilising policy is required.
 
-    Returns ``(K, H, gains)`` with the gain after every iteration in ``gains``.
+    Returns ``(K, H, gains)`` with the gain after every iteration in ``gains``; raises
+    ``ValueError`` if it does not converge within ``max_iterations``.
     """
     A, B = np.atleast_2d(A), np.atleast_2d(B)
     Q, R = np.atleast_2d(Q), np.atleast_2d(R)
@@ -49,8 +50,9 @@ def offline_policy_iteration(A, B, Q, R, *, gamma: float = 1.0, H0=None, max_ite
         converged = np.linalg.norm(H_next - H) <= tol * max(1.0, np.linalg.norm(H))
         H = H_next
         if converged:
-            break
-    return gains[-1], H, gains
+            return gains[-1], H, gains
+    raise ValueError(f"off-line policy iteration did not converge in {max_iterations} iterations "
+                     f"(last relative change of H above {tol:g}); is the model stabilisable?")
 
 
 class ModelBasedVLearningLQR(OnlinePolicyIteration):

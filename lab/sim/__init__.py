@@ -9,13 +9,14 @@ from lab.sim.gl_backend import GL_BACKEND  # noqa: F401  (must run before mujoco
 
 from lab.sim.errors import ModelError, SimulationError
 from lab.sim.model import list_models, load_model, model_path, models_dir
-from lab.sim.noise import ActuatorNoise, SensorNoise, SimulationWrapper
+from lab.sim.noise import ActuatorNoise, ForceDisturbance, SensorNoise, SimulationWrapper
 from lab.sim.render import Renderer, VideoWriter, read_video
 from lab.sim.simulation import Simulation, substeps_per_control_step
 
 __all__ = [
     "GL_BACKEND",
     "ActuatorNoise",
+    "ForceDisturbance",
     "ModelError",
     "Renderer",
     "SensorNoise",

@@ -110,3 +110,37 @@ class ActuatorNoise(SimulationWrapper):
         ctrl = np.asarray(ctrl, dtype=np.float64)
         # Draw even when std is zero so the random stream does not depend on the noise level.
         self.sim.step(ctrl + self.std * self.rng.standard_normal(self.sim.nu))
+
+
+class ForceDisturbance(SimulationWrapper):
+    """An unmeasured Gaussian generalised force on named joints, redrawn every control step.
+
+    Process noise proper: unlike ``ActuatorNoise`` it never shows in ``executed_ctrl()``, so
+    neither a recorded demonstration nor a learner sees it (wind on the cart, not a sloppy hand).
+
+    Args:
+        sim: the simulation (or wrapper) to disturb.
+        std: standard deviation per joint name, in the joint's force units (N or N m).
+    """
+
+    def __init__(self, sim: Simulation | SimulationWrapper, std: Mapping[str, float]):
+        super().__init__(sim)
+        model = sim.unwrapped.model
+        self.dofs, self.scales = [], []
+        for joint, s in std.items():
+            try:
+                dof = int(model.joint(joint).dofadr[0])
+            except KeyError:
+                raise KeyError(f"ForceDisturbance: no joint named {joint!r}; joints: {list(sim.joint_names)}") from None
+            self.dofs.append(dof)
+            self.scales.append(_non_negative(s, f"disturbance std of joint {joint!r}"))
+        self.scales = np.asarray(self.scales)
+
+    def reset(self, *, rng: np.random.Generator | None = None, **kwargs) -> None:
+        super().reset(rng=rng, **kwargs)
+        self.unwrapped.data.qfrc_applied[:] = 0.0
+
+    def step(self, ctrl: Sequence[float]) -> None:
+        applied = self.unwrapped.data.qfrc_applied
+        applied[self.dofs] = self.scales * self.rng.standard_normal(len(self.dofs))
+        self.sim.step(ctrl)

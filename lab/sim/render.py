@@ -82,6 +82,9 @@ class VideoWriter:
         self._size: tuple[int, int] | None = None
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(suffix=".mp4", prefix=f".{self.path.stem}.", dir=self.path.parent)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.fchmod(fd, 0o666 & ~mask)  # mkstemp makes 0600; a video is meant to be shared
         os.close(fd)
         self._tmp = Path(tmp)
 

@@ -1,0 +1,228 @@
+"""Continuous-time TD (lab.learners.ctd): the TD machinery, the value-gradient policy, and a
+short online run on the MJCF pendulum."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lab
+from lab.learners.ctd import (
+    CTDAgent,
+    LinearCritic,
+    LowPassNoise,
+    PendulumModel,
+    PeriodicRBF,
+    RFWRCritic,
+    RFWRModel,
+    td_error,
+    value_gradient_action,
+    wrap_state,
+)
+from lab.rollout import rollout
+
+DT, TAU, KAPPA = 1.0 / 60.0, 1.0, 0.1
+
+
+def _quadratic_features(x):
+    x = float(np.ravel(x)[0])
+    return np.array([x * x, x, 1.0]), np.array([[2.0 * x], [1.0], [0.0]])
+
+
+def test_td_error_euler_form():
+    # r + [(1 - dt/tau) V - V_prev] / dt
+    assert td_error(0.5, 2.0, 3.0, 0.1, 1.0) == pytest.approx(0.5 + (0.9 * 3.0 - 2.0) / 0.1)
+
+
+def test_linear_critic_converges_to_known_value_of_linear_system():
+    """x_dot = -a x, r = -x^2: V(x) = -x^2 / (2a + 1/tau) in continuous time.
+
+    With the trapezoidal step reward and V = -k x^2 exactly representable, the Euler TD fixed
+    point is k_dt = dt (1 + rho^2)/2 / (1 - (1 - dt/tau) rho^2), rho = e^{-a dt}: 0.33522 for
+    a = 1 against the continuous 1/3 (0.57 % apart, the O(dt^2)-per-step discretisation error).
+    The system is deterministic, so the critic with traces should reach k_dt to ~1e-6; we allow
+    1e-4 on k and 1e-4 on the other weights, and 1 % against the continuous value.
+    """
+    a = 1.0
+    critic = LinearCritic(_quadratic_features, 3, eta=10.0)
+    rng = np.random.default_rng(0)
+    rho = np.exp(-a * DT)
+    for _ in range(200):  # 200 trials of 2 s from x0 ~ U(-1, 1)
+        critic.reset()
+        x = rng.uniform(-1.0, 1.0)
+        for _ in range(120):
+            xn = x * rho
+            critic.update(np.array([x]), 0.5 * (-x * x - xn * xn), np.array([xn]), dt=DT, tau=TAU, kappa=KAPPA)
+            x = xn
+    k_dt = DT * (1 + rho**2) / 2 / (1 - (1 - DT / TAU) * rho**2)
+    k_exact = 1.0 / (2 * a + 1 / TAU)
+    assert critic.w_[0] == pytest.approx(-k_dt, abs=1e-4)
+    np.testing.assert_allclose(critic.w_[1:], 0.0, atol=1e-4)
+    assert -critic.w_[0] == pytest.approx(k_exact, rel=0.01)
+    assert critic.value(np.array([0.5])) == pytest.approx(-k_exact * 0.25, rel=0.01)
+    np.testing.assert_allclose(critic.gradient(np.array([0.5])), [-2 * k_exact * 0.5], rtol=0.01)
+
+
+def test_linear_critic_trace_follows_euler_equations():
+    critic = LinearCritic(_quadratic_features, 3, eta=2.0)
+    x0, x1 = np.array([1.0]), np.array([0.9])
+    delta = critic.update(x0, 0.3, x1, dt=DT, tau=TAU, kappa=KAPPA)
+    phi0 = _quadratic_features(x0)[0]
+    assert delta == pytest.approx(0.3)  # w = 0
+    np.testing.assert_allclose(critic.e_, DT * phi0)
+    np.testing.assert_allclose(critic.w_, DT * 2.0 * 0.3 * DT * phi0)
+    e1 = critic.e_.copy()
+    critic.update(x1, 0.0, x1, dt=DT, tau=TAU, kappa=KAPPA)
+    np.testing.assert_allclose(critic.e_, e1 * (1 - DT / KAPPA) + DT * _quadratic_features(x1)[0])
+    critic.reset()
+    np.testing.assert_array_equal(critic.e_, 0.0)
+
+
+def test_periodic_rbf_gradient_and_wrap():
+    f = PeriodicRBF(9, 7)
+    x = np.array([0.3, -1.1])
+    phi, dphi = f(x)
+    assert phi.sum() == pytest.approx(1.0)
+    eps = 1e-6
+    for j in range(2):
+        dx = np.zeros(2)
+        dx[j] = eps
+        np.testing.assert_allclose((f(x + dx)[0] - f(x - dx)[0]) / (2 * eps), dphi[:, j], atol=1e-6)
+    # no seam: theta = pi - 1e-9 and -pi + 1e-9 are neighbours
+    np.testing.assert_allclose(f(np.array([np.pi - 1e-9, 0.0]))[0], f(np.array([-np.pi + 1e-9, 0.0]))[0], atol=1e-7)
+
+
+def test_value_gradient_policy_sign_and_saturation():
+    """True model (df/du = (0, 1/(m l^2)) = (0, 1)) and a hand-written value near the top,
+    V = -(theta^2 + theta theta_dot + 0.5 theta_dot^2) (peaked at rest upright): dV/dtheta_dot
+    = -(theta + theta_dot), so u = 5 tanh(-(theta + theta_dot)/c) pushes back towards upright."""
+    model = PendulumModel()
+    np.testing.assert_allclose(model.jacobian_u(np.zeros(2), np.zeros(1)), [[0.0], [1.0]])
+
+    def grad(x):
+        th, om = x
+        return np.array([-(2 * th + om), -(th + om)])
+
+    c = 0.1
+    for th, om, sign in [(0.2, 0.0, -1), (-0.2, 0.0, 1), (0.0, 1.0, -1), (0.1, -0.3, 1)]:
+        x = np.array([th, om])
+        u = value_gradient_action(grad(x), model.jacobian_u(x, 0.0), u_max=5.0, c=c)
+        assert u.shape == (1,) and np.sign(u[0]) == sign
+    # far from V's flat region it saturates at +-u_max
+    u = value_gradient_action(grad(np.array([1.0, 0.0])), [0.0, 1.0], u_max=5.0, c=c)
+    assert u[0] == pytest.approx(-5.0, abs=1e-6)
+    # in the linear regime u ~ u_max g / c
+    u = value_gradient_action(grad(np.array([1e-4, 0.0])), [0.0, 1.0], u_max=5.0, c=c)
+    assert u[0] == pytest.approx(-5.0 * 1e-4 / c, rel=1e-6)
+    # a V that does not depend on theta_dot gives no torque (df/du has no theta component)
+    assert value_gradient_action([-np.sin(1.0), 0.0], [0.0, 1.0], u_max=5.0, c=c)[0] == 0.0
+    with pytest.raises(ValueError):
+        value_gradient_action([1.0, 2.0, 3.0], [0.0, 1.0], u_max=5.0, c=c)
+
+
+def test_agent_value_gradient_action_uses_critic_and_model():
+    # V = w^T phi with phi = (theta^2, theta_dot^2, theta theta_dot); dV/dtheta_dot = 2 w1 om + w2 th
+    def feats(x):
+        th, om = x
+        return np.array([th * th, om * om, th * om]), np.array([[2 * th, 0.0], [0.0, 2 * om], [om, th]])
+
+    critic = LinearCritic(feats, 3, w0=[-1.0, -0.5, -1.0])
+    agent = CTDAgent(critic=critic, model="true", control="value_gradient", seed=0)
+    x = np.array([0.05, 0.0])
+    expected = 5.0 * np.tanh((-1.0 * 0.05) / 0.1)
+    np.testing.assert_allclose(agent.value_gradient_action(x), [expected])
+    # the wrap: theta = 0.05 + 2 pi is the same state
+    np.testing.assert_allclose(agent.value_gradient_action(x + [2 * np.pi, 0.0]), [expected])
+
+
+def test_wrap_state():
+    np.testing.assert_allclose(wrap_state([np.pi, 1.0]), [-np.pi, 1.0])
+    np.testing.assert_allclose(wrap_state([-np.pi - 0.1, 0.0]), [np.pi - 0.1, 0.0])
+
+
+def test_low_pass_noise_is_seeded_and_has_stated_std():
+    a = LowPassNoise(0.5, 0.1, DT, np.random.default_rng(3))
+    b = LowPassNoise(0.5, 0.1, DT, np.random.default_rng(3))
+    xa = np.array([a() for _ in range(20000)])
+    np.testing.assert_array_equal(xa, [b() for _ in range(20000)])
+    assert xa.std() == pytest.approx(0.5, rel=0.1)  # ~60 correlation times per 1000 steps
+    lag1 = np.corrcoef(xa[:-1], xa[1:])[0, 1]
+    assert lag1 == pytest.approx(np.exp(-DT / 0.1), abs=0.02)
+
+
+def test_rfwr_model_learns_pendulum_dynamics_and_control_gain():
+    true = PendulumModel()
+    model = RFWRModel()
+    rng = np.random.default_rng(0)
+    X = np.column_stack([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(-6, 6, 3000)])
+    U = rng.uniform(-5, 5, (3000, 1))
+    for x, u in zip(X, U):
+        xn = wrap_state(x + DT * true.predict(x, u))  # one Euler step, wrapped
+        model.update(x, u, xn, dt=DT)
+    # held-out points inside the sampled box: theta_ddot spans about +-15 rad/s^2
+    T = np.column_stack([rng.uniform(-2.5, 2.5, 100), rng.uniform(-5, 5, 100)])
+    TU = rng.uniform(-4, 4, (100, 1))
+    err = np.array([model.predict(x, u) - true.predict(x, u) for x, u in zip(T, TU)])
+    rmse = np.sqrt(np.mean(err**2, axis=0))
+    assert rmse[0] < 1e-6  # theta_dot -> theta_dot is linear: exact in every local model
+    assert rmse[1] < 0.5  # 0.24 measured
+    J = np.array([model.jacobian_u(x, u)[:, 0] for x, u in zip(T, TU)])
+    np.testing.assert_allclose(J[:, 0], 0.0, atol=1e-6)
+    assert J[:, 1].mean() == pytest.approx(1.0, abs=0.05)  # 1/(m l^2)
+    assert np.all(np.abs(J[:, 1] - 1.0) < 0.3)
+
+
+def _run(seed: int, trials: int, seconds: float):
+    env = lab.make("pendulum", episode_seconds=seconds)
+    agent = CTDAgent(critic=RFWRCritic(), model="true", control="actor", seed=seed)
+    actions = []
+    for trial in range(trials):
+        tr = rollout(env, agent, steps=int(seconds * 60), seed=trial)
+        actions.append(tr.actions)
+    agent.end_trial()
+    return agent, np.concatenate(actions)
+
+
+def test_ctd_agent_on_pendulum_is_deterministic_and_finite():
+    """Three 10 s trials, RFWR critic and the true model (~3 s). Only determinism, finiteness
+    and bounds are asserted. We looked for a learning check that holds in 30 s and would
+    fail if learning were broken, and found none: mean |δ| per trial falls (2.42, 0.97, 0.82
+    for seed 1), but with the critic switched off (δ = r) it also "falls" (0.97, 0.65, 0.93),
+    and the frozen critic's TD residual on the last trial beats V = 0 for seeds 1 and 3 but
+    not 2. Swing-up (T_up) is not learned in 30 s either; both are left to the experiments."""
+    agent, actions = _run(seed=1, trials=3, seconds=10.0)
+    _, actions_again = _run(seed=1, trials=3, seconds=10.0)
+    np.testing.assert_array_equal(actions, actions_again)
+    assert np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 5.0)
+    assert len(agent.trials_) == 3
+    assert all(np.isfinite(t["mean_abs_td"]) and t["steps"] == 600 for t in agent.trials_)
+    grid = np.column_stack([np.linspace(-np.pi, np.pi, 41), np.linspace(-8, 8, 41)])
+    values = np.array([agent.critic.value(x) for x in grid])
+    assert np.all(np.abs(values) <= 1.0)
+    _, different = _run(seed=2, trials=1, seconds=2.0)
+    assert not np.array_equal(different, actions[: len(different)])
+
+
+def test_agent_validates_arguments():
+    with pytest.raises(ValueError):
+        CTDAgent(control="greedy")
+    with pytest.raises(ValueError):
+        CTDAgent(model="learned")
+    with pytest.raises(ValueError):
+        CTDAgent(dt=0.2, kappa=0.1)
+    with pytest.raises(ValueError):
+        RFWRCritic(trace_steps=-1)
+
+
+def test_rfwr_critic_moves_towards_td_target_and_trace_queue_runs():
+    for steps in (0, 3):
+        critic = RFWRCritic(trace_steps=steps)
+        xs = [np.array([0.1 * k, 0.5]) for k in range(40)]
+        for _ in range(20):
+            critic.reset()
+            for a, b in zip(xs[:-1], xs[1:]):
+                delta = critic.update(a, -0.5, b, dt=DT, tau=TAU, kappa=KAPPA)
+                assert np.isfinite(delta)
+        # constant reward -0.5 along the path: V -> -0.5 tau (within the clip), never positive
+        v = critic.value(xs[5])
+        assert -1.0 <= v < 0.0

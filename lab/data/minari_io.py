@@ -301,6 +301,9 @@ def _from_lab(dataset: MinariDataset, header: _meta.Header) -> Demonstrations:
             ))
         except DemonstrationError as exc:
             raise DemonstrationError(f"{where}: {exc}") from None
+    if len(trajectories) != len(header.trajectories):
+        raise DemonstrationError(f"the {METADATA_KEY!r} header describes {len(header.trajectories)} trajectories "
+                                 f"but the dataset holds {len(trajectories)} episodes")
     return Demonstrations(trajectories=tuple(trajectories), **header.metadata)
 
 

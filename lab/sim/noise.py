@@ -101,7 +101,11 @@ class ActuatorNoise(SimulationWrapper):
 
     def __init__(self, sim: Simulation | SimulationWrapper, std: float | Sequence[float]):
         super().__init__(sim)
-        std_arr = np.broadcast_to(np.asarray(std, dtype=np.float64), (sim.nu,)).copy()
+        std_arr = np.asarray(std, dtype=np.float64)
+        if std_arr.ndim > 1 or std_arr.size not in (1, sim.nu):
+            raise ValueError(f"actuator noise std must be a scalar or {sim.nu} values (one per actuator), "
+                             f"got shape {std_arr.shape}")
+        std_arr = np.broadcast_to(std_arr.reshape(-1), (sim.nu,)).copy()
         for i, s in enumerate(std_arr):
             _non_negative(s, f"actuator noise std[{i}]")
         self.std = std_arr

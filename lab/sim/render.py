@@ -42,7 +42,15 @@ class Renderer:
             )
         self.model = model
         self.camera_names = tuple(model.camera(i).name for i in range(model.ncam))
-        self._renderer = mujoco.Renderer(model, height=height, width=width)
+        try:
+            self._renderer = mujoco.Renderer(model, height=height, width=width)
+        except Exception as exc:  # the GL context: the usual failure on a headless server
+            backend = os.environ.get("MUJOCO_GL", "")
+            raise RuntimeError(
+                f"off-screen rendering failed with MUJOCO_GL={backend!r} ({type(exc).__name__}: {exc}). "
+                "On a server without a display use MUJOCO_GL=egl (needs libEGL, e.g. Debian's libegl1 "
+                "with Mesa) or MUJOCO_GL=osmesa (needs libOSMesa); a stale DISPLAY makes lab pick glfw."
+            ) from exc
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = reflections

@@ -102,17 +102,20 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         learner = ModelBasedVLearningLQR(Q, R, K_demo if condition.start == "demo" else None, A_demo, B_demo,
                                          model_gram=model_fit.gram, planner=condition.planner,
                                          exploration_std=0.0, **common)
+    trial_env = env
     if "process_noise" in condition.params:  # the demonstration stays noisy; only the trial changes
-        env = lab.make("cartpole", disturbance_std={"slider": condition.process_noise}, max_episode_steps=steps)
-    trial = rollout(env, learner, steps=steps, seed=_seed(seed, 2))
+        trial_env = lab.make("cartpole", disturbance_std={"slider": condition.process_noise}, max_episode_steps=steps)
+    trial = rollout(trial_env, learner, steps=steps, seed=_seed(seed, 2))
 
     dt = base.dt
     errors = [gain_error(it.K) for it in learner.history_]
     iteration_steps = [it.step for it in learner.history_]
     theta = trial.states[:, 2]
     dropped = bool(trial.info["terminated"]) or trial.T < steps
-    pole_fell = bool(np.any(np.abs(theta) > base.config.fail_angle))
-    left_rails = bool(np.any(np.abs(trial.states[:, 0]) > base.config.rail_limit))
+    # The state that ended an episode is not a row of the trajectory (rows are states acted on).
+    final = trial_env.unwrapped.state()
+    pole_fell = bool(abs(final[2]) > base.config.fail_angle)
+    left_rails = bool(abs(final[0]) > base.config.rail_limit)
     cost = np.einsum("ij,j,ij->i", trial.states, np.diag(Q), trial.states) + R[0, 0] * trial.actions[:, 0] ** 2
     per_second = int(round(1 / dt))
     n_seconds = len(cost) // per_second
@@ -213,10 +216,11 @@ def q_needs_stabilising_policy(records):
 
 
 def aggregates(records: Records) -> dict:
-    """``metrics.q.*`` (q_learning), ``metrics.q_lstd.*`` and ``metrics.v.*`` (v_model_online)."""
+    """``metrics.q.*`` (q_learning), ``metrics.v.*`` (v_model_online), ``metrics.lstd.*`` (q_lstd)
+    and ``metrics.q_without_noise.*`` (q_learning_no_process_noise)."""
     out = {}
-    for key, condition in (("q", "q_learning"), ("q_lstd", "q_lstd"), ("v", "v_model_online"),
-                           ("q_no_process_noise", "q_learning_no_process_noise")):
+    for key, condition in (("q", "q_learning"), ("lstd", "q_lstd"), ("v", "v_model_online"),
+                           ("q_without_noise", "q_learning_no_process_noise")):
         if condition not in records.conditions:
             continue
         block = {}

@@ -177,7 +177,11 @@ def write_outputs(
             figure_errors.append(f"{getattr(make_figure, '__name__', 'figure')}: {type(exc).__name__}: {exc}")
     metrics_block = summarise(records)
     if experiment.aggregates is not None:
-        metrics_block.update(experiment.aggregates(records))
+        extra = experiment.aggregates(records)
+        clash = sorted(set(extra) & {c.name for c in experiment.conditions})
+        if clash:
+            raise ValueError(f"experiment {experiment.name!r}: aggregates {clash} would hide the conditions' own metrics")
+        metrics_block.update(extra)
     metrics = {
         "experiment": experiment.name,
         "figure": experiment.figure,

@@ -12,13 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lab.angles import wrap_angle
 from lab.envs.base import EnvConfig, MujocoEnv
 from lab.paper_facts import PENDULUM
-
-
-def wrap_angle(theta):
-    """Angle(s) wrapped to [-pi, pi)."""
-    return (np.asarray(theta) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ import control
 import numpy as np
 import scipy.linalg
 
+from lab.angles import wrap_angle
 from lab.policy import Policy
 
 
@@ -126,5 +127,5 @@ class LQRPolicy(Policy):
         if error.shape != self.x_ref.shape:
             raise ValueError(f"observation must have shape {self.x_ref.shape}, got {error.shape}")
         if self.angle_index:
-            error[self.angle_index] = (error[self.angle_index] + np.pi) % (2 * np.pi) - np.pi
+            error[self.angle_index] = wrap_angle(error[self.angle_index])
         return np.clip(self.u_ref - self.K @ error, self.action_low, self.action_high)

@@ -17,13 +17,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from lab.angles import wrap_angle
 from lab.experts.lqr import lqr
 from lab.paper_facts import GRAVITY, PENDULUM
 from lab.policy import Policy
-
-
-def wrap(theta):
-    return (np.asarray(theta) + np.pi) % (2 * np.pi) - np.pi
 
 
 @dataclass(frozen=True)
@@ -63,7 +60,7 @@ def _energy_pumping_guess(x0: np.ndarray, N: int, dt: float) -> tuple[np.ndarray
     for _ in range(N):
         energy = 0.5 * m * l * l * x[1] ** 2 + m * GRAVITY * l * np.cos(x[0])
         direction = np.sign((e_top - energy) * x[1]) or 1.0
-        u = umax * direction if abs(wrap(x[0])) > 0.3 else 0.0
+        u = umax * direction if abs(wrap_angle(x[0])) > 0.3 else 0.0
         x = np.asarray(step(x, u)[0]).ravel()
         xs.append(x)
         us.append(u)
@@ -160,7 +157,7 @@ class SwingUpTeacher(Policy):
 
     def act(self, observation) -> np.ndarray:
         x = np.array(observation, dtype=np.float64)
-        x[0] = wrap(x[0])
+        x[0] = wrap_angle(x[0])
         umax = PENDULUM.max_torque
         if not self.caught_ and abs(x[0]) < self.catch_angle and abs(x[1]) < self.catch_rate:
             self.caught_ = True
@@ -172,7 +169,7 @@ class SwingUpTeacher(Policy):
         k = min(self._k, len(self.plan_.u) - 1)
         self._k += 1
         error = x - self.plan_.x[k]
-        error[0] = wrap(error[0])
+        error[0] = wrap_angle(error[0])
         return np.clip(self.plan_.u[k] - self.plan_.K[k] @ error, -umax, umax)
 
 

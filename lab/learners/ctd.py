@@ -47,6 +47,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
+from lab.angles import wrap_angle
 from lab.learners.rfwr import RFWR
 from lab.paper_facts import GRAVITY, PENDULUM
 from lab.policy import Policy
@@ -74,7 +75,7 @@ DEFAULT_DT = 1.0 / PENDULUM.control_rate_hz  # the env's 60 Hz (001: "sampled at
 def wrap_state(x: ArrayLike) -> np.ndarray:
     """``(θ, θ̇)`` as float64 with θ wrapped to [−π, π)."""
     x = np.array(x, dtype=np.float64).reshape(-1)
-    x[0] = (x[0] + np.pi) % (2.0 * np.pi) - np.pi
+    x[0] = wrap_angle(x[0])
     return x
 
 
@@ -167,7 +168,7 @@ class PeriodicRBF:
 
     def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         d = np.asarray(x, dtype=np.float64)[None, :2] - self.centers
-        d[:, 0] = (d[:, 0] + np.pi) % (2.0 * np.pi) - np.pi
+        d[:, 0] = wrap_angle(d[:, 0])
         z = d / self.widths
         a = np.exp(-0.5 * np.sum(z * z, axis=1))
         s = a.sum()
@@ -289,7 +290,7 @@ class RFWRModel:
 
     def update(self, x_prev, u_prev, x, *, dt) -> None:
         d = np.asarray(x, dtype=np.float64) - np.asarray(x_prev, dtype=np.float64)
-        d[0] = (d[0] + np.pi) % (2.0 * np.pi) - np.pi
+        d[0] = wrap_angle(d[0])
         self.rfwr_.update(np.concatenate([np.asarray(x_prev, dtype=np.float64)[:2], np.ravel(u_prev)[:1]]), d / dt)
 
     def fit(self, X: ArrayLike, U: ArrayLike, *, dt: float) -> RFWRModel:

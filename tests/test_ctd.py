@@ -226,3 +226,25 @@ def test_rfwr_critic_moves_towards_td_target_and_trace_queue_runs():
         # constant reward -0.5 along the path: V -> -0.5 tau (within the clip), never positive
         v = critic.value(xs[5])
         assert -1.0 <= v < 0.0
+
+
+def test_ctd_with_doyas_rbf_critic_and_the_true_model_learns_the_swing_up():
+    """The CTD machinery on the real task: Doya's (2000) setup of a linear critic on normalised
+    periodic RBFs and the value-gradient policy with the true model, 25 trials of 20 s from
+    near hanging. Measured (seeds 0-2): time up (|theta| < pi/4) ~0-1 s over trials 1-5,
+    7.8-11.5 s over trials 21-25; a broken TD error, gradient or policy sign stays near 0."""
+    import lab
+    from lab.learners.ctd import CTDAgent, LinearCritic, PeriodicRBF
+    from lab.rollout import rollout
+
+    env = lab.make("pendulum", max_episode_steps=20 * 60)
+    features = PeriodicRBF()
+    agent = CTDAgent(critic=LinearCritic(features, features.n_features, eta=5.0), model="true",
+                     control="value_gradient", seed=1)
+    time_up = []
+    for trial in range(25):
+        traj = rollout(env, agent, steps=20 * 60, seed=trial)
+        agent.end_trial()
+        time_up.append(float(np.mean(np.abs(traj.states[:, 0]) < np.pi / 4) * 20.0))
+    assert np.mean(time_up[:5]) < 2.0
+    assert np.mean(time_up[-5:]) > np.mean(time_up[:5]) + 4.0, time_up

@@ -216,7 +216,7 @@ def test_agent_validates_arguments():
 
 def test_rfwr_critic_moves_towards_td_target_and_trace_queue_runs():
     for steps in (0, 3):
-        critic = RFWRCritic(trace_steps=steps)
+        critic = RFWRCritic(target="td", trace_steps=steps)
         xs = [np.array([0.1 * k, 0.5]) for k in range(40)]
         for _ in range(20):
             critic.reset()
@@ -241,6 +241,44 @@ def test_ctd_with_doyas_rbf_critic_and_the_true_model_learns_the_swing_up():
     features = PeriodicRBF()
     agent = CTDAgent(critic=LinearCritic(features, features.n_features, eta=5.0), model="true",
                      control="value_gradient", seed=1)
+    time_up = []
+    for trial in range(25):
+        traj = rollout(env, agent, steps=20 * 60, seed=trial)
+        agent.end_trial()
+        time_up.append(float(np.mean(np.abs(traj.states[:, 0]) < np.pi / 4) * 20.0))
+    assert np.mean(time_up[:5]) < 2.0
+    assert np.mean(time_up[-5:]) > np.mean(time_up[:5]) + 4.0, time_up
+
+
+def test_rfwr_critic_fits_lambda_returns_at_the_end_of_a_trial():
+    """Constant reward -0.5 along a 2 s path, 5 passes: the lambda-return critic's value falls
+    every pass (measured -0.050 ... -0.086) and four times faster than TD(0) targets (-0.019);
+    both are still far from the converged ~-0.43 because kappa = 0.1 s bootstraps heavily."""
+    xs = [np.array([0.1 * k, 0.5]) for k in range(120)]
+    values = {}
+    for target in ("td", "lambda_return"):
+        critic = RFWRCritic(target=target)
+        values[target] = []
+        for _ in range(5):
+            critic.reset()
+            for a, b in zip(xs[:-1], xs[1:]):
+                critic.update(a, -0.5, b, dt=DT, tau=TAU, kappa=KAPPA)
+            critic.end_trial()
+            values[target].append(critic.value(xs[5]))
+    lam = values["lambda_return"]
+    assert all(later < earlier for earlier, later in zip(lam[1:], lam[2:]))
+    assert -0.5 < lam[-1] < -0.05
+    assert lam[-1] < 3 * values["td"][-1] < 0
+
+
+def test_ctd_with_an_rfwr_critic_learns_the_swing_up():
+    """001's setup for the critic (RFWR) with the true model and the value-gradient policy:
+    25 trials of 20 s. Measured (seed 1): time up 0 s over trials 1-5, ~9.5 s over 21-25."""
+    import lab
+    from lab.rollout import rollout
+
+    env = lab.make("pendulum", max_episode_steps=20 * 60)
+    agent = CTDAgent(critic=RFWRCritic(), model="true", control="value_gradient", seed=1)
     time_up = []
     for trial in range(25):
         traj = rollout(env, agent, steps=20 * 60, seed=trial)

@@ -233,21 +233,11 @@ def test_ctd_with_doyas_rbf_critic_and_the_true_model_learns_the_swing_up():
     periodic RBFs and the value-gradient policy with the true model, 25 trials of 20 s from
     near hanging. Measured (seeds 0-2): time up (|theta| < pi/4) ~0-1 s over trials 1-5,
     7.8-11.5 s over trials 21-25; a broken TD error, gradient or policy sign stays near 0."""
-    import lab
     from lab.learners.ctd import CTDAgent, LinearCritic, PeriodicRBF
-    from lab.rollout import rollout
 
-    env = lab.make("pendulum", max_episode_steps=20 * 60)
     features = PeriodicRBF()
-    agent = CTDAgent(critic=LinearCritic(features, features.n_features, eta=5.0), model="true",
-                     control="value_gradient", seed=1)
-    time_up = []
-    for trial in range(25):
-        traj = rollout(env, agent, steps=20 * 60, seed=trial)
-        agent.end_trial()
-        time_up.append(float(np.mean(np.abs(traj.states[:, 0]) < np.pi / 4) * 20.0))
-    assert np.mean(time_up[:5]) < 2.0
-    assert np.mean(time_up[-5:]) > np.mean(time_up[:5]) + 4.0, time_up
+    _assert_swing_up_is_learned(CTDAgent(critic=LinearCritic(features, features.n_features, eta=5.0), model="true",
+                                         control="value_gradient", seed=1))
 
 
 def test_rfwr_critic_fits_lambda_returns_at_the_end_of_a_trial():
@@ -274,11 +264,16 @@ def test_rfwr_critic_fits_lambda_returns_at_the_end_of_a_trial():
 def test_ctd_with_an_rfwr_critic_learns_the_swing_up():
     """001's setup for the critic (RFWR) with the true model and the value-gradient policy:
     25 trials of 20 s. Measured (seed 1): time up 0 s over trials 1-5, ~9.5 s over 21-25."""
+    _assert_swing_up_is_learned(CTDAgent(critic=RFWRCritic(), model="true", control="value_gradient", seed=1))
+
+
+def _assert_swing_up_is_learned(agent) -> None:
+    """25 trials of 20 s on the MJCF pendulum: time up (|theta| < pi/4) must start near 0 and
+    rise by more than 4 s over the last five trials."""
     import lab
     from lab.rollout import rollout
 
     env = lab.make("pendulum", max_episode_steps=20 * 60)
-    agent = CTDAgent(critic=RFWRCritic(), model="true", control="value_gradient", seed=1)
     time_up = []
     for trial in range(25):
         traj = rollout(env, agent, steps=20 * 60, seed=trial)

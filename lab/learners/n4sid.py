@@ -342,7 +342,7 @@ def _future_past_correlations(us, ys, targets, Xi, D, p, f) -> np.ndarray:
     plus the white innovation ``e_{t+j}`` (up to the VARX truncation), so its canonical
     correlations with the past behave like CVA's in open loop: the numbers SVC reads.
     """
-    l, r = D.shape[0], Xi.shape[1] // p
+    r = Xi.shape[1] // p
     Zs, Fs = [], []
     for u, y_fed, y in zip(us, ys, targets):
         w = np.hstack([u, y_fed])

@@ -66,28 +66,34 @@ CONDITIONS = (
     Condition("less_noise", {"agent": {"noise_sigma": 0.25}}),
 )
 
-# one figure pair per question, each with the baseline for reference
+# one figure pair per question, each with the baseline and Doya's setup for reference
 FIGURE_GROUPS = {
-    "one_swap": ("one component swapped", ("lab_agent", "true_model", "value_gradient", "rbf_critic", "doya")),
-    "two_swaps": ("two components swapped",
+    "one_swap": ("one component swapped (doya: all three)",
+                 ("lab_agent", "true_model", "value_gradient", "rbf_critic", "doya")),
+    "two_swaps": ("two components swapped (doya: all three)",
                   ("lab_agent", "true_model_value_gradient", "rbf_true_model", "rbf_value_gradient", "doya")),
     "settings": ("one open setting moved", ("lab_agent", "critic_memory", "soft_policy", "less_noise")),
 }
 
 
-def figures(records: Records, out_dir):
-    paths = []
-    for group, (title, conditions) in FIGURE_GROUPS.items():
+def _group_figures(group: str):
+    title, conditions = FIGURE_GROUPS[group]
+
+    def figures(records: Records, out_dir):
         shown = [c for c in conditions if c in records.conditions]
-        paths.append(learning_curves(
-            records, "time_up", out_dir / f"{group}_time_up.png", conditions=shown, hline=GOOD_TIME_UP,
-            smoothing=SMOOTHING, title=f"Swing-up from scratch, {title}",
-            ylabel=f"T_up (s), trailing mean of {SMOOTHING}"))
-        paths.append(learning_curves(
-            records, "mean_reward", out_dir / f"{group}_mean_reward.png", conditions=shown, smoothing=SMOOTHING,
-            title=f"Mean reward per trial, {title}",
-            ylabel=f"mean cos θ (1: balancing), trailing mean of {SMOOTHING}"))
-    return paths
+        if not shown:  # every run of the group failed: nothing to draw (learning_curves would draw all)
+            return []
+        return [
+            learning_curves(records, "time_up", out_dir / f"{group}_time_up.png", conditions=shown,
+                            hline=GOOD_TIME_UP, smoothing=SMOOTHING, title=f"Swing-up from scratch, {title}",
+                            ylabel=f"T_up (s), trailing mean of {SMOOTHING}"),
+            learning_curves(records, "mean_reward", out_dir / f"{group}_mean_reward.png", conditions=shown,
+                            smoothing=SMOOTHING, title=f"Mean reward per trial, {title}",
+                            ylabel=f"mean cos θ (1: balancing), trailing mean of {SMOOTHING}"),
+        ]
+
+    figures.__name__ = f"figures_{group}"
+    return figures
 
 
 EXPERIMENT = Experiment(
@@ -108,7 +114,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=3, params={"trials": 30, "trial_seconds": PENDULUM.trial_seconds}),
     },
     run=run,
-    figures=(figures,),
+    figures=tuple(_group_figures(group) for group in FIGURE_GROUPS),
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic; a chaotic learning run amplifies any real change"),
 )
 

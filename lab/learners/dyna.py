@@ -150,7 +150,7 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
     acts), primed as asked from ``demonstrations`` (default: :func:`teacher_demonstrations`).
     The agent's noise and its RFWR fields are seeded from ``seed``.
 
-    One component can be swapped to find what limits learning: ``critic="rbf"`` (Doya's linear
+    Components can be swapped, alone or together, to find what limits learning: ``critic="rbf"`` (Doya's linear
     critic on a periodic RBF grid), ``model="true"`` (the pendulum's equations) and
     ``control="value_gradient"`` (u* acts instead of the actor). A primed model needs
     ``model="rfwr"``. ``critic_options`` go to the critic's constructor, ``agent_kwargs`` to

@@ -21,7 +21,7 @@ from lab.harness.golden import compare
 from lab.harness.report import write_report
 from lab.harness.runner import reproduce, run_experiment
 from lab.harness.store import RecordError, RunStore
-from lab.harness.sweep import ScaleMismatchError
+from lab.harness.sweep import ScaleMismatchError, code_text
 
 FIXTURES = Path(__file__).parent / "fixtures" / "experiments"
 ROOT = Path(__file__).resolve().parent.parent
@@ -170,6 +170,32 @@ def test_records_computed_by_other_code_are_recomputed(tmp_path, monkeypatch):
     with pytest.warns(UserWarning, match="other code"):
         result = run_sweep(changed, changed.scale("quick"), tmp_path / "out", progress=False)
     assert result.ran == 8
+
+
+def test_code_fingerprint_reads_code_as_text_without_prose():
+    # The exact form is pinned: it is what records are stamped with, so it must not depend on
+    # the Python version (ast.dump's does) and must drop exactly the prose.
+    source = (
+        '"""Module doc."""\n'
+        'import os  # why é\n'
+        '\n'
+        'def f(x):\n'
+        '    """Doc\n'
+        '    on two lines."""  # trailing remark\n'
+        '    s = "# in a string, kept"\n'
+        '    return x   \n'
+        'class A:\n'
+        '    "one-line doc"\n'
+        '    y = 1\n'
+    ).encode()
+    assert code_text(source, "t.py") == (
+        b'import os\n'
+        b'def f(x):\n'
+        b'    s = "# in a string, kept"\n'
+        b'    return x\n'
+        b'class A:\n'
+        b'    y = 1'
+    )
 
 
 def _fake_records(experiment, finals: dict[str, list[float]]):

@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import io
 import json
 import time
+import tokenize
 import traceback
 import warnings
 from collections.abc import Iterable, Iterator
@@ -43,16 +45,31 @@ class Job:
     scale: Scale
 
 
-def _code_of(source: bytes, filename: str) -> bytes:
-    """The module's code without its docstrings and comments: prose edits keep records fresh."""
-    tree = ast.parse(source, filename=filename)
-    for node in ast.walk(tree):
-        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
-            body = node.body
-            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
-                    and isinstance(body[0].value.value, str):
-                node.body = body[1:] or [ast.Pass()]
-    return ast.dump(tree, include_attributes=False).encode()
+def code_text(source: bytes, filename: str) -> bytes:
+    """The module's source without its docstrings, comments, trailing spaces and blank lines:
+    prose edits keep records fresh. Text, not ``ast.dump`` (whose form changes between Python
+    versions), so records stay current on any Python that parses the module."""
+    lines = source.splitlines()
+    spans = []  # (first line, first byte, last line, end byte), lines from 1, as ast reports them
+    for node in ast.walk(ast.parse(source, filename=filename)):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) \
+                    and isinstance(first.value.value, str):
+                spans.append((first.lineno, first.col_offset, first.end_lineno, first.end_col_offset))
+    for token in tokenize.tokenize(io.BytesIO(source).readline):
+        if token.type == tokenize.COMMENT:  # tokenize counts characters; ast and the blanking, bytes
+            (row, col), (end_row, end_col) = token.start, token.end
+            text = token.line.splitlines()[0] if token.line else ""
+            spans.append((row, len(text[:col].encode()), end_row, len(text[:end_col].encode())))
+    for row, col, end_row, end_col in sorted(spans, reverse=True):  # from the end: offsets stay valid
+        if row == end_row:
+            lines[row - 1] = lines[row - 1][:col] + lines[row - 1][end_col:]
+        else:
+            lines[row - 1] = lines[row - 1][:col]
+            lines[row:end_row - 1] = [b""] * (end_row - 1 - row)
+            lines[end_row - 1] = lines[end_row - 1][end_col:]
+    return b"\n".join(line.rstrip() for line in lines if line.strip())
 
 
 def code_fingerprint(experiment: Experiment, condition: str) -> str:
@@ -62,7 +79,7 @@ def code_fingerprint(experiment: Experiment, condition: str) -> str:
     import lab
 
     path = experiment.source_file
-    code = _code_of(Path(path).read_bytes(), path) if path else b""
+    code = code_text(Path(path).read_bytes(), path) if path else b""
     params = json.dumps(dict(experiment.condition(condition).params), sort_keys=True, default=str)
     return hashlib.sha256(code + params.encode() + lab.__version__.encode()).hexdigest()[:16]
 

@@ -183,19 +183,33 @@ def test_code_fingerprint_reads_code_as_text_without_prose():
         '    """Doc\n'
         '    on two lines."""  # trailing remark\n'
         '    s = "# in a string, kept"\n'
-        '    return x   \n'
+        '    return (x,  # a comment inside an expression\n'
+        '            "é")   \n'
         'class A:\n'
         '    "one-line doc"\n'
-        '    y = 1\n'
+        '    async def g(self):\n'
+        '        """nested doc"""; return 1\n'
     ).encode()
     assert code_text(source, "t.py") == (
         b'import os\n'
         b'def f(x):\n'
         b'    s = "# in a string, kept"\n'
-        b'    return x\n'
+        b'    return (x,\n'
+        b'            "\xc3\xa9")\n'
         b'class A:\n'
-        b'    y = 1'
+        b'    async def g(self):\n'
+        b'        ; return 1'
     )
+    # Blank lines and trailing spaces inside a multi-line literal are data, not layout.
+    assert code_text(b's = """a\n\n   b   \n"""\n', "t.py") == b's = """a\n\n   b   \n"""'
+    assert code_text(b's = """a\n   b\n"""\n', "t.py") == b's = """a\n   b\n"""'
+    # Line ends, a BOM and the file's encoding do not matter; offsets are right past non-ASCII text.
+    lf = code_text(b'x = "\xc3\xa9"  # c\ndef f():\n    """d"""\n    return 2\n', "t.py")
+    assert lf == b'x = "\xc3\xa9"\ndef f():\n    return 2'
+    assert code_text(b'x = "\xc3\xa9"  # c\r\ndef f():\r\n    """d"""\r\n    return 2\r\n', "t.py") == lf
+    assert code_text(b'\xef\xbb\xbfx = "\xc3\xa9"  # c\ndef f():\n    """d"""\n    return 2\n', "t.py") == lf
+    latin1 = b'# -*- coding: latin-1 -*-\nx = "\xe9"  # c\ndef f():\n    """d"""\n    return 2\n'
+    assert code_text(latin1, "t.py") == lf
 
 
 def _fake_records(experiment, finals: dict[str, list[float]]):

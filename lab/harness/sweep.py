@@ -46,22 +46,32 @@ class Job:
 
 
 def code_text(source: bytes, filename: str) -> bytes:
-    """The module's source without its docstrings, comments, trailing spaces and blank lines:
-    prose edits keep records fresh. Text, not ``ast.dump`` (whose form changes between Python
-    versions), so records stay current on any Python that parses the module."""
-    lines = source.splitlines()
-    spans = []  # (first line, first byte, last line, end byte), lines from 1, as ast reports them
-    for node in ast.walk(ast.parse(source, filename=filename)):
+    """The module's source as UTF-8 text without its docstrings, comments, trailing spaces and
+    blank lines (those inside multi-line string literals are kept: they are data). Prose edits
+    keep records fresh; formatting is code here (re-wrapping a line makes records stale). Text,
+    not ``ast.dump``, whose form changes between Python versions."""
+    encoding, _ = tokenize.detect_encoding(io.BytesIO(source).readline)  # "utf-8-sig" drops a BOM
+    text = source.decode(encoding).replace("\r\n", "\n").replace("\r", "\n")
+    rows = text.split("\n")  # not splitlines(): Python ends lines only at \n (and \r, gone above)
+    lines = [row.encode() for row in rows]  # UTF-8 bytes: the unit of ast's column offsets
+    tree = ast.parse(text, filename=filename)
+    docstrings, spans, literal_rows = set(), [], set()  # spans: (row, byte, end row, end byte), rows from 1
+    for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
             first = node.body[0]
             if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) \
                     and isinstance(first.value.value, str):
+                docstrings.add(first.value)
                 spans.append((first.lineno, first.col_offset, first.end_lineno, first.end_col_offset))
-    for token in tokenize.tokenize(io.BytesIO(source).readline):
-        if token.type == tokenize.COMMENT:  # tokenize counts characters; ast and the blanking, bytes
-            (row, col), (end_row, end_col) = token.start, token.end
-            text = token.line.splitlines()[0] if token.line else ""
-            spans.append((row, len(text[:col].encode()), end_row, len(text[:end_col].encode())))
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Constant, ast.JoinedStr)) and node not in docstrings \
+                and node.end_lineno > node.lineno:
+            literal_rows.update(range(node.lineno, node.end_lineno))
+    for token in tokenize.generate_tokens(io.StringIO(text).readline):
+        if token.type == tokenize.COMMENT:  # tokenize counts characters, ast and the blanking bytes
+            (row, col), (_, end_col) = token.start, token.end
+            row_text = rows[row - 1]
+            spans.append((row, len(row_text[:col].encode()), row, len(row_text[:end_col].encode())))
     for row, col, end_row, end_col in sorted(spans, reverse=True):  # from the end: offsets stay valid
         if row == end_row:
             lines[row - 1] = lines[row - 1][:col] + lines[row - 1][end_col:]
@@ -69,7 +79,8 @@ def code_text(source: bytes, filename: str) -> bytes:
             lines[row - 1] = lines[row - 1][:col]
             lines[row:end_row - 1] = [b""] * (end_row - 1 - row)
             lines[end_row - 1] = lines[end_row - 1][end_col:]
-    return b"\n".join(line.rstrip() for line in lines if line.strip())
+    return b"\n".join(line if row in literal_rows else line.rstrip()
+                      for row, line in enumerate(lines, 1) if row in literal_rows or line.strip())
 
 
 def code_fingerprint(experiment: Experiment, condition: str) -> str:

@@ -18,7 +18,7 @@ from lab.harness import Records, get_experiment, run_sweep
 from lab.harness.aggregate import mean_ci, median_ci
 from lab.harness.bench import side_by_side
 from lab.harness.golden import compare
-from lab.harness.report import write_report
+from lab.harness.report import duration, write_report
 from lab.harness.runner import reproduce, run_experiment
 from lab.harness.store import RecordError, RunStore
 from lab.harness.sweep import ScaleMismatchError, code_text
@@ -105,8 +105,12 @@ def test_a_failing_job_is_recorded_the_rest_finish_and_the_exit_code_says_so(tmp
     assert metrics["jobs"] == {"total": 6, "ok": 3, "failed": 3}
 
     report = write_report([metrics], tmp_path).read_text()  # what `lab reproduce` writes
-    assert "| [toy-failing](#toy-failing) | none (harness test) | 0/0 | 3/6 |" in report
+    assert "| [toy-failing](#toy-failing) | none (harness test) | 0/0 | 3/6 | " in report
     assert "3 job(s) failed" in report and "deliberate failure in seed 0" in report
+
+
+def test_report_gives_job_time_in_a_readable_unit():
+    assert [duration(s) for s in (0.04, 75.0, 17074.0)] == ["0.0 s", "1 min", "4.7 h"]
 
 
 def test_failed_jobs_are_retried_on_the_next_run(tmp_path, toy_experiments):

@@ -225,7 +225,8 @@ def write_outputs(
         "figure_errors": figure_errors,
         "notes": list(notes),
         "wall_time_s": wall_time_s,
-        "job_time_s": float(sum(r.get("wall_time_s") or 0.0 for r in records.all)),
+        # jobs lost with a Dask worker have no time (NaN): they add nothing
+        "job_time_s": float(np.nansum([r.get("wall_time_s") or 0.0 for r in records.all])),
         **environment_info(),
     }
     write_json_atomic(root / "metrics.json", metrics, strict=True)

@@ -24,6 +24,15 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
+def duration(seconds: float) -> str:
+    """A time span as a reader wants it: 12.3 s, 45 min, 4.7 h."""
+    if seconds < 60:
+        return f"{seconds:.1f} s"
+    if seconds < 3600:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
 def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
@@ -42,12 +51,14 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
             f"python {v['python']} on {r0['machine']['platform']} ({r0['machine']['cpus']} CPUs).",
             "",
         ]
-    lines += ["| experiment | reproduces | claims holding | failed jobs | wall time |", "|---|---|---|---|---|"]
+    # job time, not this run's wall time: a resumed sweep (or one with nothing left to run) keeps its records,
+    # and the sum of their jobs' times is what the experiment costs
+    lines += ["| experiment | reproduces | claims holding | failed jobs | job time (sum) |", "|---|---|---|---|---|"]
     for r in results:
         held = sum(c["holds"] for c in r["claims"])
         lines.append(
             f"| [{r['experiment']}](#{r['experiment']}) | {_cell(r['figure'])} | {held}/{len(r['claims'])} "
-            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {r['wall_time_s']:.1f} s |"
+            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {duration(r['job_time_s'])} |"
         )
     lines.append("")
     for r in results:

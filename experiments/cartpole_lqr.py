@@ -37,9 +37,10 @@ from lab.harness.plots import learning_curves
 from lab.learners.linear_fit import fit_linear_model, fit_linear_policy
 from lab.learners.lqr_q import QLearningLQR
 from lab.learners.lqr_v import ModelBasedVLearningLQR, offline_policy_iteration
-from lab.paper_facts import CARTPOLE
+from lab.domains.cartpole.constants import CONTROL_RATE_HZ
 from lab.rollout import rollout
 
+DEMO_SECONDS = 30.0  # 001 §2.2: "a 30 second demonstration"
 PROCESS_NOISE_N = 0.2  # std of the unmeasured force on the cart (N), ours
 HUMAN_FORCE_NOISE_N = 0.2  # the demonstrator's imprecision on its own force (N), measured, ours
 DEMONSTRATOR_Q, DEMONSTRATOR_R = np.eye(4), 1.0  # the modelled human's (gentler) cost, ours
@@ -66,7 +67,7 @@ def _seed(*parts: int) -> int:
 
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
-    steps = int(round(scale.trial_seconds * CARTPOLE.control_rate_hz))
+    steps = int(round(scale.trial_seconds * CONTROL_RATE_HZ))
     env = lab.make("cartpole", disturbance_std={"slider": PROCESS_NOISE_N}, max_episode_steps=steps)
     # The demonstrator's own actions are exploration-free but executed imprecisely; the force it
     # applied is what a demonstration records (and what excites f_demo's regression).
@@ -82,7 +83,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
 
     demonstrator = LQRPolicy(lqr(A, B, DEMONSTRATOR_Q, DEMONSTRATOR_R, discrete=True).K,
                              action_low=base.action_space.low, action_high=base.action_space.high)
-    demo = rollout(demo_env, demonstrator, steps=int(CARTPOLE.demo_seconds * CARTPOLE.control_rate_hz), seed=_seed(seed, 0))
+    demo = rollout(demo_env, demonstrator, steps=int(DEMO_SECONDS * CONTROL_RATE_HZ), seed=_seed(seed, 0))
     K_demo, _ = fit_linear_policy(demo)
     A_demo, B_demo, model_fit = fit_linear_model(demo)
     scale_zu = np.append(demo.observations.std(axis=0), demo.actions.std(axis=0))

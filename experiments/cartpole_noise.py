@@ -16,7 +16,7 @@ import sys
 import numpy as np
 
 import lab
-from lab.experts import make_expert
+from lab.domains import make_expert
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim
 from lab.harness.plots import bars
 from lab.rollout import rollout

@@ -1,8 +1,9 @@
 """lfd-lab: a headless MuJoCo lab for learning from demonstration.
 
 `lab.make("lab/CartPole-v0")` builds an environment; `lab.list_envs()` lists them.
-Subpackages: `lab.sim` (the only code that touches mujoco), `lab.envs`, `lab.experts`,
-`lab.learners`, `lab.data`, `lab.harness`.
+Subpackages: `lab.sim` (the only code that touches mujoco), `lab.envs` (the Gymnasium face),
+`lab.domains` (one package per domain, and the suite), `lab.experts` (LQR), `lab.learners`,
+`lab.data`, `lab.harness`.
 """
 
 import os as _os
@@ -43,16 +44,17 @@ if _platform.machine().lower() in ("x86_64", "amd64") and _has_avx2_fma():
             _os.environ[_key] = CPU_KERNELS[_key]
 
 
-def make(env_id: str, **config):
-    """Build a registered environment (see `lab.list_envs()`); `config` overrides its defaults."""
-    from lab.envs import make as _make
+def make(name: str, **config):
+    """Build a task's environment by env id (see `lab.list_envs()`), domain name or
+    ``domain/task``; `config` overrides its defaults."""
+    from lab.domains import make as _make
 
-    return _make(env_id, **config)
+    return _make(name, **config)
 
 
 def list_envs() -> list[str]:
-    """The ids of every registered environment, sorted."""
-    from lab.envs import list_envs as _list_envs
+    """The env ids of every task of every domain, sorted."""
+    from lab.domains import list_envs as _list_envs
 
     return _list_envs()
 

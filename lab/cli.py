@@ -4,6 +4,7 @@
     lab demo cartpole --seconds 30 --out demo.npz [--seed 0] [--episodes 1] [--set key=value ...]
     lab render cartpole --policy expert --seconds 10 --out video.mp4 [--camera side]
     lab run NAME [--quick] [--seeds N] [--jobs N] [--scheduler ADDR] [--out DIR] [--force]
+    lab status NAME [--quick] [--seeds N] [--out DIR]
     lab reproduce [NAME ...] [--quick] [--jobs N] [--scheduler ADDR] [--out DIR]
     lab golden update|check NAME
     lab bench [--quick] [--out DIR] [NAME ...]
@@ -37,33 +38,35 @@ def _parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
 
 
 def _make_env(name: str, overrides: dict[str, Any], steps: int, *, for_expert: bool, **kwargs):
-    import lab.envs as envs
-    from lab.experts import EXPERTS
+    import gymnasium
 
-    entry = envs.resolve(name)
+    import lab.domains as suite
+
+    task = suite.task(name)
+    experts = suite.domain(task.domain).experts
     # An expert may demonstrate from its own start distribution (a balancer starts near the top).
-    expert_config = EXPERTS[entry.domain].env_overrides if for_expert and entry.domain in EXPERTS else {}
+    expert_config = experts[0].env_overrides if for_expert and experts else {}
     config = {**expert_config, **overrides}
+    registered_steps = gymnasium.spec(task.env_id).max_episode_steps
     # The registered time limit must not cut a recording shorter than asked for.
-    return entry, envs.make(entry.env_id, max_episode_steps=max(steps, entry.max_episode_steps), **config, **kwargs)
+    return task, suite.make(task.env_id, max_episode_steps=max(steps, registered_steps), **config, **kwargs)
 
 
 def _steps(seconds: float, name: str, overrides: dict[str, Any]) -> tuple[int, float]:
-    import lab.envs as envs
+    import lab.domains as suite
 
-    entry = envs.resolve(name)
-    rate = float(overrides.get("control_rate_hz") or envs.make(entry.env_id).unwrapped.config.control_rate_hz)
+    rate = float(overrides.get("control_rate_hz") or suite.make(name).unwrapped.config.control_rate_hz)
     if not (np.isfinite(seconds) and seconds > 0):
         raise SystemExit(f"lab: --seconds must be positive, got {seconds}")
     return int(round(seconds * rate)), rate
 
 
-def _policy(kind: str, entry, env, seed: int):
-    from lab.experts import make_expert
+def _policy(kind: str, task, env, seed: int):
+    from lab.domains import make_expert
     from lab.policy import Policy
 
     if kind == "expert":
-        return make_expert(entry.domain, env)
+        return make_expert(task.env_id, env)
 
     class _Constant(Policy):
         def __init__(self, space, rng):
@@ -76,18 +79,16 @@ def _policy(kind: str, entry, env, seed: int):
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    import lab.envs as envs
-    from lab.experts import EXPERTS
-    from lab.sim import list_models
+    import lab.domains as suite
+    from lab.sim import model_folder
 
-    print("environments:")
-    for e in envs.entries():
-        print(f"  {e.env_id:<20} {e.domain:<10} {e.description}")
-    print("experts:")
-    for domain, x in sorted(EXPERTS.items()):
-        print(f"  {domain:<20} {x.name:<12} {x.description}")
-    print("models:")
-    print("  " + ", ".join(list_models()))
+    print("domains (model folder, tasks with their env ids, experts; the first expert is the default):")
+    for d in suite.domains():
+        print(f"  {d.name:<20} {d.description}  [models/{model_folder(d.model).name}/]")
+        for t in d.tasks:
+            print(f"    task   {t.env_id:<20} {d.name}/{t.name:<14} {t.description}")
+        for x in d.experts:
+            print(f"    expert {x.name:<20} {x.description}")
     from lab.harness.bench import list_benchmarks
     from lab.harness.registry import list_experiments
 
@@ -106,27 +107,27 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     overrides = _parse_overrides(args.set)
     steps, _ = _steps(args.seconds, args.env, overrides)
-    entry, env = _make_env(args.env, overrides, steps, for_expert=True)
-    expert = _policy("expert", entry, env, args.seed)
+    task, env = _make_env(args.env, overrides, steps, for_expert=True)
+    expert = _policy("expert", task, env, args.seed)
     trajectories = []
     for i in range(args.episodes):
-        traj = rollout(env, expert, steps=steps, seed=args.seed + i, name=f"{entry.domain}-{i}")
+        traj = rollout(env, expert, steps=steps, seed=args.seed + i, name=f"{task.domain}-{i}")
         if traj.T < steps:
             print(f"lab demo: warning: episode {i} ended after {traj.T} of {steps} steps (terminated)", file=sys.stderr)
         trajectories.append(traj)
-    demos = demonstrations_from(env, trajectories, source=f"expert:{_expert_name(entry.domain)}")
+    demos = demonstrations_from(env, trajectories, source=f"expert:{_expert_name(task.domain)}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     save_npz(demos, args.out)
     total = sum(t.T for t in trajectories)
     print(f"wrote {args.out}: {len(trajectories)} trajectories, {total} steps at {demos.rate_hz:g} Hz "
-          f"({total / demos.rate_hz:.1f} s) of {entry.env_id}, channels {demos.observation_names} -> {demos.action_names}")
+          f"({total / demos.rate_hz:.1f} s) of {task.env_id}, channels {demos.observation_names} -> {demos.action_names}")
     return 0
 
 
 def _expert_name(domain: str) -> str:
-    from lab.experts import EXPERTS
+    from lab.domains import domain as get_domain
 
-    return EXPERTS[domain].name
+    return get_domain(domain).expert().name
 
 
 def cmd_render(args: argparse.Namespace) -> int:
@@ -138,8 +139,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     overrides.update(render_width=args.width, render_height=args.height)
     if args.camera:
         overrides["render_camera"] = args.camera
-    entry, env = _make_env(args.env, overrides, steps, for_expert=args.policy == "expert", render_mode="rgb_array")
-    policy = _policy(args.policy, entry, env, args.seed)
+    task, env = _make_env(args.env, overrides, steps, for_expert=args.policy == "expert", render_mode="rgb_array")
+    policy = _policy(args.policy, task, env, args.seed)
     with VideoWriter(args.out, fps=rate) as video:
         traj = rollout(env, policy, steps=steps, seed=args.seed, on_frame=video.write)
     env.close()
@@ -152,6 +153,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from lab.harness.runner import cli_run
 
     return cli_run(args.name, args)
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    from lab.harness.status import cli_status
+
+    return cli_status(args.name, args)
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -197,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"lfd-lab {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("list", help="environments, experts, models and experiments")
+    p = sub.add_parser("list", help="domains (models, tasks, experts), experiments and benchmarks")
     p.set_defaults(func=cmd_list)
 
     def add_rollout_arguments(p: argparse.ArgumentParser, seconds: float, out_help: str) -> None:
@@ -227,6 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("name", help="experiment name (see lab list)")
     add_run_arguments(p)
     p.set_defaults(func=cmd_run)
+
+    from lab.harness.status import DESCRIPTION, add_status_arguments
+
+    p = sub.add_parser("status", help="how many jobs of an experiment are fresh, stale or missing (runs nothing)",
+                       description=DESCRIPTION)
+    p.add_argument("name", help="experiment name (see lab list)")
+    add_status_arguments(p)
+    p.set_defaults(func=cmd_status)
 
     p = sub.add_parser("reproduce", help="run every experiment (or those named) and write REPORT.md")
     p.add_argument("names", nargs="*", metavar="NAME", help="experiments to run (default: all)")

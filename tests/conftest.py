@@ -7,17 +7,20 @@ import lab  # first: it pins NumPy's and OpenBLAS's CPU kernels before NumPy loa
 import numpy as np
 import pytest
 
-# Sensor noise of a plausible order for each domain's encoders (our choice, for tests only).
-NOISY = {
-    "lab/CartPole-v0": {
-        "sensor_noise_std": {"cart_position": 0.005, "cart_velocity": 0.02, "pole_angle": 0.005, "pole_angular_velocity": 0.02},
-        "actuator_noise_std": 0.5,
-    },
-    "lab/Pendulum-v0": {
-        "sensor_noise_std": {"angle": 0.005, "angular_velocity": 0.02},
-        "actuator_noise_std": 0.1,
-    },
-}
+# Sensor noise of a plausible order for encoders, by the reading's unit (our choice, for tests
+# only); other units get 1 % of a unit. Actuator noise: 1 % of the command's half range.
+ENCODER_NOISE = {"m": 0.005, "m/s": 0.02, "rad": 0.005, "rad/s": 0.02}
+
+
+def noisy_config(env_id: str) -> dict:
+    """Sensor and actuator noise for any registered task, from its declared channels."""
+    base = lab.make(env_id).unwrapped
+    units = [base.units[label] for label in base.observation_names]
+    half_range = float(np.max(base.action_space.high - base.action_space.low)) / 2
+    return {
+        "sensor_noise_std": {s: ENCODER_NOISE.get(u, 0.01) for s, u in zip(base.observation_sensors, units)},
+        "actuator_noise_std": 0.01 * half_range,
+    }
 
 
 @pytest.fixture(params=lab.list_envs())

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import lab
-from lab.experts.registry import pendulum_balance_expert
+from lab.domains.pendulum.experts import balance_expert as pendulum_balance_expert
 from lab.learners.dagger import DAgger
 from lab.learners.evaluation import Supervised, closed_loop_score
 from lab.learners.n4sid import N4SIDPolicy

@@ -6,14 +6,15 @@ import numpy as np
 import pytest
 
 import lab
-from lab.experts import LQRPolicy, continuous_from_discrete, discrete_from_continuous, lqr, make_expert
-from lab.experts.registry import pendulum_balance_expert
-from lab.paper_facts import CARTPOLE, GRAVITY
+from lab.domains import make_expert
+from lab.domains.cartpole import constants as cartpole
+from lab.domains.pendulum.experts import balance_expert as pendulum_balance_expert
+from lab.experts import LQRPolicy, continuous_from_discrete, discrete_from_continuous, lqr
 from lab.rollout import rollout
-from tests.conftest import NOISY
+from tests.conftest import noisy_config
 
 
-def textbook_cartpole(l: float, m: float, m_c: float, g: float = GRAVITY) -> tuple[np.ndarray, np.ndarray]:
+def textbook_cartpole(l: float, m: float, m_c: float, g: float = cartpole.GRAVITY) -> tuple[np.ndarray, np.ndarray]:
     """Continuous-time linearisation at the upright of the cart-pole with a uniform pole whose
     centre of mass is l from the pivot (Barto, Sutton & Anderson 1983; Florian 2007), state
     (x, x_dot, theta, theta_dot), theta toward +x."""
@@ -28,7 +29,7 @@ def textbook_cartpole(l: float, m: float, m_c: float, g: float = GRAVITY) -> tup
 def cartpole_models():
     env = lab.make("cartpole").unwrapped
     A_d, B_d = env.linearize(np.zeros(4), np.zeros(1))
-    A_tb, B_tb = textbook_cartpole(CARTPOLE.pole_com_distance, CARTPOLE.pole_mass, CARTPOLE.cart_mass)
+    A_tb, B_tb = textbook_cartpole(cartpole.POLE_COM_DISTANCE, cartpole.POLE_MASS, cartpole.CART_MASS)
     return env.dt, A_d, B_d, A_tb, B_tb
 
 
@@ -47,7 +48,7 @@ def test_mjcf_linearisation_matches_textbook_cartpole(cartpole_models):
 
 def test_lqr_gain_from_mjcf_matches_gain_from_textbook_model(cartpole_models):
     dt, A_d, B_d, A_tb, B_tb = cartpole_models
-    Q, R = np.diag(CARTPOLE.Q_diag), CARTPOLE.R
+    Q, R = np.diag(cartpole.Q_DIAG), cartpole.R
     A_c, B_c = continuous_from_discrete(A_d, B_d, dt)
     np.testing.assert_allclose(lqr(A_c, B_c, Q, R, discrete=False).K, lqr(A_tb, B_tb, Q, R, discrete=False).K, rtol=0.02)
     A_tbd, B_tbd = discrete_from_continuous(A_tb, B_tb, dt)
@@ -80,7 +81,7 @@ def test_lqr_refuses_bad_shapes():
 
 @pytest.mark.parametrize("theta0", [-0.1, -0.05, 0.05, 0.1])
 def test_cartpole_expert_balances_for_60_s_under_sensor_noise(theta0):
-    env = lab.make("cartpole", **NOISY["lab/CartPole-v0"])
+    env = lab.make("cartpole", **noisy_config("lab/CartPole-v0"))
     expert = make_expert("cartpole", env)
     traj = rollout(env, expert, steps=3600, seed=0, options={"state": [0.0, 0.0, theta0, 0.0]})
     assert traj.T == 3600 and not traj.info["terminated"]
@@ -91,7 +92,7 @@ def test_cartpole_expert_balances_for_60_s_under_sensor_noise(theta0):
 
 
 def test_pendulum_balance_expert_holds_the_upright():
-    env = lab.make("pendulum", **NOISY["lab/Pendulum-v0"])
+    env = lab.make("pendulum", **noisy_config("lab/Pendulum-v0"))
     expert = pendulum_balance_expert(env)
     for seed, theta0 in enumerate([-0.3, 0.3, 0.1]):
         traj = rollout(env, expert, steps=3600, seed=seed, options={"state": [theta0, 0.0]})

@@ -1,4 +1,4 @@
-"""lab.sim: control-rate stepping, noise wrappers, sensor delay, divergence checks, linearisation."""
+"""lab.sim: loading MJCF, control-rate stepping, noise wrappers, sensor delay, divergence checks, linearisation."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import lab
-from lab.sim import ActuatorNoise, SensorNoise, Simulation, SimulationError, load_model
+from lab.sim import ActuatorNoise, ModelError, SensorNoise, Simulation, SimulationError, load_model
 
 
 def test_control_rate_must_be_a_multiple_of_the_timestep():
@@ -177,3 +177,20 @@ def test_force_disturbance_moves_the_system_but_is_not_measured_as_an_action():
     np.testing.assert_array_equal(info_a["state"], info_w["state"])  # seeded
     with pytest.raises(KeyError, match="slidr"):
         lab.make("cartpole", disturbance_std={"slidr": 1.0})
+
+
+def test_mjcf_typo_gives_error_with_line_number(tmp_path):
+    bad = tmp_path / "typo.xml"
+    bad.write_text(
+        "<mujoco>\n  <worldbody>\n    <body>\n      <joint type='hinj'/>\n"
+        "      <geom size='0.1'/>\n    </body>\n  </worldbody>\n</mujoco>\n"
+    )
+    with pytest.raises(ModelError) as err:
+        load_model(bad)
+    message = str(err.value)
+    assert str(bad) in message and "line 4" in message and "hinj" in message
+
+
+def test_unknown_model_name_lists_the_known_ones():
+    with pytest.raises(ModelError, match="cartpole"):
+        load_model("cartpol")

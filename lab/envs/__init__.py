@@ -1,41 +1,10 @@
-"""Environments: one module per domain, each a Gymnasium ``Env`` over its MJCF model.
-
-Importing this package registers every domain (``lab.list_envs()``).
+"""The Gymnasium face of the lab: ``MujocoEnv`` (the base env over a domain's MJCF model and
+task), observation channels, and the env-id registry. The domains themselves, and the suite
+that registers their tasks, are in ``lab.domains``.
 """
 
 from lab.envs.base import EnvConfig, MujocoEnv
-from lab.envs.cartpole import CartPoleConfig, CartPoleEnv
-from lab.envs.pendulum import PendulumConfig, PendulumEnv
-from lab.envs.registry import entries, list_envs, make, register, resolve
-from lab.paper_facts import CARTPOLE, PENDULUM
+from lab.envs.channels import Camera, Sensors
+from lab.envs.registry import make, register, registered
 
-register(
-    "lab/CartPole-v0",
-    domain="cartpole",
-    entry_point="lab.envs.cartpole:CartPoleEnv",
-    max_episode_steps=CartPoleConfig().max_episode_steps,
-    description="Schaal's cart-pole, force command, 60 Hz (001 Fig. 1b)",
-)
-register(
-    "lab/Pendulum-v0",
-    domain="pendulum",
-    entry_point="lab.envs.pendulum:PendulumEnv",
-    max_episode_steps=PendulumConfig().max_episode_steps,
-    description="Doya's torque-limited pendulum, |u| <= 5, 60 Hz (001 Fig. 1a)",
-)
-
-__all__ = [
-    "CARTPOLE",
-    "PENDULUM",
-    "CartPoleConfig",
-    "CartPoleEnv",
-    "EnvConfig",
-    "MujocoEnv",
-    "PendulumConfig",
-    "PendulumEnv",
-    "entries",
-    "list_envs",
-    "make",
-    "register",
-    "resolve",
-]
+__all__ = ["Camera", "EnvConfig", "MujocoEnv", "Sensors", "make", "register", "registered"]

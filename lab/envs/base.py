@@ -1,8 +1,8 @@
 """The shared machinery of the lab's MuJoCo environments.
 
-A domain module subclasses ``MujocoEnv``, names its MJCF model, the sensors that make up the
-observation and the joints that make up the state, and supplies the task: initial state,
-reward and failure. Configuration is a frozen dataclass next to the env (rates, noise,
+A domain's task (``lab/domains/<name>/tasks.py``) subclasses ``MujocoEnv``, names its MJCF
+model, declares its observation channels (``lab.envs.channels``) and the joints that make up
+the state, and supplies the task: initial state, reward and failure. Configuration is a frozen dataclass next to the env (rates, noise,
 delays, episode length), never literals in step code. Noise and delay are not flags inside
 the env: they are ``lab.sim`` wrappers and MuJoCo sensor delays composed from the config.
 """
@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from lab.envs.channels import Camera, Sensors
 from lab.sim import ActuatorNoise, ForceDisturbance, Renderer, SensorNoise, Simulation, load_model
 
 
@@ -56,20 +57,37 @@ class MujocoEnv(gym.Env):
     """A Gymnasium environment over one MJCF domain.
 
     Subclasses set the class attributes and implement ``initial_state``, ``reward`` and
-    ``failed``; they add named accessors for their physics (``pole_angle()`` ...).
+    ``failed``; named accessors for their physics (``pole_angle()`` ...) come from the
+    domain's ``physics.py``. ``observation_sensors``, ``observation_names`` and ``units`` are
+    derived from ``observation_channels`` and the action's names and units.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 60}
     model_name: ClassVar[str]
     config_class: ClassVar[type[EnvConfig]] = EnvConfig
-    observation_sensors: ClassVar[tuple[str, ...]]
-    # Channel names of the observation vector and the action vector, and their units.
-    observation_names: ClassVar[tuple[str, ...]]
+    observation_channels: ClassVar[tuple[Sensors | Camera, ...]]
     action_names: ClassVar[tuple[str, ...]]
-    units: ClassVar[dict[str, str]]
+    action_units: ClassVar[tuple[str, ...]]
     # The task state, in order, as indices into MuJoCo's [qpos, qvel] vector.
     state_names: ClassVar[tuple[str, ...]]
     state_index: ClassVar[tuple[int, ...]]
+    # Named accessors of the true state, one per state coordinate (from the domain's physics).
+    state_accessors: ClassVar[tuple[str, ...]] = ()
+    # Derived from the declarations above (see __init_subclass__).
+    observation_sensors: ClassVar[tuple[str, ...]]
+    observation_names: ClassVar[tuple[str, ...]]
+    units: ClassVar[dict[str, str]]
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        channels = cls.__dict__.get("observation_channels")
+        if channels is None:  # an intermediate class (a domain's physics mixin) declares none
+            return
+        groups = [c for c in channels if isinstance(c, Sensors)]
+        cls.observation_sensors = tuple(s for g in groups for s in g.sensors)
+        cls.observation_names = tuple(label for g in groups for label in g.labels)
+        cls.units = {**{label: unit for g in groups for label, unit in zip(g.labels, g.units)},
+                     **dict(zip(cls.action_names, cls.action_units))}
 
     def __init__(self, render_mode: str | None = None, config: EnvConfig | None = None, **overrides: Any):
         config = config if config is not None else self.config_class()

@@ -1,67 +1,49 @@
-"""The lab's environment registry, mirrored into Gymnasium's.
+"""Registering env ids with Gymnasium, and making envs by id.
 
-``lab.make("lab/CartPole-v0", **config)`` is ``gymnasium.make`` with the lab's registrations
-loaded: the env comes wrapped in Gymnasium's time limit (from the config's episode length),
-order enforcing and passive checker. Plain Gymnasium users can write
-``gymnasium.make("lab.envs:lab/CartPole-v0")``, which imports this package first.
+The suite (``lab.domains``) registers each task's env id here; ``make(env_id, **config)`` is
+``gymnasium.make`` with the time limit following the config: the env comes wrapped in
+Gymnasium's time limit (from the config's episode length), order enforcing and passive
+checker. This module knows no domain.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import importlib
-from dataclasses import dataclass
 
 import gymnasium as gym
 
-
-@dataclass(frozen=True)
-class EnvEntry:
-    env_id: str
-    domain: str  # the model / short name, e.g. "cartpole"
-    entry_point: str  # "module:Class"
-    max_episode_steps: int
-    description: str
+_ENTRY_POINTS: dict[str, str] = {}
 
 
-_ENTRIES: dict[str, EnvEntry] = {}
+def env_class(entry_point: str) -> type:
+    """The class an ``"module:Class"`` entry point names."""
+    module, _, name = entry_point.partition(":")
+    return getattr(importlib.import_module(module), name)
 
 
-def register(env_id: str, *, domain: str, entry_point: str, max_episode_steps: int, description: str) -> None:
-    """Register an environment with the lab and with Gymnasium."""
-    if env_id in _ENTRIES:
+def register(env_id: str, *, entry_point: str) -> None:
+    """Register ``env_id`` with Gymnasium, its time limit from the env's default config."""
+    if env_id in _ENTRY_POINTS:
         raise ValueError(f"environment {env_id!r} is already registered")
-    _ENTRIES[env_id] = EnvEntry(env_id, domain, entry_point, max_episode_steps, description)
-    gym.register(id=env_id, entry_point=entry_point, max_episode_steps=max_episode_steps)
+    steps = env_class(entry_point).config_class().max_episode_steps
+    _ENTRY_POINTS[env_id] = entry_point
+    gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
 
 
-def list_envs() -> list[str]:
-    return sorted(_ENTRIES)
+def registered() -> list[str]:
+    return sorted(_ENTRY_POINTS)
 
 
-def entries() -> list[EnvEntry]:
-    return [_ENTRIES[k] for k in list_envs()]
-
-
-def resolve(name: str) -> EnvEntry:
-    """An entry by env id (``lab/CartPole-v0``) or domain name (``cartpole``)."""
-    if name in _ENTRIES:
-        return _ENTRIES[name]
-    matches = [e for e in _ENTRIES.values() if e.domain == name]
-    if len(matches) == 1:
-        return matches[0]
-    raise KeyError(f"unknown environment {name!r}; known: {list_envs()} (or domains {sorted({e.domain for e in _ENTRIES.values()})})")
-
-
-def make(name: str, **kwargs) -> gym.Env:
-    """Build a registered environment by id or domain name; ``kwargs`` override config fields
-    (and may set ``render_mode`` and ``max_episode_steps``). The time limit follows the
-    config's ``episode_seconds * control_rate_hz`` unless ``max_episode_steps`` is given."""
-    entry = resolve(name)
+def make(env_id: str, **kwargs) -> gym.Env:
+    """Build the env registered as ``env_id``; ``kwargs`` override config fields (and may set
+    ``render_mode`` and ``max_episode_steps``). The time limit follows the config's
+    ``episode_seconds * control_rate_hz`` unless ``max_episode_steps`` is given."""
+    if env_id not in _ENTRY_POINTS:
+        raise KeyError(f"unknown environment {env_id!r}; registered: {registered()} (import lab.domains to register "
+                       "the lab's domains)")
     if "max_episode_steps" not in kwargs and ({"episode_seconds", "control_rate_hz"} & set(kwargs)):
-        module, _, cls = entry.entry_point.partition(":")
-        env_class = getattr(importlib.import_module(module), cls)
-        config = kwargs.get("config") or env_class.config_class()
+        config = kwargs.get("config") or env_class(_ENTRY_POINTS[env_id]).config_class()
         timing = {k: kwargs[k] for k in ("episode_seconds", "control_rate_hz") if k in kwargs}
         kwargs["max_episode_steps"] = dataclasses.replace(config, **timing).max_episode_steps
-    return gym.make(entry.env_id, **kwargs)
+    return gym.make(env_id, **kwargs)

@@ -1,20 +1,8 @@
-"""The demonstrators: controllers that stand in for a paper's teacher.
-
-``make_expert(domain_or_env_id, env)`` builds the default expert of a domain; ``EXPERTS``
-lists them (cart-pole LQR, pendulum CasADi swing-up); later domains add the slotcar driver, the
-moth and the human-like balancer.
+"""Controllers the domains' demonstrators are built from, knowing no domain: discrete and
+continuous LQR (Riccati) and the saturated linear-feedback policy ``LQRPolicy``. Each domain's
+experts are in ``lab/domains/<name>/experts.py``; ``lab.domains.make_expert`` builds one.
 """
 
 from lab.experts.lqr import LQRPolicy, LQRSolution, continuous_from_discrete, discrete_from_continuous, lqr
-from lab.experts.registry import EXPERTS, ExpertEntry, make_expert
 
-__all__ = [
-    "EXPERTS",
-    "ExpertEntry",
-    "LQRPolicy",
-    "LQRSolution",
-    "continuous_from_discrete",
-    "discrete_from_continuous",
-    "lqr",
-    "make_expert",
-]
+__all__ = ["LQRPolicy", "LQRSolution", "continuous_from_discrete", "discrete_from_continuous", "lqr"]

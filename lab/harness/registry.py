@@ -3,6 +3,11 @@
 Extra folders can be added with ``LAB_EXPERIMENTS_PATH`` (``os.pathsep``-separated), for a
 user's own experiments. Modules are loaded from their files, so a worker process (joblib or a
 Dask worker) finds an experiment by name exactly as the parent did.
+
+Experiment modules share helpers through modules whose names start with ``_`` (e.g.
+``experiments/_swingup.py``), imported as ``lab_experiments._swingup``: importing
+``lab.harness`` installs ``lab_experiments`` as a package whose path is the experiment folders,
+so the same import works under ``lab run`` and when a module runs as a script.
 """
 
 from __future__ import annotations
@@ -11,12 +16,14 @@ import dataclasses
 import importlib.util
 import os
 import sys
+import types
 from pathlib import Path
 
 from lab.harness.experiment import Experiment
 from lab.resources import resource_dir
 
 _CACHE: dict[Path, Experiment | None] = {}
+PACKAGE = "lab_experiments"  # the package experiment modules and their shared helpers load into
 
 
 def experiment_dirs() -> list[Path]:
@@ -26,11 +33,26 @@ def experiment_dirs() -> list[Path]:
     return dirs
 
 
+def install_package() -> types.ModuleType:
+    """``lab_experiments``: a package over the experiment folders (kept current with
+    ``LAB_EXPERIMENTS_PATH``), so that ``import lab_experiments._swingup`` finds the helper."""
+    package = sys.modules.get(PACKAGE)
+    if package is None:
+        package = types.ModuleType(PACKAGE, "The lab's experiment modules and their shared helpers.")
+        package.__path__ = []
+        sys.modules[PACKAGE] = package
+    package.__path__[:] = [str(d) for d in experiment_dirs()]
+    return package
+
+
 def load_file(path: Path) -> Experiment | None:
     """The ``EXPERIMENT`` a module file defines (None if it defines none)."""
     path = Path(path).resolve()
     if path not in _CACHE:
-        module_name = f"lab_experiments.{path.stem}"
+        install_package()
+        if str(path.parent) not in sys.modules[PACKAGE].__path__:
+            sys.modules[PACKAGE].__path__.append(str(path.parent))  # a file outside the folders
+        module_name = f"{PACKAGE}.{path.stem}"
         spec = importlib.util.spec_from_file_location(module_name, path)
         module = importlib.util.module_from_spec(spec)
         sys.modules[module_name] = module
@@ -64,3 +86,6 @@ def get_experiment(name: str) -> Experiment:
     if name not in experiments:
         raise KeyError(f"unknown experiment {name!r}; known: {sorted(experiments)}")
     return experiments[name]
+
+
+install_package()

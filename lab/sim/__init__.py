@@ -8,7 +8,7 @@ rendering and MP4 video writing.
 from lab.sim.gl_backend import GL_BACKEND  # noqa: F401  (must run before mujoco is imported)
 
 from lab.sim.errors import ModelError, SimulationError
-from lab.sim.model import list_models, load_model, model_path, models_dir
+from lab.sim.model import list_models, load_model, model_folder, model_path, models_dir
 from lab.sim.noise import ActuatorNoise, ForceDisturbance, SensorNoise, SimulationWrapper
 from lab.sim.render import Renderer, VideoWriter, read_video
 from lab.sim.simulation import Simulation, substeps_per_control_step
@@ -26,6 +26,7 @@ __all__ = [
     "VideoWriter",
     "list_models",
     "load_model",
+    "model_folder",
     "model_path",
     "models_dir",
     "read_video",

@@ -1,8 +1,10 @@
 """Finding and compiling the lab's MJCF models.
 
-Models live in the repository's top-level ``models/`` folder; an installed wheel carries the
-same files as ``lab/models``. A domain is addressed by name (``"cartpole"`` ->
-``models/cartpole.xml``) or by an explicit path. Compilation goes through ``mujoco.MjSpec`` so
+Models live in the repository's top-level ``models/`` folder, one folder per model in the
+style of mujoco_menagerie (``models/<name>/<name>.xml``, the bare model, and ``scene.xml``,
+which includes it and adds floor, light and sky); an installed wheel carries the same files as
+``lab/models``. A model is addressed by name (``"cartpole"`` -> ``models/cartpole/scene.xml``)
+or by an explicit path. Compilation goes through ``mujoco.MjSpec`` so
 that callers can edit a model procedurally (sensor delays, generated scenery) before it
 compiles, without string surgery on XML.
 """
@@ -33,20 +35,30 @@ def models_dir() -> Path:
 
 
 def list_models() -> list[str]:
-    """Names of the domains that have an MJCF file."""
-    return sorted(p.stem for p in models_dir().glob("*.xml"))
+    """Names of the models: the folders of ``models/`` holding ``<name>/<name>.xml``."""
+    return sorted(p.parent.name for p in models_dir().glob("*/*.xml") if p.stem == p.parent.name)
 
 
-def model_path(name_or_path: str | Path) -> Path:
-    """Resolve a domain name (``"cartpole"``) or a path to an existing MJCF file."""
+def model_folder(name: str) -> Path:
+    """The folder of model ``name`` (its MJCF, scene, assets and README page)."""
+    folder = models_dir() / name
+    if not (folder / f"{name}.xml").is_file():
+        raise ModelError(f"unknown model {name!r}; available: {', '.join(list_models())}")
+    return folder
+
+
+def model_path(name_or_path: str | Path, *, scene: bool = True) -> Path:
+    """Resolve a model name (``"cartpole"``) to its ``scene.xml`` (``scene=False``: the bare
+    ``<name>.xml``), or check a path to an existing MJCF file."""
     path = Path(name_or_path)
     if path.suffix == ".xml" or path.parent != Path("."):
         if not path.is_file():
             raise ModelError(f"MJCF file not found: {path}")
         return path
-    path = models_dir() / f"{name_or_path}.xml"
+    folder = model_folder(str(name_or_path))
+    path = folder / ("scene.xml" if scene else f"{name_or_path}.xml")
     if not path.is_file():
-        raise ModelError(f"unknown model {name_or_path!r}; available: {', '.join(list_models())}")
+        raise ModelError(f"model {name_or_path!r} has no {path.name} in {folder}")
     return path
 
 
@@ -65,7 +77,8 @@ def load_model(
     """Compile a domain's MJCF into an ``MjModel``.
 
     Args:
-        name_or_path: a domain name from ``list_models()`` or a path to an MJCF file.
+        name_or_path: a model name from ``list_models()`` (its scene is loaded) or a path to
+            an MJCF file.
         sensor_delays: seconds of delay per sensor name, implemented by MuJoCo's own sensor
             history (``delay``/``nsample``), so readings are exactly ``delay`` seconds old.
         edit: a function that modifies the ``MjSpec`` before compilation (procedural models).

@@ -1,4 +1,4 @@
-"""Doya's torque-limited pendulum (001, Fig. 1a; constants from Doya 2000).
+"""The pendulum's task: swing up with limited torque and balance (001, Fig. 1a; Doya 2000).
 
 State (theta, theta_dot) with theta = 0 upright, wrapped to [-pi, pi); command torque u with
 |u| <= 5 N m, less than m g l, so the pendulum must be pumped up. Reward cos(theta), Doya
@@ -13,8 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from lab.angles import wrap_angle
-from lab.envs.base import EnvConfig, MujocoEnv
-from lab.paper_facts import PENDULUM
+from lab.domains.pendulum import constants
+from lab.domains.pendulum.physics import PendulumPhysics
+from lab.envs import EnvConfig, MujocoEnv, Sensors
 
 
 @dataclass(frozen=True)
@@ -22,29 +23,23 @@ class PendulumConfig(EnvConfig):
     """Pendulum settings. The default start is hanging (001: "starting from hanging downward")
     with a small uniform perturbation so that seeds differ."""
 
-    control_rate_hz: float = PENDULUM.control_rate_hz
-    episode_seconds: float = PENDULUM.trial_seconds
+    control_rate_hz: float = constants.CONTROL_RATE_HZ
+    episode_seconds: float = constants.TRIAL_SECONDS
     initial_angle: float = np.pi  # theta(0) centre, rad
     initial_angle_spread: float = 0.05  # theta(0) ~ centre + U(-spread, spread), theta_dot(0) = 0
     render_camera: str = "front"
 
 
-class PendulumEnv(MujocoEnv):
+class PendulumSwingUp(PendulumPhysics, MujocoEnv):
     model_name = "pendulum"
     config_class = PendulumConfig
-    observation_sensors = ("angle", "angular_velocity")
-    observation_names = ("theta", "theta_dot")  # measured by the sensors above
+    observation_channels = (
+        Sensors("state", sensors=("angle", "angular_velocity"), labels=("theta", "theta_dot"), units=("rad", "rad/s")),
+    )
+    action_names = ("tau",)
+    action_units = ("N m",)
     state_names = ("theta", "theta_dot")
     state_index = (0, 1)
-    units = {"theta": "rad", "theta_dot": "rad/s", "tau": "N m"}
-    action_names = ("tau",)
-
-    def angle(self) -> float:
-        """Pole angle wrapped to [-pi, pi), 0 upright."""
-        return float(wrap_angle(self._physics.data.joint("hinge").qpos[0]))
-
-    def angular_velocity(self) -> float:
-        return float(self._physics.data.joint("hinge").qvel[0])
 
     def state(self) -> np.ndarray:
         state = super().state()
@@ -61,7 +56,7 @@ class PendulumEnv(MujocoEnv):
         return np.array([c.initial_angle + rng.uniform(-c.initial_angle_spread, c.initial_angle_spread), 0.0])
 
     def is_up(self, state: np.ndarray) -> bool:
-        lo, hi = PENDULUM.up_interval
+        lo, hi = constants.UP_INTERVAL
         return bool(lo <= state[0] <= hi)
 
     def reward(self, state: np.ndarray, action: np.ndarray) -> float:

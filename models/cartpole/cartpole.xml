@@ -1,17 +1,15 @@
 <!-- Cart-pole of Schaal (1997), "Learning From Demonstration", Fig. 1b.
      l = 0.75 m (pivot to the pole's centre of mass), m = 0.15 kg, m_c = 1.0 kg.
      Units: SI. State (x, x_dot, theta, theta_dot); theta = 0 upright, positive tilts the tip
-     toward +x. Command: horizontal force F on the cart (N). See cartpole.md for sources. -->
+     toward +x. Command: horizontal force F on the cart (N). See README.md for sources; scene.xml adds floor, light and sky. -->
 <mujoco model="cartpole">
-  <include file="common/scene.xml"/>
+  <include file="../common/visual.xml"/>
   <compiler angle="radian" autolimits="true"/>
   <!-- 600 Hz physics: 60 Hz control (the paper) is 10 substeps. implicitfast is MuJoCo's
        recommended integrator and, unlike RK4, has analytic/FD derivatives (mjd_transitionFD). -->
   <option timestep="0.00166666666666667" integrator="implicitfast" gravity="0 0 -9.81"/>
 
   <worldbody>
-    <light name="key" pos="0 -2 4" dir="0 0.4 -1" diffuse="0.6 0.6 0.6"/>
-    <geom name="floor" class="visual" type="plane" size="10 10 0.05" pos="0 0 -0.12" material="grid"/>
     <geom name="rail" class="visual" type="box" size="2.6 0.02 0.02" pos="0 0 -0.06" material="rail"/>
     <geom name="stop_left" class="visual" type="box" size="0.02 0.06 0.08" pos="-2.6 0 -0.02" material="mark"/>
     <geom name="stop_right" class="visual" type="box" size="0.02 0.06 0.08" pos="2.6 0 -0.02" material="mark"/>

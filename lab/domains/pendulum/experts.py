@@ -1,5 +1,6 @@
-"""The swing-up teacher for the torque-limited pendulum (001 §2.1): CasADi trajectory
-optimisation, tracked by time-varying LQR, caught at the top by the balance LQR.
+"""The pendulum's demonstrators: the balance LQR, and the swing-up teacher of 001 §2.1
+(CasADi trajectory optimisation, tracked by time-varying LQR, caught at the top by the
+balance LQR).
 
 The plan is a direct multiple-shooting optimal control problem on Doya's pendulum
 ``m l^2 theta_ddot = -mu theta_dot + m g l sin(theta) + u`` (RK4 over each control interval),
@@ -18,9 +19,29 @@ import casadi as ca
 import numpy as np
 
 from lab.angles import wrap_angle
-from lab.experts.lqr import lqr
-from lab.paper_facts import GRAVITY, PENDULUM
+from lab.domains.pendulum import dynamics
+from lab.domains.pendulum.constants import MAX_TORQUE
+from lab.experts.lqr import LQRPolicy, lqr
 from lab.policy import Policy
+
+# The balance expert's weights are ours (the papers give none for the pendulum): a unit weight
+# on the angle and a small one on the rate, with R chosen so that a 0.3 rad error asks for
+# about the 5 N m the motor has (Bryson's rule, max acceptable angle 0.3 rad / torque 5 N m).
+BALANCE_Q = (1.0 / 0.3**2, 0.1)
+BALANCE_R = 1.0 / 5.0**2
+
+
+def _balance_lqr(env):
+    base = env.unwrapped
+    A, B = base.linearize(np.zeros(2), np.zeros(1))
+    return lqr(A, B, np.asarray(BALANCE_Q), BALANCE_R, discrete=True)
+
+
+def balance_expert(env) -> LQRPolicy:
+    """Discrete-time LQR about the upright, saturated at the torque limit."""
+    env = env.unwrapped
+    return LQRPolicy(_balance_lqr(env).K, action_low=env.action_space.low, action_high=env.action_space.high,
+                     angle_index=[0])
 
 
 @dataclass(frozen=True)
@@ -35,8 +56,7 @@ class SwingUpPlan:
 
 
 def _pendulum_rhs(x, u):
-    m, l, mu = PENDULUM.mass, PENDULUM.length, PENDULUM.friction
-    return ca.vertcat(x[1], (-mu * x[1] + m * GRAVITY * l * ca.sin(x[0]) + u) / (m * l * l))
+    return ca.vertcat(x[1], dynamics.angular_acceleration(x[0], x[1], u, sin=ca.sin))
 
 
 def _rk4_step(dt: float, substeps: int = 2) -> ca.Function:
@@ -53,12 +73,12 @@ def _rk4_step(dt: float, substeps: int = 2) -> ca.Function:
 
 def _energy_pumping_guess(x0: np.ndarray, N: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Bang-bang pumping ``u = u_max sign((E_top - E) theta_dot)``: an initial guess that swings up."""
-    m, l, umax = PENDULUM.mass, PENDULUM.length, PENDULUM.max_torque
+    umax = MAX_TORQUE
     step = _rk4_step(dt)
     xs, us, x = [x0], [], x0
-    e_top = m * GRAVITY * l
+    e_top = dynamics.GRAVITY_TORQUE
     for _ in range(N):
-        energy = 0.5 * m * l * l * x[1] ** 2 + m * GRAVITY * l * np.cos(x[0])
+        energy = dynamics.energy(x[0], x[1])
         direction = np.sign((e_top - energy) * x[1]) or 1.0
         u = umax * direction if abs(wrap_angle(x[0])) > 0.3 else 0.0
         x = np.asarray(step(x, u)[0]).ravel()
@@ -94,7 +114,7 @@ def plan_swingup(x0, *, dt: float = 1 / 60, horizon: float = 5.0, torque_weight:
 
 
 def _solve(x0, target, N, dt, step, torque_weight, x_guess, u_guess):
-    umax = PENDULUM.max_torque
+    umax = MAX_TORQUE
     opti = ca.Opti()
     X, U = opti.variable(2, N + 1), opti.variable(1, N)
     opti.subject_to(X[:, 0] == x0)
@@ -158,7 +178,7 @@ class SwingUpTeacher(Policy):
     def act(self, observation) -> np.ndarray:
         x = np.array(observation, dtype=np.float64)
         x[0] = wrap_angle(x[0])
-        umax = PENDULUM.max_torque
+        umax = MAX_TORQUE
         if not self.caught_ and abs(x[0]) < self.catch_angle and abs(x[1]) < self.catch_rate:
             self.caught_ = True
         if self.caught_:
@@ -173,14 +193,11 @@ class SwingUpTeacher(Policy):
         return np.clip(self.plan_.u[k] - self.plan_.K[k] @ error, -umax, umax)
 
 
-def make_swingup_teacher(env) -> SwingUpTeacher:
-    """The teacher for a pendulum env: balance gain from the MJCF linearisation."""
-    from lab.experts.registry import PENDULUM_BALANCE_Q, PENDULUM_BALANCE_R
-
-    base = env.unwrapped
-    A, B = base.linearize(np.zeros(2), np.zeros(1))
-    solution = lqr(A, B, np.asarray(PENDULUM_BALANCE_Q), PENDULUM_BALANCE_R, discrete=True)
-    return SwingUpTeacher(solution.K, dt=base.dt, terminal_S=solution.S)
+def swingup_teacher(env) -> SwingUpTeacher:
+    """001's swing-up teacher for a pendulum env: CasADi plan + time-varying LQR tracking +
+    the balance LQR catch (its gain from the MJCF linearisation)."""
+    solution = _balance_lqr(env)
+    return SwingUpTeacher(solution.K, dt=env.unwrapped.dt, terminal_S=solution.S)
 
 
 # 001 §2.1: "a teacher provided us with 5 successful trials starting from different initial
@@ -196,7 +213,7 @@ def swingup_demonstrations(env, *, seconds: float = DEMONSTRATION_SECONDS, start
     start in the pendulum ``env``, recorded at the env's rate as ``(θ, θ̇) -> τ``."""
     from lab.rollout import demonstrations_from, rollout
 
-    teacher = make_swingup_teacher(env)
+    teacher = swingup_teacher(env)
     steps = int(round(seconds * env.unwrapped.config.control_rate_hz))
     trajectories = [rollout(env, teacher, steps=steps, seed=seed + i, options={"state": list(start)}, name=f"teacher-{i}")
                     for i, start in enumerate(starts)]

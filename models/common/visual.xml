@@ -1,5 +1,5 @@
-<!-- Shared look for the lab's models: sky, floor material, lighting, off-screen buffer.
-     Included by each domain; carries no physics. -->
+<!-- The shared look of the lab's models: off-screen buffer, headlight, materials and the
+     `visual` default class. Included by each model file; carries no physics. -->
 <mujoco>
   <visual>
     <!-- Large enough for 1280x720 off-screen frames; shadows cost most under software GL. -->
@@ -9,11 +9,6 @@
   </visual>
 
   <asset>
-    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.45 0.6 0.75" rgb2="0.1 0.15 0.2"
-             width="256" height="256"/>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.15 0.2 0.3"
-             width="256" height="256" mark="edge" markrgb="0.3 0.4 0.5"/>
-    <material name="grid" texture="grid" texrepeat="4 4" texuniform="true" reflectance="0"/>
     <material name="rail" rgba="0.5 0.5 0.55 1"/>
     <material name="body" rgba="0.2 0.45 0.8 1"/>
     <material name="pole" rgba="0.9 0.55 0.15 1"/>

@@ -1,4 +1,4 @@
-"""Schaal's cart-pole (001, Fig. 1b): balance a pole on a cart by a horizontal force.
+"""The cart-pole's task: balance the pole by a horizontal force (001, Fig. 1b).
 
 State (x, x_dot, theta, theta_dot), theta = 0 upright; command F (N); 60 Hz. The reward is
 the negative one-step cost of the paper, -(s^T Q s + R F^2), on the true state and the force
@@ -12,49 +12,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lab.envs.base import EnvConfig, MujocoEnv
-from lab.paper_facts import CARTPOLE
+from lab.domains.cartpole import constants
+from lab.domains.cartpole.physics import CartPolePhysics
+from lab.envs import EnvConfig, MujocoEnv, Sensors
 
 
 @dataclass(frozen=True)
 class CartPoleConfig(EnvConfig):
-    """Cart-pole settings. ``fail_angle`` and ``rail_limit`` follow Barto, Sutton & Anderson
-    (1983), 12 degrees and 2.4 m; 001 does not give them."""
+    """Cart-pole settings; the defaults' sources are in ``constants``."""
 
-    control_rate_hz: float = CARTPOLE.control_rate_hz
+    control_rate_hz: float = constants.CONTROL_RATE_HZ
     episode_seconds: float = 60.0
     initial_angle_spread: float = 0.1  # theta(0) ~ U(-spread, spread) rad, other states 0
-    fail_angle: float = np.deg2rad(12.0)
-    rail_limit: float = 2.4
-    Q_diag: tuple[float, ...] = CARTPOLE.Q_diag
-    R: float = CARTPOLE.R
+    fail_angle: float = constants.FAIL_ANGLE
+    rail_limit: float = constants.RAIL_LIMIT
+    Q_diag: tuple[float, ...] = constants.Q_DIAG
+    R: float = constants.R
     render_camera: str = "side"
 
 
-class CartPoleEnv(MujocoEnv):
+class CartPoleBalance(CartPolePhysics, MujocoEnv):
     model_name = "cartpole"
     config_class = CartPoleConfig
-    observation_sensors = ("cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity")
-    observation_names = ("x", "x_dot", "theta", "theta_dot")  # measured by the sensors above
+    observation_channels = (
+        Sensors("state", sensors=("cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"),
+                labels=("x", "x_dot", "theta", "theta_dot"), units=("m", "m/s", "rad", "rad/s")),
+    )
+    action_names = ("F",)
+    action_units = ("N",)
     state_names = ("x", "x_dot", "theta", "theta_dot")
     state_index = (0, 2, 1, 3)  # MuJoCo's [qpos, qvel] is (x, theta, x_dot, theta_dot)
-    units = {"x": "m", "x_dot": "m/s", "theta": "rad", "theta_dot": "rad/s", "F": "N"}
-    action_names = ("F",)
 
-    # Named accessors of the true physics (dm_control style).
-    def cart_position(self) -> float:
-        return float(self._physics.data.joint("slider").qpos[0])
-
-    def cart_velocity(self) -> float:
-        return float(self._physics.data.joint("slider").qvel[0])
-
-    def pole_angle(self) -> float:
-        return float(self._physics.data.joint("hinge").qpos[0])
-
-    def pole_angular_velocity(self) -> float:
-        return float(self._physics.data.joint("hinge").qvel[0])
-
-    # Task.
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         spread = self.config.initial_angle_spread
         return np.array([0.0, 0.0, rng.uniform(-spread, spread), 0.0])

@@ -7,18 +7,18 @@ import pytest
 
 import lab
 from lab.angles import wrap_angle
-from lab.experts import make_expert
-from lab.experts.swingup import DEMONSTRATION_STARTS, plan_swingup, swingup_demonstrations
-from lab.paper_facts import PENDULUM
+from lab.domains import make_expert
+from lab.domains.pendulum.constants import MAX_TORQUE
+from lab.domains.pendulum.experts import DEMONSTRATION_STARTS, plan_swingup, swingup_demonstrations
 from lab.rollout import rollout
-from tests.conftest import NOISY
+from tests.conftest import noisy_config
 
 STARTS = DEMONSTRATION_STARTS
 
 
 @pytest.fixture(scope="module")
 def teacher_env():
-    env = lab.make("pendulum", **NOISY["lab/Pendulum-v0"], max_episode_steps=600)
+    env = lab.make("pendulum", **noisy_config("lab/Pendulum-v0"), max_episode_steps=600)
     return env, make_expert("pendulum", env)
 
 
@@ -27,9 +27,9 @@ def test_teacher_swings_up_and_holds_within_the_torque_limit(teacher_env, start)
     env, teacher = teacher_env
     traj = rollout(env, teacher, steps=600, seed=0, options={"state": list(start)})  # 10 s
     theta = traj.states[:, 0]
-    assert np.all(np.abs(traj.actions) <= PENDULUM.max_torque + 1e-12)
+    assert np.all(np.abs(traj.actions) <= MAX_TORQUE + 1e-12)
     # It has to pump: the motor cannot lift the pendulum straight up.
-    assert np.max(np.abs(traj.actions)) == pytest.approx(PENDULUM.max_torque)
+    assert np.max(np.abs(traj.actions)) == pytest.approx(MAX_TORQUE)
     up = np.abs(theta) <= np.pi / 2
     first_up = int(np.argmax(np.abs(theta) < 0.1))
     assert 0 < first_up < 6 * 60, "not upright within 6 s"
@@ -39,7 +39,7 @@ def test_teacher_swings_up_and_holds_within_the_torque_limit(teacher_env, start)
 
 def test_plan_respects_the_limit_and_ends_at_rest_upright():
     plan = plan_swingup((np.pi, 0.0), horizon=4.0)
-    assert np.max(np.abs(plan.u)) <= PENDULUM.max_torque + 1e-6
+    assert np.max(np.abs(plan.u)) <= MAX_TORQUE + 1e-6
     np.testing.assert_allclose(plan.x[-1], [0.0, 0.0], atol=1e-6)
     assert plan.K.shape == (len(plan.u), 1, 2)
 

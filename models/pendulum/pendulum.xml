@@ -1,15 +1,13 @@
 <!-- Torque-limited pendulum of Doya (2000) used by Schaal (1997) for the swing-up, Fig. 1a.
      m l^2 theta_ddot = -mu theta_dot + m g l sin(theta) + u, with m = l = 1, g = 9.81,
      mu = 0.01, |u| <= 5 < m g l (so the pendulum must be pumped). theta = 0 upright.
-     Units: SI. See pendulum.md for sources. -->
+     Units: SI. See README.md for sources; scene.xml adds floor, light and sky. -->
 <mujoco model="pendulum">
-  <include file="common/scene.xml"/>
+  <include file="../common/visual.xml"/>
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.00166666666666667" integrator="implicitfast" gravity="0 0 -9.81"/>
 
   <worldbody>
-    <light name="key" pos="0 -2 4" dir="0 0.4 -1" diffuse="0.6 0.6 0.6"/>
-    <geom name="floor" class="visual" type="plane" size="10 10 0.05" pos="0 0 0" material="grid"/>
     <geom name="post" class="visual" type="cylinder" fromto="0 0.05 0 0 0.05 1.2" size="0.03" material="rail"/>
     <camera name="front" pos="0 -4.2 1.2" xyaxes="1 0 0 0 0 1" fovy="45"/>
 

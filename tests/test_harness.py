@@ -17,11 +17,12 @@ import pytest
 from lab.harness import Records, get_experiment, run_sweep
 from lab.harness.aggregate import mean_ci, median_ci
 from lab.harness.bench import side_by_side
+from lab.harness.fingerprint import code_text
 from lab.harness.golden import compare
 from lab.harness.report import duration, write_report
 from lab.harness.runner import reproduce, run_experiment
 from lab.harness.store import RecordError, RunStore
-from lab.harness.sweep import ScaleMismatchError, code_text
+from lab.harness.sweep import ScaleMismatchError
 
 FIXTURES = Path(__file__).parent / "fixtures" / "experiments"
 ROOT = Path(__file__).resolve().parent.parent
@@ -168,10 +169,16 @@ def test_records_computed_by_other_code_are_recomputed(tmp_path, monkeypatch):
     result = run_sweep(registry.load_file(folder / "toy_sweep.py"), experiment.scale("quick"),
                        tmp_path / "out", progress=False)
     assert result.ran == 0 and result.skipped == 8
-    (folder / "toy_sweep.py").write_text(source + "\nUNUSED_CONSTANT = 1\n")
+    # Code the job does not use (a constant, a claim) is not the job's code either.
+    (folder / "toy_sweep.py").write_text(source.replace("up > flat, {", "up >= flat, {") + "\nUNUSED_CONSTANT = 1\n")
+    registry._CACHE.clear()
+    result = run_sweep(registry.load_file(folder / "toy_sweep.py"), experiment.scale("quick"),
+                       tmp_path / "out", progress=False)
+    assert result.ran == 0 and result.skipped == 8
+    (folder / "toy_sweep.py").write_text(source.replace("size=scale.trials)", "size=scale.trials) + 0.0"))
     registry._CACHE.clear()
     changed = registry.load_file(folder / "toy_sweep.py")
-    with pytest.warns(UserWarning, match="other code"):
+    with pytest.warns(UserWarning, match="other code.*job function"):
         result = run_sweep(changed, changed.scale("quick"), tmp_path / "out", progress=False)
     assert result.ran == 8
 

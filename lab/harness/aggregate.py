@@ -184,6 +184,29 @@ def summarise(records: Records) -> dict[str, Any]:
     return summary
 
 
+def runs_block(experiment: Experiment, scale: Scale, records: Records) -> dict[str, Any]:
+    """How many runs each condition has, against the scale's own seed count, with a sentence
+    that says it plainly: a sweep cut down with ``--seeds`` must not pass for the scale's
+    protocol (at the full scale, the paper's)."""
+    per_condition = {c.name: len(records.of(c.name)) for c in experiment.conditions}
+    default = experiment.scales[scale.name].seeds
+    failed = len(records.failed)
+    if set(per_condition.values()) == {scale.seeds}:
+        statement = f"{scale.seeds} runs per condition"
+    else:
+        statement = ("runs per condition: " + ", ".join(f"{c} {n}" for c, n in per_condition.items())
+                     + f" of {scale.seeds} seeds")
+    statement += f" ({f'{failed} job(s) failed; ' if failed else ''}{scale.name} scale: {default})"
+    if scale.seeds < default:
+        statement += f"; reduced with --seeds {scale.seeds}"
+        if scale.name == "full":
+            statement += ": not the full-scale protocol"
+    elif scale.seeds > default:
+        statement += f"; more with --seeds {scale.seeds}"
+    return {"per_condition": per_condition, "seeds": scale.seeds, "scale_seeds": default,
+            "reduced": scale.seeds < default, "statement": statement}
+
+
 def write_outputs(
     experiment: Experiment,
     scale: Scale,
@@ -215,6 +238,7 @@ def write_outputs(
         "figure": experiment.figure,
         "description": experiment.description,
         "scale": {"name": scale.name, "seeds": scale.seeds, **dict(scale.params)},
+        "runs": runs_block(experiment, scale, records),
         "jobs": {"total": len(records.all), "ok": len(records.ok), "failed": len(records.failed)},
         "failed_jobs": [
             {"condition": r["condition"], "seed": r["seed"], "error": r.get("error", "")} for r in records.failed

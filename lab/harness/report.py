@@ -41,6 +41,18 @@ def rerun_command(name: str, scale: str, out_dir: Path) -> str:
     return f"lab run {name}{' --quick' if scale == 'quick' else ''} --out {out_dir}"
 
 
+def runs_cell(r: dict[str, Any]) -> str:
+    """The summary table's runs per condition against the scale's: "10 (full: 10)", and in
+    bold when cut down with --seeds."""
+    runs = r.get("runs")
+    if not runs:
+        return "—"
+    counts = sorted(set(runs["per_condition"].values()))
+    n = str(counts[0]) if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
+    cell = f"{n} ({r['scale']['name']}: {runs['scale_seeds']})"
+    return f"**{cell}, --seeds {runs['seeds']}**" if runs["reduced"] else cell
+
+
 def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: str = "lfd-lab report") -> str:
     lines = [f"# {title}", ""]
     if results:
@@ -53,17 +65,20 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
         ]
     # job time, not this run's wall time: a resumed sweep (or one with nothing left to run) keeps its records,
     # and the sum of their jobs' times is what the experiment costs
-    lines += ["| experiment | reproduces | claims holding | failed jobs | job time (sum) |", "|---|---|---|---|---|"]
+    lines += ["| experiment | reproduces | claims holding | failed jobs | runs per condition | job time (sum) |",
+              "|---|---|---|---|---|---|"]
     for r in results:
         held = sum(c["holds"] for c in r["claims"])
         lines.append(
             f"| [{r['experiment']}](#{r['experiment']}) | {_cell(r['figure'])} | {held}/{len(r['claims'])} "
-            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {duration(r['job_time_s'])} |"
+            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {runs_cell(r)} | {duration(r['job_time_s'])} |"
         )
     lines.append("")
     for r in results:
         name = r["experiment"]
         lines += [f"## {name}", "", f"Reproduces: {r['figure']}.", ""]
+        if r.get("runs"):
+            lines += [f"Runs: {r['runs']['statement']}.", ""]
         if r.get("description"):
             lines += [r["description"], ""]
         if r["claims"]:

@@ -13,12 +13,7 @@ recorded as failed with its traceback and the sweep goes on.
 
 from __future__ import annotations
 
-import ast
-import hashlib
-import io
-import json
 import time
-import tokenize
 import traceback
 import warnings
 from collections.abc import Iterable, Iterator
@@ -28,7 +23,9 @@ from typing import Any
 
 from tqdm import tqdm
 
+from lab.harness.aggregate import environment_info
 from lab.harness.experiment import Experiment, Scale
+from lab.harness.fingerprint import JobCode, changed_parts, job_code
 from lab.harness.registry import get_experiment, load_file
 from lab.atomic_io import remove_partial_files
 from lab.harness.store import RecordError, RunStore, jsonable
@@ -43,56 +40,6 @@ class Job:
     condition: str
     seed: int
     scale: Scale
-
-
-def code_text(source: bytes, filename: str) -> bytes:
-    """The module's source as UTF-8 text without its docstrings, comments, trailing spaces and
-    blank lines (those inside multi-line string literals are kept: they are data). Prose edits
-    keep records fresh; formatting is code here (re-wrapping a line makes records stale). Text,
-    not ``ast.dump``, whose form changes between Python versions."""
-    encoding, _ = tokenize.detect_encoding(io.BytesIO(source).readline)  # "utf-8-sig" drops a BOM
-    text = source.decode(encoding).replace("\r\n", "\n").replace("\r", "\n")
-    rows = text.split("\n")  # not splitlines(): Python ends lines only at \n (and \r, gone above)
-    lines = [row.encode() for row in rows]  # UTF-8 bytes: the unit of ast's column offsets
-    tree = ast.parse(text, filename=filename)
-    docstrings, spans, literal_rows = set(), [], set()  # spans: (row, byte, end row, end byte), rows from 1
-    for node in ast.walk(tree):
-        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
-            first = node.body[0]
-            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) \
-                    and isinstance(first.value.value, str):
-                docstrings.add(first.value)
-                spans.append((first.lineno, first.col_offset, first.end_lineno, first.end_col_offset))
-    for node in ast.walk(tree):
-        if isinstance(node, (ast.Constant, ast.JoinedStr)) and node not in docstrings \
-                and node.end_lineno > node.lineno:
-            literal_rows.update(range(node.lineno, node.end_lineno))
-    for token in tokenize.generate_tokens(io.StringIO(text).readline):
-        if token.type == tokenize.COMMENT:  # tokenize counts characters, ast and the blanking bytes
-            (row, col), (_, end_col) = token.start, token.end
-            row_text = rows[row - 1]
-            spans.append((row, len(row_text[:col].encode()), row, len(row_text[:end_col].encode())))
-    for row, col, end_row, end_col in sorted(spans, reverse=True):  # from the end: offsets stay valid
-        if row == end_row:
-            lines[row - 1] = lines[row - 1][:col] + lines[row - 1][end_col:]
-        else:
-            lines[row - 1] = lines[row - 1][:col]
-            lines[row:end_row - 1] = [b""] * (end_row - 1 - row)
-            lines[end_row - 1] = lines[end_row - 1][end_col:]
-    return b"\n".join(line if row in literal_rows else line.rstrip()
-                      for row, line in enumerate(lines, 1) if row in literal_rows or line.strip())
-
-
-def code_fingerprint(experiment: Experiment, condition: str) -> str:
-    """Identifies what a record was computed by: the experiment module's code (docstrings and
-    comments excluded), the condition's parameters and the lab's version. A record whose
-    fingerprint differs is stale."""
-    import lab
-
-    path = experiment.source_file
-    code = code_text(Path(path).read_bytes(), path) if path else b""
-    params = json.dumps(dict(experiment.condition(condition).params), sort_keys=True, default=str)
-    return hashlib.sha256(code + params.encode() + lab.__version__.encode()).hexdigest()[:16]
 
 
 def _load(job: Job) -> Experiment:
@@ -114,7 +61,10 @@ def execute_job(job: Job) -> dict[str, Any]:
     }
     try:
         experiment = _load(job)
-        record["code_fingerprint"] = code_fingerprint(experiment, job.condition)
+        code, params = job_code(experiment), experiment.condition(job.condition).params
+        record["code_fingerprint"] = code.fingerprint(params)
+        record["code_parts"] = code.parts(params)  # so that a stale record can say what changed
+        record["versions"] = environment_info()["versions"]  # third-party code is not fingerprinted: say which ran
         result = experiment.run(experiment.condition(job.condition), job.seed, job.scale)
         if not isinstance(result, dict):
             raise TypeError(f"run() must return a dict record, got {type(result).__name__}")
@@ -187,39 +137,86 @@ class ScaleMismatchError(ValueError):
     """The output folder holds records of another scale; overwriting them needs --force."""
 
 
+FRESH, STALE, MISSING, FAILED = "fresh", "stale", "missing", "failed"
+UNREADABLE, OTHER_SCALE = "unreadable", "other-scale"
+
+
+@dataclass(frozen=True)
+class JobState:
+    """What the store holds for one job, judged against the current code and scale: ``FRESH``
+    (an ok record of this code and scale), ``STALE`` (an ok record computed by other code or
+    condition parameters), ``MISSING`` (no record), ``FAILED`` (a failed record),
+    ``UNREADABLE`` (a file that is not a usable record) or ``OTHER_SCALE`` (a record of another
+    scale). ``detail`` says why, for the last four; ``changed`` lists the parts of the code a
+    stale record differs in (None if the record predates per-part stamps)."""
+
+    condition: str
+    seed: int
+    state: str
+    path: Path
+    record: dict[str, Any] | None = None
+    detail: str = ""
+    changed: tuple[str, ...] | None = None
+
+
+def job_states(experiment: Experiment, scale: Scale, store: RunStore, code: JobCode | None = None) -> list[JobState]:
+    """The state of every job of ``experiment`` at ``scale`` in ``store`` (condition then seed
+    order); reads records, writes nothing."""
+    code = job_code(experiment) if code is None else code
+    states = []
+    for condition in experiment.conditions:
+        fingerprint, parts = code.fingerprint(condition.params), code.parts(condition.params)
+        for seed in range(scale.seeds):
+            path = store.path(condition.name, seed)
+            try:
+                record = store.read(condition.name, seed)
+            except RecordError as exc:
+                states.append(JobState(condition.name, seed, UNREADABLE, path, detail=str(exc)))
+                continue
+            if record is None:
+                states.append(JobState(condition.name, seed, MISSING, path))
+            elif record.get("scale_fingerprint") != scale.fingerprint():
+                states.append(JobState(condition.name, seed, OTHER_SCALE, path, record,
+                                       detail=f"computed at scale {record.get('scale')!r} with other parameters"))
+            elif record["status"] != "ok":
+                states.append(JobState(condition.name, seed, FAILED, path, record, detail=str(record.get("error", ""))))
+            elif record.get("code_fingerprint") != fingerprint:
+                changed = changed_parts(record.get("code_parts"), parts)
+                states.append(JobState(condition.name, seed, STALE, path, record,
+                                       changed=None if changed is None else tuple(changed)))
+            else:
+                states.append(JobState(condition.name, seed, FRESH, path, record))
+    return states
+
+
 def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) -> tuple[list[Job], list[dict], list[str]]:
     """Which jobs still need running, and the finished records that can be kept.
 
     Records of another scale are never overwritten silently (a quick run must not destroy a
     full one): that raises ``ScaleMismatchError`` unless ``force``. Records computed by other
-    code or condition parameters are stale and recomputed, with a warning.
+    code or condition parameters are stale and recomputed, with a warning naming the file and,
+    when the record says, what changed.
     """
+    states = job_states(experiment, scale, store)
+    other = next((s for s in states if s.state == OTHER_SCALE), None)
+    if other is not None and not force:
+        raise ScaleMismatchError(
+            f"{other.path} was computed at scale {other.record.get('scale')!r} "
+            f"with other parameters; this run is {scale.name!r}. Use another --out, or --force to overwrite."
+        )
     todo, kept, notes = [], [], []
-    for condition in experiment.conditions:
-        current_code = code_fingerprint(experiment, condition.name)
-        for seed in range(scale.seeds):
-            try:
-                record = store.read(condition.name, seed)
-            except RecordError as exc:
-                notes.append(f"{exc}; recomputing it")
-                warnings.warn(notes[-1], stacklevel=2)
-                record = None
-            if record is not None and not force and record.get("scale_fingerprint") != scale.fingerprint():
-                raise ScaleMismatchError(
-                    f"{store.path(condition.name, seed)} was computed at scale {record.get('scale')!r} "
-                    f"with other parameters; this run is {scale.name!r}. Use another --out, or --force to overwrite."
-                )
-            if record is not None and not force and record["status"] == "ok" \
-                    and record.get("code_fingerprint") != current_code:
-                notes.append(f"{store.path(condition.name, seed)}: computed by other code or condition "
-                             "parameters; recomputing it")
-                warnings.warn(notes[-1], stacklevel=2)
-                record = None
-            reusable = record is not None and not force and record["status"] == "ok"
-            if reusable:
-                kept.append(record)
-            else:
-                todo.append(Job(experiment.name, experiment.source_file, condition.name, seed, scale))
+    for s in states:
+        if s.state == UNREADABLE:
+            notes.append(f"{s.detail}; recomputing it")
+            warnings.warn(notes[-1], stacklevel=2)
+        elif s.state == STALE and not force:
+            what = "" if s.changed is None else f" (changed: {', '.join(s.changed)})"
+            notes.append(f"{s.path}: computed by other code or condition parameters{what}; recomputing it")
+            warnings.warn(notes[-1], stacklevel=2)
+        if s.state == FRESH and not force:
+            kept.append(s.record)
+        else:
+            todo.append(Job(experiment.name, experiment.source_file, s.condition, s.seed, scale))
     return todo, kept, notes
 
 

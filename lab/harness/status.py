@@ -1,0 +1,107 @@
+"""``lab status``: per condition, how many jobs of an experiment are fresh, stale or missing,
+without running anything and without writing anything.
+
+The states are the ones ``lab run`` acts on (``lab.harness.sweep.job_states``): it keeps the
+fresh records and computes the rest.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+
+from lab.harness.experiment import Experiment, Scale
+from lab.harness.registry import get_experiment
+from lab.harness.report import rerun_command
+from lab.harness.runner import DEFAULT_OUT
+from lab.harness.store import RunStore
+from lab.harness.sweep import FAILED, FRESH, MISSING, OTHER_SCALE, STALE, UNREADABLE, JobState, job_states
+
+DESCRIPTION = """\
+Count, per condition, the jobs of an experiment by the state of their records in DIR/NAME/runs:
+fresh (an ok record computed by the current code, condition parameters and scale: lab run keeps
+it), stale (an ok record computed by other code or condition parameters: lab run recomputes it),
+missing (no record, or a file that is not a usable record: lab run computes it) and failed (a
+record of a job that raised: lab run retries it). Records of another scale are counted apart
+(lab run refuses to overwrite them without --force). The code is the job function and the lab
+modules it imports (see full_results/README.md). Runs nothing, writes nothing; exit code 0."""
+
+
+def add_status_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true", help="judge the records against the quick scale")
+    parser.add_argument("--seeds", type=int, default=None, help="number of seeds (default: the scale's)")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: results)")
+
+
+def _extra_records(store: RunStore, experiment: Experiment, seeds: int) -> int:
+    """Records of seeds at or beyond ``seeds``: on disk, but not part of this sweep."""
+    extra = 0
+    for condition in experiment.conditions:
+        folder = store.runs / condition.name
+        if folder.is_dir():
+            extra += sum(1 for p in folder.glob("*.json") if p.stem.isdigit() and int(p.stem) >= seeds)
+    return extra
+
+
+def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: Sequence[JobState],
+                  *, extra: int = 0) -> str:
+    """The table and the notes ``lab status`` prints."""
+    default = experiment.scales[scale.name].seeds
+    columns = [FRESH, STALE, MISSING, FAILED]
+    if any(s.state == OTHER_SCALE for s in states):
+        columns.append(OTHER_SCALE)
+    counts = {c.name: Counter() for c in experiment.conditions}
+    for s in states:
+        counts[s.condition][MISSING if s.state == UNREADABLE else s.state] += 1  # unusable is as good as absent
+    total = sum(counts.values(), Counter())
+    width = max(len("condition"), *(len(name) for name in counts))
+    reduced = "" if scale.seeds == default else f", --seeds {scale.seeds}"
+    lines = [f"{experiment.name} at scale {scale.name}: {scale.seeds} seed(s) per condition "
+             f"({scale.name} scale: {default}{reduced}), records in {RunStore(Path(out_dir) / experiment.name).runs}",
+             "  " + "condition".ljust(width) + "".join(f"  {c:>7}" for c in columns)]
+    for name, row in [*counts.items(), ("all", total)]:
+        lines.append("  " + name.ljust(width) + "".join(f"  {row[c]:>{max(7, len(c))}}" for c in columns))
+    stale = [s for s in states if s.state == STALE]
+    if stale:
+        changed = Counter(part for s in stale for part in (s.changed or ()))
+        unknown = sum(s.changed is None for s in stale)
+        if changed:
+            lines.append("changed since the stale records ran: "
+                         + ", ".join(f"{part} ({n} record{'s' if n > 1 else ''})" for part, n in changed.most_common()))
+        if unknown:
+            lines.append(f"{unknown} stale record(s) carry no code parts (stamped by an older fingerprint rule): "
+                         "what changed is not known")
+    for s in states:
+        if s.state == UNREADABLE:
+            lines.append(f"counted as missing: {s.detail}")
+    if extra:
+        lines.append(f"{extra} more record(s) of seeds {scale.seeds} and up are not part of a {scale.seeds}-seed sweep")
+    command = rerun_command(experiment.name, scale.name, out_dir)
+    if scale.seeds != default:
+        command = command.replace(" --out ", f" --seeds {scale.seeds} --out ", 1)
+    other = total[OTHER_SCALE]
+    if other:
+        lines.append(f"`{command}` would refuse to run: {other} record(s) were computed at another scale "
+                     "(use another --out, or --force to overwrite them)")
+    else:
+        todo = sum(total.values()) - total[FRESH]
+        lines.append(f"`{command}` would compute {todo} job(s) and keep {total[FRESH]}")
+    return "\n".join(lines)
+
+
+def status(experiment: Experiment | str, *, quick: bool = False, seeds: int | None = None,
+           out_dir: Path = DEFAULT_OUT) -> str:
+    """What ``lab status NAME`` prints."""
+    if isinstance(experiment, str):
+        experiment = get_experiment(experiment)
+    scale = experiment.scale("quick" if quick else "full", seeds)
+    store = RunStore(Path(out_dir) / experiment.name)
+    return render_status(experiment, scale, out_dir, job_states(experiment, scale, store),
+                         extra=_extra_records(store, experiment, scale.seeds))
+
+
+def cli_status(name: str, args: argparse.Namespace) -> int:
+    print(status(name, quick=args.quick, seeds=args.seeds, out_dir=args.out))
+    return 0

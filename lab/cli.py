@@ -5,6 +5,7 @@
     lab render cartpole --policy expert --seconds 10 --out video.mp4 [--camera side]
     lab run NAME [--quick] [--seeds N] [--jobs N] [--scheduler ADDR] [--out DIR] [--force]
     lab status NAME [--quick] [--seeds N] [--out DIR]
+    lab verify NAME [--seed S ...] [--condition C ...] [--out DIR] [--jobs N]
     lab reproduce [NAME ...] [--quick] [--jobs N] [--scheduler ADDR] [--out DIR]
     lab golden update|check NAME
     lab bench [--quick] [--out DIR] [NAME ...]
@@ -161,6 +162,23 @@ def cmd_status(args: argparse.Namespace) -> int:
     return cli_status(args.name, args)
 
 
+def cmd_verify(args: argparse.Namespace) -> int:
+    from lab.harness.registry import get_experiment
+    from lab.harness.verify import spot_check
+
+    experiment = get_experiment(args.name)
+    checks = spot_check(experiment, args.out, seeds=args.seed or [0], jobs=args.jobs, conditions=args.condition or None)
+    for check in checks:
+        verdict = "identical" if check.identical else f"DIFFERS in {len(check.differences)} value(s)"
+        print(f"  {check.condition:<28} seed {check.seed:<3} {verdict}")
+        for line in check.differences[:10]:
+            print(f"      {line}")
+    same = sum(c.identical for c in checks)
+    print(f"{experiment.name}: {same} of {len(checks)} recomputed record(s) identical to {args.out / experiment.name}/runs "
+          "(curves, metrics, arrays; nothing written)")
+    return 0 if same == len(checks) else 1
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from lab.harness.runner import reproduce
 
@@ -242,6 +260,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("name", help="experiment name (see lab list)")
     add_status_arguments(p)
     p.set_defaults(func=cmd_status)
+
+    p = sub.add_parser("verify", help="recompute stored records and compare them bit for bit (writes nothing)",
+                       description="Spot check: recompute the records of the given seeds (default 0) of every "
+                                   "condition (or those named) at the scale they were stored at, and compare their "
+                                   "curves, metrics and arrays exactly with the stored ones. Exit 1 if any differs.")
+    p.add_argument("name", help="experiment name (see lab list)")
+    p.add_argument("--seed", type=int, action="append", default=[], help="a seed to recompute (repeatable; default 0)")
+    p.add_argument("--condition", action="append", default=[], help="a condition to check (repeatable; default all)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="the folder holding NAME/runs (default results)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes")
+    p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("reproduce", help="run every experiment (or those named) and write REPORT.md")
     p.add_argument("names", nargs="*", metavar="NAME", help="experiments to run (default: all)")

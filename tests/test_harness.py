@@ -382,3 +382,23 @@ def test_swingup_claims_follow_the_records():
     slow = {"scratch": lambda s: {"trials_to_45s": np.inf, "early_time_up": 5.0, "final_time_up": 5.0},
             "primed_model": run(6, 5.0), "ctd_scratch": run(20, 5.0)}
     assert not any(_swingup_records(dyna, slow).values())
+
+
+def test_spot_check_recomputes_stored_records_and_names_a_one_ulp_difference(tmp_path, toy_experiments):
+    from lab.harness.verify import spot_check
+
+    experiment = get_experiment("toy-sweep")
+    run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)
+    store = RunStore(tmp_path / "toy-sweep")
+    before = {p: p.read_bytes() for p in store.runs.rglob("*.json")}
+    record = store.read("up", 1)
+    record["curves"]["value"][2] = float(np.nextafter(record["curves"]["value"][2], np.inf))  # one ulp
+    store.write(record)
+    checks = {(c.condition, c.seed): c for c in spot_check(experiment, tmp_path, seeds=(0, 1))}
+    assert set(checks) == {("flat", 0), ("flat", 1), ("up", 0), ("up", 1)}
+    for key, check in checks.items():  # recomputed in this process, like the sweep (same pid)
+        assert [d.split(":")[0] for d in check.differences] == (["curves.value[2]"] if key == ("up", 1) else [])
+        assert check.identical == (key != ("up", 1))
+    after = {p: p.read_bytes() for p in store.runs.rglob("*.json")}
+    assert set(after) == set(before)  # nothing written: only the tampered record differs, by our hand
+    assert [p for p in before if before[p] != after[p]] == [store.path("up", 1)]

@@ -35,7 +35,7 @@ def make_trajectory(seed: int, n: int = T, name: str = "", images: bool = False)
         observations=observations,
         actions=rng.normal(size=(n, 1)),
         states=states,
-        images=rng.integers(0, 256, size=(n, 6, 5, 3), dtype=np.uint8) if images else None,
+        images={"front": rng.integers(0, 256, size=(n, 6, 5, 3), dtype=np.uint8)} if images else None,
         info={"seed": seed, "x0": float(states[0, 0]), "converged": True, "note": "lqr",
               "none": None},
         name=name,
@@ -114,7 +114,10 @@ def test_trajectory_copies_and_freezes_its_arrays():
         ({"observations": "1d"}, r"observations has shape \(1800,\); expected a 2-D array"),
         ({"t": "repeat"}, r"t is not strictly increasing at index 100"),
         ({"states": "bool"}, r"states has dtype bool"),
-        ({"images": "float"}, r"images has dtype float64; expected uint8"),
+        ({"images": "float"}, r"images\['front'\] has dtype float64; expected uint8"),
+        ({"images": "bare"}, r"images is a ndarray; expected a mapping of camera name"),
+        ({"images": "few"}, r"images\['front'\] has shape \(1799, 2, 2, 3\); expected \(T, H, W, C\) "
+                              r"with T = 1800"),
     ],
 )
 def test_trajectory_refuses_bad_fields(change, message):
@@ -135,7 +138,11 @@ def test_trajectory_refuses_bad_fields(change, message):
     elif how == "bool":
         fields[key] = fields[key] > 0
     elif how == "float":
-        fields[key] = np.zeros((T, 2, 2, 3))
+        fields[key] = {"front": np.zeros((T, 2, 2, 3))}
+    elif how == "bare":
+        fields[key] = np.zeros((T, 2, 2, 3), dtype=np.uint8)
+    elif how == "few":
+        fields[key] = {"front": np.zeros((T - 1, 2, 2, 3), dtype=np.uint8)}
     with pytest.raises(DemonstrationError, match=message):
         Trajectory(**fields)
 
@@ -213,7 +220,7 @@ def test_equal_sees_a_single_flipped_bit(demos):
                               r"expected a 2-D array of shape \(T, do\)"),
         ("time_goes_back", r"trajectory 1 \('demo-1'\): t is not strictly increasing at index 300"),
         ("missing_array", r"trajectory 1 \('demo-1'\): missing array 'traj_1/actions'"),
-        ("future_version", r"format version 2 is not supported"),
+        ("future_version", r"format version 3 is not supported"),
         ("no_meta", r"no 'meta' entry"),
     ],
 )
@@ -239,7 +246,7 @@ def test_load_refuses_bad_contents_naming_file_trajectory_and_field(saved, entri
             contents = {k: npz[k] for k in npz.files if k != "traj_1/actions"}
         np.savez(saved, **contents)
     elif entries == "future_version":
-        meta = str(raw(saved, "meta")).replace('"version": 1', '"version": 2')
+        meta = str(raw(saved, "meta")).replace('"version": 2', '"version": 3')
         rewrite(saved, meta=np.array(meta))
     elif entries == "no_meta":
         with np.load(saved) as npz:
@@ -309,9 +316,11 @@ def test_minari_round_trip_is_bit_identical(tmp_path, monkeypatch):
                        make_trajectory(1, n=600, name="demo-1", images=True))
     dataset = to_minari(demos, "lab/cartpole/expert-v0")
 
-    # The layout other Minari users see: T observations, T - 1 real steps, cut off at the end.
+    # The layout other Minari users see: T observations (a Dict: the vector, no sensor groups
+    # being declared, and the camera), T - 1 real steps, cut off at the end.
     episode = dataset[0]
-    assert episode.observations.shape == (T, 4) and episode.actions.shape == (T - 1, 1)
+    assert episode.observations["observations"].shape == (T, 4) and episode.actions.shape == (T - 1, 1)
+    assert episode.observations["front"].shape == (T, 6, 5, 3)
     assert np.array_equal(episode.actions, demos[0].actions[:-1])
     assert episode.truncations[-1] and not episode.truncations[:-1].any()
     assert not episode.terminations.any()
@@ -322,7 +331,7 @@ def test_minari_round_trip_is_bit_identical(tmp_path, monkeypatch):
     reloaded = from_minari(minari.load_dataset("lab/cartpole/expert-v0"))
     assert equal(reloaded, demos)
     assert equal(from_minari("lab/cartpole/expert-v0"), demos)
-    assert reloaded[1].images.tobytes() == demos[1].images.tobytes()  # not JPEG-compressed
+    assert reloaded[1].images["front"].tobytes() == demos[1].images["front"].tobytes()  # not JPEG-compressed
     assert np.signbit(reloaded[0].observations[0, 0])
 
 
@@ -373,3 +382,138 @@ def test_foreign_minari_dataset_imports_with_a_rate(tmp_path, monkeypatch):
     assert demos[0].T == 10 and demos.observation_names == ("o0", "o1", "o2")
     assert np.array_equal(demos[0].observations, buffer.observations[:10])
     assert np.array_equal(demos[0].t, np.arange(10) / 10.0)
+
+
+# ------------------------------------------------------------------------------------------
+# Cameras, sensor groups and the env spec
+# ------------------------------------------------------------------------------------------
+
+
+def make_stereo(seed: int, n: int = 40, name: str = "", cameras=("left", "right")) -> Trajectory:
+    rng = np.random.default_rng(seed)
+    base = make_trajectory(seed, n=n, name=name)
+    return Trajectory(base.t, base.observations, base.actions, states=base.states, info=base.info, name=name,
+                      images={c: rng.integers(0, 256, size=(n, 4, 6, 3), dtype=np.uint8) for c in cameras})
+
+
+def make_stereo_demos(*trajectories: Trajectory, **overrides) -> Demonstrations:
+    fields = dict(
+        trajectories=trajectories or (make_stereo(0, name="a"), make_stereo(1, n=9, name="b")),
+        observation_names=("x", "x_dot", "theta", "theta_dot"), action_names=("F",),
+        state_names=("x", "x_dot", "theta", "theta_dot"), rate_hz=RATE_HZ,
+        sensor_groups={"cart": ("x", "x_dot"), "pole": ("theta", "theta_dot")},
+        cameras={"left": 60.0, "right": 30.0},
+        env_spec={"id": "lab/Stereo-v0", "entry_point": "somewhere:Stereo", "kwargs": {"gains": (1.0, 2.0)},
+                  "max_episode_steps": 40, "additional_wrappers": []},
+    )
+    return Demonstrations(**{**fields, **overrides})
+
+
+def test_per_camera_images_and_groups_round_trip_npz_and_minari(tmp_path):
+    demos = make_stereo_demos()
+    assert demos.env_id == "lab/Stereo-v0"  # from the spec
+    assert demos.env_spec["kwargs"] == {"gains": [1.0, 2.0]}  # as JSON will give it back
+    assert list(demos.sensor_groups) == ["cart", "pole"]
+    loaded = load_npz(save_npz(demos, tmp_path / "stereo.npz"))
+    assert equal(loaded, demos) and list(loaded.sensor_groups) == ["cart", "pole"]
+    with np.load(tmp_path / "stereo.npz") as npz:
+        assert {"traj_0/images/left", "traj_0/images/right", "traj_1/images/left"} <= set(npz.files)
+
+    # The spec names an env nobody can make: the spaces must then be given.
+    with pytest.raises(DemonstrationError, match="cannot make env 'lab/Stereo-v0'.*pass observation_space="):
+        to_minari(demos, "stereo-v0", data_path=tmp_path)
+    import gymnasium as gym
+
+    def box(n):
+        return gym.spaces.Box(-np.inf, np.inf, (n,), np.float64)
+
+    frames = gym.spaces.Box(0, 255, (4, 6, 3), np.uint8)
+    space = gym.spaces.Dict({"cart": box(2), "pole": box(2), "left": frames, "right": frames})
+    dataset = to_minari(demos, "stereo-v0", data_path=tmp_path, observation_space=space,
+                        action_space=gym.spaces.Box(-50.0, 50.0, (1,), np.float64))
+    assert sorted(dataset[0].observations) == ["cart", "left", "pole", "right"]
+    assert dataset[1].observations["pole"].tobytes() == np.ascontiguousarray(demos[1].observations[:, 2:]).tobytes()
+    assert dataset.spec.env_spec.id == "lab/Stereo-v0" and dataset.spec.env_spec.kwargs == {"gains": [1.0, 2.0]}
+    assert equal(from_minari(dataset), demos)
+
+    wrong = gym.spaces.Dict({"cart": box(2), "pole": box(2), "left": frames})
+    with pytest.raises(DemonstrationError, match=r"observation_space must be a Dict with keys \['cart', 'left', "):
+        to_minari(demos, "stereo-v1", data_path=tmp_path, observation_space=wrong, action_space=box(1))
+    small = gym.spaces.Dict({"cart": box(2), "pole": box(2), "left": frames,
+                             "right": gym.spaces.Box(0, 255, (2, 3, 3), np.uint8)})
+    with pytest.raises(DemonstrationError, match=r"observation_space\['right'\] must be a uint8 Box of shape \(4, 6, 3\)"):
+        to_minari(demos, "stereo-v1", data_path=tmp_path, observation_space=small, action_space=box(1))
+
+
+def test_a_camera_only_trajectory_has_no_observation_vector(tmp_path):
+    frames = {"eye": np.zeros((5, 2, 2, 3), dtype=np.uint8)}
+    traj = Trajectory(np.arange(5.0), np.zeros((5, 0)), np.zeros((5, 1)), images=frames)
+    demos = Demonstrations(trajectories=(traj,), observation_names=(), action_names=("yaw",), rate_hz=10.0)
+    assert demos.cameras == {"eye": 10.0}  # default: trajectory 0's cameras at the control rate
+    assert equal(from_minari(to_minari(demos, "eye-v0", data_path=tmp_path)), demos)
+    with pytest.raises(DemonstrationError, match=r"observations has shape \(5, 0\); expected at least one column "
+                                                 r"\(only a trajectory with images"):
+        Trajectory(np.arange(5.0), np.zeros((5, 0)), np.zeros((5, 1)))
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"trajectories": (make_stereo(0, name="a"), make_stereo(1, name="b", cameras=("left",)))},
+         r"trajectory 1 \('b'\): carries images of cameras \['left'\] but cameras declares \['left', 'right'\]"),
+        ({"trajectories": (make_stereo(0, name="a"),
+                           Trajectory(np.arange(3.0), np.zeros((3, 4)), np.zeros((3, 1)), states=np.zeros((3, 4)),
+                                      images={"left": np.zeros((3, 4, 6, 3), np.uint8),
+                                              "right": np.zeros((3, 5, 6, 3), np.uint8)}))},
+         r"trajectory 1 \(''\): images\['right'\] has frame shape \(5, 6, 3\) but earlier trajectories have "
+         r"\(4, 6, 3\)"),
+        ({"sensor_groups": {"cart": ("x",), "pole": ("theta", "theta_dot")}},
+         r"sensor_groups cover \['x', 'theta', 'theta_dot'\]; expected observation_names"),
+        ({"sensor_groups": {"cart": ("x", "x_dot"), "left": ("theta", "theta_dot")}},
+         r"cameras names 'left', which is also a sensor group"),
+        ({"cameras": {"left": 60.0, "right": 0.0}}, r"cameras\['right'\] is 0.0; expected a finite number > 0"),
+        ({"env_id": "lab/Other-v0"}, r"env_spec\['id'\] is 'lab/Stereo-v0' but env_id is 'lab/Other-v0'"),
+        ({"env_spec": {"id": "x-v0", "kwargs": {"f": np.float32(1.0)}}}, r"env_spec is not JSON"),
+    ],
+)
+def test_demonstrations_check_cameras_groups_and_spec(change, message):
+    with pytest.raises(DemonstrationError, match=message):
+        make_stereo_demos(**change)
+
+
+def test_npz_names_a_missing_camera_array_and_reads_version_1_files(tmp_path):
+    saved = save_npz(make_stereo_demos(), tmp_path / "stereo.npz")
+    with np.load(saved) as npz:
+        contents = {k: npz[k] for k in npz.files if k != "traj_1/images/right"}
+    np.savez(saved, **contents)
+    with pytest.raises(DemonstrationError, match=re.escape(str(saved)) + r".*trajectory 1 \('b'\): missing array "
+                                                 r"'traj_1/images/right'"):
+        load_npz(saved)
+
+    # A version 1 file, as the lab wrote them before cameras were named: one image array.
+    import json
+
+    old = make_trajectory(0, n=5, name="old")
+    header = {"format": "lab.data.Demonstrations", "version": 1, "observation_names": ["x", "x_dot", "theta",
+              "theta_dot"], "action_names": ["F"], "state_names": [], "units": {}, "rate_hz": 60.0,
+              "env_id": "", "source": "", "n_trajectories": 1,
+              "trajectories": [{"name": "old", "info": {}, "fields": ["t", "observations", "actions", "images"]}]}
+    frames = np.arange(5 * 2 * 2 * 3, dtype=np.uint8).reshape(5, 2, 2, 3)
+    v1 = tmp_path / "v1.npz"
+    np.savez(v1, meta=np.array(json.dumps(header)), **{"traj_0/t": old.t, "traj_0/observations": old.observations,
+                                                      "traj_0/actions": old.actions, "traj_0/images": frames})
+    demos = load_npz(v1)
+    assert demos.cameras == {"camera": 60.0} and demos[0].images["camera"].tobytes() == frames.tobytes()
+
+
+def test_equal_sees_a_single_changed_pixel():
+    demos = make_stereo_demos()
+    images = {c: f.copy() for c, f in demos[1].images.items()}
+    images["right"][3, 1, 2, 0] ^= 1
+    other = make_stereo_demos(demos[0], Trajectory(demos[1].t, demos[1].observations, demos[1].actions,
+                                                   states=demos[1].states, info=demos[1].info, name="b",
+                                                   images=images))
+    assert equal(demos, make_stereo_demos()) and not equal(other, demos)
+    assert demos.concatenate("images", camera="left").shape == (49, 4, 6, 3)
+    with pytest.raises(ValueError, match=r"camera is None; these demonstrations carry images of \['left', 'right'\]"):
+        demos.concatenate("images")

@@ -1,8 +1,8 @@
 """Demonstration data: trajectories, their validation, and .npz and Minari I/O.
 
 ``Trajectory`` holds one demonstration (times, observations, actions and optionally states,
-images and info); ``Demonstrations`` an ordered collection of them with channel names, units
-and a rate. Every constructor and loader validates shapes, dtypes, finiteness and monotonic
+per-camera images and info); ``Demonstrations`` an ordered collection of them with channel
+names, units, sensor groups, cameras, a rate and the env spec they were recorded under. Every constructor and loader validates shapes, dtypes, finiteness and monotonic
 time and raises ``DemonstrationError`` naming the offending file, trajectory, field and index.
 """
 

@@ -19,8 +19,12 @@ from lab.data.trajectory import (
 )
 
 FORMAT_NAME = "lab.data.Demonstrations"
-# Bump when the layout changes; readers refuse versions they do not know.
-FORMAT_VERSION = 1
+# Bump when the layout changes; readers refuse versions they do not know. Version 2 added
+# sensor_groups, cameras and env_spec, and stores images per camera; version 1 files (one
+# unnamed image array per trajectory) still load, their images under the camera V1_CAMERA.
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
+V1_CAMERA = "camera"
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,7 @@ class Header:
 
     metadata: dict[str, Any]
     trajectories: tuple[TrajectoryHeader, ...]
+    version: int = FORMAT_VERSION
 
 
 def encode_fields(traj: Trajectory) -> list[str]:
@@ -57,6 +62,11 @@ def encode(demos: Demonstrations) -> dict[str, Any]:
         "rate_hz": demos.rate_hz,
         "env_id": demos.env_id,
         "source": demos.source,
+        # Pairs, not objects: the order of the groups is the order of the observation columns,
+        # and the JSON text is written with sorted keys.
+        "sensor_groups": [[name, list(members)] for name, members in demos.sensor_groups.items()],
+        "cameras": [[camera, rate] for camera, rate in demos.cameras.items()],
+        "env_spec": dict(demos.env_spec),
         "n_trajectories": len(demos),
         "trajectories": [
             {
@@ -105,9 +115,10 @@ def decode(obj: Any) -> Header:
             f"header format is {obj.get('format')!r}; expected {FORMAT_NAME!r}"
         )
     version = obj.get("version")
-    if version != FORMAT_VERSION:
+    if version not in READABLE_VERSIONS or isinstance(version, bool):
         raise DemonstrationError(
-            f"format version {version!r} is not supported (this lab reads version {FORMAT_VERSION})"
+            f"format version {version!r} is not supported (this lab reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))})"
         )
     metadata = {
         "observation_names": tuple(_get(obj, "observation_names", list, "header")),
@@ -118,6 +129,10 @@ def decode(obj: Any) -> Header:
         "env_id": _get(obj, "env_id", str, "header"),
         "source": _get(obj, "source", str, "header"),
     }
+    if version >= 2:
+        metadata["sensor_groups"] = dict(_pairs(obj, "sensor_groups", list))
+        metadata["cameras"] = dict(_pairs(obj, "cameras", (int, float)))
+        metadata["env_spec"] = _get(obj, "env_spec", dict, "header")
     n = _get(obj, "n_trajectories", int, "header")
     entries = _get(obj, "trajectories", list, "header")
     if len(entries) != n:
@@ -142,7 +157,26 @@ def decode(obj: Any) -> Header:
             info=_get(entry, "info", dict, where),
             fields=fields,
         ))
-    return Header(metadata=metadata, trajectories=tuple(trajectories))
+    if version >= 2 and not metadata["cameras"]:
+        with_images = [i for i, entry in enumerate(trajectories) if "images" in entry.fields]
+        if with_images:
+            raise DemonstrationError(
+                f"header trajectory {with_images[0]} stores images but the header declares no cameras"
+            )
+    return Header(metadata=metadata, trajectories=tuple(trajectories), version=version)
+
+
+def _pairs(obj: dict[str, Any], key: str, kind: type | tuple[type, ...]) -> list[tuple[str, Any]]:
+    """A header list of ``[name, value]`` pairs, checked."""
+    pairs = []
+    for i, pair in enumerate(_get(obj, key, list, "header")):
+        ok = isinstance(pair, list) and len(pair) == 2 and isinstance(pair[0], str)
+        if not ok or not isinstance(pair[1], kind) or isinstance(pair[1], bool):
+            raise DemonstrationError(
+                f"header[{key!r}][{i}] is {pair!r}; expected a [name, {_kind_name(kind)}] pair"
+            )
+        pairs.append((pair[0], pair[1]))
+    return pairs
 
 
 def loads(text: str) -> Header:

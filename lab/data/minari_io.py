@@ -4,16 +4,25 @@ Mapping. A Minari episode has one more observation than actions: step ``k`` goes
 observation ``k`` with action ``k`` to observation ``k + 1``. A trajectory of ``T`` rows
 has no observation after its last action, so it becomes an episode of ``T - 1`` steps:
 
-- ``observations`` = all ``T`` observations ``o_0 .. o_{T-1}``;
+- ``observations`` = all ``T`` observations ``o_0 .. o_{T-1}``, shaped as the env observes:
+  the (T, do) vectors when there are no cameras; with cameras a dict, as the env's ``Dict``
+  space, of each sensor group's columns (one group ``"observations"`` when none is declared)
+  and each camera's (T, H, W, C) frames, stored raw (no JPEG), so frames stay lossless;
 - ``actions`` = ``a_0 .. a_{T-2}``: every step is a real transition, none is padded;
 - ``rewards`` = 0 (demonstrations carry none), ``terminations`` = False, ``truncations``
   True on the last step only (the recording stopped; the task did not end);
 - ``infos`` has one row per observation, as Minari's own (reset info, then one per step):
   ``t`` (T,), ``action`` (T, da) with the last action ``a_{T-1}`` that no step can hold,
-  and ``states`` / ``images`` when present. Infos are stored raw, so images stay lossless.
+  and ``states`` when present.
 
-Everything else (names, units, rate, env_id, source, each trajectory's name, info and fields)
-is the same JSON header the .npz format uses, under the dataset metadata key
+The env. The demonstrations' ``env_spec`` becomes the dataset's Gymnasium env spec, so
+``minari.load_dataset(id).recover_environment()`` makes the env again with the config it was
+recorded under. The dataset's spaces are, unless given, those of that env (so a bounded
+actuator gives a bounded action ``Box``); without a spec, unbounded float64 ``Box``es (and
+uint8 ``Box``es for frames) of the data's shapes.
+
+Everything else (names, units, rate, env_id, source, groups, cameras, each trajectory's name,
+info and fields) is the same JSON header the .npz format uses, under the dataset metadata key
 ``"lab_demonstrations"``. Arrays are stored as float64 (images uint8) and come back
 bit-identical. Trajectories need ``T >= 2`` to have a step.
 
@@ -44,6 +53,8 @@ if TYPE_CHECKING:  # minari pulls in gymnasium and a storage back end: import it
 
 METADATA_KEY = "lab_demonstrations"
 DATA_FORMAT = "hdf5"
+# The Dict observation's entry for the observation vector when no sensor groups are declared.
+DEFAULT_GROUP = "observations"
 
 
 def _datasets_root(data_path: str | os.PathLike[str] | None) -> Path:
@@ -65,37 +76,117 @@ def _check_dataset_id(dataset_id: str) -> None:
         ) from None
 
 
-def _box(shape: tuple[int, ...]) -> gym.spaces.Box:
+def _group_columns(sensor_groups: dict[str, tuple[str, ...]], width: int) -> list[tuple[str, slice]]:
+    """Each sensor group's columns of the observation vector, in order."""
+    if not sensor_groups:
+        return [(DEFAULT_GROUP, slice(0, width))] if width else []
+    columns, start = [], 0
+    for name, members in sensor_groups.items():
+        columns.append((name, slice(start, start + len(members))))
+        start += len(members)
+    return columns
+
+
+def _data_spaces(demos: Demonstrations) -> tuple[gym.spaces.Space, gym.spaces.Box]:
+    """Spaces of the data's shapes, knowing no bounds: what an env spec cannot tell us."""
     import gymnasium as gym
 
-    return gym.spaces.Box(low=-np.inf, high=np.inf, shape=shape, dtype=np.float64)
+    def box(width: int) -> gym.spaces.Box:
+        return gym.spaces.Box(low=-np.inf, high=np.inf, shape=(width,), dtype=np.float64)
+
+    action_space = box(len(demos.action_names))
+    width = len(demos.observation_names)
+    if not demos.cameras:
+        return box(width), action_space
+    first = demos[0]
+    return gym.spaces.Dict({
+        **{name: box(cols.stop - cols.start) for name, cols in _group_columns(demos.sensor_groups, width)},
+        **{camera: gym.spaces.Box(0, 255, shape=first.images[camera].shape[1:], dtype=np.uint8)
+           for camera in demos.cameras},
+    }), action_space
 
 
-def _check_space(space: Any, width: int, name: str) -> gym.spaces.Box:
+def _env_spec(demos: Demonstrations) -> Any:
+    """The demonstrations' env spec as a Gymnasium ``EnvSpec`` (``None`` when unknown)."""
+    if not demos.env_spec:
+        return None
+    from gymnasium.envs.registration import EnvSpec
+
+    spec = {"additional_wrappers": [], **demos.env_spec}
+    try:
+        return EnvSpec.from_json(json.dumps(spec))
+    except (TypeError, ValueError) as exc:
+        raise DemonstrationError(f"env_spec is not a Gymnasium EnvSpec ({exc})") from None
+
+
+def _env_spaces(spec: Any) -> tuple[gym.spaces.Space, gym.spaces.Space]:
+    """The spaces of the env ``spec`` makes (made, read and closed; a lab env renders nothing
+    until it is reset)."""
     import gymnasium as gym
 
-    if space is None:
-        return _box((width,))
-    if not isinstance(space, gym.spaces.Box) or space.shape != (width,):
+    try:
+        env = gym.make(spec, disable_env_checker=True)
+    except Exception as exc:  # any failure of a foreign constructor: say what to do instead
         raise DemonstrationError(
-            f"{name} must be a Box of shape ({width},) to hold these demonstrations, got {space}"
+            f"cannot make env {spec.id!r} from the demonstrations' env_spec to read its spaces "
+            f"({type(exc).__name__}: {exc}); pass observation_space= and action_space="
+        ) from None
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
+
+
+def _check_space(space: Any, expected: Any, name: str) -> None:
+    """``space`` must hold what ``expected`` (the data's own space) describes."""
+    import gymnasium as gym
+
+    if isinstance(expected, gym.spaces.Dict):
+        if not isinstance(space, gym.spaces.Dict) or sorted(space.spaces) != sorted(expected.spaces):
+            raise DemonstrationError(
+                f"{name} must be a Dict with keys {sorted(expected.spaces)} (sensor groups and cameras) "
+                f"to hold these demonstrations, got {space}"
+            )
+        for key, sub in expected.spaces.items():
+            _check_space(space.spaces[key], sub, f"{name}[{key!r}]")
+        return
+    images = expected.dtype == np.uint8
+    if (not isinstance(space, gym.spaces.Box) or space.shape != expected.shape
+            or (images and space.dtype != np.uint8)):
+        kind = "a uint8 Box" if images else "a Box"
+        raise DemonstrationError(
+            f"{name} must be {kind} of shape {expected.shape} to hold these demonstrations, got {space}"
         )
-    return space
 
 
-def _episode(traj: Trajectory) -> Any:
+def _in_dtype(array: np.ndarray, space: Any) -> np.ndarray:
+    """``array`` in the float dtype of a Box ``space`` (a plain env's float32) when that loses
+    nothing, so the stored data lies in the dataset's space; else as it is (float64)."""
+    dtype = getattr(space, "dtype", None)
+    if dtype is None or dtype == array.dtype or np.dtype(dtype).kind != "f":
+        return array
+    narrow = array.astype(dtype)
+    return narrow if narrow.astype(array.dtype).tobytes() == array.tobytes() else array
+
+
+def _episode(traj: Trajectory, demos: Demonstrations, observation_space: Any, action_space: Any) -> Any:
     from minari.data_collector.episode_buffer import EpisodeBuffer
 
     steps = traj.T - 1
     truncations = np.zeros(steps, dtype=bool)
     truncations[-1] = True
     infos = {"t": traj.t, "action": traj.actions}
-    for name in ("states", "images"):
-        if getattr(traj, name) is not None:
-            infos[name] = getattr(traj, name)
+    if traj.states is not None:
+        infos["states"] = traj.states
+    observations: Any = _in_dtype(traj.observations, observation_space)
+    if demos.cameras:
+        columns = _group_columns(demos.sensor_groups, traj.observations.shape[1])
+        observations = {**{name: _in_dtype(traj.observations[:, cols], observation_space[name])
+                           for name, cols in columns},
+                        **{camera: traj.images[camera] for camera in demos.cameras}}
     return EpisodeBuffer(
-        observations=traj.observations,
-        actions=traj.actions[:-1],
+        observations=observations,
+        actions=_in_dtype(traj.actions[:-1], action_space),
         rewards=np.zeros(steps, dtype=np.float64),
         terminations=np.zeros(steps, dtype=bool),
         truncations=truncations,
@@ -108,7 +199,7 @@ def to_minari(
     dataset_id: str,
     *,
     data_path: str | os.PathLike[str] | None = None,
-    observation_space: gym.spaces.Box | None = None,
+    observation_space: gym.spaces.Space | None = None,
     action_space: gym.spaces.Box | None = None,
     overwrite: bool = False,
 ) -> MinariDataset:
@@ -118,16 +209,18 @@ def to_minari(
         demos: the demonstrations; every trajectory needs at least two samples.
         dataset_id: Minari id, ``"[namespace/]name-v<version>"``.
         data_path: root folder of local datasets; default Minari's (``MINARI_DATASETS_PATH``).
-        observation_space: defaults to an unbounded float64 Box of shape (do,).
-        action_space: defaults to an unbounded float64 Box of shape (da,).
+        observation_space: default the env's (made from ``demos.env_spec``); without a spec an
+            unbounded float64 Box of shape (do,), or with cameras a Dict of such Boxes per
+            sensor group and uint8 Boxes per camera.
+        action_space: default the env's; without a spec an unbounded float64 Box (da,).
         overwrite: replace an existing dataset with this id instead of refusing.
 
     Raises:
         DemonstrationError: if ``demos`` fails validation, a trajectory is too short, a space
-            does not fit, or the dataset exists and ``overwrite`` is False.
+            does not fit, the env of the spec cannot be made (when a space is not given), or
+            the dataset exists and ``overwrite`` is False.
         ImportError: if Minari's HDF5 back end (h5py) is not installed.
     """
-    import gymnasium as gym
     import minari
     from minari.dataset._storages import get_minari_storage
     from minari.dataset.minari_storage import MinariStorage
@@ -142,9 +235,21 @@ def to_minari(
                 f"trajectory {i} ({traj.name!r}) has T = 1; a Minari episode needs at least one "
                 "step (two samples)"
             )
-    observation_space = _check_space(
-        observation_space, len(demos.observation_names), "observation_space")
-    action_space = _check_space(action_space, len(demos.action_names), "action_space")
+    if demos.cameras and not demos.sensor_groups and demos.observation_names and DEFAULT_GROUP in demos.cameras:
+        raise DemonstrationError(
+            f"camera {DEFAULT_GROUP!r} would collide with the observation vector's Dict entry; declare "
+            "sensor_groups or rename the camera"
+        )
+    env_spec = _env_spec(demos)
+    data_observations, data_actions = _data_spaces(demos)
+    if env_spec is not None and (observation_space is None or action_space is None):
+        env_observations, env_actions = _env_spaces(env_spec)
+        observation_space = env_observations if observation_space is None else observation_space
+        action_space = env_actions if action_space is None else action_space
+    observation_space = data_observations if observation_space is None else observation_space
+    action_space = data_actions if action_space is None else action_space
+    _check_space(observation_space, data_observations, "observation_space")
+    _check_space(action_space, data_actions, "action_space")
     # Fail on a missing back end before anything is created on disk.
     get_minari_storage(DATA_FORMAT)
 
@@ -168,7 +273,7 @@ def to_minari(
             staging / "data",
             observation_space=observation_space,
             action_space=action_space,
-            env_spec=gym.registry.get(demos.env_id) if demos.env_id else None,
+            env_spec=env_spec,
             data_format=DATA_FORMAT,
             jpeg_encoding=False,  # lossless, whatever the spaces look like
         )
@@ -186,7 +291,7 @@ def to_minari(
         if demos.source:
             metadata["algorithm_name"] = demos.source
         storage.update_metadata(metadata)
-        storage.update_episodes([_episode(traj) for traj in demos])
+        storage.update_episodes([_episode(traj, demos, observation_space, action_space) for traj in demos])
         _replace_dir(staging, final)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
@@ -269,6 +374,9 @@ def from_minari(
 
 
 def _from_lab(dataset: MinariDataset, header: _meta.Header) -> Demonstrations:
+    cameras = list(header.metadata.get("cameras", {}))
+    groups = {name: tuple(members) for name, members in header.metadata.get("sensor_groups", {}).items()}
+    width = len(header.metadata["observation_names"])
     trajectories = []
     for episode in dataset.iterate_episodes():
         i = int(episode.id)
@@ -277,25 +385,31 @@ def _from_lab(dataset: MinariDataset, header: _meta.Header) -> Demonstrations:
         entry = header.trajectories[i]
         where = f"episode {i} ({entry.name!r})"
         infos = episode.infos or {}
-        optional = [f for f in entry.fields if f in ("states", "images")]
+        # Version 1 kept a trajectory's frames in infos; version 2 keeps them in observations.
+        optional = [f for f in entry.fields if f == "states" or (f == "images" and header.version == 1)]
         missing = [key for key in ("t", "action", *optional) if key not in infos]
         if missing:
             raise DemonstrationError(f"{where}: infos lacks {missing}")
         actions = np.asarray(infos["action"])
         # The steps' actions duplicate all but the last row of infos["action"]; they must agree.
-        steps = np.asarray(episode.actions)
+        steps = np.asarray(episode.actions).astype(actions.dtype)  # stored in the space's dtype
         if steps.shape != actions[:-1].shape or steps.tobytes() != actions[:-1].tobytes():
             raise DemonstrationError(
                 f"{where}: actions of shape {steps.shape} differ from infos['action'][:-1] of "
                 f"shape {actions[:-1].shape}"
             )
+        observations, images = episode.observations, None
+        if header.version == 1 and "images" in entry.fields:
+            images = {_meta.V1_CAMERA: infos["images"]}
+        elif cameras:
+            observations, images = _split_observations(observations, groups, cameras, width, len(actions), where)
         try:
             trajectories.append(Trajectory(
                 t=infos["t"],
-                observations=episode.observations,
+                observations=observations,
                 actions=actions,
                 states=infos.get("states") if "states" in entry.fields else None,
-                images=infos.get("images") if "images" in entry.fields else None,
+                images=images,
                 info=entry.info,
                 name=entry.name,
             ))
@@ -305,6 +419,27 @@ def _from_lab(dataset: MinariDataset, header: _meta.Header) -> Demonstrations:
         raise DemonstrationError(f"the {METADATA_KEY!r} header describes {len(header.trajectories)} trajectories "
                                  f"but the dataset holds {len(trajectories)} episodes")
     return Demonstrations(trajectories=tuple(trajectories), **header.metadata)
+
+
+def _split_observations(observations: Any, groups: dict[str, tuple[str, ...]], cameras: list[str], width: int,
+                        n_rows: int, where: str) -> tuple[np.ndarray, dict[str, Any]]:
+    """A Dict observation back into the observation vector and the per-camera frames."""
+    columns = _group_columns(groups, width)
+    keys = [name for name, _ in columns] + cameras
+    if not isinstance(observations, dict) or sorted(observations) != sorted(keys):
+        found = sorted(observations) if isinstance(observations, dict) else type(observations).__name__
+        raise DemonstrationError(f"{where}: observations hold {found}; expected a dict with keys {sorted(keys)}")
+    parts = []
+    for name, cols in columns:
+        part = np.asarray(observations[name])
+        if part.shape != (n_rows, cols.stop - cols.start):
+            raise DemonstrationError(
+                f"{where}: observations[{name!r}] has shape {part.shape}; expected "
+                f"({n_rows}, {cols.stop - cols.start}), one row per entry of t"
+            )
+        parts.append(part)
+    vector = np.concatenate(parts, axis=1) if parts else np.zeros((n_rows, 0))
+    return vector, {camera: observations[camera] for camera in cameras}
 
 
 def _from_foreign(dataset: MinariDataset, rate_hz: float | None) -> Demonstrations:

@@ -1,15 +1,20 @@
 """Demonstrations as a single ``.npz`` file, written atomically and read without pickle.
 
-Layout (format version 1)::
+Layout (format version 2)::
 
-    meta                  0-d unicode array: the JSON header (see ``lab.data._meta``): format
-                          name and version, channel names, units, rate_hz, env_id, source,
-                          n_trajectories and, per trajectory, its name, info and stored fields
-    traj_{i}/t            (T,) float64
-    traj_{i}/observations (T, do) float64
-    traj_{i}/actions      (T, da) float64
-    traj_{i}/states       (T, ds) float64, only if trajectory i has states
-    traj_{i}/images       (T, H, W, C) uint8, only if trajectory i has images
+    meta                    0-d unicode array: the JSON header (see ``lab.data._meta``): format
+                            name and version, channel names, units, rate_hz, env_id, source,
+                            sensor groups, cameras, env spec, n_trajectories and, per
+                            trajectory, its name, info and stored fields
+    traj_{i}/t              (T,) float64
+    traj_{i}/observations   (T, do) float64
+    traj_{i}/actions        (T, da) float64
+    traj_{i}/states         (T, ds) float64, only if trajectory i has states
+    traj_{i}/images/{cam}   (T, H, W, C) uint8, one per declared camera, if the demonstrations
+                            have cameras
+
+Version 1 files (``traj_{i}/images`` a single array) load with that array as camera
+``_meta.V1_CAMERA``.
 """
 
 from __future__ import annotations
@@ -31,8 +36,8 @@ META_KEY = "meta"
 _READ_ERRORS = (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError)
 
 
-def _array_key(index: int, field_name: str) -> str:
-    return f"traj_{index}/{field_name}"
+def _array_key(index: int, field_name: str, camera: str | None = None) -> str:
+    return f"traj_{index}/{field_name}" if camera is None else f"traj_{index}/{field_name}/{camera}"
 
 
 def save_npz(demos: Demonstrations, path: str | os.PathLike[str]) -> Path:
@@ -57,7 +62,11 @@ def save_npz(demos: Demonstrations, path: str | os.PathLike[str]) -> Path:
     arrays: dict[str, np.ndarray] = {META_KEY: np.array(_meta.dumps(demos))}
     for i, traj in enumerate(demos):
         for field_name in _meta.encode_fields(traj):
-            arrays[_array_key(i, field_name)] = getattr(traj, field_name)
+            if field_name == "images":
+                for camera, frames in traj.images.items():
+                    arrays[_array_key(i, field_name, camera)] = frames
+            else:
+                arrays[_array_key(i, field_name)] = getattr(traj, field_name)
 
     with atomic_open(path, "wb") as file:
         np.savez_compressed(file, **arrays)
@@ -117,14 +126,23 @@ def _decode(contents: dict[str, np.ndarray]) -> Demonstrations:
         )
     header = _meta.loads(str(meta[()]))
 
+    cameras = list(header.metadata.get("cameras", {}))
     trajectories = []
     for i, entry in enumerate(header.trajectories):
-        fields = {}
+        fields: dict = {}
         for field_name in entry.fields:
-            key = _array_key(i, field_name)
-            if key not in contents:
-                raise DemonstrationError(f"trajectory {i} ({entry.name!r}): missing array {key!r}")
-            fields[field_name] = contents.pop(key)
+            if field_name == "images":
+                keys = ({_meta.V1_CAMERA: _array_key(i, field_name)} if header.version == 1
+                        else {camera: _array_key(i, field_name, camera) for camera in cameras})
+            else:
+                keys = {None: _array_key(i, field_name)}
+            for camera, key in keys.items():
+                if key not in contents:
+                    raise DemonstrationError(f"trajectory {i} ({entry.name!r}): missing array {key!r}")
+                if camera is None:
+                    fields[field_name] = contents.pop(key)
+                else:
+                    fields.setdefault(field_name, {})[camera] = contents.pop(key)
         try:
             trajectories.append(Trajectory(**fields, info=entry.info, name=entry.name))
         except DemonstrationError as exc:

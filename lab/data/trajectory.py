@@ -2,9 +2,11 @@
 
 A ``Trajectory`` is one demonstration sampled at the control rate. Row ``k`` pairs the
 observation ``o_k`` seen at time ``t_k`` with the action ``a_k`` the demonstrator took at
-``t_k`` (and, when recorded, the simulator state ``s_k`` and camera frame ``I_k`` at ``t_k``).
-``Demonstrations`` is an ordered collection of trajectories that share channel names, units
-and a nominal rate.
+``t_k`` (and, when recorded, the simulator state ``s_k`` and each camera's frame ``I_k`` at
+``t_k``). The observation vector is the concatenated sensor readings; camera frames are kept
+apart, one ``(T, H, W, C)`` array per camera name in ``images``. ``Demonstrations`` is an
+ordered collection of trajectories that share channel names, units, cameras and a nominal
+rate, and may carry the Gymnasium spec of the env they were recorded in.
 
 Both are immutable: arrays are stored as read-only float64 (images: uint8) copies, so a
 trajectory never aliases its caller's buffers and cannot change after it was validated.
@@ -13,9 +15,11 @@ trajectory never aliases its caller's buffers and cannot change after it was val
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -30,7 +34,7 @@ _LAYOUT = {
     "observations": "(T, do)",
     "actions": "(T, da)",
     "states": "(T, ds)",
-    "images": "(T, H, W, C)",
+    "images": "{camera: (T, H, W, C)}",
 }
 
 
@@ -51,10 +55,10 @@ def _index_str(index: tuple[int, ...]) -> str:
     return ", ".join(str(int(i)) for i in index)
 
 
-def _copy_array(value: Any, name: str) -> np.ndarray:
+def _copy_array(value: Any, name: str, layout: str | None = None) -> np.ndarray:
     """A private copy of ``value`` (copying first, so later checks see what is stored)."""
     if value is None:
-        raise DemonstrationError(f"{name} is missing; expected an array of shape {_LAYOUT[name]}")
+        raise DemonstrationError(f"{name} is missing; expected an array of shape {layout or _LAYOUT[name]}")
     try:
         return np.array(value, copy=True)
     except (TypeError, ValueError) as exc:  # ragged nested lists, unconvertible objects
@@ -68,8 +72,9 @@ def _check_finite(array: np.ndarray, name: str) -> None:
         raise DemonstrationError(f"{name}[{_index_str(index)}] is {float(array[index])}")
 
 
-def _float_field(value: Any, name: str, n_rows: int | None) -> np.ndarray:
-    """A finite float64 copy of ``value`` with the layout ``_LAYOUT[name]``."""
+def _float_field(value: Any, name: str, n_rows: int | None, *, may_be_empty: bool = False) -> np.ndarray:
+    """A finite float64 copy of ``value`` with the layout ``_LAYOUT[name]`` (``may_be_empty``:
+    zero columns allowed)."""
     array = _copy_array(value, name)
     # Bools and complex numbers convert to float64 silently and wrongly; refuse them.
     if array.dtype.kind not in "iuf":
@@ -88,22 +93,48 @@ def _float_field(value: Any, name: str, n_rows: int | None) -> np.ndarray:
             f"{name} has shape {array.shape}; expected {n_rows} rows, one per entry of t "
             f"(shape {_LAYOUT[name]} with T = {n_rows})"
         )
-    if array.ndim == 2 and array.shape[1] < 1:
-        raise DemonstrationError(f"{name} has shape {array.shape}; expected at least one column")
+    if array.ndim == 2 and array.shape[1] < 1 and not may_be_empty:
+        hint = " (only a trajectory with images may have no observation vector)" if name == "observations" else ""
+        raise DemonstrationError(f"{name} has shape {array.shape}; expected at least one column{hint}")
     array = array.astype(np.float64, copy=False)
     _check_finite(array, name)
     return array
 
 
-def _image_field(value: Any, n_rows: int) -> np.ndarray:
-    array = _copy_array(value, "images")
+def check_channel_name(name: Any, where: str) -> str:
+    """A camera or sensor group name usable as a key in every format (an .npz entry, an HDF5
+    group, a Dict space), where a "/" would nest."""
+    if not isinstance(name, str) or not name or "/" in name:
+        raise DemonstrationError(f"{where}: channel name {name!r} must be a non-empty string without '/'")
+    return name
+
+
+def _image_field(value: Any, name: str, n_rows: int) -> np.ndarray:
+    array = _copy_array(value, name, "(T, H, W, C)")
     if array.dtype != np.uint8:
-        raise DemonstrationError(f"images has dtype {array.dtype}; expected uint8")
+        raise DemonstrationError(f"{name} has dtype {array.dtype}; expected uint8")
     if array.ndim != 4 or array.shape[0] != n_rows or min(array.shape[1:]) < 1:
         raise DemonstrationError(
-            f"images has shape {array.shape}; expected (T, H, W, C) with T = {n_rows}"
+            f"{name} has shape {array.shape}; expected (T, H, W, C) with T = {n_rows}"
         )
     return array
+
+
+def _images_field(value: Any, n_rows: int) -> Mapping[str, np.ndarray] | None:
+    """Per-camera frame arrays as a read-only mapping (``None`` for no images)."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise DemonstrationError(
+            f"images is a {type(value).__name__}; expected a mapping of camera name -> (T, H, W, C) "
+            "uint8 frames, e.g. {'front': frames}"
+        )
+    if not value:
+        return None
+    return MappingProxyType({
+        check_channel_name(camera, "images"): _image_field(frames, f"images[{camera!r}]", n_rows)
+        for camera, frames in value.items()
+    })
 
 
 def _clean_info(info: Any) -> dict[str, Any]:
@@ -149,12 +180,13 @@ def validate(
     if t.shape[0] < 1:
         raise DemonstrationError("t is empty; a trajectory needs at least one time step")
     n = t.shape[0]
+    images = _images_field(images, n)
     clean: dict[str, Any] = {
         "t": t,
-        "observations": _float_field(observations, "observations", n),
+        "observations": _float_field(observations, "observations", n, may_be_empty=images is not None),
         "actions": _float_field(actions, "actions", n),
         "states": None if states is None else _float_field(states, "states", n),
-        "images": None if images is None else _image_field(images, n),
+        "images": images,
     }
     steps = np.diff(t)
     if (steps <= 0).any():
@@ -163,9 +195,10 @@ def validate(
             f"t is not strictly increasing at index {k}: "
             f"t[{k}] = {float(t[k])!r} <= t[{k - 1}] = {float(t[k - 1])!r}"
         )
-    for array in clean.values():
-        if array is not None:
-            array.flags.writeable = False
+    for key in ARRAY_FIELDS:
+        for array in (clean["images"] or {}).values() if key == "images" else [clean[key]]:
+            if array is not None:
+                array.flags.writeable = False
     clean["info"] = _clean_info(info)
     clean["name"] = name
     return clean
@@ -182,10 +215,12 @@ class Trajectory:
 
     Args:
         t: (T,) sample times in seconds, strictly increasing.
-        observations: (T, do) what the demonstrator's policy sees, ``o_k`` at ``t_k``.
+        observations: (T, do) what the demonstrator's policy sees of its sensors, ``o_k`` at
+            ``t_k`` (``do`` may be 0 when the trajectory has images: cameras only).
         actions: (T, da) the action taken at ``t_k``, after seeing ``o_k``.
         states: optional (T, ds) simulator state at ``t_k`` (not seen by the policy).
-        images: optional (T, H, W, C) uint8 camera frames at ``t_k``.
+        images: optional mapping of camera name -> (T, H, W, C) uint8 frames, row ``k`` the
+            frame the camera's channel showed at ``t_k``; stored as a read-only mapping.
         info: JSON scalars and strings describing the trajectory (seed, initial state, ...).
         name: a label, unique within a ``Demonstrations`` when not empty.
 
@@ -197,7 +232,7 @@ class Trajectory:
     observations: np.ndarray
     actions: np.ndarray
     states: np.ndarray | None = None
-    images: np.ndarray | None = None
+    images: Mapping[str, np.ndarray] | None = None
     info: dict[str, Any] = field(default_factory=dict)
     name: str = ""
 
@@ -233,7 +268,7 @@ class Trajectory:
         if self.states is not None:
             parts.append(f"states={self.states.shape[1]}")
         if self.images is not None:
-            parts.append(f"images={self.images.shape[1:]}")
+            parts.append(f"images={ {camera: frames.shape[1:] for camera, frames in self.images.items()} }")
         return f"Trajectory({', '.join(parts)})"
 
 
@@ -258,6 +293,16 @@ def _names(value: Any, field_name: str) -> tuple[str, ...]:
     return names
 
 
+def _rate(value: Any, name: str) -> float:
+    try:
+        rate = float(value)
+    except (TypeError, ValueError):
+        raise DemonstrationError(f"{name} must be a number, got {value!r}") from None
+    if isinstance(value, bool) or not (math.isfinite(rate) and rate > 0):
+        raise DemonstrationError(f"{name} is {value!r}; expected a finite number > 0")
+    return rate
+
+
 @dataclass(frozen=True, eq=False, kw_only=True)
 class Demonstrations:
     """An ordered collection of trajectories sharing channel names, units and a rate.
@@ -271,6 +316,16 @@ class Demonstrations:
         rate_hz: nominal control rate in Hz.
         env_id: the environment the demonstrations come from, e.g. ``"lab/CartPole-v0"``.
         source: who demonstrated, e.g. ``"expert:lqr"``.
+        sensor_groups: the observation's sensor channels, group name -> its observation names
+            (together ``observation_names``, in order), e.g. ``{"state": ("x", ...)}``; empty:
+            undeclared. A ``Dict`` observation space has one entry per group and camera.
+        cameras: camera name -> frame rate in Hz; every trajectory carries exactly these
+            cameras' frames in ``images`` (held between frames at the control rate). Default:
+            the cameras of trajectory 0 at ``rate_hz``.
+        env_spec: the Gymnasium ``EnvSpec`` of the env they were recorded in, in its JSON form
+            (``json.loads(spec.to_json())``: id, entry point, config overrides as ``kwargs``,
+            ``max_episode_steps``), so the env can be made again; empty when unknown. Its
+            ``id`` fills an empty ``env_id``.
 
     Raises:
         DemonstrationError: naming the trajectory index, the field and the expected shape.
@@ -284,6 +339,9 @@ class Demonstrations:
     rate_hz: float
     env_id: str = ""
     source: str = ""
+    sensor_groups: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    cameras: dict[str, float] = field(default_factory=dict)
+    env_spec: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         trajectories = tuple(self.trajectories)
@@ -291,18 +349,18 @@ class Demonstrations:
         act_names = _names(self.action_names, "action_names")
         state_names = _names(self.state_names, "state_names")
         units = self._check_units(self.units, set(obs_names + act_names + state_names))
-        try:
-            rate_hz = float(self.rate_hz)
-        except (TypeError, ValueError):
-            raise DemonstrationError(f"rate_hz must be a number, got {self.rate_hz!r}") from None
-        if not (math.isfinite(rate_hz) and rate_hz > 0):
-            raise DemonstrationError(f"rate_hz is {rate_hz}; expected a finite number > 0")
+        rate_hz = _rate(self.rate_hz, "rate_hz")
         for key in ("env_id", "source"):
             if not isinstance(getattr(self, key), str):
                 raise DemonstrationError(f"{key} must be a string, got {getattr(self, key)!r}")
+        groups = self._check_groups(self.sensor_groups, obs_names)
+        first = trajectories[0] if trajectories and isinstance(trajectories[0], Trajectory) else None
+        cameras = self._check_cameras(self.cameras, groups, first, rate_hz)
+        env_spec, env_id = self._check_env_spec(self.env_spec, self.env_id)
         for key, value in (("trajectories", trajectories), ("observation_names", obs_names),
                            ("action_names", act_names), ("state_names", state_names),
-                           ("units", units), ("rate_hz", rate_hz)):
+                           ("units", units), ("rate_hz", rate_hz), ("sensor_groups", groups),
+                           ("cameras", cameras), ("env_spec", env_spec), ("env_id", env_id)):
             object.__setattr__(self, key, value)
         self._check_trajectories()
 
@@ -319,10 +377,58 @@ class Demonstrations:
                 raise DemonstrationError(f"units[{key!r}] is {unit!r}; expected a string")
         return dict(units)
 
+    @staticmethod
+    def _check_groups(groups: Any, observation_names: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
+        if not isinstance(groups, Mapping):
+            raise DemonstrationError(f"sensor_groups must be a mapping, got {type(groups).__name__}")
+        clean = {}
+        for name, members in groups.items():
+            check_channel_name(name, "sensor_groups")
+            clean[name] = _names(members, f"sensor_groups[{name!r}]")
+        covered = tuple(n for members in clean.values() for n in members)
+        if clean and covered != observation_names:
+            raise DemonstrationError(
+                f"sensor_groups cover {list(covered)}; expected observation_names "
+                f"{list(observation_names)} in order, each in exactly one group"
+            )
+        return clean
+
+    @staticmethod
+    def _check_cameras(cameras: Any, groups: Mapping[str, Any], first: Trajectory | None,
+                       rate_hz: float) -> dict[str, float]:
+        if not isinstance(cameras, Mapping):
+            raise DemonstrationError(f"cameras must be a mapping of camera name -> rate_hz, got {type(cameras).__name__}")
+        if not cameras and first is not None and first.images is not None:
+            cameras = {camera: rate_hz for camera in first.images}
+        clean = {}
+        for camera, rate in cameras.items():
+            check_channel_name(camera, "cameras")
+            if camera in groups:
+                raise DemonstrationError(f"cameras names {camera!r}, which is also a sensor group")
+            clean[camera] = _rate(rate, f"cameras[{camera!r}]")
+        return clean
+
+    @staticmethod
+    def _check_env_spec(spec: Any, env_id: str) -> tuple[dict[str, Any], str]:
+        if not isinstance(spec, Mapping):
+            raise DemonstrationError(f"env_spec must be a mapping (an EnvSpec's JSON form), got {type(spec).__name__}")
+        if not spec:
+            return {}, env_id
+        try:  # what a JSON header will give back: tuples become lists, keys strings
+            clean = json.loads(json.dumps(dict(spec), allow_nan=False))
+        except (TypeError, ValueError) as exc:
+            raise DemonstrationError(f"env_spec is not JSON ({exc})") from None
+        spec_id = clean.get("id")
+        if not isinstance(spec_id, str) or not spec_id:
+            raise DemonstrationError(f"env_spec['id'] is {spec_id!r}; expected the env id")
+        if env_id and env_id != spec_id:
+            raise DemonstrationError(f"env_spec['id'] is {spec_id!r} but env_id is {env_id!r}")
+        return clean, spec_id
+
     def _check_trajectories(self) -> None:
         if not self.trajectories:
             raise DemonstrationError("trajectories is empty; expected at least one Trajectory")
-        frame_shape = None
+        frame_shapes: dict[str, tuple[int, ...]] = {}
         seen_names: dict[str, int] = {}
         for i, traj in enumerate(self.trajectories):
             if not isinstance(traj, Trajectory):
@@ -350,18 +456,22 @@ class Demonstrations:
                         f"{where}: {key} has shape {array.shape}; expected ({traj.T}, {width}), "
                         f"one column per name in {key[:-1]}_names"
                     )
-            # All or none carry images, of one frame size, so they stack and export alike.
-            shape = None if traj.images is None else traj.images.shape[1:]
-            if i == 0:
-                frame_shape = shape
-            elif shape != frame_shape:
-                def describe(s: tuple[int, ...] | None) -> str:
-                    return "no images" if s is None else f"images of frame shape {s}"
-
+            # Every trajectory carries the declared cameras, each of one frame shape, so they
+            # stack and export alike.
+            carried = sorted(traj.images or {})
+            if carried != sorted(self.cameras):
                 raise DemonstrationError(
-                    f"{where}: has {describe(shape)} but trajectory 0 has {describe(frame_shape)}; "
-                    "all trajectories must carry images of one frame shape, or none"
+                    f"{where}: carries images of cameras {carried} but cameras declares "
+                    f"{sorted(self.cameras)}; every trajectory must carry the declared cameras' frames"
                 )
+            for camera, frames in (traj.images or {}).items():
+                shape = frames.shape[1:]
+                if frame_shapes.setdefault(camera, shape) != shape:
+                    raise DemonstrationError(
+                        f"{where}: images[{camera!r}] has frame shape {shape} but earlier "
+                        f"trajectories have {frame_shapes[camera]}; all trajectories must carry "
+                        "images of one frame shape per camera"
+                    )
             if traj.name:
                 if traj.name in seen_names:
                     raise DemonstrationError(
@@ -403,18 +513,28 @@ class Demonstrations:
             raise KeyError(f"no trajectory named {key!r}; names are {list(self.names)}")
         return self.trajectories[key]
 
-    def concatenate(self, field_name: str) -> np.ndarray:
-        """One array field stacked over all trajectories along time (a new, writable array)."""
+    def concatenate(self, field_name: str, *, camera: str | None = None) -> np.ndarray:
+        """One array field stacked over all trajectories along time (a new, writable array);
+        for ``"images"``, one camera's frames (``camera`` may be omitted when there is one)."""
         if field_name not in ARRAY_FIELDS:
             raise ValueError(f"unknown field {field_name!r}; expected one of {ARRAY_FIELDS}")
+        if field_name == "images":
+            if not self.cameras:
+                raise ValueError("these demonstrations carry no images")
+            if camera is None and len(self.cameras) == 1:
+                (camera,) = self.cameras
+            if camera not in self.cameras:
+                raise ValueError(f"camera is {camera!r}; these demonstrations carry images of {sorted(self.cameras)}")
+            return np.concatenate([traj.images[camera] for traj in self.trajectories], axis=0)
         arrays = [getattr(traj, field_name) for traj in self.trajectories]
         if any(a is None for a in arrays):
             raise ValueError(f"these demonstrations carry no {field_name}")
         return np.concatenate(arrays, axis=0)
 
     def __repr__(self) -> str:
+        cameras = f", cameras={list(self.cameras)}" if self.cameras else ""
         return (f"Demonstrations({len(self)} trajectories, T={[t.T for t in self]}, "
-                f"observations={list(self.observation_names)}, actions={list(self.action_names)}, "
+                f"observations={list(self.observation_names)}, actions={list(self.action_names)}{cameras}, "
                 f"rate_hz={self.rate_hz:g}, env_id={self.env_id!r}, source={self.source!r})")
 
 
@@ -430,6 +550,12 @@ def _same_array(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
+def _same_images(a: Mapping[str, np.ndarray] | None, b: Mapping[str, np.ndarray] | None) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return sorted(a) == sorted(b) and all(_same_array(a[camera], b[camera]) for camera in a)
+
+
 def _typed(info: Mapping[str, Any]) -> dict[str, tuple[type, Any]]:
     # 1 == 1.0 == True in Python; a lossless round trip keeps the type too.
     return {key: (type(value), value) for key, value in info.items()}
@@ -439,10 +565,12 @@ def equal(a: Trajectory | Demonstrations, b: Trajectory | Demonstrations) -> boo
     """True if ``a`` and ``b`` hold bit-identical arrays and identical metadata."""
     if isinstance(a, Trajectory) and isinstance(b, Trajectory):
         return (a.name == b.name and _typed(a.info) == _typed(b.info)
-                and all(_same_array(getattr(a, f), getattr(b, f)) for f in ARRAY_FIELDS))
+                and _same_images(a.images, b.images)
+                and all(_same_array(getattr(a, f), getattr(b, f)) for f in ARRAY_FIELDS if f != "images"))
     if isinstance(a, Demonstrations) and isinstance(b, Demonstrations):
         meta = ("observation_names", "action_names", "state_names", "units", "rate_hz",
-                "env_id", "source")
+                "env_id", "source", "sensor_groups", "cameras", "env_spec")
         return (all(getattr(a, key) == getattr(b, key) for key in meta)
+                and list(a.sensor_groups) == list(b.sensor_groups)
                 and len(a) == len(b) and all(equal(x, y) for x, y in zip(a, b)))
     raise TypeError(f"cannot compare {type(a).__name__} with {type(b).__name__}")

@@ -2,14 +2,18 @@
 
 A domain's task (``lab/domains/<name>/tasks.py``) subclasses ``MujocoEnv``, names its MJCF
 model, declares its observation channels (``lab.envs.channels``) and the joints that make up
-the state, and supplies the task: initial state, reward and failure. Configuration is a frozen dataclass next to the env (rates, noise,
-delays, episode length), never literals in step code. Noise and delay are not flags inside
-the env: they are ``lab.sim`` wrappers and MuJoCo sensor delays composed from the config.
+the state, and supplies the task: initial state, reward and failure. Configuration is a frozen
+dataclass next to the env (rates, noise, delays, episode length), never literals in step code.
+Noise and delay are not flags inside the env: they are ``lab.sim`` wrappers and MuJoCo sensor
+delays composed from the config. A task with sensor groups only observes a flat ``Box``; a
+task with cameras a ``Dict`` with one entry per channel (see ``lab.envs.channels``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -34,7 +38,9 @@ class EnvConfig:
         disturbance_std: unmeasured Gaussian generalised forces per joint name (process noise
             that no observation or recorded action reveals).
         observation_delay: seconds by which every observation sensor lags the state
-            (MuJoCo's own sensor history, exact to the physics step).
+            (MuJoCo's own sensor history, exact to the physics step). Camera channels lag by
+            ``round(observation_delay * rate)`` whole frames of their own rate (a frame delay
+            line, filled with the first frame at reset as the sensor history is).
         render_camera, render_width, render_height: what ``render()`` shows.
     """
 
@@ -58,8 +64,15 @@ class MujocoEnv(gym.Env):
 
     Subclasses set the class attributes and implement ``initial_state``, ``reward`` and
     ``failed``; named accessors for their physics (``pole_angle()`` ...) come from the
-    domain's ``physics.py``. ``observation_sensors``, ``observation_names`` and ``units`` are
-    derived from ``observation_channels`` and the action's names and units.
+    domain's ``physics.py``. ``observation_sensors``, ``observation_names``, ``sensor_groups``,
+    ``observation_cameras`` and ``units`` are derived from ``observation_channels`` and the
+    action's names and units.
+
+    Observation: without cameras the sensor groups' readings concatenated (a float64 ``Box``,
+    as ``observation_from_readings`` returns them); with cameras a ``Dict`` (keys sorted, as
+    Gymnasium and Minari order them) of each group's slice of that vector and each camera's
+    frame. Camera frames are rendered from the noise-free physics (sensor noise does not touch
+    them), once on every control step a frame is due, and held in between.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 60}
@@ -76,6 +89,8 @@ class MujocoEnv(gym.Env):
     # Derived from the declarations above (see __init_subclass__).
     observation_sensors: ClassVar[tuple[str, ...]]
     observation_names: ClassVar[tuple[str, ...]]
+    sensor_groups: ClassVar[dict[str, tuple[str, ...]]]  # group name -> its labels, in order
+    observation_cameras: ClassVar[tuple[Camera, ...]]
     units: ClassVar[dict[str, str]]
 
     def __init_subclass__(cls, **kwargs):
@@ -83,9 +98,20 @@ class MujocoEnv(gym.Env):
         channels = cls.__dict__.get("observation_channels")
         if channels is None:  # an intermediate class (a domain's physics mixin) declares none
             return
+        channels = tuple(channels)
+        strange = [c for c in channels if not isinstance(c, (Sensors, Camera))]
+        if strange or not channels:
+            raise TypeError(f"{cls.__name__}.observation_channels must be Sensors and Camera channels (at least one), "
+                            f"got {list(channels)}")
+        names = [c.name for c in channels]
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise TypeError(f"{cls.__name__}.observation_channels repeats the channel names {repeated}")
         groups = [c for c in channels if isinstance(c, Sensors)]
         cls.observation_sensors = tuple(s for g in groups for s in g.sensors)
         cls.observation_names = tuple(label for g in groups for label in g.labels)
+        cls.sensor_groups = {g.name: tuple(g.labels) for g in groups}
+        cls.observation_cameras = tuple(c for c in channels if isinstance(c, Camera))
         cls.units = {**{label: unit for g in groups for label, unit in zip(g.labels, g.units)},
                      **dict(zip(cls.action_names, cls.action_units))}
 
@@ -97,7 +123,7 @@ class MujocoEnv(gym.Env):
         unknown = sorted(set(overrides) - known)
         if unknown:
             raise TypeError(f"{type(self).__name__}: unknown config fields {unknown}; known: {sorted(known)}")
-        self.config = dataclasses.replace(config, **overrides)
+        self.config = dataclasses.replace(config, **_from_json_form(config, overrides))
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
@@ -124,10 +150,57 @@ class MujocoEnv(gym.Env):
         self._physics = sim.unwrapped  # noise-free physics, for the true state
 
         self.action_space = gym.spaces.Box(sim.ctrl_low, sim.ctrl_high, dtype=np.float64)
-        obs_dim = sum(int(model.sensor(n).dim[0]) for n in self.observation_sensors)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float64)
+        groups = [c for c in self.observation_channels if isinstance(c, Sensors)]
+        group_sizes = {g.name: sum(int(model.sensor(s).dim[0]) for s in g.sensors) for g in groups}
+        obs_dim = sum(group_sizes.values())
+        self._frame_intervals = self._camera_frame_intervals(model)
+        if not self.observation_cameras:
+            self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float64)
+        else:
+            self.observation_space = gym.spaces.Dict({
+                **{name: gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+                   for name, size in group_sizes.items()},
+                **{c.name: gym.spaces.Box(0, 255, shape=c.shape, dtype=np.uint8) for c in self.observation_cameras},
+            })
+        self._group_sizes = tuple(group_sizes.items())
         self._renderer: Renderer | None = None
+        # Camera channels: one off-screen renderer per frame size (made at the first reset, so
+        # an env made only to read its spaces opens no GL context), and per camera a delay
+        # line whose oldest frame is what the channel shows.
+        self._camera_renderers: dict[tuple[int, int], Renderer] = {}
+        self._frames: dict[str, deque[np.ndarray]] = {}
+        self._control_steps = 0
         self._last_action = np.zeros(model.nu)
+
+    def _camera_frame_intervals(self, model) -> tuple[int, ...]:
+        """Control steps per frame of each camera channel, after checking the camera exists,
+        its frame fits the off-screen buffer and its rate divides the control rate."""
+        cameras = self._physics.camera_names
+        offw, offh = model.vis.global_.offwidth, model.vis.global_.offheight
+        for camera in self.observation_cameras:
+            if camera.name not in cameras:
+                raise ValueError(f"Camera channel {camera.name!r}: model {self.model_name!r} has no such camera; "
+                                 f"cameras: {list(cameras)}")
+            if camera.width > offw or camera.height > offh:
+                raise ValueError(f"Camera channel {camera.name!r}: frame {camera.width}x{camera.height} exceeds the "
+                                 f"model's off-screen buffer {offw}x{offh} (<visual><global offwidth offheight>)")
+        return tuple(c.frame_interval(self.config.control_rate_hz) for c in self.observation_cameras)
+
+    def config_overrides(self) -> dict[str, Any]:
+        """The config fields that differ from ``config_class()``'s defaults, as JSON values
+        (tuples as lists, mappings as objects): the keyword arguments that make this env
+        again (``lab.make(env_id, **overrides)``, or a Gymnasium ``EnvSpec``'s ``kwargs``).
+
+        Raises:
+            TypeError: if a differing field holds a value JSON cannot carry.
+        """
+        default = self.config_class()
+        overrides = {}
+        for f in dataclasses.fields(self.config):
+            value = _json_form(getattr(self.config, f.name), f.name)
+            if value != _json_form(getattr(default, f.name), f.name):
+                overrides[f.name] = value
+        return overrides
 
     # --------------------------------------------------------------- task hooks
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
@@ -191,6 +264,13 @@ class MujocoEnv(gym.Env):
         qpos, qvel = self._qpos_qvel(state)
         self.sim.reset(qpos=qpos, qvel=qvel, rng=self.np_random)
         self._last_action = np.zeros(self._physics.model.nu)
+        self._control_steps = 0
+        if self.observation_cameras:
+            rate, delay = self.config.control_rate_hz, self.config.observation_delay
+            for camera in self.observation_cameras:
+                # The world existed before t = 0: a delayed channel first shows the initial frame.
+                frame = self._render_camera(camera)
+                self._frames[camera.name] = deque([frame] * (camera.delay_frames(delay, rate) + 1))
         return self._observation(), self._info()
 
     def step(self, action):
@@ -201,6 +281,12 @@ class MujocoEnv(gym.Env):
         if bad.size:
             raise ValueError(f"action[{bad[0]}] is {action[bad[0]]}; actions must be finite")
         self.sim.step(action)
+        self._control_steps += 1
+        for camera, interval in zip(self.observation_cameras, self._frame_intervals):
+            if self._control_steps % interval == 0:
+                line = self._frames[camera.name]
+                line.append(self._render_camera(camera))
+                line.popleft()
         executed = self._physics.executed_ctrl()
         self._last_action = executed
         state = self.state()
@@ -208,8 +294,23 @@ class MujocoEnv(gym.Env):
         terminated = bool(self.failed(state))
         return self._observation(), reward, terminated, False, self._info()
 
-    def _observation(self) -> np.ndarray:
-        return self.observation_from_readings(self.sim.sensors(self.observation_sensors)).astype(np.float64)
+    def _observation(self) -> np.ndarray | dict[str, np.ndarray]:
+        vector = self.observation_from_readings(self.sim.sensors(self.observation_sensors)).astype(np.float64)
+        if not self.observation_cameras:
+            return vector
+        observation, start = {}, 0
+        for name, size in self._group_sizes:
+            observation[name] = vector[start : start + size].copy()
+            start += size
+        for camera in self.observation_cameras:
+            observation[camera.name] = self._frames[camera.name][0].copy()  # the caller may write into it
+        return {key: observation[key] for key in self.observation_space.spaces}
+
+    def _render_camera(self, camera: Camera) -> np.ndarray:
+        size = (camera.width, camera.height)
+        if size not in self._camera_renderers:
+            self._camera_renderers[size] = Renderer(self._physics.model, camera.width, camera.height)
+        return self._camera_renderers[size].render(self._physics.data, camera.name)
 
     def _info(self) -> dict[str, Any]:
         return {"time": self._physics.time, "state": self.state(), "executed_action": self._last_action.copy()}
@@ -226,3 +327,37 @@ class MujocoEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        for renderer in self._camera_renderers.values():
+            renderer.close()
+        self._camera_renderers.clear()
+        self._frames.clear()
+
+
+def _json_form(value: Any, name: str) -> Any:
+    """``value`` as JSON would carry it (tuples and arrays as lists), or a TypeError naming the field."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise TypeError(f"config field {name} is {value}; JSON carries finite numbers only")
+        return value
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return [_json_form(v, f"{name}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, Mapping):
+        bad = [k for k in value if not isinstance(k, str)]
+        if bad:
+            raise TypeError(f"config field {name} has key {bad[0]!r}; JSON objects have string keys")
+        return {k: _json_form(v, f"{name}[{k!r}]") for k, v in value.items()}
+    raise TypeError(f"config field {name} is a {type(value).__name__}, which JSON cannot carry")
+
+
+def _from_json_form(config: EnvConfig, overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Overrides with lists turned back into tuples where the field's value is a tuple (a
+    config that came through JSON, e.g. a Minari dataset's env spec, stays what it was)."""
+    fixed = dict(overrides)
+    for key, value in overrides.items():
+        if isinstance(value, list) and isinstance(getattr(config, key), tuple):
+            fixed[key] = tuple(value)
+    return fixed

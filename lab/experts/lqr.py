@@ -11,7 +11,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import control
 import numpy as np
 import scipy.linalg
 
@@ -58,6 +57,8 @@ def lqr(A, B, Q, R, *, discrete: bool) -> LQRSolution:
     Q = _as_matrix(Q, (n, n), "Q")
     R = np.diag(np.atleast_1d(R)) if np.ndim(R) <= 1 else R
     R = _as_matrix(R, (m, m), "R")
+    import control  # here, not at the top: it takes seconds to import (matplotlib, scipy.signal)
+
     solve = control.dlqr if discrete else control.lqr
     K, S, E = solve(A, B, Q, R)
     return LQRSolution(K=np.asarray(K), S=np.asarray(S), closed_loop_eigenvalues=np.asarray(E))

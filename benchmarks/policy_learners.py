@@ -10,8 +10,9 @@ from scipy.optimize import linear_sum_assignment
 
 from lab.data import Trajectory
 from lab.harness.bench import benchmark, side_by_side
-from lab.learners.hsepsr import HSEPSRPolicy
-from lab.learners.n4sid import N4SIDPolicy, markov_parameters
+from lab.learners.policy_id.hsepsr import HSEPSRPolicy
+from lab.learners.policy_id.n4sid import N4SIDPolicy
+from lab.learners.policy_id.subspace import markov_parameters
 
 
 def _system(rng: np.random.Generator):

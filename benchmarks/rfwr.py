@@ -1,5 +1,5 @@
 """RFWR benchmarks: how fast one incremental update is, vectorised over the active fields vs
-the straightforward per-field NumPy loop (``RFWR._step_reference``), on 2-D and 4-D inputs."""
+the straightforward per-field NumPy loop (``lab.learners.rfwr.reference``), on 2-D and 4-D inputs."""
 
 from __future__ import annotations
 

@@ -11,8 +11,9 @@ import numpy as np
 import lab
 from lab.harness import get_experiment
 from lab.harness.bench import benchmark, side_by_side
-from lab.learners.dyna import learning_run, mental_trial, swingup_agent
+from lab.learners.ctd.dyna import learning_run, mental_trial
 from lab.rollout import rollout
+from lab_experiments._swingup import swingup_agent
 
 
 @benchmark("swingup-trial", "CTD swing-up: a real 60 s trial vs a DYNA mental trial; full-scale CPU time of "

@@ -34,9 +34,9 @@ import lab
 from lab.experts import LQRPolicy, lqr
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
 from lab.harness.plots import learning_curves
-from lab.learners.linear_fit import fit_linear_model, fit_linear_policy
-from lab.learners.lqr_q import QLearningLQR
-from lab.learners.lqr_v import ModelBasedVLearningLQR, offline_policy_iteration
+from lab.learners.lqr.linear_fit import fit_linear_model, fit_linear_policy
+from lab.learners.lqr.lqr_q import QLearningLQR
+from lab.learners.lqr.lqr_v import ModelBasedVLearningLQR, offline_policy_iteration
 from lab.domains.cartpole.constants import CONTROL_RATE_HZ
 from lab.rollout import rollout
 

@@ -36,16 +36,11 @@ from __future__ import annotations
 
 import sys
 
-from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale
+from lab.harness import Condition, Experiment, Records, Scale
 from lab.harness.plots import learning_curves
-from lab.learners.dyna import GOOD_TIME_UP, swingup_record
-from lab.paper_facts import PENDULUM
+from lab_experiments._swingup import GOLDEN, SMOOTHING, TRIAL_SECONDS, make_run, plot_time_up
 
-SMOOTHING = 3  # as in swingup-ctd
-
-
-def run(condition: Condition, seed: int, scale: Scale) -> dict:
-    return swingup_record(seed, trials=scale.trials, trial_seconds=scale.trial_seconds, **condition.agent)
+run = make_run()
 
 
 def _components(critic: str, model: str, control: str) -> dict:
@@ -84,9 +79,8 @@ def _group_figures(group: str):
         if not shown:  # every run of the group failed: nothing to draw (learning_curves would draw all)
             return []
         return [
-            learning_curves(records, "time_up", out_dir / f"{group}_time_up.png", conditions=shown,
-                            hline=GOOD_TIME_UP, smoothing=SMOOTHING, title=f"Swing-up from scratch, {title}",
-                            ylabel=f"T_up (s), trailing mean of {SMOOTHING}"),
+            plot_time_up(records, out_dir / f"{group}_time_up.png", conditions=shown,
+                         title=f"Swing-up from scratch, {title}"),
             learning_curves(records, "mean_reward", out_dir / f"{group}_mean_reward.png", conditions=shown,
                             smoothing=SMOOTHING, title=f"Mean reward per trial, {title}",
                             ylabel=f"mean cos θ (1: balancing), trailing mean of {SMOOTHING}"),
@@ -111,11 +105,11 @@ EXPERIMENT = Experiment(
         "quick": Scale("quick", seeds=1, params={"trials": 2, "trial_seconds": 20.0}),
         # 3 runs of 30 trials per condition (the CPU of one session): enough to tell a condition that
         # learns to balance early from one that does not; slower learning past trial 30 is not seen
-        "full": Scale("full", seeds=3, params={"trials": 30, "trial_seconds": PENDULUM.trial_seconds}),
+        "full": Scale("full", seeds=3, params={"trials": 30, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
     figures=tuple(_group_figures(group) for group in FIGURE_GROUPS),
-    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic; a chaotic learning run amplifies any real change"),
+    golden=GOLDEN,
 )
 
 

@@ -1,20 +1,20 @@
 """Pendulum swing-up by CTD V-learning, from scratch and primed by a demonstration (001 §2.1.1,
 Figure 2).
 
-Every learning run is one CTD agent (``lab.learners.dyna.swingup_agent``): Doya's (2000)
+Every learning run is one CTD agent (``lab_experiments._swingup.swingup_agent``): Doya's (2000)
 continuous-time TD with an RFWR value function, an RFWR model of the dynamics and an RFWR
 actor that learns the value-gradient action and acts (001: "we used the optimal action
 suggested by CTD to learn a model of the policy"). It learns trial by trial, 60 s trials from
 hanging, and T_up is the time the pendulum spends with θ ∈ [−π/2, π/2] in each trial. Priming
 is one pass of supervised learning over the teacher's five demonstrations (CasADi swing-up,
-``lab.experts.swingup``): the actor on (θ, θ̇) → τ, the model on (θ, θ̇, τ) → (θ̇, θ̈).
+``lab.domains.pendulum.experts``): the actor on (θ, θ̇) → τ, the model on (θ, θ̇, τ) → (θ̇, θ̈).
 
 Conditions (001's a-d): ``scratch``, ``primed_actor``, ``primed_model``, ``primed_actor_model``.
 001 also primed the value function ("qualitatively the same"); that condition is not run here.
 
 Choices where 001 is silent (ours): a run "reaches" good performance at the first trial of
 the first window of 3 consecutive trials whose mean T_up exceeds 45 s (``trials_to_45s``,
-``lab.learners.dyna.trials_to_reach``; ``inf``, i.e. not reached, if none does within the
+``lab_experiments._swingup.trials_to_reach``; ``inf``, i.e. not reached, if none does within the
 scale's trials: one lucky trial is not learning); medians of it carry distribution-free order-statistic intervals (95 % at 10
 runs, ``[min, max]`` below 6); the curves are smoothed by a trailing mean over 3 trials
 ("smoothed learning curves") with t intervals over runs.
@@ -27,17 +27,12 @@ import sys
 import numpy as np
 from scipy import stats
 
-from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim
+from lab.harness import Condition, Experiment, Records, Scale, claim
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import learning_curves
-from lab.learners.dyna import EARLY_TRIALS, GOOD_TIME_UP, swingup_record
+from lab_experiments._swingup import EARLY_TRIALS, GOLDEN, make_run, time_up_figure
 
-SMOOTHING = 3  # trials in the figure's trailing mean (ours)
-
-
-def run(condition: Condition, seed: int, scale: Scale) -> dict:
-    return swingup_record(seed, trials=scale.trials, trial_seconds=scale.trial_seconds,
-                          prime_actor=condition.prime_actor, prime_model=condition.prime_model)
+run = make_run()
 
 
 CONDITIONS = (
@@ -88,10 +83,7 @@ def primed_actor_same_finish(records: Records):
     return decided and intervals_overlap(scratch, primed), {"scratch": scratch, "primed_actor": primed}
 
 
-def figure_time_up(records: Records, out_dir):
-    return [learning_curves(records, "time_up", out_dir / "fig2_time_up.png", hline=GOOD_TIME_UP, smoothing=SMOOTHING,
-                            title="001 Fig. 2: CTD swing-up, T_up per 60 s trial",
-                            ylabel=f"T_up (s), trailing mean of {SMOOTHING}")]
+figure_time_up = time_up_figure("fig2_time_up.png", "001 Fig. 2: CTD swing-up, T_up per 60 s trial")
 
 
 def figure_td_error(records: Records, out_dir):
@@ -117,9 +109,7 @@ EXPERIMENT = Experiment(
     run=run,
     figures=(figure_time_up, figure_td_error),
     claims=(primed_model_no_speedup, primed_actor_early_boost, primed_actor_same_finish),
-    # Seeded throughout: the same versions give bit-identical curves. 1e-9 relative absorbs only
-    # summation-order differences; a learning run is chaotic, so anything larger is a real change.
-    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic; a chaotic learning run amplifies any real change"),
+    golden=GOLDEN,
 )
 
 

@@ -4,7 +4,7 @@ real trial (001 §2.1.2, Figure 3).
 The learner is swingup-ctd's (RFWR value function, model and actor; 60 s trials from hanging;
 T_up per real trial); after each real trial it runs five 60 s "mental trials" in which its
 learned model replaces the pendulum, with the same value-function and actor updates
-(``lab.learners.dyna.mental_trial``; the model does not learn from its own predictions).
+(``lab.learners.ctd.dyna.mental_trial``; the model does not learn from its own predictions).
 
 Conditions: 001's ``scratch`` and ``primed_model`` (the model primed from the five teacher
 demonstrations), and ``ctd_scratch``, plain CTD from scratch with the same seeds, so that the
@@ -17,21 +17,11 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
-from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim
+from lab.harness import Condition, Experiment, Records, Scale, claim
 from lab.harness.aggregate import median_ci
-from lab.harness.plots import learning_curves
-from lab.learners.dyna import GOOD_TIME_UP, swingup_record
-from lab.paper_facts import PENDULUM
+from lab_experiments._swingup import GOLDEN, LEARNING_RUNS, MENTAL_TRIALS, TRIAL_SECONDS, make_run, time_up_figure
 
-MENTAL_TRIALS = PENDULUM.mental_trials_per_trial  # 001 §2.1.2: "DYNA-CTD performs five 'mental trials'"
-SMOOTHING = 3  # as in swingup-ctd
-
-
-def run(condition: Condition, seed: int, scale: Scale) -> dict:
-    return swingup_record(seed, trials=scale.trials, trial_seconds=scale.trial_seconds,
-                          mental_trials=condition.mental_trials, prime_model=condition.prime_model)
+run = make_run()
 
 
 CONDITIONS = (
@@ -61,10 +51,8 @@ def scratch_faster(records: Records):
     return bool(dyna["median_ci_high"] < ctd["median_ci_low"]), {"scratch": dyna, "ctd_scratch": ctd}
 
 
-def figure_time_up(records: Records, out_dir):
-    return [learning_curves(records, "time_up", out_dir / "fig3_time_up.png", hline=GOOD_TIME_UP, smoothing=SMOOTHING,
-                            title="001 Fig. 3: DYNA-CTD swing-up, T_up per real 60 s trial",
-                            xlabel="real trial", ylabel=f"T_up (s), trailing mean of {SMOOTHING}")]
+figure_time_up = time_up_figure("fig3_time_up.png", "001 Fig. 3: DYNA-CTD swing-up, T_up per real 60 s trial",
+                                xlabel="real trial")
 
 
 EXPERIMENT = Experiment(
@@ -78,13 +66,13 @@ EXPERIMENT = Experiment(
     conditions=CONDITIONS,
     scales={
         # quick: 3 real trials, the least in which trials_to_45s can be reached
-        "quick": Scale("quick", seeds=1, params={"trials": 3, "trial_seconds": PENDULUM.trial_seconds}),
-        "full": Scale("full", seeds=PENDULUM.learning_runs, params={"trials": 10, "trial_seconds": PENDULUM.trial_seconds}),
+        "quick": Scale("quick", seeds=1, params={"trials": 3, "trial_seconds": TRIAL_SECONDS}),
+        "full": Scale("full", seeds=LEARNING_RUNS, params={"trials": 10, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
     figures=(figure_time_up,),
     claims=(primed_model_2_3_trials, scratch_faster),
-    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic; a chaotic learning run amplifies any real change"),
+    golden=GOLDEN,
 )
 
 

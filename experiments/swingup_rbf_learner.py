@@ -19,19 +19,12 @@ from __future__ import annotations
 
 import sys
 
-from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale
-from lab.harness.plots import learning_curves
-from lab.learners.dyna import GOOD_TIME_UP, swingup_record
-from lab.paper_facts import PENDULUM
+from lab.harness import Condition, Experiment, Scale
+from lab_experiments._swingup import GOLDEN, MENTAL_TRIALS, TRIAL_SECONDS, make_run, time_up_figure
 
-MENTAL_TRIALS = PENDULUM.mental_trials_per_trial  # as in swingup-dyna
-SMOOTHING = 3  # as in swingup-ctd
 LEARNER = {"critic": "rbf", "model": "rfwr", "control": "value_gradient"}  # swingup-ablation's rbf_value_gradient
 
-
-def run(condition: Condition, seed: int, scale: Scale) -> dict:
-    return swingup_record(seed, trials=scale.trials, trial_seconds=scale.trial_seconds,
-                          mental_trials=condition.mental_trials, prime_model=condition.prime_model, **LEARNER)
+run = make_run(**LEARNER)
 
 
 CONDITIONS = (
@@ -42,10 +35,8 @@ CONDITIONS = (
 )
 
 
-def figure_time_up(records: Records, out_dir):
-    return [learning_curves(records, "time_up", out_dir / "rbf_learner_time_up.png", hline=GOOD_TIME_UP,
-                            smoothing=SMOOTHING, title="RBF critic + value-gradient policy: priming and DYNA",
-                            xlabel="real trial", ylabel=f"T_up (s), trailing mean of {SMOOTHING}")]
+figure_time_up = time_up_figure("rbf_learner_time_up.png", "RBF critic + value-gradient policy: priming and DYNA",
+                                xlabel="real trial")
 
 
 EXPERIMENT = Experiment(
@@ -61,11 +52,11 @@ EXPERIMENT = Experiment(
         "quick": Scale("quick", seeds=1, params={"trials": 2, "trial_seconds": 20.0}),
         # 5 runs of 12 real trials (the CPU left in one session): this learner reaches 45 s by trial
         # ~6 from scratch, so 12 trials show whether priming or DYNA bring that forward
-        "full": Scale("full", seeds=5, params={"trials": 12, "trial_seconds": PENDULUM.trial_seconds}),
+        "full": Scale("full", seeds=5, params={"trials": 12, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
     figures=(figure_time_up,),
-    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic; a chaotic learning run amplifies any real change"),
+    golden=GOLDEN,
 )
 
 

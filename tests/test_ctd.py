@@ -7,22 +7,19 @@ import numpy as np
 import pytest
 
 import lab
-from lab.learners.ctd import (
-    CTDAgent,
-    LinearCritic,
-    LowPassNoise,
-    PendulumModel,
-    PeriodicRBF,
-    RFWRCritic,
-    RFWRModel,
-    td_error,
-    value_gradient_action,
-    wrap_state,
-)
-from lab.learners.dyna import RBF_CRITIC_ETA
+import lab.harness  # installs lab_experiments, the experiment helpers' package
+from lab.domains.pendulum.dynamics import PendulumDynamics
+from lab.learners.ctd.actor import LowPassNoise
+from lab.learners.ctd.agent import CTDAgent, value_gradient_action
+from lab.learners.ctd.critics import LinearCritic, PeriodicRBF, RFWRCritic, td_error
+from lab.learners.ctd.models import RFWRModel
+from lab.learners.ctd.state import wrap_state
 from lab.rollout import rollout
+from lab_experiments._swingup import RBF_CRITIC_ETA
 
 DT, TAU, KAPPA = 1.0 / 60.0, 1.0, 0.1
+U_MAX = 5.0  # the pendulum's torque limit (Doya 2000)
+PENDULUM = {"dt": DT, "u_max": U_MAX}  # what CTDAgent must be told of the pendulum
 
 
 def _quadratic_features(x):
@@ -97,7 +94,7 @@ def test_value_gradient_policy_sign_and_saturation():
     """True model (df/du = (0, 1/(m l^2)) = (0, 1)) and a hand-written value near the top,
     V = -(theta^2 + theta theta_dot + 0.5 theta_dot^2) (peaked at rest upright): dV/dtheta_dot
     = -(theta + theta_dot), so u = 5 tanh(-(theta + theta_dot)/c) pushes back towards upright."""
-    model = PendulumModel()
+    model = PendulumDynamics()
     np.testing.assert_allclose(model.jacobian_u(np.zeros(2), np.zeros(1)), [[0.0], [1.0]])
 
     def grad(x):
@@ -128,7 +125,7 @@ def test_agent_value_gradient_action_uses_critic_and_model():
         return np.array([th * th, om * om, th * om]), np.array([[2 * th, 0.0], [0.0, 2 * om], [om, th]])
 
     critic = LinearCritic(feats, 3, w0=[-1.0, -0.5, -1.0])
-    agent = CTDAgent(critic=critic, model="true", control="value_gradient", seed=0)
+    agent = CTDAgent(**PENDULUM, critic=critic, model=PendulumDynamics(), control="value_gradient", seed=0)
     x = np.array([0.05, 0.0])
     expected = 5.0 * np.tanh((-1.0 * 0.05) / 0.1)
     np.testing.assert_allclose(agent.value_gradient_action(x), [expected])
@@ -152,7 +149,7 @@ def test_low_pass_noise_is_seeded_and_has_stated_std():
 
 
 def test_rfwr_model_learns_pendulum_dynamics_and_control_gain():
-    true = PendulumModel()
+    true = PendulumDynamics()
     model = RFWRModel()
     rng = np.random.default_rng(0)
     X = np.column_stack([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(-6, 6, 3000)])
@@ -175,7 +172,7 @@ def test_rfwr_model_learns_pendulum_dynamics_and_control_gain():
 
 def _run(seed: int, trials: int, seconds: float):
     env = lab.make("pendulum", episode_seconds=seconds)
-    agent = CTDAgent(critic=RFWRCritic(), model="true", control="actor", seed=seed)
+    agent = CTDAgent(**PENDULUM, critic=RFWRCritic(), model=PendulumDynamics(), control="actor", seed=seed)
     actions = []
     for trial in range(trials):
         tr = rollout(env, agent, steps=int(seconds * 60), seed=trial)
@@ -206,11 +203,15 @@ def test_ctd_agent_on_pendulum_is_deterministic_and_finite():
 
 def test_agent_validates_arguments():
     with pytest.raises(ValueError):
-        CTDAgent(control="greedy")
+        CTDAgent(**PENDULUM, control="greedy")
     with pytest.raises(ValueError):
-        CTDAgent(model="learned")
+        CTDAgent(**PENDULUM, model="learned")
+    with pytest.raises(ValueError, match="model must be 'rfwr' or a model object"):
+        CTDAgent(**PENDULUM, model="true")  # the true dynamics are the domain's: pass them as a model
     with pytest.raises(ValueError):
-        CTDAgent(dt=0.2, kappa=0.1)
+        CTDAgent(dt=0.2, u_max=U_MAX, kappa=0.1)
+    with pytest.raises(TypeError):
+        CTDAgent()  # the control period and the action limit are the system's: no defaults
     with pytest.raises(ValueError):
         RFWRCritic(trace_steps=-1)
 
@@ -234,11 +235,10 @@ def test_ctd_with_doyas_rbf_critic_and_the_true_model_learns_the_swing_up():
     periodic RBFs and the value-gradient policy with the true model, 25 trials of 20 s from
     near hanging. Measured (seeds 0-2): time up (|theta| < pi/4) ~0-1 s over trials 1-5,
     7.8-11.5 s over trials 21-25; a broken TD error, gradient or policy sign stays near 0."""
-    from lab.learners.ctd import CTDAgent, LinearCritic, PeriodicRBF
-
     features = PeriodicRBF()
-    _assert_swing_up_is_learned(CTDAgent(critic=LinearCritic(features, features.n_features, eta=RBF_CRITIC_ETA), model="true",
-                                         control="value_gradient", seed=1))
+    critic = LinearCritic(features, features.n_features, eta=RBF_CRITIC_ETA)
+    _assert_swing_up_is_learned(CTDAgent(**PENDULUM, critic=critic, model=PendulumDynamics(), control="value_gradient",
+                                         seed=1))
 
 
 def test_rfwr_critic_fits_lambda_returns_at_the_end_of_a_trial():
@@ -265,7 +265,8 @@ def test_rfwr_critic_fits_lambda_returns_at_the_end_of_a_trial():
 def test_ctd_with_an_rfwr_critic_learns_the_swing_up():
     """001's setup for the critic (RFWR) with the true model and the value-gradient policy:
     25 trials of 20 s. Measured (seed 1): time up 0 s over trials 1-5, ~9.5 s over 21-25."""
-    _assert_swing_up_is_learned(CTDAgent(critic=RFWRCritic(), model="true", control="value_gradient", seed=1))
+    _assert_swing_up_is_learned(CTDAgent(**PENDULUM, critic=RFWRCritic(), model=PendulumDynamics(),
+                                         control="value_gradient", seed=1))
 
 
 def _assert_swing_up_is_learned(agent) -> None:

@@ -1,4 +1,4 @@
-"""DAgger (lab.learners.dagger) and closed-loop evaluation (lab.learners.evaluation).
+"""DAgger and closed-loop evaluation (lab.learners.policy_id: dagger, evaluation).
 
 The pendulum balance task with a privileged expert: the LQR expert acts on the true state,
 the learner sees the sensors 50 ms late (observation delay) plus its previous action. From
@@ -14,10 +14,10 @@ import pytest
 
 import lab
 from lab.domains.pendulum.experts import balance_expert as pendulum_balance_expert
-from lab.learners.dagger import DAgger
-from lab.learners.evaluation import Supervised, closed_loop_score
-from lab.learners.n4sid import N4SIDPolicy
-from lab.learners.reactive import KernelPolicy, RidgePolicy
+from lab.learners.policy_id.dagger import DAgger
+from lab.learners.policy_id.evaluation import Supervised, closed_loop_score
+from lab.learners.policy_id.n4sid import N4SIDPolicy
+from lab.learners.policy_id.reactive import KernelPolicy, RidgePolicy
 from lab.policy import Policy
 from lab.rollout import rollout
 

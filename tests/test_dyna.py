@@ -6,9 +6,25 @@ import numpy as np
 import pytest
 
 import lab
+import lab.harness  # installs lab_experiments, the experiment helpers' package
 from lab.data import Demonstrations, Trajectory
-from lab.learners.ctd import CTDAgent, PendulumModel, RFWRCritic
-from lab.learners.dyna import learning_run, mental_trial, swingup_agent, teacher_demonstrations, time_up, trials_to_reach
+from lab.domains.pendulum.constants import MAX_TORQUE
+from lab.domains.pendulum.dynamics import PendulumDynamics
+from lab.learners.ctd.agent import CTDAgent
+from lab.learners.ctd.critics import LinearCritic, RFWRCritic
+from lab.learners.ctd.dyna import learning_run, mental_trial
+from lab.learners.ctd.models import RFWRModel
+from lab_experiments._swingup import (
+    DT,
+    mental_start,
+    swingup_agent,
+    teacher_demonstrations,
+    time_up,
+    trial_measures,
+    trials_to_reach,
+)
+
+PENDULUM = {"dt": DT, "u_max": MAX_TORQUE}  # what CTDAgent must be told of the pendulum
 
 
 def test_time_up_counts_the_upper_half_after_wrapping():
@@ -25,9 +41,9 @@ def test_trials_to_reach_needs_a_window_that_stays_above():
         trials_to_reach([1.0], 0.0, window=0)
 
 
-def _trained_agent(model="rfwr"):
+def _trained_agent():
     env = lab.make("pendulum", max_episode_steps=600)
-    agent = CTDAgent(critic=RFWRCritic(), model=model, control="actor", seed=0)
+    agent = CTDAgent(**PENDULUM, critic=RFWRCritic(), control="actor", seed=0)
     learning_run(env, agent, trials=2, steps=600, seed=0)
     return agent
 
@@ -55,10 +71,11 @@ def test_a_mental_trial_teaches_critic_and_actor_but_not_the_model():
 
 
 def test_a_mental_trial_in_the_true_model_is_an_euler_integration_of_the_pendulum():
-    agent = CTDAgent(critic=RFWRCritic(), model="true", control="actor", noise_sigma=0.3, seed=0)
+    agent = CTDAgent(**PENDULUM, critic=RFWRCritic(), model=PendulumDynamics(), control="actor", noise_sigma=0.3,
+                     seed=0)
     states, actions = mental_trial(agent, 120, np.random.default_rng(0), start_angle=2.0, start_spread=0.0)
     assert np.std(actions) > 0.1  # the exploration noise moves the torque
-    f = PendulumModel()
+    f = PendulumDynamics()
     x = np.array([2.0, 0.0])
     for k in range(120):
         x = x + agent.dt * f.predict(x, actions[k])
@@ -67,7 +84,7 @@ def test_a_mental_trial_in_the_true_model_is_an_euler_integration_of_the_pendulu
 
 
 def test_mental_trial_validates_its_arguments():
-    agent = CTDAgent(model="true", seed=0)
+    agent = CTDAgent(**PENDULUM, model=PendulumDynamics(), seed=0)
     with pytest.raises(ValueError, match="steps"):
         mental_trial(agent, 0, np.random.default_rng(0))
     with pytest.raises(ValueError, match="omega_max"):
@@ -75,16 +92,16 @@ def test_mental_trial_validates_its_arguments():
 
 
 def test_swingup_agent_swaps_components_and_refuses_unknown_ones():
-    from lab.learners.ctd import LinearCritic, PendulumModel, RFWRCritic, RFWRModel
-
     default = swingup_agent(seed=0)
     assert isinstance(default.critic, RFWRCritic) and isinstance(default.model, RFWRModel)
     assert default.control == "actor"
     doya = swingup_agent(seed=0, critic="rbf", model="true", control="value_gradient")
-    assert isinstance(doya.critic, LinearCritic) and isinstance(doya.model, PendulumModel)
+    assert isinstance(doya.critic, LinearCritic) and isinstance(doya.model, PendulumDynamics)
     assert doya.control == "value_gradient"
     with pytest.raises(ValueError, match="critic must be"):
         swingup_agent(seed=0, critic="table")
+    with pytest.raises(ValueError, match="model must be"):
+        swingup_agent(seed=0, model="table")
     with pytest.raises(ValueError, match="prime_model needs the learned model"):
         swingup_agent(seed=0, prime_model=True, model="true")
 
@@ -97,14 +114,15 @@ def test_primed_actor_knows_right_away_how_to_swing_up_and_scratch_does_not():
     result = {}
     for primed in (False, True):
         agent = swingup_agent(seed=0, prime_actor=primed)
-        result[primed] = learning_run(env, agent, trials=1, steps=3600, seed=0)["time_up"][0]
+        result[primed] = learning_run(env, agent, trials=1, steps=3600, trial_measures=trial_measures(env),
+                                      seed=0)["time_up"][0]
     assert result[True] > 45.0 > 5.0 > result[False], result
 
 
 def test_primed_model_predicts_the_pendulum_on_the_demonstrated_states():
     demos = teacher_demonstrations()
     agent = swingup_agent(seed=0, prime_model=True)
-    truth = PendulumModel()
+    truth = PendulumDynamics()
     errors, spread = [], []
     for traj in demos.trajectories:
         for x, u in zip(traj.observations[::7], traj.actions[::7]):
@@ -124,13 +142,23 @@ def test_priming_refuses_demonstrations_of_the_wrong_shape():
     demos = Demonstrations(trajectories=(traj,), observation_names=("theta",), action_names=("tau",),
                            state_names=("theta",), units={}, rate_hz=60.0)
     with pytest.raises(ValueError, match="bad-one"):
-        CTDAgent(seed=0).prime(demos, actor=True)
+        CTDAgent(**PENDULUM, seed=0).prime(demos, actor=True)
 
 
 def test_learning_run_is_deterministic_and_seeded():
     env = lab.make("pendulum", max_episode_steps=300)
-    runs = [learning_run(env, swingup_agent(seed=s), trials=2, steps=300, mental_trials=1, seed=s)
+    runs = [learning_run(env, swingup_agent(seed=s), trials=2, steps=300, mental_trials=1,
+                         mental_start=mental_start(env), trial_measures=trial_measures(env), seed=s)
             for s in (3, 3, 4)]
+    assert list(runs[0]) == ["time_up", "mean_reward", "mean_abs_td"]  # the trial measures first
     for name in ("time_up", "mean_abs_td", "mean_reward"):
         np.testing.assert_array_equal(runs[0][name], runs[1][name])
     assert not np.array_equal(runs[0]["mean_abs_td"], runs[2]["mean_abs_td"])
+
+
+def test_learning_run_needs_the_mental_start_and_keeps_the_agents_measures():
+    agent = CTDAgent(**PENDULUM, seed=0)
+    with pytest.raises(ValueError, match="mental_start"):
+        learning_run(None, agent, trials=1, steps=10, mental_trials=1)
+    with pytest.raises(ValueError, match="clash"):
+        learning_run(None, agent, trials=1, steps=10, trial_measures={"mean_reward": len})

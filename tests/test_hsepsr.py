@@ -1,4 +1,4 @@
-"""HSE-PSR dynamic policies (lab.learners.hsepsr) against every other learner.
+"""HSE-PSR dynamic policies (lab.learners.policy_id.hsepsr) against every other learner.
 
 - A stateful nonlinear policy: a hidden mode switched by the observations with hysteresis
   (it flips to +1 when o > 1 and to -1 when o < -1, and keeps its value in between), and an
@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 from lab.data import Trajectory
-from lab.learners.evaluation import compare_learners
-from lab.learners.hsepsr import HSEPSRPolicy, RFFProjection
-from lab.learners.n4sid import N4SIDPolicy
-from lab.learners.reactive import KernelPolicy, MeanPolicy, RidgePolicy
+from lab.learners.policy_id.evaluation import compare_learners
+from lab.learners.policy_id.hsepsr import HSEPSRPolicy, RFFProjection
+from lab.learners.policy_id.n4sid import N4SIDPolicy
+from lab.learners.policy_id.reactive import KernelPolicy, MeanPolicy, RidgePolicy
 
 THETA, NOISE = 1.0, 1.0
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from lab.data import Trajectory
-from lab.learners.linear_fit import IllConditionedWarning, fit_linear_model, fit_linear_policy, least_squares
-from lab.learners.lqr_q import QLearningLQR
-from lab.learners.lqr_v import ModelBasedVLearningLQR, offline_policy_iteration
-from lab.learners.policy_iteration import riccati_gain
-from lab.learners.quadratic import quadratic_features, symmetric_from_theta
-from lab.learners.rls import RecursiveLeastSquares
+from lab.learners.lqr.linear_fit import IllConditionedWarning, fit_linear_model, fit_linear_policy, least_squares
+from lab.learners.lqr.lqr_q import QLearningLQR
+from lab.learners.lqr.lqr_v import ModelBasedVLearningLQR, offline_policy_iteration
+from lab.learners.lqr.policy_iteration import riccati_gain
+from lab.learners.lqr.quadratic import quadratic_features, symmetric_from_theta
+from lab.learners.lqr.rls import RecursiveLeastSquares
 
 
 @pytest.fixture(scope="module")

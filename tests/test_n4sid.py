@@ -1,4 +1,4 @@
-"""Subspace identification of dynamic policies (lab.learners.n4sid).
+"""Subspace identification of dynamic policies (lab.learners.policy_id: subspace, n4sid).
 
 - A known random LQG controller (python-control), run in closed loop with its plant:
   observations are its inputs, actions its outputs. The identified policy's Markov
@@ -19,7 +19,8 @@ from scipy.optimize import linear_sum_assignment
 
 import control
 from lab.data import Trajectory
-from lab.learners.n4sid import N4SIDPolicy, markov_parameters, n4sid, pbsid, svc_order
+from lab.learners.policy_id.n4sid import N4SIDPolicy
+from lab.learners.policy_id.subspace import markov_parameters, n4sid, pbsid, svc_order
 
 # --------------------------------------------------------------------------- LQG set-up
 

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 from lab.data import Demonstrations, Trajectory
-from lab.learners.crossval import choose_hyperparameters, cross_val_score, time_blocked_folds
-from lab.learners.evaluation import compare_learners, expected_action_rmse, normalised_rmse
-from lab.learners.hsepsr import HSEPSRPolicy
-from lab.learners.n4sid import N4SIDPolicy
-from lab.learners.policies import NotFittedError, as_sequences
-from lab.learners.reactive import KernelPolicy, MeanPolicy, RidgePolicy
+from lab.learners.policy_id.crossval import choose_hyperparameters, cross_val_score, time_blocked_folds
+from lab.learners.policy_id.evaluation import compare_learners, expected_action_rmse, normalised_rmse
+from lab.learners.policy_id.hsepsr import HSEPSRPolicy
+from lab.learners.policy_id.n4sid import N4SIDPolicy
+from lab.learners.policy_id.policies import NotFittedError, as_sequences
+from lab.learners.policy_id.reactive import KernelPolicy, MeanPolicy, RidgePolicy
 from lab.policy import Policy
 
 

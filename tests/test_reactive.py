@@ -1,4 +1,4 @@
-"""Reactive baselines (lab.learners.reactive): mean, ridge and kernel regression from the
+"""Reactive baselines (lab.learners.policy_id.reactive): mean, ridge and kernel regression from the
 current observation and the previous action (and optional lags) to the action."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from lab.data import Trajectory
-from lab.learners.evaluation import expected_action_rmse
-from lab.learners.reactive import KernelPolicy, MeanPolicy, RidgePolicy, median_bandwidth
+from lab.learners.policy_id.evaluation import expected_action_rmse
+from lab.learners.policy_id.reactive import KernelPolicy, MeanPolicy, RidgePolicy, median_bandwidth
 
 
 def ar_observations(rng: np.random.Generator, T: int, d: int = 2, rho: float = 0.9) -> np.ndarray:

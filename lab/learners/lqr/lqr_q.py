@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from lab.learners.policy_iteration import OnlinePolicyIteration
-from lab.learners.quadratic import n_quadratic_features, quadratic_features, symmetric_from_theta
-from lab.learners.td_estimators import TDLeastSquares
+from lab.learners.lqr.policy_iteration import OnlinePolicyIteration
+from lab.learners.lqr.quadratic import n_quadratic_features, quadratic_features, symmetric_from_theta
+from lab.learners.lqr.td_estimators import TDLeastSquares
 
 
 class QLearningLQR(OnlinePolicyIteration):

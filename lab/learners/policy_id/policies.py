@@ -5,7 +5,7 @@ A ``PolicyLearner`` is both an estimator and a policy:
 - ``fit(demos) -> self`` learns from a ``lab.data.Demonstrations`` (or a list of
   ``Trajectory``); hyperparameters live in ``__init__`` and a hyperparameter given as
   ``"auto"`` is chosen by time-blocked cross-validation on the training trajectories
-  (``lab.learners.crossval``);
+  (``lab.learners.policy_id.crossval``);
 - ``reset()``, ``act(o)``, ``observe(a)`` run it as a filter: ``act`` returns the expected
   action given all past observations and executed actions plus the current observation,
   ``observe`` conditions on the action actually executed;
@@ -222,7 +222,7 @@ class PolicyLearner(Policy):
         ``demos`` first (``chosen_params_`` and ``cv_scores_`` record the choice, ``params_``
         every resolved value). The caller's arrays are copied, never modified.
         """
-        from lab.learners.crossval import choose_hyperparameters
+        from lab.learners.policy_id.crossval import choose_hyperparameters
 
         self._check_params()
         sequences = as_sequences(demos, targets=targets)

@@ -26,8 +26,8 @@ import gymnasium as gym
 import numpy as np
 
 from lab.data import Trajectory
-from lab.learners.evaluation import ExpertInput, Supervised
-from lab.learners.policies import PolicyLearner, as_sequences, check_positive
+from lab.learners.policy_id.evaluation import ExpertInput, Supervised
+from lab.learners.policy_id.policies import PolicyLearner, as_sequences, check_positive
 from lab.policy import Policy
 from lab.rollout import rollout
 
@@ -39,7 +39,7 @@ class DAgger:
 
     Args:
         learner: the learner (unfitted; each round fits a fresh ``learner.clone()``).
-        expert: the labelling policy (an expert from ``lab.experts`` or any ``Policy``).
+        expert: the labelling policy (a domain's expert or any ``Policy``).
         env: the environment the rollouts run in.
         iterations: aggregation rounds after the initial fit (so ``iterations + 1`` policies).
         steps: control steps per rollout (a rollout also stops when the episode ends).

@@ -57,7 +57,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from lab.learners.policies import (
+from lab.learners.policy_id.policies import (
     PolicyLearner,
     Segment,
     Standardizer,
@@ -67,7 +67,7 @@ from lab.learners.policies import (
     generator,
     ridge_solve,
 )
-from lab.learners.reactive import median_bandwidth
+from lab.learners.policy_id.reactive import median_bandwidth
 
 __all__ = ["HSEPSRPolicy", "RFFProjection"]
 

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from lab.learners.policy_iteration import Iteration, OnlinePolicyIteration, riccati_gain
-from lab.learners.quadratic import n_quadratic_features, quadratic_features, symmetric_from_theta
-from lab.learners.rls import RecursiveLeastSquares
-from lab.learners.td_estimators import TDLeastSquares
+from lab.learners.lqr.policy_iteration import Iteration, OnlinePolicyIteration, riccati_gain
+from lab.learners.lqr.quadratic import n_quadratic_features, quadratic_features, symmetric_from_theta
+from lab.learners.lqr.rls import RecursiveLeastSquares
+from lab.learners.lqr.td_estimators import TDLeastSquares
 
 
 def offline_policy_iteration(A, B, Q, R, *, gamma: float = 1.0, H0=None, max_iterations: int = 100_000,

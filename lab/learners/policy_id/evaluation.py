@@ -24,8 +24,8 @@ import gymnasium as gym
 import numpy as np
 
 from lab.data import Trajectory
-from lab.learners.policies import PolicyLearner, as_sequences
-from lab.learners.reactive import MeanPolicy
+from lab.learners.policy_id.policies import PolicyLearner, as_sequences
+from lab.learners.policy_id.reactive import MeanPolicy
 from lab.policy import Policy
 from lab.rollout import rollout
 

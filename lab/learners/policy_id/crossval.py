@@ -20,10 +20,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lab.learners.policies import Segment
+from lab.learners.policy_id.policies import Segment
 
 if TYPE_CHECKING:
-    from lab.learners.policies import PolicyLearner
+    from lab.learners.policy_id.policies import PolicyLearner
 
 DEFAULT_FOLDS = 5
 

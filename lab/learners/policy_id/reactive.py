@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 import numpy as np
 import scipy.linalg
 
-from lab.learners.policies import (
+from lab.learners.policy_id.policies import (
     AUTO,
     PolicyLearner,
     Segment,

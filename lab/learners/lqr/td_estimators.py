@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lab.learners.rls import RecursiveLeastSquares
+from lab.learners.lqr.rls import RecursiveLeastSquares
 
 ESTIMATORS = ("rls", "lstd")
 

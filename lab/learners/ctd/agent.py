@@ -1,0 +1,227 @@
+"""The CTD agent (Doya 2000; 001 §2.1.1): critic, model, value-gradient policy and actor,
+learning online from every transition while it acts.
+
+- the value-gradient policy ``u = u_max s((1/c) (∂f/∂u)ᵀ (∂V/∂x)ᵀ)`` with ``s = tanh``
+  (:func:`value_gradient_action`), ``∂f/∂u`` from the model (:mod:`lab.learners.ctd.models`:
+  learned, or a system's true equations), ``∂V/∂x`` from the critic
+  (:mod:`lab.learners.ctd.critics`);
+- an actor (:mod:`lab.learners.ctd.actor`) regressed on that action, which acts; exploration
+  is low-pass filtered Gaussian noise added inside the sigmoid, as in Doya's
+  ``u = u_max s(A(x) + σ n)``.
+
+Choices where the references are silent (ours; each also noted where it is coded): the reward
+of the step ``x_{t−Δt} → x_t`` is the trapezoidal mean ``(r(x_{t−Δt}) + r(x_t))/2``
+(second-order accurate for the reward integral; on the linear test problem it moves the Euler
+fixed point to 0.6 % of the continuous value, against 2 % for either end point); ``∂f/∂u`` of
+the model is taken at the last executed action.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from lab.learners.ctd.actor import LowPassNoise, RFWRActor
+from lab.learners.ctd.critics import RFWRCritic
+from lab.learners.ctd.models import DynamicsModel, RFWRModel
+from lab.learners.ctd.state import wrap_state
+from lab.policy import Policy
+
+__all__ = ["CTDAgent", "value_gradient_action"]
+
+# Doya (2000) / REFERENCES.md "CTD": tau = 1 s, kappa ~ 0.1 s.
+DEFAULT_TAU = 1.0
+DEFAULT_KAPPA = 0.1
+
+
+def value_gradient_action(dV_dx: ArrayLike, df_du: ArrayLike, *, u_max: float, c: float) -> np.ndarray:
+    """Doya's model-based greedy policy ``u = u_max tanh((1/c) (∂f/∂u)ᵀ (∂V/∂x)ᵀ)``.
+
+    ``dV_dx`` is ``(n,)``, ``df_du`` is ``(n, m)`` (or ``(n,)`` for one action); returns ``(m,)``.
+    """
+    g = np.asarray(dV_dx, dtype=np.float64).reshape(-1)
+    B = np.asarray(df_du, dtype=np.float64)
+    if B.ndim == 1:
+        B = B[:, None]
+    if B.shape[0] != g.shape[0]:
+        raise ValueError(f"df_du has {B.shape[0]} rows but dV_dx has {g.shape[0]} entries")
+    return u_max * np.tanh(B.T @ g / c)
+
+
+def _cos_reward(x: np.ndarray) -> float:
+    return float(np.cos(x[0]))
+
+
+class CTDAgent(Policy):
+    """Online CTD for a system with state ``(θ, θ̇)`` (θ an angle) and one bounded action:
+    critic, model, value-gradient policy and actor, learning from every transition while it
+    acts (run it with ``lab.rollout.rollout``).
+
+    ``act(o)`` at time t: wrap the observation to ``x_t``; if a previous ``(x_{t−Δt}, u_{t−Δt})``
+    exists, pass the transition to the critic (returns δ) and, unless ``learn_model`` is off
+    (DYNA's mental trials), to the model; compute the value-gradient action ``u*_t`` at ``x_t``
+    and train the actor on it where the critic covers ``x_t`` (see below); return the executed
+    command ``u_max tanh(s⁻¹(A/u_max) + n)`` with ``A`` the actor's (``control="actor"``) or
+    ``u*_t`` (``control="value_gradient"``) and ``n`` low-pass noise. ``observe(a)`` records the
+    executed action. ``reset()`` starts a trial: clears traces, queue and noise, keeps V, f and
+    the actor, and closes the previous trial's statistics into ``trials_`` (dicts of ``steps``,
+    ``mean_abs_td``, ``mean_reward``, ``mental``; ``end_trial()`` closes the last one).
+
+    When the critic learns: :class:`LinearCritic` and ``RFWRCritic(target="td")`` at every
+    step; the default ``RFWRCritic(target="lambda_return")`` stores the trial and fits V at
+    ``end_trial`` (so V, and with it u*, is fixed within a trial; the model and the actor learn
+    at every step). Consequence: a first trial is the same with and without a primed model.
+
+    Actor gate (ours; 001 says only that the actor learns "the optimal action suggested by
+    CTD"): where the critic has no trusted field (``critic.covers(x)`` false) its gradient is
+    RFWR's 0 by convention, u* = 0, and regressing on it would only erase a primed actor
+    within seconds; so the actor learns only where the critic covers x. Where the critic
+    covers x but the learned model has no field there, ∂f/∂u = 0 also gives u* = 0; that case
+    is not gated (noticed after the full-scale runs had started; left as it was run).
+
+    Args (defaults' sources in brackets; ``dt`` and ``u_max`` are the system's, so they have
+    none):
+        dt: control period (s).
+        u_max: the action's limit, ``|u| <= u_max``.
+        critic: a critic (``value``, ``gradient``, ``reset``, ``update``). Default
+            :class:`RFWRCritic` (001 §2.1.1: V learned by RFWR).
+        model: ``"rfwr"`` (:class:`RFWRModel`, 001 §2.1.1) or an object with ``predict``,
+            ``jacobian_u``, ``update`` (:class:`DynamicsModel`; e.g. the system's true
+            equations). Default "rfwr".
+        actor: an :class:`RFWRActor` (default: a fresh one).
+        control: ``"actor"`` (001 §2.1.1: the learned actor acts) or ``"value_gradient"``
+            (Doya's model-based policy acts; the actor still learns). Default "actor".
+        tau: discount time constant τ [Doya 2000 / REFERENCES: 1 s].
+        kappa: trace time constant κ [Doya 2000 / REFERENCES: ≈ 0.1 s].
+        c: gain scale of the value-gradient policy [ours, 0.1: REFERENCES gives none; V here
+            is O(1) per rad, so 1/c = 10 saturates the torque away from V's flat regions].
+        noise_sigma: stationary std of the exploration noise inside the sigmoid [ours, 0.5].
+        noise_tau: low-pass time constant of the noise [ours, 0.1 s; Doya 2000 filters the
+            noise but REFERENCES gives no value].
+        reward_fn: ``x -> r`` [Doya 2000: cos θ].
+        seed: seed of the exploration noise's ``np.random.Generator``.
+    """
+
+    def __init__(self, *, dt: float, u_max: float, critic: Any = None, model: DynamicsModel | str = "rfwr",
+                 actor: RFWRActor | None = None, control: str = "actor", tau: float = DEFAULT_TAU,
+                 kappa: float = DEFAULT_KAPPA, c: float = 0.1, noise_sigma: float = 0.5, noise_tau: float = 0.1,
+                 reward_fn: Callable[[np.ndarray], float] = _cos_reward, seed: int | None = 0) -> None:
+        if control not in ("actor", "value_gradient"):
+            raise ValueError(f"control must be 'actor' or 'value_gradient', got {control!r}")
+        for name, v in (("tau", tau), ("kappa", kappa), ("dt", dt), ("c", c), ("u_max", u_max), ("noise_tau", noise_tau)):
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive and finite, got {v}")
+        if not dt < min(tau, kappa):
+            raise ValueError(f"dt ({dt}) must be smaller than tau ({tau}) and kappa ({kappa})")
+        if noise_sigma < 0:
+            raise ValueError(f"noise_sigma must be >= 0, got {noise_sigma}")
+        self.critic = RFWRCritic() if critic is None else critic
+        if isinstance(model, str):
+            if model != "rfwr":
+                raise ValueError(f"model must be 'rfwr' or a model object, got {model!r}")
+            model = RFWRModel()
+        self.model = model
+        self.actor = RFWRActor() if actor is None else actor
+        self.control = control
+        self.tau, self.kappa, self.dt, self.c, self.u_max = float(tau), float(kappa), float(dt), float(c), float(u_max)
+        self.noise_sigma, self.noise_tau = float(noise_sigma), float(noise_tau)
+        self.reward_fn = reward_fn
+        self.seed = seed
+        self.rng_ = np.random.default_rng(seed)
+        self._noise = LowPassNoise(self.noise_sigma, self.noise_tau, self.dt, self.rng_)
+        self.trials_: list[dict[str, float]] = []
+        self.learn_model = True  # off during DYNA's mental trials (lab.learners.ctd.dyna)
+        self._open = False
+        self._begin()
+
+    def _begin(self) -> None:
+        self._x_prev: np.ndarray | None = None
+        self._u_prev = np.zeros(1)
+        self._deltas: list[float] = []
+        self._rewards: list[float] = []
+
+    def end_trial(self, *, mental: bool = False) -> None:
+        """Close the running trial: the critic's end-of-trial update (if it has one) and the
+        trial's statistics into ``trials_`` (``reset`` does it too); ``mental`` marks a DYNA
+        trial in the learned model."""
+        critic_end = getattr(self.critic, "end_trial", None)
+        if critic_end is not None:
+            critic_end()
+        if self._open and self._deltas:
+            d = np.abs(np.asarray(self._deltas))
+            self.trials_.append({"steps": float(len(d) + 1), "mean_abs_td": float(d.mean()),
+                                 "mean_reward": float(np.mean(self._rewards)), "mental": float(mental)})
+        self._open = False
+
+    def reset(self) -> None:
+        self.end_trial()
+        self.critic.reset()
+        self._noise.reset()
+        self._begin()
+
+    def value_gradient_action(self, x: ArrayLike, u_lin: ArrayLike | None = None) -> np.ndarray:
+        """``u*`` at the (wrapped) state ``x`` from the critic's gradient and the model's ∂f/∂u
+        (taken at ``u_lin``, default 0)."""
+        x = wrap_state(x)
+        u_lin = np.zeros(1) if u_lin is None else np.ravel(u_lin)
+        return value_gradient_action(self.critic.gradient(x), self.model.jacobian_u(x, u_lin), u_max=self.u_max, c=self.c)
+
+    def act(self, observation) -> np.ndarray:
+        self._open = True
+        x = wrap_state(observation)
+        if self._x_prev is not None:
+            # Trapezoidal reward of the step (ours; see the module docstring).
+            r = 0.5 * (self.reward_fn(self._x_prev) + self.reward_fn(x))
+            delta = self.critic.update(self._x_prev, r, x, dt=self.dt, tau=self.tau, kappa=self.kappa)
+            if self.learn_model:
+                self.model.update(self._x_prev, self._u_prev, x, dt=self.dt)
+            self._deltas.append(delta)
+            self._rewards.append(r)
+            self.last_delta_ = delta
+        u_star = self.value_gradient_action(x, self._u_prev)
+        # The actor learns CTD's suggestion only where the critic has one: where V is still
+        # unrepresented (RFWR: no trusted field) its zero gradient would only erase a primed actor.
+        covers = getattr(self.critic, "covers", None)
+        if covers is None or covers(x):
+            self.actor.update(x, u_star)
+        base = self.actor.predict(x) if self.control == "actor" else float(u_star[0])
+        # Noise inside the sigmoid (Doya: u = u_max s(A + σ n)); s⁻¹ of the base action, kept
+        # off ±1 so a saturated actor can still be perturbed.
+        z = np.arctanh(np.clip(base / self.u_max, -0.995, 0.995)) + self._noise()
+        u = np.array([self.u_max * np.tanh(z)])
+        self._x_prev = x
+        self._u_prev = u  # until observe() reports what was executed
+        return u
+
+    def observe(self, action) -> None:
+        self._u_prev = np.array(np.ravel(action)[:1], dtype=np.float64)
+
+    # Priming from demonstrations (the experiments' conditions b-d of 001 §2.1.1).
+    def prime(self, demonstrations, *, actor: bool = False, model: bool = False) -> CTDAgent:
+        """Prime the actor and/or the model from a ``lab.data.Demonstrations`` set, one pass
+        over each trajectory in time order (the way an incremental learner watching the teacher
+        would see it; 001 says only "initial training"). Uses what was recorded, the
+        observations ``(θ, θ̇)`` and the executed torque (001: "data vectors (θ, θ̇, τ)"), not the
+        simulator's state; the model never learns across the seam between two trajectories."""
+        for i, traj in enumerate(demonstrations.trajectories):
+            if traj.observations.shape[1] != 2 or traj.actions.shape[1] != 1:
+                raise ValueError(f"demonstration {i} ({traj.name!r}): need observations (T, 2) = (θ, θ̇) and "
+                                 f"actions (T, 1) = (τ,), got {traj.observations.shape} and {traj.actions.shape}")
+            if actor:
+                self.prime_actor(traj.observations, traj.actions)
+            if model:
+                self.prime_model(traj.observations, traj.actions)
+        return self
+
+    def prime_actor(self, states: ArrayLike, actions: ArrayLike) -> CTDAgent:
+        self.actor.fit(states, actions)
+        return self
+
+    def prime_model(self, states: ArrayLike, actions: ArrayLike) -> CTDAgent:
+        if not hasattr(self.model, "fit"):
+            raise TypeError(f"{type(self.model).__name__} cannot be primed")
+        self.model.fit(states, actions, dt=self.dt)
+        return self

@@ -1,0 +1,113 @@
+"""Where an RFWR's receptive fields live: one packed float64 row per field in ``model._S``
+(the first ``model._K`` rows are in use), the map from each per-field quantity to its columns
+(:class:`Layout`), and the changes to the set of fields both update engines make (a new field
+where none is active enough, pruning where two overlap too much)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from lab.learners.rfwr.constants import P_INIT, W_ACTIVE
+
+if TYPE_CHECKING:
+    from lab.learners.rfwr.learner import RFWR
+
+
+class Layout:
+    """Where each per-field quantity lives in a row of the packed state array."""
+
+    def __init__(self, n: int, m: int) -> None:
+        # Normalised-input units throughout. W: forgotten Σ w; WJ: forgotten Σ w of the samples
+        # in E, H, R; S: diagonal of the centred weighted scatter (var_x · W); E: forgotten
+        # Σ w e_cv² per output; HR = [H | R] (side by side: both grow by z ⊗ (...) with the
+        # same z). These five are decayed by λ together, so they are contiguous ("decayed").
+        # lam: the field's λ; trust: 1.0 or 0.0; count: updates seen; mean and b0 are
+        # contiguous too (one update). loga: log learning rate per element of M; hm: the
+        # meta-learning trace.
+        spec: list[tuple[str, tuple[int, ...]]] = [
+            ("W", ()), ("WJ", ()), ("S", (n,)), ("E", (m,)), ("HR", (n + 1, m + n + 1)),
+            ("lam", ()), ("trust", ()), ("count", ()), ("c", (n,)), ("mean", (n,)), ("b0", (m,)),
+            ("M", (n, n)), ("D", (n, n)), ("P", (n, n)), ("loga", (n, n)), ("hm", (n, n)),
+            ("beta", (n, m)),
+        ]  # fmt: skip
+        self.slices: dict[str, slice] = {}
+        self.shapes: dict[str, tuple[int, ...]] = {}
+        offset = 0
+        for name, shape in spec:
+            size = math.prod(shape)
+            self.slices[name] = slice(offset, offset + size)
+            self.shapes[name] = shape
+            offset += size
+        self.width = offset
+        self.decayed = slice(self.slices["W"].start, self.slices["HR"].stop)
+        self.mean_b0 = slice(self.slices["mean"].start, self.slices["b0"].stop)
+        self.col = {name: self.slices[name].start for name in ("W", "WJ", "lam", "trust", "count")}
+
+    def views(self, block: np.ndarray) -> SimpleNamespace:
+        """Views of a (k, width) block, one per quantity, shaped (k, *shape)."""
+        k = block.shape[0]
+        return SimpleNamespace(**{n: block[:, sl].reshape((k, *self.shapes[n])) for n, sl in self.slices.items()})
+
+    def row(self, row: np.ndarray) -> SimpleNamespace:
+        """Writable views of one field's row."""
+        return SimpleNamespace(**{name: row[sl].reshape(self.shapes[name]) for name, sl in self.slices.items()})
+
+
+def grow(model: RFWR) -> None:
+    """Make room for one more field (the capacity doubles when the array is full)."""
+    if model._K == model._S.shape[0]:
+        bigger = np.zeros((2 * model._S.shape[0], model._lay.width))
+        bigger[: model._K] = model._S[: model._K]
+        model._S = bigger
+
+
+def create_or_prune(model: RFWR, xn: np.ndarray, y: np.ndarray, w_all: np.ndarray) -> None:
+    """After a sample at ``xn`` with activations ``w_all``: add a field there if none has
+    ``w > w_gen``, else remove the narrower of the two most active fields if both exceed
+    ``w_prune``."""
+    if w_all.max() <= model.w_gen:
+        create_field(model, xn, y, w_all)
+        return
+    over = np.flatnonzero(w_all > model.w_prune)
+    if over.size < 2:
+        return
+    a, b = over[np.argsort(-w_all[over], kind="stable")[:2]]
+    n = model.n_in
+    sl = model._lay.slices["M"]
+    # det D = Π diag(M)²; drop the narrower field, the later one on a tie.
+    det = [np.prod(np.diagonal(model._S[i, sl].reshape(n, n))) ** 2 for i in (a, b)]
+    drop = a if det[0] > det[1] or (det[0] == det[1] and a > b) else b
+    model._S[drop : model._K - 1] = model._S[drop + 1 : model._K].copy()
+    model._K -= 1
+
+
+def create_field(model: RFWR, xn: np.ndarray, y: np.ndarray, w_all: np.ndarray | None) -> None:
+    """A new field centred at x, holding the sample (x, y) with weight 1."""
+    grow(model)
+    n = model.n_in
+    M = model._M_init
+    if w_all is not None and model._K:
+        # Copy the metric of the most active field when it is trustworthy and its field
+        # reaches x (w > 0.001): its learned D says more about the local curvature than
+        # init_D does. "Close" is not defined in the references; this is our reading.
+        j = int(np.argmax(w_all))
+        if w_all[j] > W_ACTIVE and model._S[j, model._lay.col["trust"]] == 1.0:
+            M = model._S[j, model._lay.slices["M"]].reshape(n, n)
+    row = np.zeros(model._lay.width)
+    f = model._lay.row(row)
+    f.c[...] = xn
+    f.M[...] = M
+    f.D[...] = M.T @ M
+    f.W[...] = 1.0
+    f.mean[...] = xn
+    f.b0[...] = y
+    f.P[...] = np.eye(n) * P_INIT
+    f.lam[...] = model.lambda_init
+    f.loga[...] = model._loga_init
+    f.count[...] = 1.0
+    model._S[model._K] = row
+    model._K += 1

@@ -20,7 +20,11 @@ def test_console_script_lists_envs_experts_and_models():
     out = subprocess.run([exe, "list"], capture_output=True, text=True, check=True).stdout
     for env_id in lab.list_envs():
         assert env_id in out
-    assert "lqr" in out and "cartpole" in out
+    import lab.domains
+
+    for domain in lab.domains.domains():  # the suite, keyed consistently: domain, model folder, experts
+        assert domain.name in out and f"models/{domain.model}/" in out
+        assert all(expert.name in out for expert in domain.experts)
 
 
 def test_demo_records_30_s_at_60_hz_that_round_trips_through_npz_and_minari(tmp_path, capsys):

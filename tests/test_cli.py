@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 import lab
+import lab.domains as suite
 from lab.cli import main
 from lab.data import equal, from_minari, load_npz, to_minari
 from lab.sim import read_video
@@ -20,9 +21,7 @@ def test_console_script_lists_envs_experts_and_models():
     out = subprocess.run([exe, "list"], capture_output=True, text=True, check=True).stdout
     for env_id in lab.list_envs():
         assert env_id in out
-    import lab.domains
-
-    for domain in lab.domains.domains():  # the suite, keyed consistently: domain, model folder, experts
+    for domain in suite.domains():  # the suite, keyed consistently: domain, model folder, experts
         assert domain.name in out and f"models/{domain.model}/" in out
         assert all(expert.name in out for expert in domain.experts)
 

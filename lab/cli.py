@@ -9,6 +9,7 @@
     lab reproduce [NAME ...] [--quick] [--jobs N] [--scheduler ADDR] [--out DIR]
     lab golden update|check NAME
     lab bench [--quick] [--out DIR] [NAME ...]
+    lab bench --readme [README] [--out DIR]
 """
 
 from __future__ import annotations
@@ -206,13 +207,25 @@ def cmd_golden(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from lab.harness.bench import run_benchmarks
+    from lab.harness.bench import headline_table, run_benchmarks, update_readme
 
+    metrics_path = args.out / "bench" / "metrics.json"
+    if args.readme is not None:
+        if args.names or args.quick:
+            raise SystemExit("lab bench --readme rewrites README from an existing metrics.json; it runs nothing "
+                             "(run `lab bench` first, without --readme)")
+        if not metrics_path.is_file():
+            raise SystemExit(f"lab bench --readme: {metrics_path} not found; run `lab bench` first")
+        update_readme(args.readme, metrics_path)
+        print(f"rewrote the Performance section of {args.readme} from {metrics_path}")
+        return 0
     metrics = run_benchmarks(args.out, quick=args.quick, names=args.names or None)
-    for name, result in metrics["benchmarks"].items():
-        print(f"{name}: {json.dumps(result['measurements'], default=str)}")
-    print(f"wrote {args.out / 'bench' / 'metrics.json'}")
-    return 0
+    if metrics["headline"]:
+        print(headline_table(metrics["headline"]))
+    for name in metrics["failed"]:
+        print(f"lab bench: {name} failed: {metrics['benchmarks'][name]['error']}", file=sys.stderr)
+    print(f"wrote {metrics_path} and {metrics_path.with_name('REPORT.md')}")
+    return 1 if metrics["failed"] else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -284,8 +297,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="run benchmarks (speed as side-by-side ratios)")
     p.add_argument("names", nargs="*", help="benchmarks to run (default: all)")
-    p.add_argument("--quick", action="store_true")
-    p.add_argument("--out", type=Path, default=Path("results"))
+    p.add_argument("--quick", action="store_true", help="tiny sizes, 1 round: checks the benchmarks work, not speed")
+    p.add_argument("--out", type=Path, default=Path("results"), help="writes OUT/bench/metrics.json and REPORT.md")
+    p.add_argument("--readme", type=Path, nargs="?", const=Path("README.md"), default=None, metavar="README",
+                   help="run nothing: rewrite README's Performance section (between <!-- bench:start --> and "
+                        "<!-- bench:end -->) from OUT/bench/metrics.json")
     p.set_defaults(func=cmd_bench)
     return parser
 

@@ -9,7 +9,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from lab.data import Trajectory
-from lab.harness.bench import benchmark, side_by_side
+from lab.harness.bench import benchmark, headline_entry, repeats_for, side_by_side
 from lab.learners.policy_id.hsepsr import HSEPSRPolicy
 from lab.learners.policy_id.n4sid import N4SIDPolicy
 from lab.learners.policy_id.subspace import markov_parameters
@@ -41,49 +41,126 @@ def _eig_error(true, est) -> float:
     return float(np.max(np.abs(true[rows] - est[cols]) / np.abs(true[rows])))
 
 
-@benchmark("n4sid-vs-nfoursid", "N4SID fit time and accuracy beside the nfoursid package, same data and horizon")
+def _steady_state_gain(A, C, Q, R, S) -> np.ndarray:
+    """The predictor-form steady-state Kalman gain of ``x' = A x + w``, ``y = C x + v`` with
+    ``E[w w'] = Q``, ``E[v v'] = R``, ``E[w v'] = S`` (the filter DARE)."""
+    from scipy.linalg import solve_discrete_are
+
+    P = solve_discrete_are(A.T, C.T, Q, R, s=S)
+    return (A @ P @ C.T + S) @ np.linalg.inv(C @ P @ C.T + R)
+
+
+def _one_step_errors(A, B, C, D, K, u, y) -> np.ndarray:
+    """Errors ``y_t - (C z_t + D u_t)`` of the innovation-form predictor
+    ``z' = A z + B u + K (y - C z - D u)`` from ``z = 0``: the one predictor both fits run."""
+    z, errors = np.zeros(A.shape[0]), np.empty_like(y)
+    for t in range(len(y)):
+        errors[t] = y[t] - C @ z - D @ u[t]
+        z = A @ z + B @ u[t] + K @ errors[t]
+    return errors
+
+
+def _rms(errors: np.ndarray, burn_in: int) -> float:
+    return float(np.sqrt(np.mean(errors[burn_in:] ** 2)))
+
+
+ORDER, HORIZON, BURN_IN = 3, 10, 50
+
+
+@benchmark("n4sid-vs-nfoursid", "N4SID fit time and one-step prediction error beside the nfoursid package: "
+                               "same data, split, order and horizon, both as steady-state Kalman predictors")
 def n4sid_vs_nfoursid(quick: bool) -> dict:
+    """Each round draws a fresh data set from the same 3rd-order system (N samples to train,
+    N to test), fits both on the training half (timed, in alternating order), and runs both
+    models as innovation-form predictors over the test half: ours with its own Kalman gain
+    ``K_``, nfoursid's with the steady-state gain of its noise covariance (its ``Kalman``
+    class is the time-varying filter from P = I, whose limit that gain is). Ours is run with
+    the lab's default weighting (CVA) for the headline and with N4SID's unit weighting (the
+    one nfoursid's unweighted SVD matches) for comparison."""
     import pandas as pd
     from nfoursid.nfoursid import NFourSID
 
-    rng = np.random.default_rng(0)
-    system, eig = _system(rng)
+    system, eig = _system(np.random.default_rng(0))
     truth = markov_parameters(*system[:4], 20)
-    out: dict = {}
-    for N in ((1000, 2000) if quick else (2000, 4000)):  # nfoursid keeps an N x N SVD factor
-        u, y = _simulate(system, N, rng)
-        frame = pd.DataFrame(np.hstack([u, y]), columns=["u0", "u1", "y0", "y1"])
-        trajectory = Trajectory(t=np.arange(N) * 0.01, observations=u, actions=y)
-        fitted = {}
+    N = 600 if quick else 4000  # nfoursid's SVD keeps an N x N factor: it cannot go far beyond this
+    rounds = repeats_for(quick)
+    rel = lambda a, b: float(np.linalg.norm(a - b) / np.linalg.norm(b))  # noqa: E731
+    rows: list[dict] = []
+    for r in range(rounds + 1):  # round 0 warms up (imports, BLAS, caches) and is not kept
+        u, y = _simulate(system, 2 * N, np.random.default_rng(1000 + r))
+        (u_fit, y_fit), (u_test, y_test) = (u[:N], y[:N]), (u[N:], y[N:])
+        train = Trajectory(t=np.arange(N) * 0.01, observations=u_fit, actions=y_fit)
+        frame = pd.DataFrame(np.hstack([u_fit, y_fit]), columns=["u0", "u1", "y0", "y1"])
+        fitted, seconds = {}, {}
 
-        def ours():
-            fitted["ours"] = N4SIDPolicy(order=3, horizon=10, method="n4sid").fit(trajectory)
+        def ours(weighting="cva"):
+            fitted["ours"] = N4SIDPolicy(order=ORDER, horizon=HORIZON, method="n4sid", weighting=weighting).fit(train)
 
         def theirs():
-            peer = NFourSID(frame, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=10)
+            peer = NFourSID(frame, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=HORIZON)
             peer.subspace_identification()
-            fitted["nfoursid"] = peer.system_identification(rank=3)[0]
+            fitted["nfoursid"] = peer.system_identification(rank=ORDER)
 
-        timing = side_by_side({"ours": ours, "nfoursid": theirs}, repeats=2 if quick else 5)
-        model = fitted["nfoursid"]
-        theirs_markov = markov_parameters(model.a, model.b, model.c, model.d, 20)
-        ours_markov = fitted["ours"].markov_parameters(20)
-        rel = lambda a, b: float(np.linalg.norm(a - b) / np.linalg.norm(b))  # noqa: E731
-        out[f"N={N}"] = {
-            **timing,
-            "eigenvalue_error": {"ours": _eig_error(eig, fitted["ours"].eigenvalues_),
-                                 "nfoursid": _eig_error(eig, np.linalg.eigvals(model.a))},
-            "markov_error": {"ours": rel(ours_markov, truth), "nfoursid": rel(theirs_markov, truth)},
-            "ours_vs_nfoursid_markov": rel(ours_markov, theirs_markov),
-        }
-    # Ours alone at a size nfoursid cannot hold in memory.
-    N = 20_000 if not quick else 10_000
-    u, y = _simulate(system, N, rng)
-    start = time.perf_counter()
-    big = N4SIDPolicy(order=3, horizon=10, method="n4sid").fit(Trajectory(t=np.arange(N) * 0.01, observations=u, actions=y))
-    out[f"ours_only_N={N}"] = {"fit_s": time.perf_counter() - start,
-                               "eigenvalue_error": _eig_error(eig, big.eigenvalues_)}
-    return out
+        for name, fn in (("ours", ours), ("nfoursid", theirs))[:: 1 if r % 2 else -1]:
+            start = time.perf_counter()
+            fn()
+            seconds[name] = time.perf_counter() - start
+        ours(weighting="n4sid")
+        fitted["ours_n4sid_weighting"] = fitted["ours"]
+        ours()  # fitted["ours"] back to the timed default-weighting fit (deterministic)
+
+        rms, markov, eigs = {}, {}, {}
+        for name in ("ours", "ours_n4sid_weighting"):
+            p = fitted[name]
+            errors = _one_step_errors(p.A_, p.B_, p.C_, p.D_, p.K_, u_test - p.observation_mean_, y_test - p.action_mean_)
+            rms[name], markov[name], eigs[name] = _rms(errors, BURN_IN), rel(p.markov_parameters(20), truth), _eig_error(eig, p.eigenvalues_)
+        model, cov = fitted["nfoursid"]
+        l = model.c.shape[0]
+        K = _steady_state_gain(model.a, model.c, cov[l:, l:], cov[:l, :l], cov[l:, :l])
+        rms["nfoursid"] = _rms(_one_step_errors(model.a, model.b, model.c, model.d, K, u_test, y_test), BURN_IN)
+        markov["nfoursid"] = rel(markov_parameters(model.a, model.b, model.c, model.d, 20), truth)
+        eigs["nfoursid"] = _eig_error(eig, np.linalg.eigvals(model.a))
+        A, B, C, D, Ktrue = system
+        rms["true_system"] = _rms(_one_step_errors(A, B, C, D, Ktrue, u_test, y_test), BURN_IN)
+        if r > 0:
+            rows.append({"fit_s": seconds, "rms_error": rms, "markov_error": markov, "eigenvalue_error": eigs})
+
+    def per_round(key, name, ref="nfoursid"):
+        return [row[key][name] / row[key][ref] for row in rows]
+
+    spread = lambda xs: {"median": float(np.median(xs)), "min": float(min(xs)), "max": float(max(xs))}  # noqa: E731
+    time_ratio, error_ratio = per_round("fit_s", "ours"), per_round("rms_error", "ours")
+    error_ratio_n4w = per_round("rms_error", "ours_n4sid_weighting")
+    median_error = spread(error_ratio)["median"]
+    med = lambda key, name: float(np.median([row[key][name] for row in rows]))  # noqa: E731
+    verdict = ("ours predicts at least as well as nfoursid" if median_error <= 1 else
+               f"ours predicts WORSE than nfoursid (median RMS ratio {median_error:.4f}, worse in "
+               f"{sum(x > 1 for x in error_ratio)} of {len(error_ratio)} data sets)")
+    verdict += (f"; median relative eigenvalue error ours {med('eigenvalue_error', 'ours'):.2g} vs nfoursid "
+                f"{med('eigenvalue_error', 'nfoursid'):.2g}, Markov-parameter error {med('markov_error', 'ours'):.2g} "
+                f"vs {med('markov_error', 'nfoursid'):.2g}; the true system's predictor: "
+                f"{spread(per_round('rms_error', 'ours', 'true_system'))['median']:.4f} (ours) and "
+                f"{spread(per_round('rms_error', 'nfoursid', 'true_system'))['median']:.4f} (nfoursid) of its RMS")
+    common = f"N = {N} train + {N} test samples, order {ORDER}, {HORIZON} block rows, {rounds} data sets"
+    return {
+        "headline": {
+            "n4sid_time_ratio_nfoursid": headline_entry(
+                time_ratio, target=None, unit="x",
+                note=f"lab N4SID fit time / nfoursid fit time on the same data ({common}); < 1 is faster"),
+            "n4sid_error_ratio_nfoursid": headline_entry(
+                error_ratio, target="<= 1", unit="x",
+                note=(f"one-step prediction RMS error on the held-out half, lab (CVA weighting) / nfoursid, both "
+                      f"innovation-form steady-state Kalman predictors, first {BURN_IN} steps skipped ({common}): "
+                      f"{verdict}; with N4SID weighting the ratio is {spread(error_ratio_n4w)['median']:.4f}")),
+        },
+        "N": N, "rounds": rounds,
+        "time_ratio_ours_to_nfoursid": spread(time_ratio),
+        "error_ratio_ours_to_nfoursid": spread(error_ratio),
+        "error_ratio_ours_n4sid_weighting_to_nfoursid": spread(error_ratio_n4w),
+        "error_ratio_ours_to_true_system": spread(per_round("rms_error", "ours", "true_system")),
+        "error_ratio_nfoursid_to_true_system": spread(per_round("rms_error", "nfoursid", "true_system")),
+        "rounds_detail": rows,
+    }
 
 
 def _hysteresis(T: int, seed: int) -> Trajectory:
@@ -99,13 +176,23 @@ def _hysteresis(T: int, seed: int) -> Trajectory:
     return Trajectory(t=np.arange(T) * 0.1, observations=o, actions=a)
 
 
-@benchmark("hsepsr-scaling", "HSE-PSR fit time as the training set doubles (expected about linear)")
+@benchmark("hsepsr-scaling", "HSE-PSR fit time at N, 2N and 4N samples and the log-log exponent (expected about 1)")
 def hsepsr_scaling(quick: bool) -> dict:
-    sizes = (500, 1000, 2000) if quick else (1250, 2500, 5000, 10000, 20000)
+    base = 150 if quick else 2500
+    sizes = (base, 2 * base, 4 * base)
     data = {n: _hysteresis(n, 0) for n in sizes}
     timing = side_by_side({f"N={n}": (lambda n=n: HSEPSRPolicy().fit(data[n])) for n in sizes},
-                          repeats=2 if quick else 3, warmup=0 if quick else 1)
+                          repeats=repeats_for(quick), warmup=0 if quick else 1)
+    logn = np.log(sizes)
+    exponent = lambda seconds: float(np.polyfit(logn, np.log(seconds), 1)[0])  # noqa: E731
+    per_round = [exponent([timing["times_s"][f"N={n}"][k] for n in sizes]) for k in range(timing["repeats"])]
     medians = [timing["median_s"][f"N={n}"] for n in sizes]
     timing["per_doubling"] = {f"{a}->{b}": m2 / m1 for a, b, m1, m2 in zip(sizes, sizes[1:], medians, medians[1:])}
     timing["seconds_per_1000_samples"] = {f"N={n}": 1000 * m / n for n, m in zip(sizes, medians)}
+    timing["exponent_of_medians"] = exponent(medians)
+    timing["headline"] = {"hsepsr_fit_scaling": headline_entry(
+        per_round, target=None, unit="",
+        note=(f"exponent b of fit time ~ N^b, least squares over N = {sizes[0]}, {sizes[1]}, {sizes[2]} "
+              f"(median fit times {', '.join(f'{m:.3g}' for m in medians)} s); value and [min, max] over "
+              f"{timing['repeats']} interleaved rounds; expected about 1 (linear in N)"))}
     return timing

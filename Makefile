@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 # Re-install only when the project's metadata changes.
 STAMP  := $(VENV)/.installed
 
-.PHONY: reproduce test install clean
+.PHONY: reproduce test bench install clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,12 @@ reproduce: $(STAMP)
 # in pyproject.toml) are one of the tests (tests/test_layers.py).
 test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n 2
+
+# The benchmarks at full size (side by side, >= 5 interleaved rounds; takes a while), then
+# README's Performance table regenerated from results/bench/metrics.json.
+bench: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/lab bench
+	$(BIN)/lab bench --readme
 
 clean:
 	rm -rf $(VENV) results build dist *.egg-info

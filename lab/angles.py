@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+_TWO_PI = 2.0 * math.pi
 
 
 def wrap_angle(theta):
     """Angle(s) wrapped to [-pi, pi)."""
+    if isinstance(theta, float):  # a scalar (np.float64 too): Python's float % is NumPy's, bit for bit
+        return np.float64((theta + math.pi) % _TWO_PI - math.pi)
     return (np.asarray(theta) + np.pi) % (2.0 * np.pi) - np.pi

@@ -240,25 +240,82 @@ def test_learned_arrays_are_read_only_copies(cross_model):
 # ---------------------------------------------------------------------------------- engines
 
 
-@pytest.mark.parametrize("kw", [{}, {"meta": True}, {"diag_only": True, "kernel": "bisquare"}])
-def test_vectorised_update_matches_the_per_field_reference(kw):
+ENGINE_OPTIONS = [{}, {"meta": True}, {"diag_only": True, "kernel": "bisquare"}]
+
+
+@pytest.mark.parametrize("engine", ["compiled", "vectorized"])
+@pytest.mark.parametrize("kw", ENGINE_OPTIONS)
+def test_fast_engines_learn_as_the_per_field_reference_does(kw, engine):
     rng = np.random.default_rng(6)
     X = rng.uniform(-1.0, 1.0, (400, 2))
     Y = np.c_[cross(X), X[:, 0] * X[:, 1]] + 0.1 * rng.standard_normal((400, 2))
     fast, slow = RFWR(2, 2, init_D=10.0, **kw), RFWR(2, 2, init_D=10.0, **kw)
-    slow._engine = "reference"
+    fast._engine, slow._engine = engine, "reference"
     p_fast, p_slow = fast.update_batch(X, Y), slow.update_batch(X, Y)
     assert fast.n_fields == slow.n_fields >= 8
     learned = np.abs(fast.metrics_ - 10.0 * np.eye(2)).max(axis=(1, 2)) > 1e-3
     assert learned.sum() >= fast.n_fields - 2  # D was learned in (nearly) every field
-    # The two differ only by rounding, which the first P updates of each new field magnify:
-    # P starts at 1e10 I, so its first updates cancel ~10 digits (1 ulp in x̃ moves P by 1e-8
-    # relative). Hence 1e-8, not 1e-15.
+    # Over 400 updates the engines differ only by rounding, which the first P updates of each
+    # new field magnify: P starts at 1e10 I, so its first updates cancel ~10 digits (1 ulp in x̃
+    # moves P by 1e-8 relative). Hence 1e-8 here; one update agrees to 1e-10 (next test).
     np.testing.assert_allclose(p_fast, p_slow, rtol=0, atol=1e-8)
     a, b = state(fast), state(slow)
     for name, sl in fast._lay.slices.items():
         scale = np.max(np.abs(b[:, sl]), axis=1, keepdims=True) + 1e-300
         assert np.max(np.abs(a[:, sl] - b[:, sl]) / scale) < 1e-7, name
+
+
+@pytest.mark.parametrize("kw", ENGINE_OPTIONS)
+def test_one_compiled_update_agrees_with_the_reference_to_1e_10(kw):
+    """From the same learned state, one sample: every field quantity and the prediction agree
+    to 1e-10 relative to the quantity's scale in its field before or after the update (the
+    magnitudes the update computed with: a young field's P falls from its 1e10 prior to ~1e3
+    in one update, cancelling ~7 digits, so its size after is the wrong yardstick); creation
+    and pruning alike."""
+    rng = np.random.default_rng(9)
+    # The last 200 samples reach beyond the first 500's square, so some of them add fields.
+    X = np.vstack([rng.uniform(-1.0, 1.0, (500, 2)), rng.uniform(-1.6, 1.6, (200, 2))])
+    Y = np.c_[cross(X), X[:, 0] * X[:, 1]] + 0.1 * rng.standard_normal((700, 2))
+    base = RFWR(2, 2, init_D=10.0, **kw)
+    base.update_batch(X[:500], Y[:500])
+    changed = 0
+    for i in range(500, 700):  # 200 independent one-step comparisons from base's state
+        fast, slow = copy.deepcopy(base), copy.deepcopy(base)
+        slow._engine = "reference"
+        np.testing.assert_allclose(fast.update(X[i], Y[i]), slow.update(X[i], Y[i]), rtol=1e-10, atol=1e-12)
+        assert fast.n_fields == slow.n_fields
+        changed += fast.n_fields != base.n_fields
+        a, b, before = state(fast), state(slow), state(base)
+        for name, sl in fast._lay.slices.items():
+            scale = np.max(np.abs(b[:, sl]), axis=1, keepdims=True) + 1e-300
+            if len(b) >= len(before):  # no field pruned: the old rows are still in place
+                k = len(before)
+                scale[:k] = np.maximum(scale[:k], np.max(np.abs(before[:, sl]), axis=1, keepdims=True))
+            assert np.max(np.abs(a[:, sl] - b[:, sl]) / scale) < 1e-10, (i, name)
+        base.update(X[i], Y[i])
+    assert changed >= 1  # the comparisons include field creation or pruning
+
+
+@pytest.mark.parametrize("kw", ENGINE_OPTIONS)
+def test_compiled_prediction_agrees_with_the_numpy_evaluation(kw, cross_model):
+    model = copy.deepcopy(cross_model[0]) if not kw else RFWR(2, 2, init_D=10.0, **kw)
+    if kw:
+        X = np.random.default_rng(10).uniform(-1.0, 1.0, (400, 2))
+        model.update_batch(X, np.c_[cross(X), X[:, 0] ** 2])
+    G = np.vstack([grid(15), [[5.0, 5.0]]])  # and a point no field reaches
+    numpy_model = copy.deepcopy(model)
+    numpy_model._engine = "vectorized"
+    for a, b in ((model.predict(G, return_confidence=True), numpy_model.predict(G, return_confidence=True)),
+                 (model.predict_jacobian(G), numpy_model.predict_jacobian(G))):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+    for x in G[::7]:  # the single-point path of an agent's step
+        y, J, active = model.predict_with_jacobian(x)
+        y2, J2, active2 = numpy_model.predict_with_jacobian(x)
+        np.testing.assert_allclose(y, y2, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(J, J2, rtol=1e-12, atol=1e-14)
+        assert active == active2
+        np.testing.assert_allclose(model.predict(x), y2, rtol=1e-12, atol=1e-14)
+    assert not model.predict_with_jacobian(G[-1])[2]
 
 
 def test_same_seed_and_order_give_the_identical_model():

@@ -60,11 +60,12 @@ class LowPassNoise:
     def __init__(self, sigma: float, tau_n: float, dt: float, rng: np.random.Generator) -> None:
         self.sigma, self.rng = float(sigma), rng
         self.a = float(np.exp(-dt / tau_n))
+        self._innovation = self.sigma * float(np.sqrt(1.0 - self.a**2))
         self.n = 0.0
 
     def reset(self) -> None:
         self.n = 0.0
 
     def __call__(self) -> float:
-        self.n = self.a * self.n + self.sigma * np.sqrt(1.0 - self.a**2) * self.rng.standard_normal()
+        self.n = self.a * self.n + self._innovation * self.rng.standard_normal()
         return self.n

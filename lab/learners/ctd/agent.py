@@ -18,6 +18,7 @@ the model is taken at the last executed action.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -52,7 +53,7 @@ def value_gradient_action(dV_dx: ArrayLike, df_du: ArrayLike, *, u_max: float, c
 
 
 def _cos_reward(x: np.ndarray) -> float:
-    return float(np.cos(x[0]))
+    return math.cos(x[0])
 
 
 class CTDAgent(Policy):
@@ -166,8 +167,13 @@ class CTDAgent(Policy):
         """``u*`` at the (wrapped) state ``x`` from the critic's gradient and the model's ∂f/∂u
         (taken at ``u_lin``, default 0)."""
         x = wrap_state(x)
-        u_lin = np.zeros(1) if u_lin is None else np.ravel(u_lin)
-        return value_gradient_action(self.critic.gradient(x), self.model.jacobian_u(x, u_lin), u_max=self.u_max, c=self.c)
+        u_lin = np.zeros(1) if u_lin is None else np.array(np.ravel(u_lin), dtype=np.float64)
+        return self._u_star(x, u_lin)
+
+    def _u_star(self, x: np.ndarray, u_lin: np.ndarray) -> np.ndarray:
+        """``value_gradient_action`` for a wrapped float64 state (the per-step path: no checks)."""
+        B = self.model.jacobian_u(x, u_lin)
+        return self.u_max * np.tanh(self.critic.gradient(x) @ B / self.c)
 
     def act(self, observation) -> np.ndarray:
         self._open = True
@@ -181,7 +187,7 @@ class CTDAgent(Policy):
             self._deltas.append(delta)
             self._rewards.append(r)
             self.last_delta_ = delta
-        u_star = self.value_gradient_action(x, self._u_prev)
+        u_star = self._u_star(x, self._u_prev)
         # The actor learns CTD's suggestion only where the critic has one: where V is still
         # unrepresented (RFWR: no trusted field) its zero gradient would only erase a primed actor.
         covers = getattr(self.critic, "covers", None)
@@ -190,8 +196,8 @@ class CTDAgent(Policy):
         base = self.actor.predict(x) if self.control == "actor" else float(u_star[0])
         # Noise inside the sigmoid (Doya: u = u_max s(A + σ n)); s⁻¹ of the base action, kept
         # off ±1 so a saturated actor can still be perturbed.
-        z = np.arctanh(np.clip(base / self.u_max, -0.995, 0.995)) + self._noise()
-        u = np.array([self.u_max * np.tanh(z)])
+        z = math.atanh(min(max(base / self.u_max, -0.995), 0.995)) + self._noise()
+        u = np.array([self.u_max * math.tanh(z)])
         self._x_prev = x
         self._u_prev = u  # until observe() reports what was executed
         return u

@@ -47,17 +47,16 @@ class RFWRModel:
         self.speed_seen_ = 0.0  # the largest |θ̇| among the training inputs: where f has data
 
     def predict(self, x, u) -> np.ndarray:
-        return self.rfwr_.predict(np.concatenate([np.asarray(x, dtype=np.float64)[:2], np.ravel(u)[:1]]))
+        return self.rfwr_.predict(_input(x, u))
 
     def jacobian_u(self, x, u) -> np.ndarray:
-        J = self.rfwr_.predict_jacobian(np.concatenate([np.asarray(x, dtype=np.float64)[:2], np.ravel(u)[:1]]))
-        return J[:, 2:]
+        return self.rfwr_.predict_jacobian(_input(x, u))[:, 2:]
 
     def update(self, x_prev, u_prev, x, *, dt) -> None:
-        d = np.asarray(x, dtype=np.float64) - np.asarray(x_prev, dtype=np.float64)
+        d = np.asarray(x, dtype=np.float64)[:2] - np.asarray(x_prev, dtype=np.float64)[:2]
         d[0] = wrap_angle(d[0])
         self.speed_seen_ = max(self.speed_seen_, abs(float(x_prev[1])), abs(float(x[1])))
-        self.rfwr_.update(np.concatenate([np.asarray(x_prev, dtype=np.float64)[:2], np.ravel(u_prev)[:1]]), d / dt)
+        self.rfwr_.update(_input(x_prev, u_prev), d / dt)
 
     def fit(self, X: ArrayLike, U: ArrayLike, *, dt: float) -> RFWRModel:
         """Prime from one trajectory of states ``(T, 2)`` and executed actions ``(T, 1)``."""
@@ -65,3 +64,9 @@ class RFWRModel:
         for k in range(len(X) - 1):
             self.update(wrap_state(X[k]), U[k], wrap_state(X[k + 1]), dt=dt)
         return self
+
+
+def _input(x, u) -> np.ndarray:
+    """The model's input ``(θ, θ̇, u)``."""
+    x = np.asarray(x, dtype=np.float64).reshape(-1)
+    return np.array([x[0], x[1], np.ravel(u)[0]], dtype=np.float64)

@@ -11,9 +11,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lab.learners.rfwr import engine, kernels, persistence, reference
+from lab.learners.rfwr import compiled, engine, kernels, persistence, reference
 from lab.learners.rfwr.constants import KERNELS, LEARN_FACTOR, PREDICT_CHUNK, STATS_FACTOR, W_ACTIVE
-from lab.learners.rfwr.layout import Layout
+from lab.learners.rfwr.layout import Layout, grow
 from lab.learners.rfwr.validation import (
     check_nonneg,
     check_open_unit,
@@ -114,7 +114,10 @@ class RFWR:
         self.kernel = kernel
         self.seed = seed
         self._validate_params()
-        self._engine = "vectorized"  # or "reference": the per-field loop (benchmarks, tests)
+        # "compiled" (numba, the default), "vectorized" (NumPy over the active fields: the
+        # engine before the compiled one, kept as the benchmarks' baseline) or "reference"
+        # (the per-field loop: the oracle of the tests).
+        self._engine = "compiled"
         self._S: np.ndarray | None = None  # packed state, one row per field (capacity ≥ K)
         self._K = 0
         self._n_updates = 0
@@ -188,6 +191,7 @@ class RFWR:
         self._stats_from = STATS_FACTOR * (n + 1)
         self._lam_step = self.lambda_final * (1.0 - self.tau_lambda)
         self._learn_from = LEARN_FACTOR * (n + 1)
+        self._packed = compiled.pack(self)
 
     # ------------------------------------------------------------------ learned state
 
@@ -267,7 +271,12 @@ class RFWR:
         return preds
 
     def _step(self, xn: np.ndarray, y: np.ndarray) -> np.ndarray:
-        if self._engine == "reference":
+        if self._engine == "compiled":
+            if self._K == self._S.shape[0]:
+                grow(self)
+            pred = np.empty(self.n_out)
+            self._K = compiled.step(self._S, self._K, xn, y, *self._packed, pred)
+        elif self._engine == "reference":
             pred = reference.step(self, xn, y)
         else:
             pred = engine.step(self, xn, y)
@@ -288,6 +297,8 @@ class RFWR:
         mixture of the fields' predictive distributions); ``inf`` where no field is active.
         """
         X, single = self._predict_input(X)
+        if single and not return_confidence and self._engine == "compiled":
+            return self._point(X[0], jacobian=False)[0]
         Y, std, _, _ = self._evaluate(X, confidence=return_confidence, jacobian=False)
         if single:
             Y, std = Y[0], std[0] if std is not None else None
@@ -300,6 +311,8 @@ class RFWR:
         0.001 activation cut, where ``predict`` steps by at most 0.001 of a field's share.
         """
         X, single = self._predict_input(x)
+        if single and self._engine == "compiled":
+            return self._point(X[0], jacobian=True)[1]
         _, _, J, _ = self._evaluate(X, confidence=False, jacobian=True)
         return J[0] if single else J
 
@@ -308,10 +321,25 @@ class RFWR:
         pass; ``active`` says whether any trustworthy field is active at ``x`` (where none is,
         the prediction is 0 by convention, not by fit)."""
         X, _ = self._predict_input(np.asarray(x).reshape(-1))
+        if self._engine == "compiled":
+            return self._point(X[0], jacobian=True)
         Y, _, J, active = self._evaluate(X, confidence=False, jacobian=True)
         return Y[0], J[0], bool(active[0])
 
+    def _point(self, x: np.ndarray, *, jacobian: bool) -> tuple[np.ndarray, np.ndarray, bool]:
+        """``(ŷ, ∂ŷ/∂x, active)`` at one checked input, by the compiled single-point kernel (the
+        per-step path of an agent: one call, no temporaries beyond the result)."""
+        n, m = self.n_in, self.n_out
+        out = np.empty(m + m * n + 1)
+        if self._K:
+            compiled.evaluate_point(self._S, self._K, x, *self._packed, out, jacobian)
+        else:
+            out[:] = 0.0
+        return out[:m], out[m : m + m * n].reshape(m, n), bool(out[-1])
+
     def _predict_input(self, X: ArrayLike) -> tuple[np.ndarray, bool]:
+        if type(X) is np.ndarray and X.ndim == 1:
+            return finite_vector(X, "x", self.n_in)[None, :], True
         arr = float_array(X, "X")
         if arr.ndim == 1:
             return finite_vector(arr, "x", self.n_in)[None, :], True
@@ -324,6 +352,11 @@ class RFWR:
         J = np.zeros((N, m, n)) if jacobian else None
         active = np.zeros(N, dtype=bool)
         if self._K == 0:
+            return Y, std, J, active
+        if self._engine == "compiled":
+            compiled.evaluate(self._S, self._K, np.ascontiguousarray(X / self._norm), self._packed[0], self._norm,
+                              Y, std if confidence else Y, J if jacobian else _NO_JACOBIAN, active, confidence,
+                              jacobian)
             return Y, std, J, active
         trusted = np.flatnonzero(self._S[: self._K, self._lay.col["trust"]] == 1.0)
         if trusted.size == 0:
@@ -382,6 +415,9 @@ class RFWR:
 
     def __repr__(self) -> str:
         return f"RFWR(n_in={self.n_in}, n_out={self.n_out}, n_fields={self._K})"
+
+
+_NO_JACOBIAN = np.zeros((0, 0, 0))  # what the compiled evaluate is handed when no Jacobian is asked for
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

@@ -37,12 +37,18 @@ def float_array(value: Any, name: str) -> np.ndarray:
 
 
 def _first_bad(a: np.ndarray) -> Iterator[str]:
+    if np.isfinite(a).all():  # the common case, without argwhere's cost
+        return
     bad = np.argwhere(~np.isfinite(a))
     if bad.size:
         yield ", ".join(str(i) for i in bad[0])
 
 
 def finite_vector(value: Any, name: str, size: int) -> np.ndarray:
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+        # The learners' own per-step calls: a scalar loop is cheaper than NumPy's for a few entries.
+        if all(map(math.isfinite, value.tolist())):
+            return value
     a = float_array(value, name)
     if a.ndim == 0 and size == 1:
         a = a.reshape(1)

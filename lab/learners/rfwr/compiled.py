@@ -1,0 +1,481 @@
+"""RFWR's update and prediction compiled by numba (nopython, ``cache=True``): the default
+engine of an :class:`~lab.learners.rfwr.RFWR`.
+
+One call learns one sample: it weighs every field, updates the active ones (``w > 0.001``)
+field by field in scalar code, and adds or prunes a field, all inside the compiled function,
+so a learning step costs one Python call and no temporary arrays beyond a few per call. The
+arithmetic is that of :mod:`lab.learners.rfwr.engine` written out per field (the equations
+and their derivations are there); :mod:`lab.learners.rfwr.reference` is the oracle both agree
+with. The results differ from NumPy's in the last bits only (libm's ``exp`` and the order of a
+few sums differ from NumPy's), which a chaotic learning run then amplifies: same engine and
+versions give the same numbers, different engines do not.
+
+The packed state ``S`` comes from :class:`~lab.learners.rfwr.layout.Layout`; the sizes, flags and
+column offsets (``ints``), the float hyperparameters (``floats``) and the constant arrays
+(``consts``: the metric's mask, the initial M and log α, flattened, and ``norm_in``) are packed once per model
+(:func:`pack`), so a call passes few arguments: numba's dispatch costs per argument, and
+returning arrays costs more than filling a caller's buffer.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numba import njit
+
+from lab.learners.rfwr.constants import LOG_ALPHA_BOUNDS, MAX_LEVERAGE, P_INIT, STEP_GUARD, VIF_MAX, W_ACTIVE
+
+if TYPE_CHECKING:
+    from lab.learners.rfwr.layout import Layout
+    from lab.learners.rfwr.learner import RFWR
+
+# ints: n_in, n_out, kernel (0 Gaussian, 1 bisquare), update_D, meta, then the column offsets
+# of the packed row in _OFFSET_NAMES' order (see Layout).
+(_N, _NOUT, _KERNEL, _UPDATE_D, _META) = range(5)
+_OFFSET_NAMES = ("W", "WJ", "S", "E", "HR", "lam", "trust", "count", "c", "mean", "b0", "M", "D", "P", "loga",
+                 "hm", "beta")
+(_W, _WJ, _SS, _E, _HR, _LAM, _TRUST, _COUNT, _C, _MEAN, _B0, _M, _D, _P, _LOGA, _HM, _BETA) = range(5, 22)
+# floats, in this order.
+(_W_GEN, _W_PRUNE, _STATS_FROM, _LEARN_FROM, _TAU, _LAM_STEP, _PENALTY, _META_RATE, _LAMBDA_INIT) = range(9)
+
+_LOG2 = math.log(2.0)
+_LOGA_LOW, _LOGA_HIGH = LOG_ALPHA_BOUNDS
+
+
+def pack(model: RFWR) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(ints, floats, consts)`` of ``model`` for the kernels (see the module docstring)."""
+    ints = np.array([model.n_in, model.n_out, 0 if model.kernel == "gaussian" else 1, int(model.update_D),
+                     int(model.meta), *(model._lay.slices[name].start for name in _OFFSET_NAMES)], dtype=np.int64)
+    floats = np.array([model.w_gen, model.w_prune, model._stats_from, model._learn_from, model.tau_lambda,
+                       model._lam_step, model.penalty, model.meta_rate, model.lambda_init], dtype=np.float64)
+    consts = np.concatenate([np.ravel(model._mask), np.ravel(model._M_init), np.ravel(model._loga_init),
+                             model._norm])
+    return ints, floats, consts.astype(np.float64)
+
+
+# Beyond q = 14 a Gaussian field's weight is below W_ACTIVE (exp(−7) < 0.001), and a field that
+# weak is neither updated, nor predicts, nor decides creation or pruning: 0 then spares the exp.
+_GAUSSIAN_Q_CUT = 14.0
+
+
+@njit(cache=True, inline="always")
+def _weight(kernel: int, q: float) -> float:
+    if kernel == 0:
+        return math.exp(-0.5 * q) if q < _GAUSSIAN_Q_CUT else 0.0
+    u = max(1.0 - 0.25 * q, 0.0)
+    return u * u
+
+
+@njit(cache=True)
+def step(S, K, xn, y, ints, floats, consts, pred):
+    """Learn the scaled sample ``(xn, y)`` in the first ``K`` rows of ``S`` (which must have
+    room for one more field); writes the prediction before learning into ``pred`` ``(n_out,)``
+    and returns the new number of fields."""
+    n, m = ints[_N], ints[_NOUT]
+    off = ints
+    flags = ints
+    nn = n * n
+    mask, M_init, loga_init = consts[:nn], consts[nn:2 * nn], consts[2 * nn:3 * nn]
+    pred[:] = 0.0
+    if K == 0:
+        _create(S, 0, xn, y, n, m, off, floats, M_init, loga_init, -1)
+        return 1
+    kernel = flags[_KERNEL]
+    w_all = np.empty(K)
+    d_all = np.empty((K, n))
+    Md_all = np.empty((K, n))
+    for k in range(K):
+        row = S[k]
+        q = 0.0
+        for i in range(n):
+            d_all[k, i] = xn[i] - row[off[_C] + i]
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += row[off[_M] + i * n + j] * d_all[k, j]
+            Md_all[k, i] = acc
+            q += acc * acc
+        w_all[k] = _weight(kernel, q)
+
+    # Buffers of one field's update.
+    d0 = np.empty(n)
+    y_k = np.empty(m)
+    e_cv = np.empty(m)
+    xt = np.empty(n)
+    Px = np.empty(n)
+    gain = np.empty(n)
+    z = np.empty(n + 1)
+    Pz = np.empty(n + 1)
+    rhs = np.empty(m + n + 1)
+    scale = np.empty(n)
+    num = np.zeros(m)
+    wsum = 0.0
+    for k in range(K):
+        w = w_all[k]
+        if not w > W_ACTIVE:
+            continue
+        row = S[k]
+        wt = w * row[off[_TRUST]]
+        _update_field(row, w, d_all[k], Md_all[k], xn, y, n, m, off, floats, flags, mask,
+                      d0, y_k, e_cv, xt, Px, gain, z, Pz, rhs, scale)
+        wsum += wt
+        for o in range(m):
+            num[o] += wt * y_k[o]
+    if wsum > 0:
+        for o in range(m):
+            pred[o] = num[o] / wsum
+    return _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init)
+
+
+@njit(cache=True)
+def _update_field(row, w, d, Md, xn, y, n, m, off, floats, flags, mask,  # noqa: PLR0913
+                  d0, y_k, e_cv, xt, Px, gain, z, Pz, rhs, scale):
+    """One active field's update in place (``y_k`` returns its prediction before it)."""
+    oW, oWJ, oS, oE, oHR = off[_W], off[_WJ], off[_SS], off[_E], off[_HR]
+    oMean, oB0, oP, oBeta = off[_MEAN], off[_B0], off[_P], off[_BETA]
+    W_old = row[oW]
+    lam = row[off[_LAM]]
+    for i in range(n):
+        d0[i] = xn[i] - row[oMean + i]
+    for o in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += d0[i] * row[oBeta + i * m + o]
+        y_k[o] = row[oB0 + o] + acc
+        e_cv[o] = y[o] - y_k[o]
+
+    # Forget: W, WJ, S, E, H and R decay by λ (contiguous).
+    for j in range(oW, oHR + (n + 1) * (m + n + 1)):
+        row[j] *= lam
+    W_new = row[oW] + w
+    r = w / W_new
+    s = 1.0 - r
+    for i in range(n):
+        row[oMean + i] += r * d0[i]
+    for o in range(m):
+        row[oB0 + o] += r * (y[o] - (row[oB0 + o]))
+    ws = w * s
+    for i in range(n):
+        row[oS + i] += ws * (d0[i] * d0[i])
+
+    # Weighted RLS on x̃ = √s (x − mean_old) (see engine.py).
+    rs = math.sqrt(s)
+    for i in range(n):
+        xt[i] = rs * d0[i]
+    xPx = 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += row[oP + i * n + j] * xt[j]
+        Px[i] = acc
+    for i in range(n):
+        xPx += xt[i] * Px[i]
+    inv_den = 1.0 / (lam / w + xPx)
+    wound = False
+    for i in range(n):
+        for j in range(n):
+            p = row[oP + i * n + j] - (Px[i] * Px[j]) * inv_den
+            row[oP + i * n + j] = p / lam
+        if row[oP + i * n + i] > P_INIT:
+            wound = True
+    if wound:  # the wind-up guard (engine.py)
+        for i in range(n):
+            scale[i] = math.sqrt(min(1.0, P_INIT / row[oP + i * n + i]))
+        for i in range(n):
+            for j in range(n):
+                row[oP + i * n + j] *= scale[i] * scale[j]
+    for i in range(n):
+        gain[i] = Px[i] * inv_den
+        for o in range(m):
+            row[oBeta + i * m + o] += gain[i] * (rs * e_cv[o])
+
+    # Leverage, 1 − h without cancellation (engine.py).
+    one_minus_h = s * lam * inv_den / w
+    use = W_old >= floats[_STATS_FROM] and one_minus_h >= 1.0 - MAX_LEVERAGE
+    uw = w if use else 0.0
+    for i in range(n):
+        z[i] = s * d0[i]
+    z[n] = 1.0
+    e2 = 0.0
+    for o in range(m):
+        e_sq = e_cv[o] * e_cv[o]
+        e2 += e_sq
+        row[oE + o] += uw * e_sq
+    WJ_new = row[oWJ] + uw
+    width = m + n + 1
+
+    if flags[_UPDATE_D] and use and WJ_new >= floats[_LEARN_FROM]:
+        for i in range(n):
+            Pz[i] = (rs / w) * gain[i]
+        Pz[n] = 1.0 / W_new
+        _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ_new, n, m, off, floats, flags, mask)
+
+    c1 = uw / one_minus_h
+    for o in range(m):
+        rhs[o] = c1 * e_cv[o]
+    c2 = c1 * w * e2
+    for i in range(n + 1):
+        rhs[m + i] = c2 * z[i]
+    for i in range(n + 1):
+        for j in range(width):
+            row[oHR + i * width + j] += z[i] * rhs[j]
+    row[oW] = W_new
+    row[oWJ] = WJ_new
+    row[off[_LAM]] = floats[_TAU] * lam + floats[_LAM_STEP]
+    vif = -np.inf
+    for i in range(n):
+        vif = max(vif, row[oP + i * n + i] * row[oS + i])
+    row[off[_TRUST]] = 1.0 if (WJ_new > 0 and vif <= VIF_MAX) else 0.0
+    row[off[_COUNT]] += 1.0
+
+
+@njit(cache=True)
+def _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ, n, m, off, floats, flags, mask):  # noqa: PLR0913
+    """One guarded gradient step on M of one field (engine.py's ``_metric_step``)."""
+    oHR, oM, oD, oLoga, oHm = off[_HR], off[_M], off[_D], off[_LOGA], off[_HM]
+    width = m + n + 1
+    tH = 0.0
+    tR = 0.0
+    for j in range(width):
+        u = 0.0
+        for i in range(n + 1):
+            u += Pz[i] * row[oHR + i * width + j]
+        if j < m:
+            tH += u * e_cv[j]
+        else:
+            tR += u * Pz[j - m]
+    tH *= one_minus_h
+    E_sum = 0.0
+    for o in range(m):
+        E_sum += row[off[_E] + o]
+    dJdw = (e2 - 2.0 * tH - 2.0 * tR - E_sum / WJ) / WJ
+    if flags[_KERNEL] == 0:
+        dwdq, d2wdq2 = -0.5 * w, 0.25 * w
+    else:
+        dwdq, d2wdq2 = -0.5 * math.sqrt(w), 0.125
+    pen = (4.0 * floats[_PENALTY] / n) * w / WJ
+    meta = flags[_META] != 0
+    nn = n * n
+    grad = np.empty(nn)
+    for r in range(n):
+        for c in range(n):
+            md = 0.0
+            for j in range(n):
+                md += row[oM + r * n + j] * row[oD + j * n + c]
+            grad[r * n + c] = ((dJdw * dwdq) * (2.0 * Md[r] * d[c]) + pen * md) * mask[r * n + c]
+    if meta:
+        for i in range(nn):
+            la = row[oLoga + i] - floats[_META_RATE] * grad[i] * row[oHm + i]
+            row[oLoga + i] = min(max(la, _LOGA_LOW), _LOGA_HIGH)
+    step = np.empty(nn)
+    step_max = 0.0
+    M_max = 0.0
+    for i in range(nn):
+        step[i] = math.exp(row[oLoga + i]) * grad[i]
+        step_max = max(step_max, abs(step[i]))
+        M_max = max(M_max, abs(row[oM + i]))
+    if step_max > STEP_GUARD * M_max:
+        for i in range(nn):
+            row[oLoga + i] -= _LOG2
+            step[i] = 0.0
+    for i in range(nn):
+        row[oM + i] -= step[i]
+    for r in range(n):
+        for c in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += row[oM + j * n + r] * row[oM + j * n + c]
+            row[oD + r * n + c] = acc
+    if meta:
+        # IDBD trace (engine.py).
+        d2Jdw2 = 2.0 * E_sum / WJ**3 - 2.0 * e2 / WJ**2
+        for r in range(n):
+            row_sq = 0.0
+            for j in range(n):
+                row_sq += row[oM + r * n + j] * row[oM + r * n + j]
+            for c in range(n):
+                i = r * n + c
+                dq = 2.0 * Md[r] * d[c]
+                dwdM = dwdq * dq
+                d2wdM2 = d2wdq2 * (dq * dq) + dwdq * 2.0 * (d[c] * d[c])
+                Mrc = row[oM + i]
+                pen2 = row[oD + c * n + c] + row_sq + Mrc * Mrc
+                curv = (d2Jdw2 * (dwdM * dwdM) + dJdw * d2wdM2 + pen * pen2) * mask[i]
+                row[oHm + i] = row[oHm + i] * max(1.0 - math.exp(row[oLoga + i]) * curv, 0.0) - step[i]
+
+
+@njit(cache=True)
+def _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init):  # noqa: PLR0913
+    """layout.create_or_prune in the kernel; returns the new K."""
+    best, second = -1, -1
+    for k in range(K):  # the two most active fields, the earlier one first on a tie
+        if best < 0 or w_all[k] > w_all[best]:
+            best, second = k, best
+        elif second < 0 or w_all[k] > w_all[second]:
+            second = k
+    if w_all[best] <= floats[_W_GEN]:
+        source = best if (w_all[best] > W_ACTIVE and S[best, off[_TRUST]] == 1.0) else -1
+        _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source)
+        return K + 1
+    w_prune = floats[_W_PRUNE]
+    if second < 0 or not (w_all[best] > w_prune and w_all[second] > w_prune):
+        return K
+    det_a = 1.0
+    det_b = 1.0
+    for i in range(n):
+        det_a *= S[best, off[_M] + i * n + i]
+        det_b *= S[second, off[_M] + i * n + i]
+    det_a, det_b = det_a**2, det_b**2
+    drop = best if (det_a > det_b or (det_a == det_b and best > second)) else second
+    for k in range(drop, K - 1):
+        S[k] = S[k + 1]
+    return K - 1
+
+
+@njit(cache=True)
+def _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source):  # noqa: PLR0913
+    """A new field in row K, centred at xn, holding (xn, y) with weight 1; its metric is
+    row ``source``'s (when ≥ 0) or ``M_init`` (layout.create_field)."""
+    row = S[K]
+    row[:] = 0.0
+    nn = n * n
+    for i in range(nn):
+        row[off[_M] + i] = S[source, off[_M] + i] if source >= 0 else M_init[i]
+        row[off[_LOGA] + i] = loga_init[i]
+    for r in range(n):
+        for c in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += row[off[_M] + j * n + r] * row[off[_M] + j * n + c]
+            row[off[_D] + r * n + c] = acc
+        row[off[_P] + r * n + r] = P_INIT
+        row[off[_C] + r] = xn[r]
+        row[off[_MEAN] + r] = xn[r]
+    for o in range(m):
+        row[off[_B0] + o] = y[o]
+    row[off[_W]] = 1.0
+    row[off[_LAM]] = floats[_LAMBDA_INIT]
+    row[off[_COUNT]] = 1.0
+
+
+@njit(cache=True)
+def evaluate_point(S, K, x, ints, floats, consts, out, jacobian):
+    """The single-point prediction of an agent's step: at the unscaled input ``x`` ``(n,)``,
+    writes ``[ŷ (m) | ∂ŷ/∂x (m × n, row-major, when jacobian) | active (1.0 or 0.0)]`` into
+    ``out``, with :func:`evaluate`'s equations (``floats`` is unused: the signature is
+    :func:`pack`'s)."""
+    n, m = ints[_N], ints[_NOUT]
+    norm = consts[3 * n * n:]
+    Xn = np.empty((1, n))
+    for i in range(n):
+        Xn[0, i] = x[i] / norm[i]
+    Y = np.zeros((1, m))
+    J = np.zeros((1, m, n))
+    active = np.zeros(1, dtype=np.bool_)
+    out[:] = 0.0
+    if K > 0:
+        evaluate(S, K, Xn, ints, norm, Y, Y, J, active, False, jacobian)
+    for o in range(m):
+        out[o] = Y[0, o]
+        for i in range(n):
+            out[m + o * n + i] = J[0, o, i]
+    out[m + m * n] = 1.0 if active[0] else 0.0
+
+
+@njit(cache=True)
+def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # noqa: PLR0913
+    """Prediction at the scaled rows of ``Xn`` over the trustworthy fields with
+    ``w > 0.001`` (RFWR.predict's equations), into the caller's ``Y`` ``(N, m)``, ``std``
+    ``(N, m)`` and ``J`` ``(N, m, n)`` (filled only when ``confidence`` / ``jacobian``; they
+    must hold ``inf`` and 0 on entry, what a point without active fields gets) and
+    ``active`` ``(N,)``."""
+    N = Xn.shape[0]
+    n, m, kernel = ints[_N], ints[_NOUT], ints[_KERNEL]
+    off = ints
+    trusted = np.empty(K, dtype=np.int64)
+    T = 0
+    for k in range(K):
+        if S[k, off[_TRUST]] == 1.0:
+            trusted[T] = k
+            T += 1
+    if T == 0:
+        return
+    oC, oM, oMean, oB0, oBeta, oP = off[_C], off[_M], off[_MEAN], off[_B0], off[_BETA], off[_P]
+    w = np.empty(T)
+    y_k = np.empty((T, m))
+    dx = np.empty((T, n))
+    dwdx = np.empty((T, n))
+    d = np.empty(n)
+    Md = np.empty(n)
+    for p in range(N):
+        sw = 0.0
+        for t in range(T):
+            row = S[trusted[t]]
+            q = 0.0
+            for i in range(n):
+                d[i] = Xn[p, i] - row[oC + i]
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc += row[oM + i * n + j] * d[j]
+                Md[i] = acc
+                q += acc * acc
+            wk = _weight(kernel, q)
+            if not wk > W_ACTIVE:
+                w[t] = 0.0
+                continue
+            w[t] = wk
+            sw += wk
+            for i in range(n):
+                dx[t, i] = Xn[p, i] - row[oMean + i]
+            for o in range(m):
+                acc = 0.0
+                for i in range(n):
+                    acc += dx[t, i] * row[oBeta + i * m + o]
+                y_k[t, o] = row[oB0 + o] + acc
+            if jacobian:
+                # ∂w/∂x = dw/dq · 2 Mᵀ M (x − c)
+                dwdq = -0.5 * wk if kernel == 0 else -0.5 * math.sqrt(wk)
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(n):
+                        acc += row[oM + j * n + i] * Md[j]
+                    dwdx[t, i] = 2.0 * dwdq * acc
+        if not sw > 0:
+            continue
+        active[p] = True
+        for o in range(m):
+            acc = 0.0
+            for t in range(T):
+                if w[t] > 0:
+                    acc += w[t] * y_k[t, o]
+            Y[p, o] = acc / sw
+        if confidence:
+            for o in range(m):
+                var = 0.0
+                for t in range(T):
+                    if w[t] > 0:
+                        row = S[trusted[t]]
+                        WJ = row[off[_WJ]]
+                        s2 = row[off[_E] + o] / (WJ if WJ > 0 else 1.0)
+                        lev = 1.0 / row[off[_W]]
+                        for i in range(n):
+                            acc = 0.0
+                            for j in range(n):
+                                acc += row[oP + i * n + j] * dx[t, j]
+                            lev += dx[t, i] * acc
+                        dev = y_k[t, o] - Y[p, o]
+                        var += w[t] * (s2 * (1.0 + lev) + dev * dev)
+                std[p, o] = math.sqrt(max(var / sw, 0.0))
+        if jacobian:
+            for o in range(m):
+                for i in range(n):
+                    slope = 0.0
+                    spread = 0.0
+                    for t in range(T):
+                        if w[t] > 0:
+                            slope += w[t] * S[trusted[t], oBeta + i * m + o]
+                            spread += (y_k[t, o] - Y[p, o]) * dwdx[t, i]
+                    J[p, o, i] = (slope + spread) / sw / norm[i]

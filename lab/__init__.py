@@ -20,8 +20,11 @@ __version__ = "0.1.0"
 # and FMA, both are pinned to their AVX2 kernels (forcing them elsewhere would crash on an
 # illegal instruction). The variables act only if set before NumPy loads; when NumPy is already
 # loaded they are left unset, so that worker processes compute like this one. Set them
-# yourself to override. Not pinned: glibc's libm and MuJoCo's own code.
-CPU_KERNELS = {"OPENBLAS_CORETYPE": "Haswell", "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+# yourself to override. Numba (RFWR's compiled kernels) compiles for the CPU it runs on unless
+# told a target: it is pinned to the same AVX2 generation, which also lets its on-disk cache
+# serve any such machine. Not pinned: glibc's libm and MuJoCo's own code.
+CPU_KERNELS = {"OPENBLAS_CORETYPE": "Haswell", "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
+               "NUMBA_CPU_NAME": "haswell"}
 
 
 def _has_avx2_fma() -> bool:

@@ -28,7 +28,7 @@ def sweep_scaling(quick: bool) -> dict:
     experiment = get_experiment(EXPERIMENT)
     if quick:  # two of the conditions (the workers load the whole experiment and find them)
         experiment = dataclasses.replace(experiment, conditions=tuple(experiment.conditions[:2]))
-        scale = Scale("bench-quick", seeds=1, params={"trials": 1, "trial_seconds": 2.0})
+        scale = Scale("bench-quick", seeds=1, params={"trials": 1, "trial_seconds": 4.0})  # > the 2 s settling
     else:
         scale = Scale("bench", seeds=2, params={"trials": 2, "trial_seconds": 30.0})
     jobs = len(experiment.conditions) * scale.seeds

@@ -233,6 +233,19 @@ def bench_command(*, quick: bool, names: Sequence[str] | None, out_dir: Path) ->
     return " ".join(shlex.quote(p) for p in parts)
 
 
+def _peer_versions() -> dict[str, str]:
+    """Versions of the packages the benchmarks compare against or run on."""
+    from importlib import metadata
+
+    versions = {}
+    for dist in ("nfoursid", "distributed", "numba", "pandas"):
+        try:
+            versions[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            versions[dist] = "not installed"
+    return versions
+
+
 def _cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -285,6 +298,7 @@ def run_benchmarks(out_dir: Path, *, quick: bool, names: list[str] | None = None
         **environment_info(),
     }
     metrics["machine"]["cpu_model"] = _cpu_model()
+    metrics["versions"].update(_peer_versions())
     bench_dir = Path(out_dir) / "bench"
     write_json_atomic(bench_dir / "metrics.json", metrics, strict=True)
     write_text_atomic(bench_dir / "REPORT.md", render_report(metrics))
@@ -294,8 +308,8 @@ def run_benchmarks(out_dir: Path, *, quick: bool, names: list[str] | None = None
 # ---------------------------------------------------------------------------- rendering
 def _num(x: float) -> str:
     if x == 0 or 1e-3 <= abs(x) < 1e5:
-        return f"{x:.3g}" if abs(x) < 100 else f"{x:.0f}"
-    return f"{x:.2e}"
+        return f"{x:.4g}" if abs(x) < 1000 else f"{x:.0f}"
+    return f"{x:.3e}"
 
 
 def headline_table(headline: Mapping[str, Mapping[str, Any]]) -> str:

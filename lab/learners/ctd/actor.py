@@ -36,12 +36,19 @@ class RFWRActor:
                  lambda_init: float = 0.99, lambda_final: float = 0.999, **rfwr_kwargs: Any) -> None:
         self.rfwr_ = RFWR(2, 1, norm_in=norm_in, init_D=init_D, lambda_init=lambda_init,
                           lambda_final=lambda_final, **rfwr_kwargs)
+        self._next: tuple[tuple[bytes, int], float] | None = None  # the action at the last updated state
 
     def predict(self, x) -> float:
-        return float(self.rfwr_.predict(np.asarray(x, dtype=np.float64)[:2])[0])
+        x = np.asarray(x, dtype=np.float64)[:2]
+        if self._next is not None and self._next[0] == (x.tobytes(), self.rfwr_.n_updates_):
+            return self._next[1]
+        return float(self.rfwr_.predict(x)[0])
 
     def update(self, x, u) -> None:
-        self.rfwr_.update(np.asarray(x, dtype=np.float64)[:2], np.ravel(u)[:1])
+        # The agent asks next for the action at the same x: computed in the same compiled call.
+        x = np.asarray(x, dtype=np.float64)[:2]
+        y, _, _ = self.rfwr_.update_then_predict(x, np.ravel(u)[:1], x)
+        self._next = ((x.tobytes(), self.rfwr_.n_updates_), float(y[0]))
 
     def fit(self, X: ArrayLike, U: ArrayLike) -> RFWRActor:
         """Prime from demonstrated states ``(T, 2)`` and actions ``(T, 1)``."""

@@ -45,18 +45,27 @@ class RFWRModel:
                  **rfwr_kwargs: Any) -> None:
         self.rfwr_ = RFWR(3, 2, norm_in=norm_in, init_D=init_D, **rfwr_kwargs)
         self.speed_seen_ = 0.0  # the largest |θ̇| among the training inputs: where f has data
+        self._next: tuple[tuple[bytes, int], np.ndarray] | None = None  # ∂f/∂u at the state after the last update
 
     def predict(self, x, u) -> np.ndarray:
         return self.rfwr_.predict(_input(x, u))
 
     def jacobian_u(self, x, u) -> np.ndarray:
-        return self.rfwr_.predict_jacobian(_input(x, u))[:, 2:]
+        query = _input(x, u)
+        if self._next is not None and self._next[0] == (query.tobytes(), self.rfwr_.n_updates_):
+            return self._next[1]
+        return self.rfwr_.predict_jacobian(query)[:, 2:]
 
     def update(self, x_prev, u_prev, x, *, dt) -> None:
         d = np.asarray(x, dtype=np.float64)[:2] - np.asarray(x_prev, dtype=np.float64)[:2]
         d[0] = wrap_angle(d[0])
         self.speed_seen_ = max(self.speed_seen_, abs(float(x_prev[1])), abs(float(x[1])))
-        self.rfwr_.update(_input(x_prev, u_prev), d / dt)
+        # The agent asks next for ∂f/∂u at (x, u_prev): computed in the same compiled call.
+        query = _input(x, u_prev)
+        _, J, _ = self.rfwr_.update_then_predict(_input(x_prev, u_prev), d / dt, query, jacobian=True)
+        J = J[:, 2:]
+        J.flags.writeable = False
+        self._next = ((query.tobytes(), self.rfwr_.n_updates_), J)
 
     def fit(self, X: ArrayLike, U: ArrayLike, *, dt: float) -> RFWRModel:
         """Prime from one trajectory of states ``(T, 2)`` and executed actions ``(T, 1)``."""

@@ -361,6 +361,15 @@ def _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source):  # noqa:
 
 
 @njit(cache=True)
+def step_then_point(S, K, xn, y, ints, floats, consts, pred, x_query, out, jacobian):  # noqa: PLR0913
+    """:func:`step`, then :func:`evaluate_point` at ``x_query`` in the updated model, in one
+    call (a learner that updates and then asks at the next state); returns the new K."""
+    K = step(S, K, xn, y, ints, floats, consts, pred)
+    evaluate_point(S, K, x_query, ints, floats, consts, out, jacobian)
+    return K
+
+
+@njit(cache=True)
 def evaluate_point(S, K, x, ints, floats, consts, out, jacobian):
     """The single-point prediction of an agent's step: at the unscaled input ``x`` ``(n,)``,
     writes ``[ŷ (m) | ∂ŷ/∂x (m × n, row-major, when jacobian) | active (1.0 or 0.0)]`` into

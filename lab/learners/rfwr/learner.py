@@ -248,6 +248,28 @@ class RFWR:
         self._ensure_state()
         return self._step(x / self._norm, y)
 
+    def update_then_predict(self, x: ArrayLike, y: ArrayLike, x_query: ArrayLike, *,
+                            jacobian: bool = False) -> tuple[np.ndarray, np.ndarray, bool]:
+        """``update(x, y)``, then ``predict_with_jacobian(x_query)`` (the Jacobian only when
+        ``jacobian``, else zeros) in the updated model: one compiled call for a learner that
+        learns a transition and then asks at the next state. Returns ``(ŷ, ∂ŷ/∂x, active)``
+        at ``x_query``; the same checks as ``update`` and ``predict``."""
+        x = finite_vector(x, "x", self.n_in)
+        y = finite_vector(y, "y", self.n_out)
+        x_query = finite_vector(x_query, "x_query", self.n_in)
+        self._ensure_state()
+        if self._engine != "compiled":
+            self._step(x / self._norm, y)
+            return self._point(x_query, jacobian=jacobian)
+        if self._K == self._S.shape[0]:
+            grow(self)
+        n, m = self.n_in, self.n_out
+        out = np.empty(m + m * n + 1)
+        self._K = compiled.step_then_point(self._S, self._K, x / self._norm, y, *self._packed, np.empty(m), x_query,
+                                           out, jacobian)
+        self._n_updates += 1
+        return out[:m], out[m : m + m * n].reshape(m, n), bool(out[-1])
+
     def update_batch(self, X: ArrayLike, Y: ArrayLike, *, shuffle: bool = False) -> np.ndarray:
         """Learn the rows of ``X`` ``(N, n_in)`` and ``Y`` ``(N, n_out)`` (or ``(N,)`` when
         ``n_out == 1``) one at a time, in order or, with ``shuffle``, in an order drawn from the
@@ -330,6 +352,9 @@ class RFWR:
         """``(ŷ, ∂ŷ/∂x, active)`` at one checked input, by the compiled single-point kernel (the
         per-step path of an agent: one call, no temporaries beyond the result)."""
         n, m = self.n_in, self.n_out
+        if self._engine != "compiled":
+            Y, _, J, active = self._evaluate(x[None, :], confidence=False, jacobian=jacobian)
+            return Y[0], (J[0] if jacobian else np.zeros((m, n))), bool(active[0])
         out = np.empty(m + m * n + 1)
         if self._K:
             compiled.evaluate_point(self._S, self._K, x, *self._packed, out, jacobian)

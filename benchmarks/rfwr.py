@@ -1,5 +1,7 @@
-"""RFWR benchmarks: how fast one incremental update is, vectorised over the active fields vs
-the straightforward per-field NumPy loop (``lab.learners.rfwr.reference``), on 2-D and 4-D inputs."""
+"""RFWR benchmarks: how fast one incremental update is with the compiled engine (the default,
+``lab.learners.rfwr.compiled``), the NumPy engine vectorised over the active fields (the
+default before it) and the straightforward per-field NumPy loop (``lab.learners.rfwr.reference``,
+the oracle), on 2-D and 4-D inputs."""
 
 from __future__ import annotations
 
@@ -7,7 +9,7 @@ import copy
 
 import numpy as np
 
-from lab.harness.bench import benchmark, side_by_side
+from lab.harness.bench import benchmark, headline_entry, repeats_for, side_by_side
 from lab.learners.rfwr import RFWR
 
 _UNIT_STD = 1.0 / np.sqrt(3.0)  # standard deviation of U[-1, 1]: the inputs' norm_in
@@ -46,11 +48,14 @@ def _mean_active_fields(model: RFWR, X: np.ndarray) -> float:
     return float(np.mean(np.sum(np.exp(-0.5 * q) > 1e-3, axis=1)))
 
 
-@benchmark("rfwr-update", "RFWR updates/s, 2-D and 4-D inputs: vectorised over active fields vs per-field NumPy loop")
+@benchmark("rfwr-update", "RFWR updates/s, 2-D and 4-D inputs: compiled engine vs NumPy vectorised over active fields "
+                         "vs per-field NumPy loop")
 def rfwr_update(quick: bool) -> dict:
     n_train = 2000 if quick else 20000
     n_timed = {2: 200, 4: 30} if quick else {2: 2000, 4: 100}
     results: dict = {}
+    headline: dict = {}
+    engines = {"compiled": "compiled", "vectorized": "vectorized", "per_field_loop": "reference"}
     for n_in in (2, 4):
         base, X, Y = _trained_model(n_in, n_train, n_timed[n_in])
 
@@ -61,13 +66,22 @@ def rfwr_update(quick: bool) -> dict:
                 model.update_batch(X, Y)
             return go
 
-        timing = side_by_side({"vectorized": run("vectorized"), "per_field_loop": run("reference")},
-                              repeats=3 if quick else 5)
+        timing = side_by_side({name: run(engine) for name, engine in engines.items()},
+                              repeats=repeats_for(quick, full=5, quick_repeats=2))
         timing["updates_per_s"] = {k: len(X) / v for k, v in timing["median_s"].items()}
-        timing["speedup_vectorized"] = timing["median_s"]["per_field_loop"] / timing["median_s"]["vectorized"]
+        times = timing["times_s"]
+        rounds = range(len(times["compiled"]))
         timing["n_fields"] = base.n_fields
         timing["mean_active_fields"] = _mean_active_fields(base, X)
         timing["n_train"] = n_train
         timing["n_timed_updates"] = len(X)
         results[f"{n_in}d"] = timing
+        headline[f"rfwr_updates_per_s[{n_in}d]"] = headline_entry(
+            [len(X) / t for t in times["compiled"]], target=None, unit="updates/s",
+            note=f"compiled engine, {base.n_fields} fields, {timing['mean_active_fields']:.1f} active per sample")
+        for name, target in (("per_field_loop", None), ("vectorized", None)):
+            headline[f"rfwr_speedup_{name}[{n_in}d]"] = headline_entry(
+                [times[name][r] / times["compiled"][r] for r in rounds], target=target, unit="ratio",
+                note=f"time of the {name.replace('_', ' ')} engine over the compiled one, same samples and state")
+    results["headline"] = headline
     return results

@@ -1,23 +1,96 @@
-"""Swing-up learning cost: one real CTD trial (MuJoCo pendulum + agent) against one DYNA mental
-trial (the agent in its learned model), side by side, and from them the CPU time of the
-swing-up experiments' full scales."""
+"""Swing-up learning cost: one real 60 s CTD trial (MuJoCo pendulum + agent, then the critic's
+end-of-trial fit) against the same trial run by the lab's code as it was before the performance
+work (commit ``BASELINE_COMMIT``, exported from git into a temporary folder and run in a
+subprocess, interleaved with this code's trials: ``ctd_trial_speedup``), against this code with
+the NumPy RFWR engine instead of the compiled one (``ctd_trial_speedup_engine_only``), and a
+DYNA mental trial; from them the CPU time of the swing-up experiments' full scales. Without a
+git checkout (an installed wheel) the baseline is skipped and said so."""
 
 from __future__ import annotations
 
 import copy
+import json
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
 import lab
 from lab.harness import get_experiment
-from lab.harness.bench import benchmark, side_by_side
+from lab.harness.bench import benchmark, headline_entry, repeats_for, side_by_side
 from lab.learners.ctd.dyna import learning_run, mental_trial
+from lab.resources import repository_root
 from lab.rollout import rollout
 from lab_experiments._swingup import swingup_agent
 
+BASELINE_COMMIT = "0ac19b1"  # main before the performance issue (13): NumPy RFWR engine, old env layer
 
-@benchmark("swingup-trial", "CTD swing-up: a real 60 s trial vs a DYNA mental trial; full-scale CPU time of "
-                            "swingup-ctd and swingup-dyna")
+# Run by the baseline's own Python in its exported tree: the same warm-up and trial as below,
+# one timed trial per line read from stdin, its time written back.
+_BASELINE_SERVER = """
+import json, sys, copy, time
+import lab, lab.harness
+from lab.learners.ctd.dyna import learning_run
+from lab.rollout import rollout
+from lab_experiments._swingup import swingup_agent
+steps, warm_trials = int(sys.argv[1]), int(sys.argv[2])
+env = lab.make("pendulum", max_episode_steps=steps)
+warm = swingup_agent(seed=0, prime_model=True)
+learning_run(env, warm, trials=warm_trials, steps=steps, mental_trials=0, seed=0)
+print(json.dumps({"fields": [warm.critic.rfwr_.n_fields, warm.model.rfwr_.n_fields, warm.actor.rfwr_.n_fields]}),
+      flush=True)
+for line in sys.stdin:
+    agent = copy.deepcopy(warm)
+    start = time.perf_counter()
+    rollout(env, agent, steps=steps, seed=1)
+    agent.end_trial()
+    print(json.dumps({"trial_s": time.perf_counter() - start}), flush=True)
+"""
+
+
+class _Baseline:
+    """The baseline commit's trial in a subprocess: ``trial()`` runs one and returns its time."""
+
+    def __init__(self, steps: int, warm_trials: int) -> None:
+        root = repository_root()
+        if root is None or not (root / ".git").exists():
+            raise RuntimeError("no git checkout to export the baseline commit from")
+        self._dir = tempfile.TemporaryDirectory(prefix="lab-baseline-")
+        archive = subprocess.run(["git", "-C", str(root), "archive", BASELINE_COMMIT], check=True,
+                                 capture_output=True).stdout
+        with tarfile.open(fileobj=__import__("io").BytesIO(archive)) as tar:
+            tar.extractall(self._dir.name, filter="data")
+        env = {**os.environ, "PYTHONPATH": self._dir.name}
+        self._proc = subprocess.Popen([sys.executable, "-c", _BASELINE_SERVER, str(steps), str(warm_trials)],
+                                      cwd=self._dir.name, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                      text=True)
+        self.fields = json.loads(self._proc.stdout.readline())["fields"]
+
+    def trial(self) -> float:
+        self._proc.stdin.write("go\n")
+        self._proc.stdin.flush()
+        return json.loads(self._proc.stdout.readline())["trial_s"]
+
+    def close(self) -> None:
+        self._proc.stdin.close()
+        self._proc.wait(timeout=60)
+        self._dir.cleanup()
+
+
+def _with_engine(agent, engine: str):
+    """A copy of ``agent`` whose RFWR critic, model and actor use ``engine``."""
+    agent = copy.deepcopy(agent)
+    for part in (agent.critic, agent.model, agent.actor):
+        part.rfwr_._engine = engine
+    return agent
+
+
+@benchmark("swingup-trial", "CTD swing-up: a real 60 s trial with the compiled RFWR engine vs the NumPy engine, a DYNA "
+                            "mental trial; full-scale CPU time of the swing-up experiments")
 def swingup_trial(quick: bool) -> dict:
     seconds = 10.0 if quick else 60.0
     steps = int(round(seconds * 60))
@@ -26,21 +99,41 @@ def swingup_trial(quick: bool) -> dict:
     warm = swingup_agent(seed=0, prime_model=True)
     learning_run(env, warm, trials=1 if quick else 3, steps=steps, mental_trials=0, seed=0)
 
-    def real():  # as a learning run does it: the trial, then the critic's end-of-trial fit
-        agent = copy.deepcopy(warm)
-        rollout(env, agent, steps=steps, seed=1)
-        agent.end_trial()
+    def real(engine: str):
+        def go():  # as a learning run does it: the trial, then the critic's end-of-trial fit
+            agent = _with_engine(warm, engine)
+            rollout(env, agent, steps=steps, seed=1)
+            agent.end_trial()
+        return go
 
     def mental():
         mental_trial(copy.deepcopy(warm), steps, np.random.default_rng(1))
 
-    timing = side_by_side({"real_trial": real, "mental_trial": mental}, repeats=2 if quick else 3)
+    try:
+        baseline: _Baseline | None = _Baseline(steps, 1 if quick else 3)
+    except (RuntimeError, subprocess.CalledProcessError, OSError) as error:
+        baseline, baseline_error = None, f"{type(error).__name__}: {error}"
+    baseline_times: list[float] = []
+
+    def baseline_trial():  # the subprocess's own timing of its trial goes into baseline_times
+        baseline_times.append(baseline.trial())
+
+    candidates = {"real_trial": real("compiled"), "real_trial_numpy_engine": real("vectorized"), "mental_trial": mental}
+    if baseline is not None:
+        candidates["real_trial_baseline_commit"] = baseline_trial
+    try:
+        timing = side_by_side(candidates, repeats=repeats_for(quick, full=5, quick_repeats=2))
+    finally:
+        if baseline is not None:
+            baseline.close()
+    times = timing["times_s"]
+    engine_speedups = [b / a for a, b in zip(times["real_trial"], times["real_trial_numpy_engine"])]
     per_second = {k: v / seconds for k, v in timing["median_s"].items()}
     timing["agent_fields"] = {"critic": warm.critic.rfwr_.n_fields, "model": warm.model.rfwr_.n_fields,
                               "actor": warm.actor.rfwr_.n_fields}
     timing["cpu_s_per_simulated_s"] = per_second
     estimates = {}
-    for name in ("swingup-ctd", "swingup-dyna"):
+    for name in ("swingup-ctd", "swingup-dyna", "swingup-ablation", "swingup-rbf-learner"):
         experiment = get_experiment(name)
         full = experiment.scale("full")
         cpu = 0.0
@@ -53,4 +146,26 @@ def swingup_trial(quick: bool) -> dict:
     timing["full_scale_estimate"] = estimates
     timing["note"] = ("estimate at the benchmark agent's field count; a learning run grows fields, so later "
                       "trials cost more (the sweep's job_time_s in metrics.json is the measured total)")
+    headline = {
+        "ctd_trial_speedup_engine_only": headline_entry(
+            engine_speedups, target=None, unit="ratio",
+            note=f"a real {seconds:.0f} s trial + end-of-trial fit, this code with the NumPy RFWR engine over the "
+                 "compiled one (same agent, seed and env: the engine's share of the speed-up)"),
+        "ctd_real_trial_s": headline_entry(times["real_trial"], target=None, unit="s",
+                                           note=f"one real {seconds:.0f} s trial + end-of-trial fit"),
+        "ctd_mental_trial_s": headline_entry(times["mental_trial"], target=None, unit="s",
+                                             note=f"one DYNA mental trial of {seconds:.0f} s"),
+    }
+    if baseline is not None:
+        # The warm-up of the first round is excluded by side_by_side's warmup; baseline_times
+        # holds the warm-up's trial first.
+        rounds = baseline_times[-len(times["real_trial"]):]
+        timing["baseline"] = {"commit": BASELINE_COMMIT, "trial_s": rounds, "agent_fields": baseline.fields}
+        headline["ctd_trial_speedup"] = headline_entry(
+            [b / a for a, b in zip(times["real_trial"], rounds)], target=">= 10", unit="ratio",
+            note=f"a real {seconds:.0f} s trial + end-of-trial fit, the code at {BASELINE_COMMIT} (before this "
+                 f"work) over this code, interleaved; each trial timed in its own process without imports")
+    else:
+        timing["baseline"] = {"commit": BASELINE_COMMIT, "skipped": baseline_error}
+    timing["headline"] = headline
     return timing

@@ -101,6 +101,9 @@ def test_headline_must_be_a_dict_of_identifier_metrics():
         validate_headline("b", [1, 2])
     with pytest.raises(ValueError, match="identifiers"):
         validate_headline("b", {"not a name": _entry()})
+    validate_headline("b", {"env_step_ratio_raw[lab/CartPole-v0]": _entry()})  # qualified by what was measured
+    with pytest.raises(ValueError, match="identifiers"):
+        validate_headline("b", {"ratio[has space]": _entry()})
 
 
 def test_run_benchmarks_collects_headlines_and_records_failures(tmp_path, monkeypatch):

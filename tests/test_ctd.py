@@ -301,3 +301,39 @@ def test_rfwr_critic_cache_never_returns_a_value_from_before_an_update():
     before = critic.value(x)
     critic.rfwr_.update(x, [before + 0.5])  # from outside the critic
     assert critic.value(x) == float(np.clip(critic.rfwr_.predict(x)[0], -1.0, 1.0)) != before
+
+
+@pytest.mark.parametrize("prime", [{}, {"prime_actor": True}, {"prime_model": True}])
+def test_compiled_agent_step_gives_the_python_steps_numbers_bit_for_bit(prime):
+    """The compiled step (lab.learners.ctd.compiled) against the Python step it replaces, over
+    real and DYNA mental trials: the same curves and the same learned RFWR states, exactly."""
+    from lab.learners.ctd.dyna import learning_run
+    from lab_experiments._swingup import swingup_agent
+
+    env = lab.make("pendulum", max_episode_steps=300)
+    runs = {}
+    for compiled_step in (True, False):
+        agent = swingup_agent(seed=3, **prime)
+        agent.use_compiled_step = compiled_step
+        assert agent._compiled_step_applies() is compiled_step
+        curves = learning_run(env, agent, trials=3, steps=300, mental_trials=1, mental_start=(np.pi, 0.05), seed=3)
+        runs[compiled_step] = curves, agent
+    (fast_curves, fast), (slow_curves, slow) = runs[True], runs[False]
+    for name in fast_curves:
+        np.testing.assert_array_equal(fast_curves[name], slow_curves[name])
+    assert [t["mean_abs_td"] for t in fast.trials_] == [t["mean_abs_td"] for t in slow.trials_]
+    for part in ("critic", "model", "actor"):
+        a, b = getattr(fast, part).rfwr_, getattr(slow, part).rfwr_
+        assert a.n_updates_ == b.n_updates_ > 0, part
+        np.testing.assert_array_equal(a._S[: a._K], b._S[: b._K], err_msg=part)
+    assert fast.model.speed_seen_ == slow.model.speed_seen_
+
+
+def test_compiled_agent_step_is_used_only_where_it_applies():
+    agent = CTDAgent(dt=1 / 60, u_max=5.0)
+    assert agent._compiled_step_applies()
+    agent.critic.rfwr_._engine = "vectorized"  # a NumPy-engine RFWR takes the Python step
+    assert not agent._compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, model=PendulumDynamics())._compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(target="td"))._compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, reward_fn=lambda x: -x[0] ** 2)._compiled_step_applies()

@@ -25,10 +25,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from lab.learners.ctd import compiled
 from lab.learners.ctd.actor import LowPassNoise, RFWRActor
 from lab.learners.ctd.critics import RFWRCritic
 from lab.learners.ctd.models import DynamicsModel, RFWRModel
 from lab.learners.ctd.state import wrap_state
+from lab.learners.rfwr.layout import grow
 from lab.policy import Policy
 
 __all__ = ["CTDAgent", "value_gradient_action"]
@@ -135,11 +137,16 @@ class CTDAgent(Policy):
         self._noise = LowPassNoise(self.noise_sigma, self.noise_tau, self.dt, self.rng_)
         self.trials_: list[dict[str, float]] = []
         self.learn_model = True  # off during DYNA's mental trials (lab.learners.ctd.dyna)
+        # Act through lab.learners.ctd.compiled where it applies (the same numbers, faster);
+        # False forces the Python step (the compiled one's oracle in the tests).
+        self.use_compiled_step = True
+        self._step_out = np.empty(compiled.OUT_SIZE)
         self._open = False
         self._begin()
 
     def _begin(self) -> None:
         self._x_prev: np.ndarray | None = None
+        self._v_prev = 0.0  # V(x_prev), kept by the compiled step
         self._u_prev = np.zeros(1)
         self._deltas: list[float] = []
         self._rewards: list[float] = []
@@ -171,13 +178,27 @@ class CTDAgent(Policy):
         return self._u_star(x, u_lin)
 
     def _u_star(self, x: np.ndarray, u_lin: np.ndarray) -> np.ndarray:
-        """``value_gradient_action`` for a wrapped float64 state (the per-step path: no checks)."""
+        """``value_gradient_action`` for a wrapped float64 state and one action (the per-step
+        path: no checks; the sum and tanh in the order the compiled step computes them)."""
         B = self.model.jacobian_u(x, u_lin)
-        return self.u_max * np.tanh(self.critic.gradient(x) @ B / self.c)
+        g = self.critic.gradient(x)
+        s = 0.0
+        for gi, bi in zip(np.ravel(g).tolist(), np.asarray(B)[:, 0].tolist()):
+            s += gi * bi
+        return np.array([self.u_max * math.tanh(s / self.c)])
+
+    def _compiled_step_applies(self) -> bool:
+        critic, model, actor = self.critic, self.model, self.actor
+        return (self.use_compiled_step and type(critic) is RFWRCritic and critic.target == "lambda_return"
+                and critic.trace_steps == 0 and type(model) is RFWRModel and type(actor) is RFWRActor
+                and self.reward_fn is _cos_reward
+                and critic.rfwr_._engine == model.rfwr_._engine == actor.rfwr_._engine == "compiled")
 
     def act(self, observation) -> np.ndarray:
         self._open = True
         x = wrap_state(observation)
+        if self._compiled_step_applies():
+            return self._act_compiled(x)
         if self._x_prev is not None:
             # Trapezoidal reward of the step (ours; see the module docstring).
             r = 0.5 * (self.reward_fn(self._x_prev) + self.reward_fn(x))
@@ -198,6 +219,42 @@ class CTDAgent(Policy):
         # off ±1 so a saturated actor can still be perturbed.
         z = math.atanh(min(max(base / self.u_max, -0.995), 0.995)) + self._noise()
         u = np.array([self.u_max * math.tanh(z)])
+        self._x_prev = x
+        self._u_prev = u  # until observe() reports what was executed
+        return u
+
+    def _act_compiled(self, x: np.ndarray) -> np.ndarray:
+        """``act`` by :func:`lab.learners.ctd.compiled.agent_step` (same numbers as below)."""
+        critic, model, actor = self.critic.rfwr_, self.model.rfwr_, self.actor.rfwr_
+        for rfwr in (model, actor):
+            rfwr._ensure_state()
+            if rfwr._K == rfwr._S.shape[0]:
+                grow(rfwr)
+        critic_S = critic._S if critic._S is not None else np.zeros((1, critic._lay.width))
+        has_prev = self._x_prev is not None
+        x_prev = self._x_prev if has_prev else x
+        bounds = self.critic.value_bounds or (-np.inf, np.inf)
+        params = np.array([self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1],
+                           1.0 if self.control == "actor" else 0.0])
+        out = self._step_out
+        compiled.agent_step(x, has_prev, x_prev, self._u_prev, self._v_prev, self._noise(), self.learn_model, params,
+                            critic_S, critic._K, *critic._packed, model._S, model._K, *model._packed,
+                            actor._S, actor._K, *actor._packed, out)
+        model._K, actor._K = int(out[4]), int(out[5])
+        if out[6]:
+            model._n_updates += 1
+            self.model.speed_seen_ = max(self.model.speed_seen_, abs(float(x_prev[1])), abs(float(x[1])))
+        if out[7]:
+            actor._n_updates += 1
+        if has_prev:
+            r, delta = float(out[1]), float(out[2])
+            self.critic._trial.append((x_prev.copy(), r, x.copy()))
+            self.critic._constants = (self.dt, self.tau, self.kappa)
+            self._deltas.append(delta)
+            self._rewards.append(r)
+            self.last_delta_ = delta
+        self._v_prev = float(out[3])
+        u = np.array([out[0]])
         self._x_prev = x
         self._u_prev = u  # until observe() reports what was executed
         return u

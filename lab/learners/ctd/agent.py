@@ -234,8 +234,11 @@ class CTDAgent(Policy):
         has_prev = self._x_prev is not None
         x_prev = self._x_prev if has_prev else x
         bounds = self.critic.value_bounds or (-np.inf, np.inf)
-        params = np.array([self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1],
-                           1.0 if self.control == "actor" else 0.0])
+        settings = (self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1], self.control == "actor")
+        if getattr(self, "_step_settings", None) != settings:  # packed once, re-packed if one is changed
+            self._step_settings = settings
+            self._step_params = np.array(settings, dtype=np.float64)
+        params = self._step_params
         out = self._step_out
         compiled.agent_step(x, has_prev, x_prev, self._u_prev, self._v_prev, self._noise(), self.learn_model, params,
                             critic_S, critic._K, *critic._packed, model._S, model._K, *model._packed,

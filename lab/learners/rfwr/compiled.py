@@ -86,15 +86,15 @@ def step(S, K, xn, y, ints, floats, consts, pred):
     w_all = np.empty(K)
     d_all = np.empty((K, n))
     Md_all = np.empty((K, n))
-    for k in range(K):
-        row = S[k]
+    oC, oM = off[_C], off[_M]
+    for k in range(K):  # S[k, j], not a row view: a view per field costs reference counting
         q = 0.0
         for i in range(n):
-            d_all[k, i] = xn[i] - row[off[_C] + i]
+            d_all[k, i] = xn[i] - S[k, oC + i]
         for i in range(n):
             acc = 0.0
             for j in range(n):
-                acc += row[off[_M] + i * n + j] * d_all[k, j]
+                acc += S[k, oM + i * n + j] * d_all[k, j]
             Md_all[k, i] = acc
             q += acc * acc
         w_all[k] = _weight(kernel, q)
@@ -421,14 +421,14 @@ def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # 
     for p in range(N):
         sw = 0.0
         for t in range(T):
-            row = S[trusted[t]]
+            k = trusted[t]  # S[k, j], not a row view: a view per field costs reference counting
             q = 0.0
             for i in range(n):
-                d[i] = Xn[p, i] - row[oC + i]
+                d[i] = Xn[p, i] - S[k, oC + i]
             for i in range(n):
                 acc = 0.0
                 for j in range(n):
-                    acc += row[oM + i * n + j] * d[j]
+                    acc += S[k, oM + i * n + j] * d[j]
                 Md[i] = acc
                 q += acc * acc
             wk = _weight(kernel, q)
@@ -436,6 +436,7 @@ def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # 
                 w[t] = 0.0
                 continue
             w[t] = wk
+            row = S[k]
             sw += wk
             for i in range(n):
                 dx[t, i] = Xn[p, i] - row[oMean + i]

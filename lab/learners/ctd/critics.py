@@ -70,20 +70,35 @@ class LinearCritic:
         self.eta = float(eta)
         self.w_ = np.zeros(self.n_features) if w0 is None else np.array(w0, dtype=np.float64).reshape(self.n_features)
         self.e_ = np.zeros(self.n_features)
+        self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _features(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """``features(x)``, remembered for the last two states: an agent's step asks for the
+        features of x_{t−Δt} and x_t in the update and of x_t again for the gradient, and the
+        next step for x_t again (``features`` must be a function of x alone, as PeriodicRBF is)."""
+        x = np.asarray(x, dtype=np.float64)
+        key = x.tobytes()
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = self.features(x)
+            if len(self._cache) >= 2:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = hit
+        return hit
 
     def value(self, x) -> float:
-        return float(self.w_ @ self.features(np.asarray(x, dtype=np.float64))[0])
+        return float(self.w_ @ self._features(x)[0])
 
     def gradient(self, x) -> np.ndarray:
-        return self.w_ @ self.features(np.asarray(x, dtype=np.float64))[1]
+        return self.w_ @ self._features(x)[1]
 
     def reset(self) -> None:
         """Clear the eligibility traces (the weights are kept)."""
         self.e_ = np.zeros(self.n_features)
 
     def update(self, x_prev, r, x, *, dt, tau, kappa) -> float:
-        phi_prev = self.features(np.asarray(x_prev, dtype=np.float64))[0]
-        phi = self.features(np.asarray(x, dtype=np.float64))[0]
+        phi_prev = self._features(x_prev)[0]
+        phi = self._features(x)[0]
         delta = td_error(r, float(self.w_ @ phi_prev), float(self.w_ @ phi), dt, tau)
         self.e_ += dt * (-self.e_ / kappa + phi_prev)
         self.w_ += dt * self.eta * delta * self.e_

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -171,6 +172,16 @@ class MujocoEnv(gym.Env):
         self._frames: dict[str, deque[np.ndarray]] = {}
         self._control_steps = 0
         self._last_action = np.zeros(model.nu)
+        # The per-step path, resolved once: the action, validated here, goes straight to the
+        # wrappers' unchecked advance; the observation sensors are read by one prepared gather
+        # (noise added by the wrappers' readers); the true state is picked from [qpos, qvel]
+        # as Python floats (cached views into MjData; its arrays never move).
+        self._advance = sim.advance
+        self._read_sensors = sim.sensor_reader(self.observation_sensors)
+        self._action_shape = self.action_space.shape
+        pick = operator.itemgetter(*self.state_index)
+        self._state_pick = pick if len(self.state_index) > 1 else (lambda values: (pick(values),))
+        self._qpos_view, self._qvel_view = self._physics.data.qpos, self._physics.data.qvel
 
     def _camera_frame_intervals(self, model) -> tuple[int, ...]:
         """Control steps per frame of each camera channel, after checking the camera exists,
@@ -225,8 +236,12 @@ class MujocoEnv(gym.Env):
 
     def state(self) -> np.ndarray:
         """The true task state (noise-free, undelayed), in ``state_names`` order."""
-        full = np.concatenate([self._physics.data.qpos, self._physics.data.qvel])
-        return full[list(self.state_index)]
+        return np.array(self._state_values())
+
+    def _state_values(self) -> list[float]:
+        """``state()`` as a list of Python floats (exact; on a few numbers cheaper than numpy's
+        concatenate and gather)."""
+        return list(self._state_pick(self._qpos_view.tolist() + self._qvel_view.tolist()))
 
     def _qpos_qvel(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         state = np.asarray(state, dtype=np.float64)
@@ -274,28 +289,34 @@ class MujocoEnv(gym.Env):
         return self._observation(), self._info()
 
     def step(self, action):
-        action = np.asarray(action, dtype=np.float64).reshape(-1)
-        if action.shape != self.action_space.shape:
+        action = np.asarray(action, dtype=np.float64)
+        if action.ndim != 1:
+            action = action.reshape(-1)
+        if action.shape != self._action_shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
-        bad = np.flatnonzero(~np.isfinite(action))
-        if bad.size:
+        if not all(map(math.isfinite, action.tolist())):
+            bad = np.flatnonzero(~np.isfinite(action))
             raise ValueError(f"action[{bad[0]}] is {action[bad[0]]}; actions must be finite")
-        self.sim.step(action)
+        self._advance(action)
         self._control_steps += 1
-        for camera, interval in zip(self.observation_cameras, self._frame_intervals):
-            if self._control_steps % interval == 0:
-                line = self._frames[camera.name]
-                line.append(self._render_camera(camera))
-                line.popleft()
+        if self.observation_cameras:
+            for camera, interval in zip(self.observation_cameras, self._frame_intervals):
+                if self._control_steps % interval == 0:
+                    line = self._frames[camera.name]
+                    line.append(self._render_camera(camera))
+                    line.popleft()
         executed = self._physics.executed_ctrl()
         self._last_action = executed
         state = self.state()
+        info_state = state.copy()  # info's own copy, whatever the task hooks do with state
         reward = float(self.reward(state, executed))
         terminated = bool(self.failed(state))
-        return self._observation(), reward, terminated, False, self._info()
+        return self._observation(), reward, terminated, False, self._info(info_state)
 
     def _observation(self) -> np.ndarray | dict[str, np.ndarray]:
-        vector = self.observation_from_readings(self.sim.sensors(self.observation_sensors)).astype(np.float64)
+        vector = self.observation_from_readings(self._read_sensors())
+        if type(vector) is not np.ndarray or vector.dtype != np.float64:
+            vector = vector.astype(np.float64)
         if not self.observation_cameras:
             return vector
         observation, start = {}, 0
@@ -312,8 +333,11 @@ class MujocoEnv(gym.Env):
             self._camera_renderers[size] = Renderer(self._physics.model, camera.width, camera.height)
         return self._camera_renderers[size].render(self._physics.data, camera.name)
 
-    def _info(self) -> dict[str, Any]:
-        return {"time": self._physics.time, "state": self.state(), "executed_action": self._last_action.copy()}
+    def _info(self, state: np.ndarray | None = None) -> dict[str, Any]:
+        """The step's info; ``state``: a fresh copy of this step's ``state()`` if the caller
+        has one already (taken as the info's own), else read here. Overrides pass it on."""
+        return {"time": self._physics.time, "state": self.state() if state is None else state,
+                "executed_action": self._last_action.copy()}
 
     def render(self):
         if self.render_mode != "rgb_array":

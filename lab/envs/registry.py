@@ -2,8 +2,10 @@
 
 The suite (``lab.domains``) registers each task's env id here; ``make(env_id, **config)`` is
 ``gymnasium.make`` with the time limit following the config: the env comes wrapped in
-Gymnasium's time limit (from the config's episode length), order enforcing and passive
-checker. This module knows no domain.
+Gymnasium's time limit (from the config's episode length) and order enforcing. Gymnasium's
+passive env checker is off (``disable_env_checker=True``): it is one more wrapper layer on
+every step, and the suite's tests run Gymnasium's full ``check_env`` on every task instead.
+This module knows no domain.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ def register(env_id: str, *, entry_point: str) -> None:
         raise ValueError(f"environment {env_id!r} is already registered")
     steps = env_class(entry_point).config_class().max_episode_steps
     _ENTRY_POINTS[env_id] = entry_point
-    gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
+    gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps, disable_env_checker=True)
 
 
 def registered() -> list[str]:

@@ -3,15 +3,21 @@
 Wrappers compose (``ActuatorNoise(SensorNoise(sim, ...), ...)``) and forward everything they
 do not change to the simulation inside. Each takes its random draws from the generator passed
 to ``reset(rng=...)``, so an environment seeded once makes every draw reproducible.
+
+As on ``Simulation``, ``step`` checks the command once and calls ``advance`` (unchecked), and
+``sensor_reader(names)`` builds a reader for a fixed list of sensors; a wrapper changes the
+stepping by overriding ``advance`` and the readings by overriding ``sensor``, ``sensors`` and
+``sensor_reader`` (a subclass overriding only ``step``, or only ``sensor``/``sensors``, is
+refused at class creation: the env layer would bypass it).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from lab.sim.simulation import Simulation
+from lab.sim.simulation import Simulation, _checked_vector
 
 
 class SimulationWrapper:
@@ -20,6 +26,25 @@ class SimulationWrapper:
     def __init__(self, sim: Simulation | SimulationWrapper):
         self.sim = sim
         self._rng: np.random.Generator | None = None
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # The env layer calls advance and sensor_reader: a wrapper that changed only step or
+        # sensors would be bypassed silently, so refuse it with the fix.
+        if "step" in cls.__dict__ and "advance" not in cls.__dict__:
+            raise TypeError(f"{cls.__name__}: override advance(ctrl) (the unchecked step), not step")
+        if {"sensor", "sensors"} & set(cls.__dict__) and "sensor_reader" not in cls.__dict__:
+            raise TypeError(f"{cls.__name__}: overriding sensor/sensors needs sensor_reader(names) too")
+
+    def step(self, ctrl: Sequence[float]) -> None:
+        """Hold ``ctrl`` for one control period (checked, then ``advance``)."""
+        self.advance(_checked_vector(ctrl, self.unwrapped.model.nu, "action"))
+
+    def advance(self, ctrl: np.ndarray) -> None:
+        self.sim.advance(ctrl)
+
+    def sensor_reader(self, names: Sequence[str]) -> Callable[[], np.ndarray]:
+        return self.sim.sensor_reader(names)
 
     def __getattr__(self, name):
         # Only called for attributes not found on the wrapper itself.
@@ -66,26 +91,75 @@ class SensorNoise(SimulationWrapper):
             raise KeyError(f"SensorNoise: no sensors named {unknown}; sensors: {list(sim.sensor_names)}")
         self.std = {name: _non_negative(s, f"noise std of sensor {name!r}") for name, s in std.items()}
         self._dims = {name: sim.sensor(name).shape for name in std}
-        self._noise: dict[str, np.ndarray] = {}
+        # One draw per step for all noisy sensors at once, in ``std`` order: the generator
+        # gives the same numbers as one draw per sensor in that order.
+        self._spans: dict[str, slice] = {}
+        scales, start = [], 0
+        for name, s in self.std.items():
+            if s > 0:
+                size = int(np.prod(self._dims[name]))
+                self._spans[name] = slice(start, start + size)
+                scales += [s] * size
+                start += size
+        self._scales = np.asarray(scales, dtype=np.float64)
+        self._noise = np.zeros(start)
 
     def _draw(self) -> None:
-        self._noise = {name: s * self.rng.standard_normal(self._dims[name]) for name, s in self.std.items() if s > 0}
+        noise = self.rng.standard_normal(self._scales.size)
+        noise *= self._scales  # s * z, as drawn per sensor
+        self._noise = noise
 
     def reset(self, *, rng: np.random.Generator | None = None, **kwargs) -> None:
         super().reset(rng=rng, **kwargs)
         self._draw()
 
-    def step(self, ctrl: Sequence[float]) -> None:
-        self.sim.step(ctrl)
+    def advance(self, ctrl: np.ndarray) -> None:
+        self.sim.advance(ctrl)
         self._draw()
 
     def sensor(self, name: str) -> np.ndarray:
         reading = self.sim.sensor(name)
-        noise = self._noise.get(name)
-        return reading if noise is None else reading + noise
+        span = self._spans.get(name)
+        return reading if span is None else reading + self._noise[span].reshape(self._dims[name])
 
     def sensors(self, names: Sequence[str]) -> np.ndarray:
         return np.concatenate([self.sensor(n) for n in names]) if names else np.zeros(0)
+
+    def sensor_reader(self, names: Sequence[str]) -> Callable[[], np.ndarray]:
+        """Like ``sensors(names)`` (the same sums, bit for bit) with the look-ups done once."""
+        inner = self.sim.sensor_reader(names)
+        positions, sources, start = [], [], 0
+        for name in names:
+            size = int(np.prod(self.sim.sensor(name).shape))
+            span = self._spans.get(name)
+            if span is not None:
+                positions += range(start, start + size)
+                sources += range(span.start, span.stop)
+            start += size
+        if not positions:
+            return inner
+        if positions == list(range(start)):  # every reading noisy: one vector add
+            if sources == list(range(self._scales.size)):
+                def read_all() -> np.ndarray:
+                    readings = inner()
+                    readings += self._noise
+                    return readings
+                return read_all
+            source_index = np.asarray(sources, dtype=np.intp)
+
+            def read_all_gathered() -> np.ndarray:
+                readings = inner()
+                readings += self._noise.take(source_index)
+                return readings
+            return read_all_gathered
+        position_index = np.asarray(positions, dtype=np.intp)
+        source_index = np.asarray(sources, dtype=np.intp)
+
+        def read_some() -> np.ndarray:
+            readings = inner()
+            readings[position_index] += self._noise.take(source_index)
+            return readings
+        return read_some
 
 
 class ActuatorNoise(SimulationWrapper):
@@ -110,10 +184,12 @@ class ActuatorNoise(SimulationWrapper):
             _non_negative(s, f"actuator noise std[{i}]")
         self.std = std_arr
 
-    def step(self, ctrl: Sequence[float]) -> None:
-        ctrl = np.asarray(ctrl, dtype=np.float64)
+    def advance(self, ctrl: np.ndarray) -> None:
         # Draw even when std is zero so the random stream does not depend on the noise level.
-        self.sim.step(ctrl + self.std * self.rng.standard_normal(self.sim.nu))
+        noise = self.rng.standard_normal(self.std.size)
+        noise *= self.std
+        noise += ctrl  # ctrl + std * n
+        self.sim.advance(noise)
 
 
 class ForceDisturbance(SimulationWrapper):
@@ -139,12 +215,14 @@ class ForceDisturbance(SimulationWrapper):
             self.dofs.append(dof)
             self.scales.append(_non_negative(s, f"disturbance std of joint {joint!r}"))
         self.scales = np.asarray(self.scales)
+        self._n = len(self.dofs)
+        self._dof_index = np.asarray(self.dofs, dtype=np.intp)
+        self._applied = self.unwrapped.data.qfrc_applied  # a view; MjData's arrays never move
 
     def reset(self, *, rng: np.random.Generator | None = None, **kwargs) -> None:
         super().reset(rng=rng, **kwargs)
         self.unwrapped.data.qfrc_applied[:] = 0.0
 
-    def step(self, ctrl: Sequence[float]) -> None:
-        applied = self.unwrapped.data.qfrc_applied
-        applied[self.dofs] = self.scales * self.rng.standard_normal(len(self.dofs))
-        self.sim.step(ctrl)
+    def advance(self, ctrl: np.ndarray) -> None:
+        self._applied[self._dof_index] = self.scales * self.rng.standard_normal(self._n)
+        self.sim.advance(ctrl)

@@ -60,7 +60,7 @@ class Renderer:
         if isinstance(camera, str) and camera not in self.camera_names:
             raise ValueError(f"no camera named {camera!r}; cameras: {list(self.camera_names)}")
         self._renderer.update_scene(data, camera=camera)
-        return self._renderer.render().copy()
+        return self._renderer.render()  # a fresh array per frame (mujoco.Renderer allocates it): no copy
 
     def close(self) -> None:
         self._renderer.close()

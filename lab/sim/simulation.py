@@ -3,11 +3,19 @@
 A ``Simulation`` advances physics in blocks of ``n_substeps`` timesteps per control step,
 holding the command constant (zero-order hold), and refuses to hide a blow-up: every MuJoCo
 warning and every non-finite position or velocity raises ``SimulationError``.
+
+The per-step path is kept lean (the env layer calls it at the control rate): ``step``
+validates the command once and calls ``advance``, which writes it into a cached view of
+``MjData.ctrl``, runs the ``n_substeps`` physics steps in one ``mj_step(..., nstep)`` call and
+checks divergence on Python lists of the warning counters and the state (no numpy reductions
+on the hot path). ``sensor_reader(names)`` returns a function reading a fixed list of sensors
+by one gather from ``sensordata``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import math
+from collections.abc import Callable, Mapping, Sequence
 
 import mujoco
 import numpy as np
@@ -48,7 +56,13 @@ class Simulation:
         self.data = mujoco.MjData(model)
         self.control_dt = float(control_dt)
         self.n_substeps = substeps_per_control_step(self.control_dt, model.opt.timestep)
-        self._warnings_seen = np.zeros(len(mujoco.mjtWarning.__members__) - 1, dtype=np.int64)
+        # Cached views into MjData (its arrays never move): reading them is then free of
+        # pybind attribute look-ups on the hot path.
+        self._ctrl = self.data.ctrl
+        self._qpos = self.data.qpos
+        self._qvel = self.data.qvel
+        self._warning_counts = self.data.warning.number
+        self._warnings_seen = self._warning_counts.tolist()  # per-warning counts at the last reset
         self.sensor_names = tuple(model.sensor(i).name for i in range(model.nsensor))
         self.joint_names = tuple(model.joint(i).name for i in range(model.njnt))
         self.camera_names = tuple(model.camera(i).name for i in range(model.ncam))
@@ -113,7 +127,7 @@ class Simulation:
             self.data.qvel[:] = _checked_vector(qvel, self.model.nv, "qvel")
         mujoco.mj_forward(self.model, self.data)
         self._initialise_sensor_history()
-        self._warnings_seen[:] = self.data.warning.number
+        self._warnings_seen = self._warning_counts.tolist()
 
     def _initialise_sensor_history(self) -> None:
         # After a reset MuJoCo's history buffers hold zeros, so a delayed sensor would read 0
@@ -142,9 +156,13 @@ class Simulation:
     # --------------------------------------------------------------- stepping
     def step(self, ctrl: Sequence[float]) -> None:
         """Hold ``ctrl`` for one control period (``n_substeps`` physics steps)."""
-        self.data.ctrl[:] = _checked_vector(ctrl, self.model.nu, "action")
-        for _ in range(self.n_substeps):
-            mujoco.mj_step(self.model, self.data)
+        self.advance(_checked_vector(ctrl, self.model.nu, "action"))
+
+    def advance(self, ctrl: np.ndarray) -> None:
+        """``step`` without the argument check: ``ctrl`` must already be a finite float64
+        vector of length ``nu`` (the env validates its action once, at the API boundary)."""
+        self._ctrl[:] = ctrl
+        mujoco.mj_step(self.model, self.data, self.n_substeps)
         # mj_step evaluates sensors before integrating, so sensordata would lag one physics
         # step; a forward pass makes readings (and delayed readings) refer to the current time.
         mujoco.mj_forward(self.model, self.data)
@@ -152,24 +170,31 @@ class Simulation:
 
     def executed_ctrl(self) -> np.ndarray:
         """The command the actuators actually apply (MuJoCo clamps to ``ctrlrange``)."""
-        return np.clip(self.data.ctrl, self.ctrl_low, self.ctrl_high)
+        return _clip(self._ctrl, self.ctrl_low, self.ctrl_high)
 
     def check_divergence(self) -> None:
         """Raise ``SimulationError`` on any new MuJoCo warning or non-finite state."""
-        counts = self.data.warning.number.astype(np.int64)  # vectorised view: per-warning access is slow
-        if np.any(counts > self._warnings_seen):
-            first = int(np.flatnonzero(counts > self._warnings_seen)[0])
-            kind = mujoco.mjtWarning(first)
-            info = self.data.warning[first].lastinfo
-            self._warnings_seen[:] = counts
-            raise SimulationError(f"MuJoCo warning {kind.name} (info {info})", time=self.time, quantity=kind.name)
-        for field in ("qpos", "qvel"):
-            values = getattr(self.data, field)
-            if not np.isfinite(values).all():
-                bad = int(np.flatnonzero(~np.isfinite(values))[0])
-                raise SimulationError(
-                    f"non-finite {field}[{bad}] = {values[bad]}", time=self.time, quantity=f"{field}[{bad}]"
-                )
+        # Fast path: plain-list comparisons (a handful of small numpy reductions would cost
+        # more than the physics step of a small model); the slow path names the fault.
+        counts = self._warning_counts.tolist()
+        if counts != self._warnings_seen:
+            new = [i for i, (c, s) in enumerate(zip(counts, self._warnings_seen)) if c > s]
+            if new:
+                first = new[0]
+                kind = mujoco.mjtWarning(first)
+                info = self.data.warning[first].lastinfo
+                self._warnings_seen = counts
+                raise SimulationError(f"MuJoCo warning {kind.name} (info {info})", time=self.time,
+                                      quantity=kind.name)
+        isfinite = math.isfinite
+        if not (all(map(isfinite, self._qpos.tolist())) and all(map(isfinite, self._qvel.tolist()))):
+            for field in ("qpos", "qvel"):
+                values = getattr(self.data, field)
+                if not np.isfinite(values).all():
+                    bad = int(np.flatnonzero(~np.isfinite(values))[0])
+                    raise SimulationError(
+                        f"non-finite {field}[{bad}] = {values[bad]}", time=self.time, quantity=f"{field}[{bad}]"
+                    )
 
     # ---------------------------------------------------------------- sensors
     def sensor(self, name: str) -> np.ndarray:
@@ -183,6 +208,24 @@ class Simulation:
     def sensors(self, names: Sequence[str]) -> np.ndarray:
         """Readings of several sensors, concatenated in the given order."""
         return np.concatenate([self.sensor(n) for n in names]) if names else np.zeros(0)
+
+    def sensor_index(self, names: Sequence[str]) -> np.ndarray:
+        """Indices into ``sensordata`` of the readings of ``names``, concatenated in order."""
+        spans = []
+        for name in names:
+            try:
+                s = self.model.sensor(name)
+            except KeyError:
+                raise KeyError(f"no sensor named {name!r}; sensors: {list(self.sensor_names)}") from None
+            spans.append(np.arange(s.adr[0], s.adr[0] + s.dim[0]))
+        return np.concatenate(spans).astype(np.intp) if spans else np.zeros(0, dtype=np.intp)
+
+    def sensor_reader(self, names: Sequence[str]) -> Callable[[], np.ndarray]:
+        """A function returning, on each call, a fresh array equal to ``sensors(names)`` (one
+        gather from ``sensordata``; the names are looked up once, here)."""
+        index = self.sensor_index(names)
+        take = self.data.sensordata.take
+        return lambda: take(index)
 
     # ---------------------------------------------------------- linearisation
     def linearize(self, ctrl: Sequence[float], *, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
@@ -213,6 +256,14 @@ class Simulation:
             mujoco.mj_setState(self.model, self.data, saved, mujoco.mjtState.mjSTATE_INTEGRATION)
             mujoco.mj_forward(self.model, self.data)
         return A_total, B_total
+
+
+# The ufunc np.clip dispatches to, without np.clip's Python-level argument handling (same
+# loop, same results; np.clip itself where numpy does not expose it).
+try:
+    _clip = np._core.umath.clip
+except AttributeError:  # pragma: no cover - another numpy layout
+    _clip = np.clip
 
 
 def _checked_vector(values: Sequence[float], size: int, name: str) -> np.ndarray:

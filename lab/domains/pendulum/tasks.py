@@ -8,11 +8,11 @@ for ``episode_seconds`` (60 s in 001). ``info["up"]`` says whether theta is in t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from lab.angles import wrap_angle
 from lab.domains.pendulum import constants
 from lab.domains.pendulum.physics import PendulumPhysics
 from lab.envs import EnvConfig, MujocoEnv, Sensors
@@ -30,6 +30,15 @@ class PendulumConfig(EnvConfig):
     render_camera: str = "front"
 
 
+_TWO_PI = 2.0 * np.pi
+
+
+def _wrap(theta: float) -> float:
+    """``wrap_angle`` of one Python float, in Python floats: the same IEEE operations as
+    NumPy's (its float ``%`` is Python's floor modulo), bit for bit, without the array."""
+    return (theta + math.pi) % _TWO_PI - math.pi
+
+
 class PendulumSwingUp(PendulumPhysics, MujocoEnv):
     model_name = "pendulum"
     config_class = PendulumConfig
@@ -42,13 +51,13 @@ class PendulumSwingUp(PendulumPhysics, MujocoEnv):
     state_index = (0, 1)
 
     def state(self) -> np.ndarray:
-        state = super().state()
-        state[0] = wrap_angle(state[0])
-        return state
+        values = self._state_values()
+        values[0] = _wrap(values[0])
+        return np.array(values)
 
     def observation_from_readings(self, readings: np.ndarray) -> np.ndarray:
         readings = readings.copy()
-        readings[0] = wrap_angle(readings[0])
+        readings[0] = _wrap(readings.item(0))
         return readings
 
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
@@ -57,12 +66,13 @@ class PendulumSwingUp(PendulumPhysics, MujocoEnv):
 
     def is_up(self, state: np.ndarray) -> bool:
         lo, hi = constants.UP_INTERVAL
-        return bool(lo <= state[0] <= hi)
+        theta = state.item(0) if isinstance(state, np.ndarray) else state[0]
+        return bool(lo <= theta <= hi)
 
     def reward(self, state: np.ndarray, action: np.ndarray) -> float:
         return float(np.cos(state[0]))
 
-    def _info(self):
-        info = super()._info()
+    def _info(self, state=None):
+        info = super()._info(state)
         info["up"] = self.is_up(info["state"])
         return info

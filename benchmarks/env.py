@@ -1,0 +1,379 @@
+"""Env-layer benchmarks: the lab's Gymnasium envs against bare MuJoCo, dm_control and a bare
+``mujoco.Renderer``, measured side by side (candidates interleaved A, B, A, B ...; median, min
+and max of the per-repeat times).
+
+- ``env_step_ratio_raw[<env id>]``: time per control step through the Gymnasium API (the env as
+  ``lab.make(env_id)`` gives it: time limit, order enforcing, its default sensors, noise
+  wrappers and delay) over ``n_substeps`` bare ``mujoco.mj_step`` calls, one by one from
+  Python, on the same ``MjModel`` (a fresh ``MjData``), the command written into ``ctrl`` once
+  per control step. Both follow the same actions from the same initial states; resets are not
+  timed. ``detail`` also has the ratio over one ``mj_step(model, data, nstep=n_substeps)``
+  call per control step (the fastest bare loop) and over the env without its wrappers.
+- ``env_step_ratio_dm_control``: wall time per simulated second of ``lab/CartPole-v0`` over
+  dm_control's ``suite.load("cartpole", "balance")`` (its 100 Hz control step), same kind of
+  small random actions.
+- ``render_ratio_raw[<env id>:render]`` and ``render_ratio_raw[<env id>:camera=<name>]``:
+  frames per second of the env's ``render()``, and of a camera observation channel, over a
+  bare ``mujoco.Renderer`` of the same model, camera and frame size with the same scene flags
+  (the lab renders without shadows and reflections). ``render()`` is timed against
+  ``update_scene`` + ``render`` on the same state. No registered task declares a camera, so
+  the channels are measured on the task with a ``Camera`` channel added (as
+  ``tests/test_channels.py`` builds one); the channel delivers a frame per control step
+  through ``env.step``, so the bare candidate steps the physics as well (``n_substeps``
+  ``mj_step`` calls, then ``update_scene`` + ``render``). Rendering is off-screen through
+  ``MUJOCO_GL`` as ``lab.sim`` chooses it (EGL, else OSMesa; a value set by the user wins):
+  ``detail`` names the backend in effect.
+
+Every result has a ``headline`` entry per metric: ``value``, ``min`` and ``max`` of the paired
+per-repeat ratio (each repeat runs the candidates back to back), a target and a note.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+from collections.abc import Callable, Mapping
+
+import lab.sim  # noqa: F401  (chooses MUJOCO_GL before mujoco is imported)
+
+import mujoco
+import numpy as np
+
+import lab
+from lab.envs import Camera
+from lab.harness.bench import benchmark
+
+CONTROL_STEPS_TARGET = "<= 1.5"
+DM_CONTROL_TARGET = "<= 0.33"
+RENDER_TARGET = ">= 0.9"
+
+
+def interleaved(candidates: Mapping[str, Callable[[], float]], *, repeats: int, warmup: int = 1) -> dict[str, list[float]]:
+    """Run each candidate ``repeats`` times, interleaved (A, B, A, B ...); each call returns
+    the seconds it measured itself (so untimed set-up, e.g. resets, stays out)."""
+    for _ in range(warmup):
+        for fn in candidates.values():
+            fn()
+    times: dict[str, list[float]] = {name: [] for name in candidates}
+    for _ in range(repeats):
+        for name, fn in candidates.items():
+            times[name].append(fn())
+    return times
+
+
+def summary(times: dict[str, list[float]], per: float) -> dict[str, dict[str, float]]:
+    """Median, min and max of each candidate's times, divided by ``per`` (units of work)."""
+    return {name: {"median": statistics.median(t) / per, "min": min(t) / per, "max": max(t) / per}
+            for name, t in times.items()}
+
+
+def ratio_entry(times: dict[str, list[float]], numerator: str, denominator: str, *, invert: bool = False) -> dict:
+    """Median, min and max over the repeats of the paired ratio numerator / denominator (each
+    repeat's two runs were taken back to back), or of its inverse (a ratio of rates)."""
+    values = [a / b for a, b in zip(times[numerator], times[denominator])]
+    if invert:
+        values = [1.0 / v for v in values]
+    return {"value": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def _headline(entry: dict, target: str, note: str) -> dict:
+    return {**{k: float(v) for k, v in entry.items()}, "target": target, "unit": "ratio", "note": note}
+
+
+# ------------------------------------------------------------------ env steps vs bare mj_step
+def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config: dict | None = None) -> dict:
+    env = lab.make(env_id, **(config or {}))
+    base = env.unwrapped
+    physics = base._physics
+    model, n = physics.model, physics.n_substeps
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    low, high = base.action_space.low, base.action_space.high
+    actions = rng.uniform(low, high, size=(episodes, steps, *base.action_space.shape)) * 0.2
+    starts = []
+    for ep in range(episodes):  # each episode's initial state, for the bare loop
+        env.reset(seed=ep)
+        starts.append((physics.data.qpos.copy(), physics.data.qvel.copy()))
+    home = model.key("home").id
+
+    def through(e):
+        def run() -> float:
+            total = 0.0
+            for ep in range(episodes):
+                e.reset(seed=ep)
+                acts = actions[ep]
+                t0 = time.perf_counter()
+                for a in acts:
+                    e.step(a)
+                total += time.perf_counter() - t0
+            return total
+        return run
+
+    def start(ep):
+        mujoco.mj_resetDataKeyframe(model, data, home)
+        data.qpos[:], data.qvel[:] = starts[ep]
+
+    def raw() -> float:
+        total = 0.0
+        for ep in range(episodes):
+            start(ep)
+            acts = actions[ep]
+            ctrl = data.ctrl
+            t0 = time.perf_counter()
+            for a in acts:
+                ctrl[:] = a
+                for _ in range(n):
+                    mujoco.mj_step(model, data)
+            total += time.perf_counter() - t0
+        return total
+
+    def raw_nstep() -> float:
+        total = 0.0
+        for ep in range(episodes):
+            start(ep)
+            acts = actions[ep]
+            ctrl = data.ctrl
+            t0 = time.perf_counter()
+            for a in acts:
+                ctrl[:] = a
+                mujoco.mj_step(model, data, n)
+            total += time.perf_counter() - t0
+        return total
+
+    times = interleaved({"raw": raw, "gym": through(env), "raw_nstep": raw_nstep, "unwrapped": through(base)},
+                        repeats=repeats)
+    env.close()
+    control_steps = episodes * steps
+    return {
+        "times": times,
+        "per_control_step_s": summary(times, control_steps),
+        "n_substeps": n,
+        "control_steps_per_repeat": control_steps,
+        "ratio": ratio_entry(times, "gym", "raw"),
+        "ratio_over_raw_nstep": ratio_entry(times, "gym", "raw_nstep"),
+        "ratio_unwrapped_over_raw": ratio_entry(times, "unwrapped", "raw"),
+        "wrappers": str(env),
+    }
+
+
+def noisy(env_id: str) -> dict:
+    """Sensor noise on every observation sensor and 1 % actuator noise (a wrappers' worst case)."""
+    base = lab.make(env_id).unwrapped
+    half_range = float(np.max(base.action_space.high - base.action_space.low)) / 2
+    return {"sensor_noise_std": {s: 0.01 for s in base.observation_sensors}, "actuator_noise_std": 0.01 * half_range}
+
+
+@benchmark("env-step", "lab envs through the Gymnasium API vs the same number of bare mujoco.mj_step calls, "
+                       "and lab/CartPole-v0 vs dm_control cartpole balance per simulated second")
+def env_step(quick: bool) -> dict:
+    episodes, steps, repeats = (2, 30, 5) if quick else (5, 200, 15)
+    headline, detail = {}, {}
+    for env_id in lab.list_envs():
+        result = _env_vs_raw(env_id, episodes=episodes, steps=steps, repeats=repeats)
+        detail[env_id] = result
+        per = result["per_control_step_s"]
+        headline[f"env_step_ratio_raw[{env_id}]"] = _headline(
+            result["ratio"], CONTROL_STEPS_TARGET,
+            f"{per['gym']['median'] * 1e6:.1f} us per control step vs {per['raw']['median'] * 1e6:.1f} us for "
+            f"{result['n_substeps']} bare mj_step calls ({result['ratio_over_raw_nstep']['value']:.2f}x one "
+            f"mj_step(nstep={result['n_substeps']}) call)")
+        detail[f"{env_id} noisy"] = _env_vs_raw(env_id, episodes=episodes, steps=steps, repeats=repeats,
+                                                config=noisy(env_id))
+    dm = _lab_vs_dm_control(quick)
+    detail["dm_control"] = dm
+    headline["env_step_ratio_dm_control"] = _headline(
+        dm["ratio"], DM_CONTROL_TARGET,
+        f"lab/CartPole-v0 {dm['per_simulated_s']['lab']['median'] * 1e3:.2f} ms per simulated s vs dm_control "
+        f"cartpole balance {dm['per_simulated_s']['dm_control']['median'] * 1e3:.2f} ms")
+    return {"headline": headline, "detail": detail}
+
+
+def _lab_vs_dm_control(quick: bool) -> dict:
+    from dm_control import suite
+
+    simulated = 1.0 if quick else 10.0  # seconds per repeat, per candidate
+    repeats = 5 if quick else 15
+    env = lab.make("lab/CartPole-v0")
+    lab_dt = env.unwrapped.dt
+    dm = suite.load("cartpole", "balance", task_kwargs={"random": 0})
+    dm_dt = dm.control_timestep()
+    n_lab, n_dm = int(round(simulated / lab_dt)), int(round(simulated / dm_dt))
+    rng = np.random.default_rng(0)
+    lab_actions = rng.uniform(-1, 1, size=(n_lab, 1)) * 0.2 * env.unwrapped.action_space.high
+    dm_actions = rng.uniform(-1, 1, size=(n_dm, 1)) * 0.2  # dm_control's action is in [-1, 1]
+
+    def run_lab() -> float:
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for a in lab_actions:
+            env.step(a)
+        return time.perf_counter() - t0
+
+    def run_dm() -> float:
+        dm.reset()
+        t0 = time.perf_counter()
+        for a in dm_actions:
+            dm.step(a)
+        return time.perf_counter() - t0
+
+    times = interleaved({"lab": run_lab, "dm_control": run_dm}, repeats=repeats)
+    env.close()
+    return {
+        "times": times,
+        "per_simulated_s": summary(times, simulated),
+        "simulated_s_per_repeat": simulated,
+        "control_dt_s": {"lab": lab_dt, "dm_control": dm_dt},
+        "ratio": ratio_entry(times, "lab", "dm_control"),
+    }
+
+
+# ------------------------------------------------------------------ rendering vs bare Renderer
+def _bare_renderer(model, width: int, height: int, like) -> mujoco.Renderer:
+    """A bare ``mujoco.Renderer`` with the scene flags of the lab renderer ``like``."""
+    bare = mujoco.Renderer(model, height=height, width=width)
+    bare.scene.flags[:] = like._renderer.scene.flags
+    return bare
+
+
+def _render_vs_bare(env_id: str, *, frames: int, repeats: int, size: tuple[int, int] | None = None) -> dict:
+    env = lab.make(env_id, render_mode="rgb_array",
+                   **({"render_width": size[0], "render_height": size[1]} if size else {}))
+    base = env.unwrapped
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.zeros(base.action_space.shape))
+    first = env.render()  # opens the lab renderer
+    renderer = base._renderer
+    camera = base.config.render_camera or (renderer.camera_names[0] if renderer.camera_names else -1)  # as render()
+    bare = _bare_renderer(base._physics.model, base.config.render_width, base.config.render_height, base._renderer)
+    data = base._physics.data
+
+    def lab_render() -> float:
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            env.render()
+        return time.perf_counter() - t0
+
+    def bare_render() -> float:
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            bare.update_scene(data, camera=camera)
+            bare.render()
+        return time.perf_counter() - t0
+
+    bare.update_scene(data, camera=camera)
+    identical = bool(np.array_equal(first, bare.render()))
+    times = interleaved({"bare": bare_render, "lab": lab_render}, repeats=repeats)
+    bare.close()
+    env.close()
+    return {"times": times, "per_frame_s": summary(times, frames), "frames_per_repeat": frames,
+            "size": [base.config.render_width, base.config.render_height], "camera": camera,
+            "frames_identical": identical, "ratio": ratio_entry(times, "lab", "bare", invert=True)}
+
+
+def camera_task(env_id: str, camera: Camera) -> type:
+    """The task of ``env_id`` observing ``camera`` as well (a subclass, as tests build them)."""
+    import gymnasium as gym
+
+    from lab.envs.registry import env_class
+
+    task = env_class(gym.spec(env_id).entry_point)
+    return type(f"{task.__name__}With{camera.name.title()}Camera", (task,),
+                {"observation_channels": (*task.observation_channels, camera)})
+
+
+def _camera_vs_bare(env_id: str, camera: Camera, *, episodes: int, steps: int, repeats: int) -> dict:
+    from gymnasium.wrappers import OrderEnforcing, TimeLimit
+
+    task = camera_task(env_id, camera)
+    base = task()
+    env = TimeLimit(OrderEnforcing(base), base.config.max_episode_steps)  # as lab.make wraps
+    physics = base._physics
+    model, n = physics.model, physics.n_substeps
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(base.action_space.low, base.action_space.high,
+                          size=(episodes, steps, *base.action_space.shape)) * 0.2
+    starts = []
+    for ep in range(episodes):
+        env.reset(seed=ep)
+        starts.append((physics.data.qpos.copy(), physics.data.qvel.copy()))
+    lab_renderer = base._camera_renderers[(camera.width, camera.height)]
+    bare = _bare_renderer(model, camera.width, camera.height, lab_renderer)
+    home = model.key("home").id
+
+    def lab_channel() -> float:
+        total = 0.0
+        for ep in range(episodes):
+            env.reset(seed=ep)
+            t0 = time.perf_counter()
+            for a in actions[ep]:
+                env.step(a)
+            total += time.perf_counter() - t0
+        return total
+
+    def bare_channel() -> float:
+        total = 0.0
+        for ep in range(episodes):
+            mujoco.mj_resetDataKeyframe(model, data, home)
+            data.qpos[:], data.qvel[:] = starts[ep]
+            ctrl = data.ctrl
+            t0 = time.perf_counter()
+            for a in actions[ep]:
+                ctrl[:] = a
+                for _ in range(n):
+                    mujoco.mj_step(model, data)
+                bare.update_scene(data, camera=camera.name)
+                bare.render()
+            total += time.perf_counter() - t0
+        return total
+
+    env.reset(seed=0)
+    obs, *_ = env.step(actions[0][0])
+    bare.update_scene(physics.data, camera=camera.name)
+    identical = bool(np.array_equal(obs[camera.name], bare.render()))
+    times = interleaved({"bare": bare_channel, "lab": lab_channel}, repeats=repeats)
+    bare.close()
+    env.close()
+    per = episodes * steps
+    return {"times": times, "per_frame_s": summary(times, per), "frames_per_repeat": per,
+            "size": [camera.width, camera.height], "frames_identical": identical,
+            "ratio": ratio_entry(times, "lab", "bare", invert=True)}
+
+
+CAMERAS = {"lab/CartPole-v0": (Camera("side", 64, 48), Camera("track", 64, 48)),
+           "lab/Pendulum-v0": (Camera("front", 64, 48),)}
+
+
+@benchmark("env-render", "frames/s of lab render() and of camera observation channels vs a bare mujoco.Renderer "
+                         "of the same scene and size")
+def env_render(quick: bool) -> dict:
+    # Quick: tiny frames (the env's render() size is overridden) so that it runs in seconds.
+    frames, repeats, size = (1, 5, (32, 24)) if quick else (10, 7, None)
+    episodes, steps = (1, 2) if quick else (1, 10)
+    headline, detail = {}, {"MUJOCO_GL": os.environ.get("MUJOCO_GL", ""), "gl_backend": lab.sim.GL_BACKEND}
+    for env_id in lab.list_envs():
+        result = _render_vs_bare(env_id, frames=frames, repeats=repeats, size=size)
+        detail[f"{env_id}:render"] = result
+        per = result["per_frame_s"]
+        w, h = result["size"]
+        headline[f"render_ratio_raw[{env_id}:render]"] = _headline(
+            result["ratio"], RENDER_TARGET,
+            f"render() {w}x{h} {1 / per['lab']['median']:.0f} frames/s vs bare mujoco.Renderer "
+            f"{1 / per['bare']['median']:.0f} (MUJOCO_GL={detail['MUJOCO_GL']})")
+    for env_id, cameras in CAMERAS.items():
+        if env_id not in lab.list_envs():
+            continue
+        for camera in cameras:
+            if quick:
+                camera = Camera(camera.name, 16, 12, camera.rate_hz)
+            result = _camera_vs_bare(env_id, camera, episodes=episodes, steps=steps, repeats=repeats)
+            detail[f"{env_id}:camera={camera.name}"] = result
+            per = result["per_frame_s"]
+            headline[f"render_ratio_raw[{env_id}:camera={camera.name}]"] = _headline(
+                result["ratio"], RENDER_TARGET,
+                f"Camera channel {camera.width}x{camera.height} through env.step {1 / per['lab']['median']:.0f} "
+                f"frames/s vs bare mj_step + mujoco.Renderer {1 / per['bare']['median']:.0f} "
+                f"(MUJOCO_GL={detail['MUJOCO_GL']})")
+    return {"headline": headline, "detail": detail}

@@ -1,0 +1,48 @@
+"""The env-layer benchmarks (benchmarks/env.py) run at a tiny size and return their named
+headline fields; no timing is asserted."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import lab
+from lab.harness.bench import list_benchmarks
+
+
+def _run(name: str) -> dict:
+    benchmarks = {b.name: b for b in list_benchmarks()}
+    assert name in benchmarks, sorted(benchmarks)
+    return benchmarks[name].run(True)
+
+
+def _check_headline(headline: dict, expected: list[str]) -> None:
+    missing = sorted(set(expected) - set(headline))
+    assert not missing, f"missing headline metrics {missing}; got {sorted(headline)}"
+    for name, entry in headline.items():
+        for key in ("value", "min", "max"):
+            assert isinstance(entry[key], float) and math.isfinite(entry[key]) and entry[key] > 0, (name, key, entry)
+        assert entry["min"] <= entry["value"] <= entry["max"], (name, entry)
+        op, _, number = entry["target"].partition(" ")
+        assert op in ("<=", ">=", "<", ">") and math.isfinite(float(number)), (name, entry["target"])
+        assert entry["unit"] == "ratio" and isinstance(entry["note"], str) and entry["note"], (name, entry)
+
+
+def test_env_step_benchmark_returns_its_headline_ratios():
+    result = _run("env-step")
+    expected = [f"env_step_ratio_raw[{env_id}]" for env_id in lab.list_envs()] + ["env_step_ratio_dm_control"]
+    _check_headline(result["headline"], expected)
+    assert result["headline"]["env_step_ratio_raw[lab/CartPole-v0]"]["target"] == "<= 1.5"
+    assert result["headline"]["env_step_ratio_dm_control"]["target"] == "<= 0.33"
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_env_render_benchmark_returns_its_headline_ratios():
+    result = _run("env-render")
+    expected = [f"render_ratio_raw[{env_id}:render]" for env_id in lab.list_envs()]
+    expected += ["render_ratio_raw[lab/CartPole-v0:camera=side]", "render_ratio_raw[lab/Pendulum-v0:camera=front]"]
+    _check_headline(result["headline"], expected)
+    assert all(e["target"] == ">= 0.9" for e in result["headline"].values())
+    # The lab's frames are the bare renderer's frames (same scene, flags, camera and size).
+    assert all(d["frames_identical"] for k, d in result["detail"].items() if ":" in k)

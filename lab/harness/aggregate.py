@@ -215,8 +215,10 @@ def write_outputs(
     *,
     wall_time_s: float,
     notes: Sequence[str] = (),
+    jobs_run: int | None = None,
 ) -> dict[str, Any]:
-    """Write curves.csv, the figures and metrics.json under ``out_dir/NAME``; return the metrics."""
+    """Write curves.csv, the figures and metrics.json under ``out_dir/NAME``; return the metrics.
+    ``wall_time_s`` is the sweep's, which ran ``jobs_run`` of the jobs (the rest were kept)."""
     root = Path(out_dir) / experiment.name
     records = Records(experiment, records_list)
     write_text_atomic(root / "curves.csv", curves_csv(records))
@@ -251,6 +253,9 @@ def write_outputs(
         "wall_time_s": wall_time_s,
         # jobs lost with a Dask worker have no time (NaN): they add nothing
         "job_time_s": float(np.nansum([r.get("wall_time_s") or 0.0 for r in records.all])),
+        # the largest worker peak RSS any record saw (records from before it was kept have none)
+        "peak_rss_mb": max((r["peak_rss_mb"] for r in records.all if r.get("peak_rss_mb")), default=None),
+        "jobs_run": jobs_run,
         **environment_info(),
     }
     write_json_atomic(root / "metrics.json", metrics, strict=True)

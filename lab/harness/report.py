@@ -65,13 +65,19 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
         ]
     # job time, not this run's wall time: a resumed sweep (or one with nothing left to run) keeps its records,
     # and the sum of their jobs' times is what the experiment costs
-    lines += ["| experiment | reproduces | claims holding | failed jobs | runs per condition | job time (sum) |",
-              "|---|---|---|---|---|---|"]
+    # The last sweep's wall time counts only when it ran every job (a reproduction from scratch).
+    lines += ["| experiment | reproduces | claims holding | failed jobs | runs per condition | job time (sum) "
+              "| reproduce wall time | peak RSS per worker |",
+              "|---|---|---|---|---|---|---|---|"]
     for r in results:
         held = sum(c["holds"] for c in r["claims"])
+        complete = r.get("jobs_run") == r["jobs"]["total"]
+        wall = duration(r["wall_time_s"]) if complete else f"- ({r.get('jobs_run', '?')} of {r['jobs']['total']} jobs run)"
+        peak = f"{r['peak_rss_mb']:.0f} MB" if r.get("peak_rss_mb") else "-"
         lines.append(
             f"| [{r['experiment']}](#{r['experiment']}) | {_cell(r['figure'])} | {held}/{len(r['claims'])} "
-            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {runs_cell(r)} | {duration(r['job_time_s'])} |"
+            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {runs_cell(r)} | {duration(r['job_time_s'])} "
+            f"| {wall} | {peak} |"
         )
     lines.append("")
     for r in results:

@@ -33,7 +33,8 @@ def run_experiment(
         experiment = get_experiment(experiment)
     scale = experiment.scale("quick" if quick else "full", seeds)
     result = run_sweep(experiment, scale, out_dir, jobs=jobs, scheduler=scheduler, force=force, progress=progress)
-    metrics = write_outputs(experiment, scale, result.records, out_dir, wall_time_s=result.wall_time_s, notes=result.notes)
+    metrics = write_outputs(experiment, scale, result.records, out_dir, wall_time_s=result.wall_time_s, notes=result.notes,
+                            jobs_run=result.ran)
     return metrics, result
 
 

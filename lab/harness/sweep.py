@@ -13,6 +13,7 @@ recorded as failed with its traceback and the sweep goes on.
 
 from __future__ import annotations
 
+import resource
 import time
 import traceback
 import warnings
@@ -75,6 +76,8 @@ def execute_job(job: Job) -> dict[str, Any]:
     except Exception as exc:
         record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
     record["wall_time_s"] = time.perf_counter() - started
+    # The worker's peak resident memory so far (Linux reports KiB): an upper bound on this job's.
+    record["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return record
 
 

@@ -37,9 +37,9 @@ import lab, lab.harness
 from lab.learners.ctd.dyna import learning_run
 from lab.rollout import rollout
 from lab_experiments._swingup import swingup_agent
-steps, warm_trials = int(sys.argv[1]), int(sys.argv[2])
+steps, warm_trials, prime_model = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "1"
 env = lab.make("pendulum", max_episode_steps=steps)
-warm = swingup_agent(seed=0, prime_model=True)
+warm = swingup_agent(seed=0, prime_model=prime_model)
 learning_run(env, warm, trials=warm_trials, steps=steps, mental_trials=0, seed=0)
 print(json.dumps({"fields": [warm.critic.rfwr_.n_fields, warm.model.rfwr_.n_fields, warm.actor.rfwr_.n_fields]}),
       flush=True)
@@ -55,7 +55,7 @@ for line in sys.stdin:
 class _Baseline:
     """The baseline commit's trial in a subprocess: ``trial()`` runs one and returns its time."""
 
-    def __init__(self, steps: int, warm_trials: int) -> None:
+    def __init__(self, steps: int, warm_trials: int, prime_model: bool) -> None:
         root = repository_root()
         if root is None or not (root / ".git").exists():
             raise RuntimeError("no git checkout to export the baseline commit from")
@@ -65,7 +65,8 @@ class _Baseline:
         with tarfile.open(fileobj=__import__("io").BytesIO(archive)) as tar:
             tar.extractall(self._dir.name, filter="data")
         env = {**os.environ, "PYTHONPATH": self._dir.name}
-        self._proc = subprocess.Popen([sys.executable, "-c", _BASELINE_SERVER, str(steps), str(warm_trials)],
+        self._proc = subprocess.Popen([sys.executable, "-c", _BASELINE_SERVER, str(steps), str(warm_trials),
+                                       "1" if prime_model else "0"],
                                       cwd=self._dir.name, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                       text=True)
         self.fields = json.loads(self._proc.stdout.readline())["fields"]
@@ -95,8 +96,10 @@ def swingup_trial(quick: bool) -> dict:
     seconds = 10.0 if quick else 60.0
     steps = int(round(seconds * 60))
     env = lab.make("pendulum", max_episode_steps=steps)
-    # A few learning trials first, so the agent has the fields a learning run works with.
-    warm = swingup_agent(seed=0, prime_model=True)
+    # A few learning trials first, so the agent has the fields a learning run works with; the
+    # model primed from the teacher's demonstrations at full size (quick skips the ~10 s plan).
+    prime_model = not quick
+    warm = swingup_agent(seed=0, prime_model=prime_model)
     learning_run(env, warm, trials=1 if quick else 3, steps=steps, mental_trials=0, seed=0)
 
     def real(engine: str):
@@ -110,7 +113,7 @@ def swingup_trial(quick: bool) -> dict:
         mental_trial(copy.deepcopy(warm), steps, np.random.default_rng(1))
 
     try:
-        baseline: _Baseline | None = _Baseline(steps, 1 if quick else 3)
+        baseline: _Baseline | None = _Baseline(steps, 1 if quick else 3, prime_model)
     except (RuntimeError, subprocess.CalledProcessError, OSError) as error:
         baseline, baseline_error = None, f"{type(error).__name__}: {error}"
     baseline_times: list[float] = []

@@ -161,6 +161,10 @@ HEADLINES = {
     "n4sid-vs-nfoursid": {"n4sid_time_ratio_nfoursid", "n4sid_error_ratio_nfoursid"},
     "hsepsr-scaling": {"hsepsr_fit_scaling"},
     "sweep-scaling": {"sweep_scaling"},
+    "rfwr-update": {f"rfwr_{what}[{d}d]" for what in ("updates_per_s", "speedup_per_field_loop", "speedup_vectorized")
+                    for d in (2, 4)},
+    # ctd_trial_speedup needs the baseline commit from git (skipped, and said so, in a shallow clone)
+    "swingup-trial": {"ctd_trial_speedup_engine_only", "ctd_real_trial_s", "ctd_mental_trial_s"},
 }
 
 
@@ -169,7 +173,10 @@ def test_benchmark_runs_quick_and_returns_its_headline(name):
     (found,) = [b for b in list_benchmarks() if b.name == name]
     result = found.run(True)
     headline = validate_headline(name, result["headline"])
-    assert set(headline) == HEADLINES[name]
+    expected = set(HEADLINES[name])
+    if name == "swingup-trial" and "skipped" not in result["baseline"]:
+        expected.add("ctd_trial_speedup")
+    assert set(headline) == expected
     for entry in headline.values():
         assert all(math.isfinite(entry[k]) for k in ("value", "min", "max")) and entry["note"]
     if name == "n4sid-vs-nfoursid":

@@ -102,6 +102,7 @@ def test_headline_must_be_a_dict_of_identifier_metrics():
     with pytest.raises(ValueError, match="identifiers"):
         validate_headline("b", {"not a name": _entry()})
     validate_headline("b", {"env_step_ratio_raw[lab/CartPole-v0]": _entry()})  # qualified by what was measured
+    validate_headline("b", {"render_ratio_raw[lab/CartPole-v0:camera=side]": _entry()})
     with pytest.raises(ValueError, match="identifiers"):
         validate_headline("b", {"ratio[has space]": _entry()})
 

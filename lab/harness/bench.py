@@ -165,8 +165,9 @@ def validate_headline(benchmark_name: str, headline: Any) -> dict[str, dict[str,
     checked: dict[str, dict[str, Any]] = {}
     for metric, entry in headline.items():
         at = f"{where} {metric!r}"
-        # An identifier, optionally qualified by what it was measured on: env_step_ratio_raw[lab/CartPole-v0].
-        if not isinstance(metric, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\[[A-Za-z0-9_./:-]+\])?", metric):
+        # An identifier, optionally qualified by what it was measured on: env_step_ratio_raw[lab/CartPole-v0],
+        # render_ratio_raw[lab/CartPole-v0:camera=side].
+        if not isinstance(metric, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\[[A-Za-z0-9_./:=-]+\])?", metric):
             raise ValueError(f"{where}: metric names are identifiers (letters, digits, _), optionally with a "
                              f"[qualifier], got {metric!r}")
         if not isinstance(entry, Mapping):

@@ -114,32 +114,27 @@ def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config:
         mujoco.mj_resetDataKeyframe(model, data, home)
         data.qpos[:], data.qvel[:] = starts[ep]
 
-    def raw() -> float:
-        total = 0.0
-        for ep in range(episodes):
-            start(ep)
-            acts = actions[ep]
-            ctrl = data.ctrl
-            t0 = time.perf_counter()
-            for a in acts:
-                ctrl[:] = a
-                for _ in range(n):
-                    mujoco.mj_step(model, data)
-            total += time.perf_counter() - t0
-        return total
+    def bare(one_call: bool) -> Callable[[], float]:
+        """The same control steps by bare mj_step: n calls each, or one mj_step(nstep=n) call."""
+        def run() -> float:
+            total = 0.0
+            for ep in range(episodes):
+                start(ep)
+                acts = actions[ep]
+                ctrl = data.ctrl
+                t0 = time.perf_counter()
+                for a in acts:
+                    ctrl[:] = a
+                    if one_call:
+                        mujoco.mj_step(model, data, n)
+                    else:
+                        for _ in range(n):
+                            mujoco.mj_step(model, data)
+                total += time.perf_counter() - t0
+            return total
+        return run
 
-    def raw_nstep() -> float:
-        total = 0.0
-        for ep in range(episodes):
-            start(ep)
-            acts = actions[ep]
-            ctrl = data.ctrl
-            t0 = time.perf_counter()
-            for a in acts:
-                ctrl[:] = a
-                mujoco.mj_step(model, data, n)
-            total += time.perf_counter() - t0
-        return total
+    raw, raw_nstep = bare(False), bare(True)
 
     times = interleaved({"raw": raw, "gym": through(env), "raw_nstep": raw_nstep, "unwrapped": through(base)},
                         repeats=repeats)

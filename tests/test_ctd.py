@@ -90,6 +90,38 @@ def test_periodic_rbf_gradient_and_wrap():
     np.testing.assert_allclose(f(np.array([np.pi - 1e-9, 0.0]))[0], f(np.array([-np.pi + 1e-9, 0.0]))[0], atol=1e-7)
 
 
+def test_periodic_rbf_stays_finite_far_off_its_grid_and_compiled_features_agree():
+    """Far beyond the grid every exp(−q) underflows; the features are then the nearest
+    centres' (on the grid's edge), not 0/0 (the ablation's RBF runs once died of it). The compiled
+    features (lab.learners.ctd.compiled) are the same to rounding."""
+    from lab.learners.ctd.compiled import rbf_features
+
+    f = PeriodicRBF()
+    for x in ([0.3, -1.1], [np.pi - 1e-9, 3.0], [2.0, 60.0], [-1.0, -1e3]):
+        x = np.array(x)
+        phi, dphi = f(x)
+        assert np.all(np.isfinite(phi)) and np.all(np.isfinite(dphi)), x
+        assert phi.sum() == pytest.approx(1.0)
+        fast_phi, fast_dphi = np.empty_like(phi), np.empty_like(dphi)
+        rbf_features(x, f.centers, f.widths, fast_phi, fast_dphi)
+        np.testing.assert_allclose(fast_phi, phi, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(fast_dphi, dphi, rtol=1e-12, atol=1e-15)
+    # The Gaussians are separable, so far above the grid all weight sits on its top row of θ̇,
+    # spread over θ as it is at any θ̇.
+    far = f(np.array([2.0, 60.0]))[0].reshape(15, 15)  # [θ centre, θ̇ centre]
+    near = f(np.array([2.0, 0.0]))[0].reshape(15, 15)
+    np.testing.assert_allclose(far[:, -1], near.sum(axis=1), rtol=1e-9)
+    assert far[:, :-1].max() < 1e-40
+
+
+def test_low_pass_noise_draws_are_the_calls_values():
+    one, many = (LowPassNoise(0.5, 0.1, DT, np.random.default_rng(4)) for _ in range(2))
+    calls = [one() for _ in range(50)]
+    np.testing.assert_array_equal(many.draws(30), calls[:30])
+    np.testing.assert_array_equal(many.draws(20), calls[30:])
+    assert many.n == one.n
+
+
 def test_value_gradient_policy_sign_and_saturation():
     """True model (df/du = (0, 1/(m l^2)) = (0, 1)) and a hand-written value near the top,
     V = -(theta^2 + theta theta_dot + 0.5 theta_dot^2) (peaked at rest upright): dV/dtheta_dot
@@ -303,10 +335,11 @@ def test_rfwr_critic_cache_never_returns_a_value_from_before_an_update():
     assert critic.value(x) == float(np.clip(critic.rfwr_.predict(x)[0], -1.0, 1.0)) != before
 
 
-@pytest.mark.parametrize("prime", [{}, {"prime_actor": True}, {"prime_model": True}])
+@pytest.mark.parametrize("prime", [{}, {"prime_actor": True}, {"prime_model": True}, {"model": "true"}])
 def test_compiled_agent_step_gives_the_python_steps_numbers_bit_for_bit(prime):
-    """The compiled step (lab.learners.ctd.compiled) against the Python step it replaces, over
-    real and DYNA mental trials: the same curves and the same learned RFWR states, exactly."""
+    """The compiled step and mental trial (lab.learners.ctd.compiled) against the Python step
+    they replace, over real and DYNA mental trials, with the learned and the true model: the
+    same curves and the same learned RFWR states, exactly."""
     from lab.learners.ctd.dyna import learning_run
     from lab_experiments._swingup import swingup_agent
 
@@ -322,11 +355,39 @@ def test_compiled_agent_step_gives_the_python_steps_numbers_bit_for_bit(prime):
     for name in fast_curves:
         np.testing.assert_array_equal(fast_curves[name], slow_curves[name])
     assert [t["mean_abs_td"] for t in fast.trials_] == [t["mean_abs_td"] for t in slow.trials_]
-    for part in ("critic", "model", "actor"):
+    for part in ("critic", "model", "actor") if prime.get("model") != "true" else ("critic", "actor"):
         a, b = getattr(fast, part).rfwr_, getattr(slow, part).rfwr_
         assert a.n_updates_ == b.n_updates_ > 0, part
         np.testing.assert_array_equal(a._S[: a._K], b._S[: b._K], err_msg=part)
-    assert fast.model.speed_seen_ == slow.model.speed_seen_
+    assert getattr(fast.model, "speed_seen_", 0) == getattr(slow.model, "speed_seen_", 0)
+
+
+@pytest.mark.parametrize("parts", [{"critic": "rbf"}, {"critic": "rbf", "model": "true", "control": "value_gradient"}])
+def test_compiled_agent_step_with_the_rbf_critic_agrees_with_the_python_step(parts):
+    """Doya's RBF critic in the compiled step: its features' exp is libm's and NumPy's dot sums
+    in another order, so the two agree to rounding, not bit for bit. Over 2 short trials and a
+    mental trial a chaotic learning run has amplified that to ~1e-13 (measured); 1e-9 leaves
+    room and still catches any real difference (a wrong sign or index moves these by > 1e-3)."""
+    from lab.learners.ctd.dyna import learning_run
+    from lab_experiments._swingup import swingup_agent
+
+    env = lab.make("pendulum", max_episode_steps=120)
+    runs = {}
+    for compiled_step in (True, False):
+        agent = swingup_agent(seed=3, **parts)
+        agent.use_compiled_step = compiled_step
+        assert agent._compiled_step_applies() is compiled_step
+        curves = learning_run(env, agent, trials=2, steps=120, mental_trials=1, mental_start=(np.pi, 0.05), seed=3)
+        runs[compiled_step] = curves, agent
+    (fast_curves, fast), (slow_curves, slow) = runs[True], runs[False]
+    for name in fast_curves:
+        np.testing.assert_allclose(fast_curves[name], slow_curves[name], rtol=1e-9, atol=1e-12, err_msg=name)
+    np.testing.assert_allclose(fast.critic.w_, slow.critic.w_, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fast.critic.e_, slow.critic.e_, rtol=1e-9, atol=1e-12)
+    assert np.any(fast.critic.w_ != 0)
+    a, b = fast.actor.rfwr_, slow.actor.rfwr_
+    assert a.n_updates_ == b.n_updates_ > 0
+    np.testing.assert_allclose(a._S[: a._K], b._S[: b._K], rtol=1e-9, atol=1e-12)
 
 
 def test_compiled_agent_step_is_used_only_where_it_applies():
@@ -334,6 +395,15 @@ def test_compiled_agent_step_is_used_only_where_it_applies():
     assert agent._compiled_step_applies()
     agent.critic.rfwr_._engine = "vectorized"  # a NumPy-engine RFWR takes the Python step
     assert not agent._compiled_step_applies()
-    assert not CTDAgent(dt=1 / 60, u_max=5.0, model=PendulumDynamics())._compiled_step_applies()
+    # A fixed model with a constant ∂f/∂u (the pendulum's equations) and the RBF critic are covered ...
+    assert CTDAgent(dt=1 / 60, u_max=5.0, model=PendulumDynamics())._compiled_step_applies()
+    features = PeriodicRBF()
+    assert CTDAgent(dt=1 / 60, u_max=5.0, critic=LinearCritic(features, features.n_features))._compiled_step_applies()
+    # ... other models and feature maps are not.
+    class TrueModelWithoutConstant(PendulumDynamics):
+        constant_jacobian_u = None
+
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, model=TrueModelWithoutConstant())._compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=LinearCritic(_quadratic_features, 3))._compiled_step_applies()
     assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(target="td"))._compiled_step_applies()
     assert not CTDAgent(dt=1 / 60, u_max=5.0, reward_fn=lambda x: -x[0] ** 2)._compiled_step_applies()

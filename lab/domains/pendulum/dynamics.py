@@ -29,14 +29,17 @@ def energy(theta, omega):
 class PendulumDynamics:
     """The true dynamics as a model of the kind the CTD learner uses (``predict``,
     ``jacobian_u``, ``update``): ``f(x, u) = (θ̇, θ̈)``, ``∂f/∂u = (0, 1/(m l²))``. It learns
-    nothing (``update`` is a no-op)."""
+    nothing (``update`` is a no-op), and says its ∂f/∂u is a constant (``constant_jacobian_u``)."""
+
+    constant_jacobian_u = np.array([[0.0], [1.0 / INERTIA]])
+    constant_jacobian_u.flags.writeable = False
 
     def predict(self, x, u) -> np.ndarray:
         th, om = float(x[0]), float(x[1])
         return np.array([om, angular_acceleration(th, om, float(np.ravel(u)[0]))])
 
     def jacobian_u(self, x, u) -> np.ndarray:
-        return np.array([[0.0], [1.0 / INERTIA]])
+        return self.constant_jacobian_u.copy()
 
     def update(self, x_prev, u_prev, x, *, dt) -> None:
         pass

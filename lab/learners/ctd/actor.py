@@ -76,3 +76,14 @@ class LowPassNoise:
     def __call__(self) -> float:
         self.n = self.a * self.n + self._innovation * self.rng.standard_normal()
         return self.n
+
+    def draws(self, k: int) -> np.ndarray:
+        """The next ``k`` values, as ``k`` calls would give them (one draw of the generator)."""
+        xi = self.rng.standard_normal(k).tolist()
+        out = np.empty(k)
+        n, a, innovation = self.n, self.a, self._innovation
+        for i in range(k):
+            n = a * n + innovation * xi[i]
+            out[i] = n
+        self.n = n
+        return out

@@ -27,13 +27,18 @@ from numpy.typing import ArrayLike
 
 from lab.learners.ctd import compiled
 from lab.learners.ctd.actor import LowPassNoise, RFWRActor
-from lab.learners.ctd.critics import RFWRCritic
+from lab.learners.ctd.critics import LinearCritic, PeriodicRBF, RFWRCritic
 from lab.learners.ctd.models import DynamicsModel, RFWRModel
 from lab.learners.ctd.state import wrap_state
 from lab.learners.rfwr.layout import grow
 from lab.policy import Policy
 
 __all__ = ["CTDAgent", "value_gradient_action"]
+
+# What the compiled step is handed for the parts an agent does not have (see _compiled_parts).
+_NO_RFWR = (np.zeros((1, 1)), 0, np.zeros(22, dtype=np.int64), np.zeros(9), np.zeros(1))
+_NO_LINEAR_CRITIC = (np.zeros(0), np.zeros(0), np.zeros((0, 2)), np.ones(2))
+_NO_GAIN = np.zeros(2)
 
 # Doya (2000) / REFERENCES.md "CTD": tau = 1 s, kappa ~ 0.1 s.
 DEFAULT_TAU = 1.0
@@ -187,18 +192,72 @@ class CTDAgent(Policy):
             s += gi * bi
         return np.array([self.u_max * math.tanh(s / self.c)])
 
-    def _compiled_step_applies(self) -> bool:
+    def _compiled_kinds(self) -> tuple[int, int] | None:
+        """``(critic kind, model kind)`` of :mod:`lab.learners.ctd.compiled` for this agent's
+        parts, or None where the compiled step does not cover them (the Python step runs)."""
         critic, model, actor = self.critic, self.model, self.actor
-        return (self.use_compiled_step and type(critic) is RFWRCritic and critic.target == "lambda_return"
-                and critic.trace_steps == 0 and type(model) is RFWRModel and type(actor) is RFWRActor
-                and self.reward_fn is _cos_reward
-                and critic.rfwr_._engine == model.rfwr_._engine == actor.rfwr_._engine == "compiled")
+        if not (self.use_compiled_step and type(actor) is RFWRActor and actor.rfwr_._engine == "compiled"
+                and self.reward_fn is _cos_reward):
+            return None
+        if (type(critic) is RFWRCritic and critic.target == "lambda_return" and critic.trace_steps == 0
+                and critic.rfwr_._engine == "compiled"):
+            critic_kind = compiled.CRITIC_RFWR
+        elif type(critic) is LinearCritic and type(critic.features) is PeriodicRBF:
+            critic_kind = compiled.CRITIC_RBF
+        else:
+            return None
+        if type(model) is RFWRModel and model.rfwr_._engine == "compiled":
+            model_kind = compiled.MODEL_RFWR
+        elif getattr(model, "constant_jacobian_u", None) is not None and np.shape(model.constant_jacobian_u) == (2, 1):
+            model_kind = compiled.MODEL_FIXED
+        else:
+            return None
+        return critic_kind, model_kind
+
+    def _compiled_step_applies(self) -> bool:
+        return self._compiled_kinds() is not None
+
+    def _compiled_parts(self, kinds: tuple[int, int]) -> tuple:
+        """The arguments of :func:`lab.learners.ctd.compiled.agent_step` after ``learn_model``:
+        the packed settings, then the critic's, the model's and the actor's state (placeholders
+        for the parts a kind does not use)."""
+        critic_kind, model_kind = kinds
+        actor = self.actor.rfwr_
+        actor._ensure_state()
+        if actor._K == actor._S.shape[0]:
+            grow(actor)
+        if critic_kind == compiled.CRITIC_RFWR:
+            rfwr = self.critic.rfwr_
+            bounds = self.critic.value_bounds or (-np.inf, np.inf)
+            critic = (rfwr._S if rfwr._S is not None else np.zeros((1, rfwr._lay.width)), rfwr._K, *rfwr._packed,
+                      *_NO_LINEAR_CRITIC)
+            eta = 0.0
+        else:
+            features = self.critic.features
+            bounds = (-np.inf, np.inf)
+            critic = (*_NO_RFWR, self.critic.w_, self.critic.e_, features.centers, features.widths)
+            eta = self.critic.eta
+        if model_kind == compiled.MODEL_RFWR:
+            rfwr = self.model.rfwr_
+            rfwr._ensure_state()
+            if rfwr._K == rfwr._S.shape[0]:
+                grow(rfwr)
+            model = (rfwr._S, rfwr._K, *rfwr._packed, _NO_GAIN)
+        else:
+            model = (*_NO_RFWR, np.ascontiguousarray(self.model.constant_jacobian_u[:, 0], dtype=np.float64))
+        settings = (self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1], self.control == "actor",
+                    critic_kind, model_kind, eta, self.kappa)
+        if getattr(self, "_step_settings", None) != settings:  # packed once, re-packed if one is changed
+            self._step_settings = settings
+            self._step_params = np.array(settings, dtype=np.float64)
+        return (self._step_params, *critic, *model, actor._S, actor._K, *actor._packed)
 
     def act(self, observation) -> np.ndarray:
         self._open = True
         x = wrap_state(observation)
-        if self._compiled_step_applies():
-            return self._act_compiled(x)
+        kinds = self._compiled_kinds()
+        if kinds is not None:
+            return self._act_compiled(x, kinds)
         if self._x_prev is not None:
             # Trapezoidal reward of the step (ours; see the module docstring).
             r = 0.5 * (self.reward_fn(self._x_prev) + self.reward_fn(x))
@@ -223,36 +282,20 @@ class CTDAgent(Policy):
         self._u_prev = u  # until observe() reports what was executed
         return u
 
-    def _act_compiled(self, x: np.ndarray) -> np.ndarray:
+    def _act_compiled(self, x: np.ndarray, kinds: tuple[int, int]) -> np.ndarray:
         """``act`` by :func:`lab.learners.ctd.compiled.agent_step` (same numbers as below)."""
-        critic, model, actor = self.critic.rfwr_, self.model.rfwr_, self.actor.rfwr_
-        for rfwr in (model, actor):
-            rfwr._ensure_state()
-            if rfwr._K == rfwr._S.shape[0]:
-                grow(rfwr)
-        critic_S = critic._S if critic._S is not None else np.zeros((1, critic._lay.width))
         has_prev = self._x_prev is not None
         x_prev = self._x_prev if has_prev else x
-        bounds = self.critic.value_bounds or (-np.inf, np.inf)
-        settings = (self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1], self.control == "actor")
-        if getattr(self, "_step_settings", None) != settings:  # packed once, re-packed if one is changed
-            self._step_settings = settings
-            self._step_params = np.array(settings, dtype=np.float64)
-        params = self._step_params
         out = self._step_out
-        compiled.agent_step(x, has_prev, x_prev, self._u_prev, self._v_prev, self._noise(), self.learn_model, params,
-                            critic_S, critic._K, *critic._packed, model._S, model._K, *model._packed,
-                            actor._S, actor._K, *actor._packed, out)
-        model._K, actor._K = int(out[4]), int(out[5])
+        compiled.agent_step(x, has_prev, x_prev, self._u_prev, self._v_prev, self._noise(), self.learn_model,
+                            *self._compiled_parts(kinds), out)
+        self._after_compiled(kinds, int(out[4]), int(out[5]), bool(out[6]), bool(out[7]))
         if out[6]:
-            model._n_updates += 1
             self.model.speed_seen_ = max(self.model.speed_seen_, abs(float(x_prev[1])), abs(float(x[1])))
-        if out[7]:
-            actor._n_updates += 1
         if has_prev:
             r, delta = float(out[1]), float(out[2])
-            self.critic._trial.append((x_prev.copy(), r, x.copy()))
-            self.critic._constants = (self.dt, self.tau, self.kappa)
+            if kinds[0] == compiled.CRITIC_RFWR:
+                self.critic.record(x_prev[None], (r,), x[None], dt=self.dt, tau=self.tau, kappa=self.kappa)
             self._deltas.append(delta)
             self._rewards.append(r)
             self.last_delta_ = delta
@@ -261,6 +304,41 @@ class CTDAgent(Policy):
         self._x_prev = x
         self._u_prev = u  # until observe() reports what was executed
         return u
+
+    def _after_compiled(self, kinds: tuple[int, int], model_K: int, actor_K: int, model_updates: int,
+                        actor_updates: int) -> None:
+        """The RFWRs' field and update counts after compiled steps."""
+        if kinds[1] == compiled.MODEL_RFWR:
+            self.model.rfwr_._K = model_K
+            self.model.rfwr_._n_updates += model_updates
+        self.actor.rfwr_._K = actor_K
+        self.actor.rfwr_._n_updates += actor_updates
+
+    def _mental_trial_compiled(self, x0: np.ndarray, steps: int, speed_bound: float) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`lab.learners.ctd.dyna.mental_trial`'s loop in one compiled call (the agent must
+        have been reset and be covered by :func:`lab.learners.ctd.compiled.mental_trial`: an
+        RFWR model); returns the visited states and the actions, and leaves the trial open."""
+        kinds = self._compiled_kinds()
+        self.actor.rfwr_._ensure_state()
+        grow(self.actor.rfwr_, steps)  # the actor may add a field per step
+        self.model.rfwr_._ensure_state()
+        noises = self._noise.draws(steps)
+        states, seen = np.empty((steps + 1, 2)), np.empty((steps, 2))
+        actions = np.empty(steps)
+        rewards, deltas = np.empty(steps - 1), np.empty(steps - 1)
+        parts = self._compiled_parts(kinds)
+        actor_K, actor_updates = compiled.mental_trial(x0, self._u_prev, noises, float(speed_bound), *parts,
+                                                       states, seen, actions, rewards, deltas)
+        self._open = True
+        self._after_compiled(kinds, self.model.rfwr_._K, actor_K, 0, actor_updates)
+        if kinds[0] == compiled.CRITIC_RFWR and steps > 1:
+            self.critic.record(seen[:-1], rewards, seen[1:], dt=self.dt, tau=self.tau, kappa=self.kappa)
+        self._deltas.extend(deltas.tolist())
+        self._rewards.extend(rewards.tolist())
+        if steps > 1:
+            self.last_delta_ = float(deltas[-1])
+        self._x_prev, self._u_prev = seen[-1].copy(), actions[-1:].copy()
+        return states, actions[:, None]
 
     def observe(self, action) -> None:
         self._u_prev = np.array(np.ravel(action)[:1], dtype=np.float64)

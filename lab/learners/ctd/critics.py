@@ -123,7 +123,10 @@ class PeriodicRBF:
         d = np.asarray(x, dtype=np.float64)[None, :2] - self.centers
         d[:, 0] = wrap_angle(d[:, 0])
         z = d / self.widths
-        a = np.exp(-0.5 * np.sum(z * z, axis=1))
+        q = 0.5 * np.sum(z * z, axis=1)
+        # Shifted by the smallest exponent (φ and ∂φ/∂x are unchanged by a common factor): far
+        # off the grid every exp(−q) underflows to 0, and φ would be 0/0.
+        a = np.exp(q.min() - q)
         s = a.sum()
         phi = a / s
         da = -a[:, None] * z / self.widths  # ∂a_i/∂x
@@ -180,13 +183,13 @@ class RFWRCritic:
         if trace_steps < 0:
             raise ValueError(f"trace_steps must be >= 0, got {trace_steps}")
         self.target = target
-        self._trial: list[tuple[np.ndarray, float, np.ndarray]] = []
         self._constants: tuple[float, float, float] | None = None
         if value_bounds is not None and not value_bounds[0] < value_bounds[1]:
             raise ValueError(f"value_bounds must be (low, high) with low < high, got {value_bounds}")
         self.trace_steps = int(trace_steps)
         self.value_bounds = value_bounds
         self.rfwr_ = RFWR(n_in, 1, norm_in=norm_in, init_D=init_D, seed=seed, **rfwr_kwargs)
+        self._trial: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # chunks of (X_prev, r, X) of the trial
         self._queue: deque[np.ndarray] = deque(maxlen=max(self.trace_steps, 1))
         self._cache: dict[tuple[bytes, int], tuple[float, np.ndarray, bool]] = {}
 
@@ -231,9 +234,8 @@ class RFWRCritic:
         dt, tau, kappa = self._constants
         gamma = 1.0 - dt / tau
         lam = (1.0 - dt / kappa) / (1.0 - dt / tau)  # REFERENCES: the discrete trace decay
-        X = np.array([x for x, _, _ in self._trial])
-        rewards = np.array([r for _, r, _ in self._trial])
-        v_next = self.rfwr_.predict(np.array([xn for _, _, xn in self._trial]))[:, 0]
+        X, rewards, X_next = (np.concatenate(parts) for parts in zip(*self._trial))
+        v_next = self.rfwr_.predict(X_next)[:, 0]
         if self.value_bounds is not None:
             v_next = np.clip(v_next, *self.value_bounds)
         returns = np.empty(len(rewards))
@@ -246,13 +248,21 @@ class RFWRCritic:
         self.rfwr_.update_batch(X, returns[:, None], shuffle=True)
         self._trial.clear()
 
+    def record(self, X_prev: np.ndarray, rewards: np.ndarray, X: np.ndarray, *, dt: float, tau: float,
+               kappa: float) -> None:
+        """Keep transitions ``X_prev (k, n) --r (k,)--> X (k, n)`` of the running trial for the
+        end-of-trial fit (``target="lambda_return"``; what ``update`` does for one, without
+        computing δ: for a caller that has it already, e.g. the compiled agent step)."""
+        self._trial.append((np.array(X_prev, dtype=np.float64), np.array(rewards, dtype=np.float64),
+                            np.array(X, dtype=np.float64)))
+        self._constants = (dt, tau, kappa)
+
     def update(self, x_prev, r, x, *, dt, tau, kappa) -> float:
         x_prev = np.asarray(x_prev, dtype=np.float64)
         v_prev, v = self.value(x_prev), self.value(x)
         delta = td_error(r, v_prev, v, dt, tau)
         if self.target == "lambda_return":
-            self._trial.append((x_prev.copy(), float(r), np.asarray(x, dtype=np.float64).copy()))
-            self._constants = (dt, tau, kappa)
+            self.record(x_prev[None], [float(r)], np.asarray(x, dtype=np.float64)[None], dt=dt, tau=tau, kappa=kappa)
             return delta
         self.rfwr_.update(x_prev, [v_prev + dt * delta])
         if self.trace_steps:

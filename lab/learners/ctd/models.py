@@ -25,7 +25,10 @@ class DynamicsModel(Protocol):
     """What :class:`~lab.learners.ctd.agent.CTDAgent` needs of a model of ``f(x, u)``: its
     value ``(n,)``, its Jacobian in the action ``(n, m)`` and a learning step on the observed
     transition ``x_prev --u_prev--> x`` over ``dt`` seconds (a fixed model ignores it). A model
-    that can be primed from demonstrations also has ``fit(states, actions, *, dt)``."""
+    that can be primed from demonstrations also has ``fit(states, actions, *, dt)``. A model
+    that learns nothing and whose ∂f/∂u does not depend on ``(x, u)`` may say so with an
+    attribute ``constant_jacobian_u`` ``(n, m)`` (what ``jacobian_u`` returns everywhere): the
+    agent's compiled step then covers it."""
 
     def predict(self, x: np.ndarray, u: np.ndarray) -> np.ndarray: ...
     def jacobian_u(self, x: np.ndarray, u: np.ndarray) -> np.ndarray: ...

@@ -57,10 +57,13 @@ class Layout:
         return SimpleNamespace(**{name: row[sl].reshape(self.shapes[name]) for name, sl in self.slices.items()})
 
 
-def grow(model: RFWR) -> None:
-    """Make room for one more field (the capacity doubles when the array is full)."""
-    if model._K == model._S.shape[0]:
-        bigger = np.zeros((2 * model._S.shape[0], model._lay.width))
+def grow(model: RFWR, room: int = 1) -> None:
+    """Make room for ``room`` more fields (the capacity doubles until they fit)."""
+    capacity = model._S.shape[0]
+    while model._K + room > capacity:
+        capacity *= 2
+    if capacity > model._S.shape[0]:
+        bigger = np.zeros((capacity, model._lay.width))
         bigger[: model._K] = model._S[: model._K]
         model._S = bigger
 

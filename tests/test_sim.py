@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
 import lab
-from lab.sim import ActuatorNoise, ModelError, SensorNoise, Simulation, SimulationError, load_model
+from lab.sim import ActuatorNoise, ModelError, SensorNoise, Simulation, SimulationError, list_models, load_model
 
 
 def test_control_rate_must_be_a_multiple_of_the_timestep():
@@ -194,3 +195,14 @@ def test_mjcf_typo_gives_error_with_line_number(tmp_path):
 def test_unknown_model_name_lists_the_known_ones():
     with pytest.raises(ModelError, match="cartpole"):
         load_model("cartpol")
+
+
+@pytest.mark.parametrize("name", list_models())
+def test_collision_detection_is_off_only_where_no_geom_can_collide(name):
+    # The models disable contact (<flag contact="disable"/>) for speed: that hides nothing only
+    # while every geom is visual. A geom that can collide needs the flag removed.
+    model = load_model(name)
+    can_collide = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert not can_collide.any(), [model.geom(i).name for i in np.flatnonzero(can_collide)]
+    assert model.npair == 0  # explicit <contact><pair> elements would collide regardless of contype

@@ -7,7 +7,12 @@
   <compiler angle="radian" autolimits="true"/>
   <!-- 600 Hz physics: 60 Hz control (the paper) is 10 substeps. implicitfast is MuJoCo's
        recommended integrator and, unlike RK4, has analytic/FD derivatives (mjd_transitionFD). -->
-  <option timestep="0.00166666666666667" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <!-- No collision detection: every geom is visual (contype = conaffinity = 0), so no contact
+       can arise and the collision pass would only cost time. The slider's range is a joint
+       limit, a constraint of its own: it still acts. -->
+  <option timestep="0.00166666666666667" integrator="implicitfast" gravity="0 0 -9.81">
+    <flag contact="disable"/>
+  </option>
 
   <worldbody>
     <geom name="rail" class="visual" type="box" size="2.6 0.02 0.02" pos="0 0 -0.06" material="rail"/>

@@ -5,7 +5,11 @@
 <mujoco model="pendulum">
   <include file="../common/visual.xml"/>
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.00166666666666667" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <!-- No collision detection: every geom is visual (contype = conaffinity = 0), so no contact
+       can arise and the collision pass would only cost time (a third of each physics step). -->
+  <option timestep="0.00166666666666667" integrator="implicitfast" gravity="0 0 -9.81">
+    <flag contact="disable"/>
+  </option>
 
   <worldbody>
     <geom name="post" class="visual" type="cylinder" fromto="0 0.05 0 0 0.05 1.2" size="0.03" material="rail"/>

@@ -114,6 +114,21 @@ def test_report_gives_job_time_in_a_readable_unit():
     assert [duration(s) for s in (0.04, 75.0, 17074.0)] == ["0.0 s", "1 min", "4.7 h"]
 
 
+def test_the_reproduce_wall_time_is_that_of_the_last_sweep_that_ran_every_job(tmp_path, toy_experiments):
+    """Writing the outputs again from kept records (0 jobs run) keeps the full sweep's wall
+    time; rerunning only some jobs leaves none to show (no sweep ran them all together)."""
+    first, _ = run_experiment("toy-sweep", quick=True, out_dir=tmp_path, progress=False)
+    assert first["jobs_run"] == first["jobs"]["total"] and first["reproduce_wall_s"] == first["wall_time_s"]
+    again, _ = run_experiment("toy-sweep", quick=True, out_dir=tmp_path, progress=False)
+    assert again["jobs_run"] == 0 and again["reproduce_wall_s"] == first["wall_time_s"] != again["wall_time_s"]
+    report = write_report([again], tmp_path).read_text()
+    assert f"| {duration(first['wall_time_s'])} |" in report and "jobs run)" not in report
+    RunStore(tmp_path / "toy-sweep").path("up", 2).unlink()
+    partial, _ = run_experiment("toy-sweep", quick=True, out_dir=tmp_path, progress=False)
+    assert partial["jobs_run"] == 1 and partial["reproduce_wall_s"] is None
+    assert "(1 of 8 jobs run)" in write_report([partial], tmp_path).read_text()
+
+
 def test_failed_jobs_are_retried_on_the_next_run(tmp_path, toy_experiments):
     experiment = get_experiment("toy-failing")
     first = run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import platform
 import sys
@@ -258,5 +259,25 @@ def write_outputs(
         "jobs_run": jobs_run,
         **environment_info(),
     }
+    metrics["reproduce_wall_s"] = _reproduce_wall_s(root / "metrics.json", metrics)
     write_json_atomic(root / "metrics.json", metrics, strict=True)
     return metrics
+
+
+def _reproduce_wall_s(path: Path, metrics: dict[str, Any]) -> float | None:
+    """The wall time of the last sweep that ran every job: this one's if it did; kept from the
+    previous ``metrics.json`` when this one ran none (outputs written again from the same
+    records); None once only part of the jobs were rerun (no sweep ran them all together)."""
+    if metrics["jobs_run"] == metrics["jobs"]["total"]:
+        return metrics["wall_time_s"]
+    if metrics["jobs_run"] != 0:
+        return None
+    try:
+        previous = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if previous.get("reproduce_wall_s") is not None:
+        return float(previous["reproduce_wall_s"])
+    if previous.get("jobs_run") is not None and previous.get("jobs_run") == previous.get("jobs", {}).get("total"):
+        return float(previous["wall_time_s"])  # written before reproduce_wall_s was kept
+    return None

@@ -65,14 +65,17 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
         ]
     # job time, not this run's wall time: a resumed sweep (or one with nothing left to run) keeps its records,
     # and the sum of their jobs' times is what the experiment costs
-    # The last sweep's wall time counts only when it ran every job (a reproduction from scratch).
+    # The reproduce wall time is that of the last sweep that ran every job (a reproduction from scratch).
     lines += ["| experiment | reproduces | claims holding | failed jobs | runs per condition | job time (sum) "
               "| reproduce wall time | peak RSS per worker |",
               "|---|---|---|---|---|---|---|---|"]
     for r in results:
         held = sum(c["holds"] for c in r["claims"])
-        complete = r.get("jobs_run") == r["jobs"]["total"]
-        wall = duration(r["wall_time_s"]) if complete else f"- ({r.get('jobs_run', '?')} of {r['jobs']['total']} jobs run)"
+        reproduce_wall = r.get("reproduce_wall_s")
+        if reproduce_wall is None and r.get("jobs_run") == r["jobs"]["total"]:
+            reproduce_wall = r["wall_time_s"]
+        wall = (duration(reproduce_wall) if reproduce_wall is not None
+                else f"- ({r.get('jobs_run', '?')} of {r['jobs']['total']} jobs run)")
         peak = f"{r['peak_rss_mb']:.0f} MB" if r.get("peak_rss_mb") else "-"
         lines.append(
             f"| [{r['experiment']}](#{r['experiment']}) | {_cell(r['figure'])} | {held}/{len(r['claims'])} "

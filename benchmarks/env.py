@@ -42,7 +42,7 @@ import numpy as np
 
 import lab
 from lab.envs import Camera
-from lab.harness.bench import benchmark
+from lab.harness.bench import benchmark, side_by_side
 
 CONTROL_STEPS_TARGET = "<= 1.5"
 DM_CONTROL_TARGET = "<= 0.33"
@@ -50,16 +50,9 @@ RENDER_TARGET = ">= 0.9"
 
 
 def interleaved(candidates: Mapping[str, Callable[[], float]], *, repeats: int, warmup: int = 1) -> dict[str, list[float]]:
-    """Run each candidate ``repeats`` times, interleaved (A, B, A, B ...); each call returns
-    the seconds it measured itself (so untimed set-up, e.g. resets, stays out)."""
-    for _ in range(warmup):
-        for fn in candidates.values():
-            fn()
-    times: dict[str, list[float]] = {name: [] for name in candidates}
-    for _ in range(repeats):
-        for name, fn in candidates.items():
-            times[name].append(fn())
-    return times
+    """Each candidate's times over ``repeats`` interleaved rounds (A, B, A, B ...); each call
+    returns the seconds it measured itself (so untimed set-up, e.g. resets, stays out)."""
+    return side_by_side(candidates, repeats=repeats, warmup=warmup, self_timed=True)["times_s"]
 
 
 def summary(times: dict[str, list[float]], per: float) -> dict[str, dict[str, float]]:

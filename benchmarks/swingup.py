@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tarfile
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -83,10 +84,11 @@ class _Baseline:
 
 
 def _with_engine(agent, engine: str):
-    """A copy of ``agent`` whose RFWR critic, model and actor use ``engine``."""
+    """A copy of ``agent`` whose RFWR critic, model and actor (those it has) use ``engine``."""
     agent = copy.deepcopy(agent)
     for part in (agent.critic, agent.model, agent.actor):
-        part.rfwr_._engine = engine
+        if hasattr(part, "rfwr_"):  # Doya's RBF critic has no RFWR
+            part.rfwr_._engine = engine
     return agent
 
 
@@ -102,35 +104,52 @@ def swingup_trial(quick: bool) -> dict:
     warm = swingup_agent(seed=0, prime_model=prime_model)
     learning_run(env, warm, trials=1 if quick else 3, steps=steps, mental_trials=0, seed=0)
 
-    def real(engine: str):
+    rbf_warm = swingup_agent(seed=0, critic="rbf")  # the ablation's RBF critic (Doya's)
+    learning_run(env, rbf_warm, trials=1 if quick else 3, steps=steps, mental_trials=0, seed=0)
+
+    def timed(fn):
+        start = time.perf_counter()
+        fn()
+        return time.perf_counter() - start
+
+    def real(warm_agent, engine: str = "compiled", compiled_step: bool = True):
         def go():  # as a learning run does it: the trial, then the critic's end-of-trial fit
-            agent = _with_engine(warm, engine)
-            rollout(env, agent, steps=steps, seed=1)
-            agent.end_trial()
+            agent = _with_engine(warm_agent, engine)
+            agent.use_compiled_step = compiled_step
+
+            def trial():
+                rollout(env, agent, steps=steps, seed=1)
+                agent.end_trial()
+            return timed(trial)
         return go
 
-    def mental():
-        mental_trial(copy.deepcopy(warm), steps, np.random.default_rng(1))
+    def mental(compiled_step: bool):
+        def go():
+            agent = copy.deepcopy(warm)
+            agent.use_compiled_step = compiled_step
+            return timed(lambda: mental_trial(agent, steps, np.random.default_rng(1)))
+        return go
 
     try:
         baseline: _Baseline | None = _Baseline(steps, 1 if quick else 3, prime_model)
     except (RuntimeError, subprocess.CalledProcessError, OSError) as error:
         baseline, baseline_error = None, f"{type(error).__name__}: {error}"
-    baseline_times: list[float] = []
 
-    def baseline_trial():  # the subprocess's own timing of its trial goes into baseline_times
-        baseline_times.append(baseline.trial())
-
-    candidates = {"real_trial": real("compiled"), "real_trial_numpy_engine": real("vectorized"), "mental_trial": mental}
+    candidates = {"real_trial": real(warm), "real_trial_numpy_engine": real(warm, "vectorized"),
+                  "mental_trial": mental(True), "mental_trial_python_step": mental(False),
+                  "rbf_real_trial": real(rbf_warm), "rbf_real_trial_python_step": real(rbf_warm, compiled_step=False)}
     if baseline is not None:
-        candidates["real_trial_baseline_commit"] = baseline_trial
+        candidates["real_trial_baseline_commit"] = baseline.trial  # the subprocess times its own trial
     try:
-        timing = side_by_side(candidates, repeats=repeats_for(quick, full=5, quick_repeats=2))
+        timing = side_by_side(candidates, repeats=repeats_for(quick, full=5, quick_repeats=2), self_timed=True)
     finally:
         if baseline is not None:
             baseline.close()
     times = timing["times_s"]
-    engine_speedups = [b / a for a, b in zip(times["real_trial"], times["real_trial_numpy_engine"])]
+    def speedups(fast: str, slow: str) -> list[float]:  # paired within each round
+        return [b / a for a, b in zip(times[fast], times[slow])]
+
+    engine_speedups = speedups("real_trial", "real_trial_numpy_engine")
     per_second = {k: v / seconds for k, v in timing["median_s"].items()}
     timing["agent_fields"] = {"critic": warm.critic.rfwr_.n_fields, "model": warm.model.rfwr_.n_fields,
                               "actor": warm.actor.rfwr_.n_fields}
@@ -158,14 +177,19 @@ def swingup_trial(quick: bool) -> dict:
                                            note=f"one real {seconds:.0f} s trial + end-of-trial fit"),
         "ctd_mental_trial_s": headline_entry(times["mental_trial"], target=None, unit="s",
                                              note=f"one DYNA mental trial of {seconds:.0f} s"),
+        "ctd_mental_trial_speedup_compiled": headline_entry(
+            speedups("mental_trial", "mental_trial_python_step"), target=None, unit="ratio",
+            note=f"a DYNA mental trial of {seconds:.0f} s (+ end-of-trial fit), the Python agent step and loop over "
+                 "the compiled mental trial (the same numbers, tests/test_ctd.py)"),
+        "ctd_rbf_trial_speedup_compiled": headline_entry(
+            speedups("rbf_real_trial", "rbf_real_trial_python_step"), target=None, unit="ratio",
+            note=f"a real {seconds:.0f} s trial with Doya's RBF critic (the ablation's), the Python agent step over "
+                 "the compiled one"),
     }
     if baseline is not None:
-        # The warm-up of the first round is excluded by side_by_side's warmup; baseline_times
-        # holds the warm-up's trial first.
-        rounds = baseline_times[-len(times["real_trial"]):]
-        timing["baseline"] = {"commit": BASELINE_COMMIT, "trial_s": rounds, "agent_fields": baseline.fields}
+        timing["baseline"] = {"commit": BASELINE_COMMIT, "agent_fields": baseline.fields}
         headline["ctd_trial_speedup"] = headline_entry(
-            [b / a for a, b in zip(times["real_trial"], rounds)], target=">= 10", unit="ratio",
+            speedups("real_trial", "real_trial_baseline_commit"), target=">= 10", unit="ratio",
             note=f"a real {seconds:.0f} s trial + end-of-trial fit, the code at {BASELINE_COMMIT} (before this "
                  f"work) over this code, interleaved; each trial timed in its own process without imports")
     else:

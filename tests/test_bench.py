@@ -51,6 +51,15 @@ def test_side_by_side_reports_median_min_max_and_per_round_ratios():
     assert rounds["b"]["min"] == expected[0] and rounds["b"]["median"] == expected[1]
 
 
+def test_self_timed_candidates_report_their_own_times():
+    """A self-timed candidate's time is what it returns (its set-up left out), not the call's."""
+    timing = side_by_side({"a": lambda: 2.0, "b": lambda: 0.5}, repeats=3, warmup=1, self_timed=True)
+    assert timing["times_s"] == {"a": [2.0] * 3, "b": [0.5] * 3}
+    assert timing["ratio_to_a"]["b"] == 0.25
+    with pytest.raises(ValueError, match="'b' returned None"):
+        side_by_side({"a": lambda: 1.0, "b": lambda: None}, repeats=1, warmup=0, self_timed=True)
+
+
 def test_full_mode_needs_five_repeats(monkeypatch):
     assert repeats_for(True) == 1 and repeats_for(False) == bench.MIN_REPEATS == 5
     with pytest.raises(ValueError, match="at least 5"):
@@ -165,7 +174,8 @@ HEADLINES = {
     "rfwr-update": {f"rfwr_{what}[{d}d]" for what in ("updates_per_s", "speedup_per_field_loop", "speedup_vectorized")
                     for d in (2, 4)},
     # ctd_trial_speedup needs the baseline commit from git (skipped, and said so, in a shallow clone)
-    "swingup-trial": {"ctd_trial_speedup_engine_only", "ctd_real_trial_s", "ctd_mental_trial_s"},
+    "swingup-trial": {"ctd_trial_speedup_engine_only", "ctd_real_trial_s", "ctd_mental_trial_s",
+                      "ctd_mental_trial_speedup_compiled", "ctd_rbf_trial_speedup_compiled"},
 }
 
 

@@ -95,8 +95,12 @@ def _spread(values: Sequence[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
-def side_by_side(candidates: Mapping[str, Callable[[], Any]], *, repeats: int, warmup: int = 1) -> dict[str, Any]:
+def side_by_side(candidates: Mapping[str, Callable[[], Any]], *, repeats: int, warmup: int = 1,
+                 self_timed: bool = False) -> dict[str, Any]:
     """Time each candidate ``repeats`` times, interleaved (one round runs every candidate once).
+    With ``self_timed`` each call returns the seconds it measured itself (so untimed set-up, a
+    reset or a copy, stays out, and a candidate run elsewhere, e.g. in a subprocess, can report
+    its own time) and those are the times.
 
     Returns per candidate ``median_s``, ``min_s`` and ``max_s`` (seconds), ``ratio_to_<first>``
     (median over the first's median), ``round_ratio_to_<first>`` (``{"median", "min",
@@ -119,8 +123,13 @@ def side_by_side(candidates: Mapping[str, Callable[[], Any]], *, repeats: int, w
     for _ in range(repeats):
         for name in names:
             start = time.perf_counter()
-            candidates[name]()
-            times[name].append(time.perf_counter() - start)
+            measured = candidates[name]()
+            elapsed = time.perf_counter() - start
+            if self_timed:
+                if not _finite(measured) or measured < 0:
+                    raise ValueError(f"self-timed candidate {name!r} returned {measured!r}, not a time in seconds")
+                elapsed = float(measured)
+            times[name].append(elapsed)
     first = names[0]
     medians = {n: statistics.median(t) for n, t in times.items()}
     round_ratios = {n: _spread([a / b for a, b in zip(times[n], times[first])]) for n in names}

@@ -2,9 +2,12 @@
 end-of-trial fit) against the same trial run by the lab's code as it was before the performance
 work (commit ``BASELINE_COMMIT``, exported from git into a temporary folder and run in a
 subprocess, interleaved with this code's trials: ``ctd_trial_speedup``), against this code with
-the NumPy RFWR engine instead of the compiled one (``ctd_trial_speedup_engine_only``), and a
-DYNA mental trial; from them the CPU time of the swing-up experiments' full scales. Without a
-git checkout (an installed wheel) the baseline is skipped and said so."""
+the NumPy RFWR engine instead of the compiled one (``ctd_trial_speedup_engine_only``); a DYNA
+mental trial, compiled and by the Python agent step (``ctd_mental_trial_speedup_compiled``), and
+a real trial with Doya's RBF critic (the ablation's), compiled and by the Python step
+(``ctd_rbf_trial_speedup_compiled``); from them the CPU time of the swing-up experiments' full
+scales. Every candidate times itself (its agent's copy left out). Without a git checkout (an
+installed wheel) the baseline is skipped and said so."""
 
 from __future__ import annotations
 

@@ -129,6 +129,34 @@ def test_the_reproduce_wall_time_is_that_of_the_last_sweep_that_ran_every_job(tm
     assert "(1 of 8 jobs run)" in write_report([partial], tmp_path).read_text()
 
 
+def test_a_second_run_into_a_folder_in_use_is_refused_and_touches_nothing(tmp_path, toy_experiments):
+    """Two runs into one --out: the second says the folder is in use, by whom, and leaves the
+    first's files alone (its in-flight partial writes included); once the holder is gone, even
+    by SIGKILL, the lock is free and its dead partial files are cleared."""
+    root = tmp_path / "toy-sweep"
+    (root / "runs" / "up").mkdir(parents=True)
+    in_flight = root / "runs" / "up" / ".2.json.abc.partial"
+    in_flight.write_text('{"half": ')
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from pathlib import Path; from lab.harness.store import folder_lock\n"
+        f"with folder_lock(Path({str(root)!r})):\n    print('held', flush=True); time.sleep(60)")],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        refused = _lab("run", "toy-sweep", "--quick", "--out", str(tmp_path), "--no-progress")
+        assert refused.returncode == 2
+        assert f"is in use by another lab run (pid {holder.pid} on" in refused.stderr
+        assert "Traceback" not in refused.stderr
+        assert in_flight.exists() and not (root / "metrics.json").exists()
+        assert not list((root / "runs").rglob("*.json"))
+    finally:
+        holder.kill()
+        holder.wait()
+    done = _lab("run", "toy-sweep", "--quick", "--out", str(tmp_path), "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert not in_flight.exists() and (root / "metrics.json").exists()
+
+
 def test_failed_jobs_are_retried_on_the_next_run(tmp_path, toy_experiments):
     experiment = get_experiment("toy-failing")
     first = run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)

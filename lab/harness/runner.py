@@ -12,6 +12,7 @@ from lab.harness.aggregate import write_outputs
 from lab.harness.experiment import Experiment
 from lab.harness.registry import get_experiment, list_experiments
 from lab.harness.report import write_report
+from lab.harness.store import folder_lock
 from lab.harness.sweep import SweepResult, run_sweep
 
 DEFAULT_OUT = Path("results")
@@ -32,9 +33,10 @@ def run_experiment(
     if isinstance(experiment, str):
         experiment = get_experiment(experiment)
     scale = experiment.scale("quick" if quick else "full", seeds)
-    result = run_sweep(experiment, scale, out_dir, jobs=jobs, scheduler=scheduler, force=force, progress=progress)
-    metrics = write_outputs(experiment, scale, result.records, out_dir, wall_time_s=result.wall_time_s, notes=result.notes,
-                            jobs_run=result.ran)
+    with folder_lock(Path(out_dir) / experiment.name):  # the sweep and the outputs it writes: one run at a time
+        result = run_sweep(experiment, scale, out_dir, jobs=jobs, scheduler=scheduler, force=force, progress=progress)
+        metrics = write_outputs(experiment, scale, result.records, out_dir, wall_time_s=result.wall_time_s,
+                                notes=result.notes, jobs_run=result.ran)
     return metrics, result
 
 

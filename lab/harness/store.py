@@ -8,16 +8,56 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import socket
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from filelock import FileLock, Timeout
 
 from lab.atomic_io import write_text_atomic
 
 
 class RecordError(ValueError):
     """A record file exists but cannot be used (truncated, not JSON, wrong shape)."""
+
+
+class FolderInUseError(OSError):
+    """Another lab run holds the experiment's results folder."""
+
+
+LOCK_NAME = ".lab-run.lock"  # in DIR/NAME: held by the one run that writes there
+_LOCKS: dict[Path, FileLock] = {}  # one lock object per folder, so a run that holds it may take it again
+
+
+@contextmanager
+def folder_lock(root: Path) -> Iterator[None]:
+    """Hold ``root``'s lock for the block (re-entrant within this process), or raise
+    :class:`FolderInUseError` at once, naming the folder and the run holding it: two runs
+    writing one folder would compute the same jobs twice and delete each other's partial
+    writes. The lock is an OS file lock, released however the holder dies, even by SIGKILL."""
+    root = Path(root).resolve()
+    root.mkdir(parents=True, exist_ok=True)
+    lock = _LOCKS.setdefault(root, FileLock(root / LOCK_NAME))
+    owner = root / (LOCK_NAME + ".owner")
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        try:
+            holder = owner.read_text().strip()
+        except OSError:
+            holder = "another process"
+        raise FolderInUseError(f"{root} is in use by another lab run ({holder}); wait for it to finish "
+                               "or give this run another --out") from None
+    try:
+        if lock.lock_counter == 1:
+            owner.write_text(f"pid {os.getpid()} on {socket.gethostname()}\n")
+        yield
+    finally:
+        lock.release()
 
 
 def jsonable(value: Any) -> Any:

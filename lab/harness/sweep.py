@@ -29,7 +29,7 @@ from lab.harness.experiment import Experiment, Scale
 from lab.harness.fingerprint import JobCode, changed_parts, job_code
 from lab.harness.registry import get_experiment, load_file
 from lab.atomic_io import remove_partial_files
-from lab.harness.store import RecordError, RunStore, jsonable
+from lab.harness.store import RecordError, RunStore, folder_lock, jsonable
 
 
 @dataclass(frozen=True)
@@ -238,8 +238,15 @@ def run_sweep(
         raise ValueError(f"--jobs must be >= 1, got {jobs}")
     started = time.perf_counter()
     store = RunStore(Path(out_dir) / experiment.name)
+    with folder_lock(store.root):
+        return _run_locked(experiment, scale, store, started, jobs=jobs, scheduler=scheduler, force=force,
+                           progress=progress)
+
+
+def _run_locked(experiment: Experiment, scale: Scale, store: RunStore, started: float, *, jobs: int,
+                scheduler: str | None, force: bool, progress: bool) -> SweepResult:
     notes = []
-    if store.runs.exists():
+    if store.runs.exists():  # under the folder's lock, every partial file is a dead writer's
         stale = remove_partial_files(store.runs)
         if stale:
             notes.append(f"removed {stale} partial file(s) left by an interrupted sweep")

@@ -91,6 +91,45 @@ def test_a_sweep_killed_with_sigkill_resumes_without_losing_finished_jobs(tmp_pa
     assert (out / "toy-sweep" / "curves.csv").read_text() == (clean / "toy-sweep" / "curves.csv").read_text()
 
 
+def _children(pid: int) -> set[int]:
+    children = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            children.add(int(stat.parent.name))
+    return children
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal and /proc are Linux's")
+def test_no_worker_outlives_a_jobs_2_sweep_killed_with_sigkill(tmp_path, toy_experiments):
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "lab.cli", "run", "toy-sweep", "--out", str(out), "--jobs", "2",
+                             "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs = out / "toy-sweep" / "runs"
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list(runs.rglob("*.json"))) < 2:
+        time.sleep(0.02)
+    workers = _children(proc.pid)
+    assert workers, "the sweep must have started its workers"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(p) for p in workers):
+        time.sleep(0.1)
+    assert not [p for p in workers if _alive(p)], "processes of the killed sweep are still running"
+
+
 def test_a_failing_job_is_recorded_the_rest_finish_and_the_exit_code_says_so(tmp_path, toy_experiments):
     result = _lab("run", "toy-failing", "--quick", "--out", str(tmp_path), "--no-progress",
                   env={"LAB_EXPERIMENTS_PATH": str(FIXTURES)})

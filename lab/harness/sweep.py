@@ -13,7 +13,11 @@ recorded as failed with its traceback and the sweep goes on.
 
 from __future__ import annotations
 
+import ctypes
+import os
 import resource
+import signal
+import sys
 import time
 import traceback
 import warnings
@@ -34,13 +38,35 @@ from lab.harness.store import RecordError, RunStore, folder_lock, jsonable
 
 @dataclass(frozen=True)
 class Job:
-    """Everything a worker needs to run one job (picklable, small)."""
+    """Everything a worker needs to run one job (picklable, small); ``sweep_pid`` is the
+    process that runs the sweep and writes the records."""
 
     experiment: str
     source_file: str
     condition: str
     seed: int
     scale: Scale
+    sweep_pid: int = field(default_factory=os.getpid)
+
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _exit_with_the_sweep(sweep_pid: int) -> None:
+    """In a worker forked or spawned by the sweep's process (loky), ask Linux to kill this
+    process when that parent dies: a sweep killed by SIGKILL cannot shut its workers down, and
+    an orphaned worker would compute for nobody (its records are written by the parent). Not
+    for the sweep's own process (``--jobs 1``) nor a Dask worker (its parent is a nanny, which
+    does this itself), and a no-op off Linux."""
+    if os.getpid() == sweep_pid or os.getppid() != sweep_pid or not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != sweep_pid:  # the parent died before the request took hold
+        os._exit(1)
 
 
 def _load(job: Job) -> Experiment:
@@ -53,6 +79,7 @@ def _load(job: Job) -> Experiment:
 def execute_job(job: Job) -> dict[str, Any]:
     """Run one job and return its record; never raises (a failure is a record too)."""
     started = time.perf_counter()
+    _exit_with_the_sweep(job.sweep_pid)
     record: dict[str, Any] = {
         "experiment": job.experiment,
         "condition": job.condition,

@@ -222,6 +222,50 @@ def test_a_truncated_record_is_named_and_recomputed_never_aggregated(tmp_path, t
     assert recomputed == original
 
 
+def _drop_curves(r):
+    r.pop("curves")
+
+
+def _cut_curve(r):
+    r["curves"]["value"] = r["curves"]["value"][:3]
+
+
+def _drop_metrics(r):
+    r.pop("metrics")
+
+
+def _text_metric(r):
+    r["metrics"]["final"] = "1.5"
+
+
+def _failed_without_error(r):
+    r["status"] = "failed"
+
+
+@pytest.mark.parametrize("damage, named", [
+    (_drop_curves, "no 'curves' object"), (_cut_curve, r"curves\['value'\] has 3 points, but the scale runs 5 trials"),
+    (_drop_metrics, "no 'metrics' object"), (_text_metric, r"metrics\['final'\] is '1.5', expected a number"),
+    (_failed_without_error, "failed record has no 'error'"),
+])
+def test_a_damaged_but_readable_record_is_named_and_recomputed(tmp_path, toy_experiments, damage, named):
+    """Valid JSON, wrong content: never aggregated on fewer points, never a failure of every
+    later run; named with its file and what is wrong, and computed again."""
+    experiment = get_experiment("toy-sweep")
+    scale = experiment.scale("quick")
+    run_sweep(experiment, scale, tmp_path, progress=False)
+    victim = RunStore(tmp_path / "toy-sweep").path("up", 2)
+    good = json.loads(victim.read_text())
+    damaged = json.loads(victim.read_text())
+    damage(damaged)
+    victim.write_text(json.dumps(damaged))
+    with pytest.warns(UserWarning, match=f"{victim}: .*{named}.*recomputing"):
+        metrics, result = run_experiment("toy-sweep", quick=True, out_dir=tmp_path, progress=False)
+    assert result.ran == 1 and result.skipped == 7
+    recomputed = json.loads(victim.read_text())
+    assert recomputed["curves"] == good["curves"] and recomputed["metrics"]["final"] == good["metrics"]["final"]
+    assert metrics["metrics"]["up"]["final"]["n"] == 4
+
+
 def test_records_of_another_scale_are_never_overwritten_silently(tmp_path, toy_experiments):
     experiment = get_experiment("toy-sweep")
     run_sweep(experiment, experiment.scale("full", seeds=4), tmp_path, progress=False)

@@ -170,7 +170,8 @@ def environment_info() -> dict[str, Any]:
 
 def summarise(records: Records) -> dict[str, Any]:
     """Per condition, the number of seeds and, for every scalar metric, the median with its
-    order-statistic interval and the mean with its t interval. A metric with infinite values
+    order-statistic interval and the mean with its t interval, and how many runs had it NaN
+    (``missing``: left out of both). A metric with infinite values
     (a censored "not reached") has no mean: the mean of the runs that got there would hide the
     others."""
     summary: dict[str, Any] = {}
@@ -181,6 +182,8 @@ def summarise(records: Records) -> dict[str, Any]:
                 values = records.metric(condition, name)
                 median = median_ci(values)
                 block[name] = median if median["infinite"] else {**mean_ci(values), **median}
+                # NaN ("not computed") values are left out of both: say how many, not just a smaller n
+                block[name]["missing"] = int(np.count_nonzero(np.isnan(np.asarray(values, dtype=np.float64))))
         summary[condition] = block
     return summary
 

@@ -40,7 +40,9 @@ class Condition:
 @dataclass(frozen=True)
 class Scale:
     """The size of a sweep: how many seeds and the experiment's own size parameters
-    (trials, seconds, steps ...), readable as attributes (``scale.trials``)."""
+    (trials, seconds, steps ...), readable as attributes (``scale.trials``). A scale's
+    ``trials``, when it has one, is also the number of points of every curve of its records
+    (one per trial; a record that has fewer is refused as damaged and computed again)."""
 
     name: str
     seeds: int

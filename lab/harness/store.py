@@ -128,4 +128,37 @@ class RunStore:
                 f"{path}: record says condition {record['condition']!r} seed {record['seed']}, "
                 f"but lives at condition {condition!r} seed {seed}"
             )
+        check_record(record, path)
         return record
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_record(record: dict[str, Any], path: Path) -> None:
+    """RecordError naming ``path`` and the field unless ``record`` has the shape the harness
+    aggregates: ``status`` "ok" with ``curves`` (name -> list of numbers; NaN or null for a
+    missing point) and ``metrics`` (name -> number; NaN is "not computed", ±inf e.g. "not
+    reached"), or "failed" with an ``error`` string. A record damaged but still JSON would
+    otherwise be aggregated on fewer points, or make every later run fail."""
+    status = record["status"]
+    if status == "failed":
+        if not isinstance(record.get("error"), str):
+            raise RecordError(f"{path}: failed record has no 'error' message")
+        return
+    if status != "ok":
+        raise RecordError(f"{path}: status is {status!r}; expected 'ok' or 'failed'")
+    for key in ("curves", "metrics"):
+        if not isinstance(record.get(key), dict):
+            raise RecordError(f"{path}: ok record has no {key!r} object")
+    for name, curve in record["curves"].items():
+        if not isinstance(curve, list):
+            raise RecordError(f"{path}: curves[{name!r}] is a {type(curve).__name__}, expected a list")
+        bad = next((i for i, v in enumerate(curve) if not (v is None or _is_number(v))), None)
+        if bad is not None:
+            raise RecordError(f"{path}: curves[{name!r}][{bad}] is {curve[bad]!r}, expected a number")
+    for name, value in record["metrics"].items():
+        if not _is_number(value):
+            raise RecordError(f"{path}: metrics[{name!r}] is {value!r}, expected a number")
+

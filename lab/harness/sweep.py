@@ -203,8 +203,11 @@ def job_states(experiment: Experiment, scale: Scale, store: RunStore, code: JobC
             except RecordError as exc:
                 states.append(JobState(condition.name, seed, UNREADABLE, path, detail=str(exc)))
                 continue
+            short = _short_curve(record, scale)
             if record is None:
                 states.append(JobState(condition.name, seed, MISSING, path))
+            elif short is not None:
+                states.append(JobState(condition.name, seed, UNREADABLE, path, detail=f"{path}: {short}"))
             elif record.get("scale_fingerprint") != scale.fingerprint():
                 states.append(JobState(condition.name, seed, OTHER_SCALE, path, record,
                                        detail=f"computed at scale {record.get('scale')!r} with other parameters"))
@@ -217,6 +220,21 @@ def job_states(experiment: Experiment, scale: Scale, store: RunStore, code: JobC
             else:
                 states.append(JobState(condition.name, seed, FRESH, path, record))
     return states
+
+
+def _short_curve(record: dict[str, Any] | None, scale: Scale) -> str | None:
+    """What is wrong with an ok record's curves at ``scale``, or None: a scale with ``trials``
+    runs that many trials, and every curve of its records has one point per trial (a record
+    whose curves are cut short would be aggregated on fewer points)."""
+    trials = scale.params.get("trials")
+    if record is None or record.get("status") != "ok" or not isinstance(trials, int) or isinstance(trials, bool):
+        return None
+    if record.get("scale_fingerprint") != scale.fingerprint():
+        return None  # another scale's record: judged as such
+    for name, curve in record["curves"].items():
+        if len(curve) != trials:
+            return f"curves[{name!r}] has {len(curve)} points, but the scale runs {trials} trials"
+    return None
 
 
 def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) -> tuple[list[Job], list[dict], list[str]]:

@@ -266,6 +266,32 @@ def test_a_damaged_but_readable_record_is_named_and_recomputed(tmp_path, toy_exp
     assert metrics["metrics"]["up"]["final"]["n"] == 4
 
 
+def test_a_figure_that_fails_mid_write_leaves_the_old_one_and_no_partial_file(tmp_path, toy_experiments, monkeypatch):
+    import matplotlib.figure
+
+    from lab.harness.plots import learning_curves
+
+    run_sweep(get_experiment("toy-sweep"), get_experiment("toy-sweep").scale("quick"), tmp_path, progress=False)
+    store = RunStore(tmp_path / "toy-sweep")
+    records = Records(get_experiment("toy-sweep"), [store.read(c, s) for c in ("flat", "up") for s in range(4)])
+    path = tmp_path / "figs" / "value.png"
+    learning_curves(records, "value", path, title="t", xlabel="x", ylabel="y")
+    before = path.read_bytes()
+    assert before.startswith(b"\x89PNG")
+    real = matplotlib.figure.Figure.savefig
+
+    def dies_half_way(self, file, **kwargs):
+        file.write(before[:100])
+        raise KeyboardInterrupt  # as a kill would stop it
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", dies_half_way)
+    with pytest.raises(KeyboardInterrupt):
+        learning_curves(records, "value", path, title="changed", xlabel="x", ylabel="y")
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", real)
+    assert path.read_bytes() == before
+    assert [p.name for p in path.parent.iterdir()] == ["value.png"]
+
+
 def test_records_of_another_scale_are_never_overwritten_silently(tmp_path, toy_experiments):
     experiment = get_experiment("toy-sweep")
     run_sweep(experiment, experiment.scale("full", seeds=4), tmp_path, progress=False)

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from lab.atomic_io import atomic_open  # noqa: E402
 from lab.harness.aggregate import Records, mean_ci  # noqa: E402
 
 
@@ -30,6 +31,19 @@ def _band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     low = np.where(np.isfinite(low), np.maximum(low, lowest), mean)
     high = np.where(np.isfinite(high), np.minimum(high, highest), mean)
     return mean, low, high
+
+
+def _save(fig, path: Path) -> Path:
+    """Write ``fig`` to ``path`` atomically (a kill mid-write leaves the old figure or none, never
+    a truncated one) in the format its suffix names, and close it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with atomic_open(path, "wb") as file:
+            fig.savefig(file, format=path.suffix.lstrip(".") or None)
+    finally:
+        plt.close(fig)
+    return path
 
 
 def smooth(values: np.ndarray, window: int) -> np.ndarray:
@@ -73,10 +87,7 @@ def learning_curves(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def bars(
@@ -102,7 +113,4 @@ def bars(
     ax.set(title=title, ylabel=ylabel)
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

@@ -228,6 +228,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 1 if metrics["failed"] else 0
 
 
+def _number(kind: type, low: float, what: str):
+    """An argparse type: ``kind`` values of at least ``low`` (the error names the rule)."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
+        if not (value >= low) or (kind is float and value == float("inf")):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+        return value
+    parse.__name__ = what  # argparse's message on a failed conversion
+    return parse
+
+
+_POSITIVE_INT = _number(int, 1, "a positive integer")
+_SEED = _number(int, 0, "a non-negative integer (a seed)")
+_POSITIVE_SECONDS = _number(float, 1e-9, "a positive, finite number of seconds")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from lab import __version__
 
@@ -240,23 +259,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     def add_rollout_arguments(p: argparse.ArgumentParser, seconds: float, out_help: str) -> None:
         p.add_argument("env", help="env id or domain name, e.g. cartpole")
-        p.add_argument("--seconds", type=float, default=seconds)
-        p.add_argument("--seed", type=int, default=0)
+        p.add_argument("--seconds", type=_POSITIVE_SECONDS, default=seconds)
+        p.add_argument("--seed", type=_SEED, default=0)
         p.add_argument("--out", type=Path, required=True, help=out_help)
         p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override an env config field, e.g. --set actuator_noise_std=0.5 (JSON values)")
 
     p = sub.add_parser("demo", help="record expert demonstrations to .npz")
     add_rollout_arguments(p, 30.0, "the .npz file to write")
-    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--episodes", type=_POSITIVE_INT, default=1)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("render", help="render a policy's rollout to MP4 (off-screen)")
     add_rollout_arguments(p, 10.0, "the .mp4 file to write")
     p.add_argument("--policy", choices=["expert", "random", "zero"], default="expert")
     p.add_argument("--camera", default="", help="named camera (default: the env's)")
-    p.add_argument("--width", type=int, default=480)
-    p.add_argument("--height", type=int, default=360)
+    p.add_argument("--width", type=_POSITIVE_INT, default=480)
+    p.add_argument("--height", type=_POSITIVE_INT, default=360)
     p.set_defaults(func=cmd_render)
 
     from lab.harness.runner import add_run_arguments

@@ -90,3 +90,23 @@ def test_episode_length_follows_the_config():
         *_, truncated, _ = env.step([0.0])
         steps += 1
     assert steps == 60
+
+
+import pytest  # noqa: E402
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["render", "cartpole", "--width", "0"], "argument --width: must be a positive integer, got '0'"),
+    (["render", "cartpole", "--height", "-5"], "argument --height: must be a positive integer, got '-5'"),
+    (["demo", "cartpole", "--seed", "-1"], "argument --seed: must be a non-negative integer (a seed), got '-1'"),
+    (["demo", "cartpole", "--seconds", "nan"], "argument --seconds: must be a positive, finite number of seconds"),
+    (["demo", "cartpole", "--episodes", "0"], "argument --episodes: must be a positive integer, got '0'"),
+])
+def test_bad_numbers_on_the_command_line_are_refused_in_one_line_before_any_work(tmp_path, capsys, argv, named):
+    out = tmp_path / ("x.mp4" if argv[0] == "render" else "x.npz")
+    with pytest.raises(SystemExit) as exit_:
+        main([*argv, "--out", str(out)])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
+    assert not list(tmp_path.iterdir())  # nothing written, not even a temp file

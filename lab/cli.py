@@ -238,7 +238,6 @@ def _number(kind: type, low: float, what: str):
         if not (value >= low) or (kind is float and value == float("inf")):
             raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
         return value
-    parse.__name__ = what  # argparse's message on a failed conversion
     return parse
 
 

@@ -166,6 +166,10 @@ def test_the_reproduce_wall_time_is_that_of_the_last_sweep_that_ran_every_job(tm
     partial, _ = run_experiment("toy-sweep", quick=True, out_dir=tmp_path, progress=False)
     assert partial["jobs_run"] == 1 and partial["reproduce_wall_s"] is None
     assert "(1 of 8 jobs run)" in write_report([partial], tmp_path).read_text()
+    # Fewer seeds than the sweep that ran them all: nothing to inherit.
+    full, _ = run_experiment("toy-sweep", quick=True, out_dir=tmp_path / "b", progress=False)
+    fewer, _ = run_experiment("toy-sweep", quick=True, seeds=2, out_dir=tmp_path / "b", progress=False)
+    assert full["reproduce_wall_s"] is not None and fewer["jobs_run"] == 0 and fewer["reproduce_wall_s"] is None
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused_and_touches_nothing(tmp_path, toy_experiments):
@@ -290,6 +294,34 @@ def test_a_figure_that_fails_mid_write_leaves_the_old_one_and_no_partial_file(tm
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", real)
     assert path.read_bytes() == before
     assert [p.name for p in path.parent.iterdir()] == ["value.png"]
+
+
+_BAD_RECORDS = """
+from lab.harness import Condition, Experiment, Scale
+
+def run(condition, seed, scale):
+    if condition.name == "text_metric":
+        return {"curves": {"v": [1.0, 2.0]}, "metrics": {"final": "2.0"}}
+    return {"curves": {"v": [1.0]}, "metrics": {"final": 1.0}}  # one point of the scale's two trials
+
+EXPERIMENT = Experiment(name="toy-bad-records", figure="none (harness test)", description="bad records",
+                        conditions=(Condition("text_metric", {}), Condition("short_curve", {})),
+                        scales={name: Scale(name, seeds=1, params={"trials": 2}) for name in ("quick", "full")},
+                        run=run)
+"""
+
+
+def test_a_job_that_returns_a_record_the_store_would_refuse_fails_once_saying_why(tmp_path, monkeypatch):
+    (tmp_path / "exp").mkdir()
+    (tmp_path / "exp" / "toy_bad_records.py").write_text(_BAD_RECORDS)
+    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(tmp_path / "exp"))
+    experiment = get_experiment("toy-bad-records")
+    result = run_sweep(experiment, experiment.scale("quick"), tmp_path / "out", progress=False)
+    errors = {r["condition"]: r["error"] for r in result.failed}
+    assert "metrics['final'] is '2.0', expected a number" in errors["text_metric"]
+    assert "curves['v'] has 1 points, but the scale runs 2 trials" in errors["short_curve"]
+    again = run_sweep(experiment, experiment.scale("quick"), tmp_path / "out", progress=False)
+    assert again.ran == 2  # failed records are retried, not refused as unreadable
 
 
 def test_records_of_another_scale_are_never_overwritten_silently(tmp_path, toy_experiments):

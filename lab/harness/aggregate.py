@@ -279,8 +279,10 @@ def _reproduce_wall_s(path: Path, metrics: dict[str, Any]) -> float | None:
         previous = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
+    if previous.get("scale") != metrics["scale"] or previous.get("jobs", {}).get("total") != metrics["jobs"]["total"]:
+        return None  # the earlier sweep ran another set of jobs (e.g. another --seeds)
     if previous.get("reproduce_wall_s") is not None:
         return float(previous["reproduce_wall_s"])
-    if previous.get("jobs_run") is not None and previous.get("jobs_run") == previous.get("jobs", {}).get("total"):
+    if previous.get("jobs_run") is not None and previous.get("jobs_run") == previous["jobs"]["total"]:
         return float(previous["wall_time_s"])  # written before reproduce_wall_s was kept
     return None

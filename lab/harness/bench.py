@@ -126,7 +126,7 @@ def side_by_side(candidates: Mapping[str, Callable[[], Any]], *, repeats: int, w
             measured = candidates[name]()
             elapsed = time.perf_counter() - start
             if self_timed:
-                if not _finite(measured) or measured < 0:
+                if not _finite(measured) or measured <= 0:
                     raise ValueError(f"self-timed candidate {name!r} returned {measured!r}, not a time in seconds")
                 elapsed = float(measured)
             times[name].append(elapsed)

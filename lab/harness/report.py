@@ -72,8 +72,6 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
     for r in results:
         held = sum(c["holds"] for c in r["claims"])
         reproduce_wall = r.get("reproduce_wall_s")
-        if reproduce_wall is None and r.get("jobs_run") == r["jobs"]["total"]:
-            reproduce_wall = r["wall_time_s"]
         wall = (duration(reproduce_wall) if reproduce_wall is not None
                 else f"- ({r.get('jobs_run', '?')} of {r['jobs']['total']} jobs run)")
         peak = f"{r['peak_rss_mb']:.0f} MB" if r.get("peak_rss_mb") else "-"

@@ -35,13 +35,14 @@ _LOCKS: dict[Path, FileLock] = {}  # one lock object per folder, so a run that h
 
 @contextmanager
 def folder_lock(root: Path) -> Iterator[None]:
-    """Hold ``root``'s lock for the block (re-entrant within this process), or raise
+    """Hold ``root``'s lock for the block (re-entrant within a thread), or raise
     :class:`FolderInUseError` at once, naming the folder and the run holding it: two runs
     writing one folder would compute the same jobs twice and delete each other's partial
     writes. The lock is an OS file lock, released however the holder dies, even by SIGKILL."""
     root = Path(root).resolve()
     root.mkdir(parents=True, exist_ok=True)
-    lock = _LOCKS.setdefault(root, FileLock(root / LOCK_NAME))
+    # No soft-lock fallback: a lock file left by a killed holder must not look held.
+    lock = _LOCKS.setdefault(root, FileLock(root / LOCK_NAME, fallback_to_soft=False))
     owner = root / (LOCK_NAME + ".owner")
     try:
         lock.acquire(timeout=0)
@@ -52,11 +53,14 @@ def folder_lock(root: Path) -> Iterator[None]:
             holder = "another process"
         raise FolderInUseError(f"{root} is in use by another lab run ({holder}); wait for it to finish "
                                "or give this run another --out") from None
+    outermost = lock.lock_counter == 1
     try:
-        if lock.lock_counter == 1:
-            owner.write_text(f"pid {os.getpid()} on {socket.gethostname()}\n")
+        if outermost:
+            write_text_atomic(owner, f"pid {os.getpid()} on {socket.gethostname()}\n")
         yield
     finally:
+        if outermost:
+            owner.unlink(missing_ok=True)
         lock.release()
 
 
@@ -136,12 +140,13 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def check_record(record: dict[str, Any], path: Path) -> None:
-    """RecordError naming ``path`` and the field unless ``record`` has the shape the harness
-    aggregates: ``status`` "ok" with ``curves`` (name -> list of numbers; NaN or null for a
-    missing point) and ``metrics`` (name -> number; NaN is "not computed", ±inf e.g. "not
-    reached"), or "failed" with an ``error`` string. A record damaged but still JSON would
-    otherwise be aggregated on fewer points, or make every later run fail."""
+def check_record(record: dict[str, Any], path: Path | str) -> None:
+    """RecordError naming ``path`` (a file, or the job) and the field unless ``record`` has the
+    shape the harness aggregates: ``status`` "ok" with ``curves`` (name -> list of numbers) and
+    ``metrics`` (name -> number), null or NaN for "not computed" and ±inf e.g. for "not reached"
+    in either; or "failed" with an ``error`` string. A record damaged but still JSON would
+    otherwise be aggregated on fewer points, or make every later run fail; the sweep checks each
+    new record the same way, so a job that returns a bad one fails once, saying why."""
     status = record["status"]
     if status == "failed":
         if not isinstance(record.get("error"), str):
@@ -159,6 +164,6 @@ def check_record(record: dict[str, Any], path: Path) -> None:
         if bad is not None:
             raise RecordError(f"{path}: curves[{name!r}][{bad}] is {curve[bad]!r}, expected a number")
     for name, value in record["metrics"].items():
-        if not _is_number(value):
+        if not (value is None or _is_number(value)):
             raise RecordError(f"{path}: metrics[{name!r}] is {value!r}, expected a number")
 

@@ -33,7 +33,7 @@ from lab.harness.experiment import Experiment, Scale
 from lab.harness.fingerprint import JobCode, changed_parts, job_code
 from lab.harness.registry import get_experiment, load_file
 from lab.atomic_io import remove_partial_files
-from lab.harness.store import RecordError, RunStore, folder_lock, jsonable
+from lab.harness.store import RecordError, RunStore, check_record, folder_lock, jsonable
 
 
 @dataclass(frozen=True)
@@ -53,20 +53,26 @@ _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def _exit_with_the_sweep(sweep_pid: int) -> None:
-    """In a worker forked or spawned by the sweep's process (loky), ask Linux to kill this
-    process when that parent dies: a sweep killed by SIGKILL cannot shut its workers down, and
-    an orphaned worker would compute for nobody (its records are written by the parent). Not
-    for the sweep's own process (``--jobs 1``) nor a Dask worker (its parent is a nanny, which
-    does this itself), and a no-op off Linux."""
-    if os.getpid() == sweep_pid or os.getppid() != sweep_pid or not sys.platform.startswith("linux"):
+    """In a joblib (loky) worker of the sweep's process, ask Linux to kill this process when its
+    parent goes: a sweep killed by SIGKILL cannot shut its workers down, and an orphaned worker
+    would compute for nobody (its records are written by the parent). Linux sends the signal
+    when the *thread* that started the worker exits; loky starts workers from the main thread
+    and from its executor's manager thread, both alive as long as the pool. A no-op off Linux."""
+    if os.getppid() != sweep_pid or not sys.platform.startswith("linux"):
         return
     try:
         libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        done = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
     except (OSError, AttributeError):
         return
-    if os.getppid() != sweep_pid:  # the parent died before the request took hold
+    if done and os.getppid() != sweep_pid:  # the parent died before the request took hold
         os._exit(1)
+
+
+def _execute_in_worker(job: Job) -> dict[str, Any]:
+    """``execute_job`` in a joblib worker, which dies with the sweep's process."""
+    _exit_with_the_sweep(job.sweep_pid)
+    return execute_job(job)
 
 
 def _load(job: Job) -> Experiment:
@@ -79,7 +85,6 @@ def _load(job: Job) -> Experiment:
 def execute_job(job: Job) -> dict[str, Any]:
     """Run one job and return its record; never raises (a failure is a record too)."""
     started = time.perf_counter()
-    _exit_with_the_sweep(job.sweep_pid)
     record: dict[str, Any] = {
         "experiment": job.experiment,
         "condition": job.condition,
@@ -100,6 +105,11 @@ def execute_job(job: Job) -> dict[str, Any]:
         if unknown:
             raise ValueError(f"run() returned unknown record keys {unknown}; use curves, metrics, arrays")
         record.update(status="ok", **jsonable(result))
+        # what the store would refuse on reading, refused now: the job fails once, saying why
+        check_record(record, f"job {job.condition}/{job.seed}")
+        short = _short_curve(record, job.scale)
+        if short is not None:
+            raise RecordError(f"job {job.condition}/{job.seed}: {short}")
     except Exception as exc:
         record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
     record["wall_time_s"] = time.perf_counter() - started
@@ -131,7 +141,7 @@ def _serial(jobs: list[Job]) -> Iterator[dict[str, Any]]:
 def _joblib(jobs: list[Job], n_jobs: int) -> Iterator[dict[str, Any]]:
     from joblib import Parallel, delayed
 
-    yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(delayed(execute_job)(j) for j in jobs)
+    yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(delayed(_execute_in_worker)(j) for j in jobs)
 
 
 def _dask(jobs: list[Job], scheduler: str, n_jobs: int) -> Iterator[dict[str, Any]]:
@@ -291,8 +301,8 @@ def run_sweep(
 def _run_locked(experiment: Experiment, scale: Scale, store: RunStore, started: float, *, jobs: int,
                 scheduler: str | None, force: bool, progress: bool) -> SweepResult:
     notes = []
-    if store.runs.exists():  # under the folder's lock, every partial file is a dead writer's
-        stale = remove_partial_files(store.runs)
+    if store.root.exists():  # under the folder's lock, every partial file is a dead writer's
+        stale = remove_partial_files(store.root)
         if stale:
             notes.append(f"removed {stale} partial file(s) left by an interrupted sweep")
     todo, kept, plan_notes = plan(experiment, scale, store, force=force)

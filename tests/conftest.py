@@ -4,8 +4,16 @@ from __future__ import annotations
 
 import lab  # first: it pins NumPy's and OpenBLAS's CPU kernels before NumPy loads
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
+
+# Property-based fuzzing: a small run in `make test` and CI; HYPOTHESIS_PROFILE=thorough for more.
+settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
+settings.register_profile("thorough", max_examples=2000, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 # Sensor noise of a plausible order for encoders, by the reading's unit (our choice, for tests
 # only); other units get 1 % of a unit. Actuator noise: 1 % of the command's half range.

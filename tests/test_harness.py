@@ -246,10 +246,20 @@ def _failed_without_error(r):
     r["status"] = "failed"
 
 
+def _lost_metric(r):
+    r["metrics"].pop("final")
+
+
+def _lost_curve(r):
+    r["curves"] = {}
+
+
 @pytest.mark.parametrize("damage, named", [
     (_drop_curves, "no 'curves' object"), (_cut_curve, r"curves\['value'\] has 3 points, but the scale runs 5 trials"),
     (_drop_metrics, "no 'metrics' object"), (_text_metric, r"metrics\['final'\] is '1.5', expected a number"),
     (_failed_without_error, "failed record has no 'error'"),
+    (_lost_metric, "has no 'final', unlike the other 3 records of condition 'up'"),
+    (_lost_curve, "has no 'value', unlike the other 3 records of condition 'up'"),
 ])
 def test_a_damaged_but_readable_record_is_named_and_recomputed(tmp_path, toy_experiments, damage, named):
     """Valid JSON, wrong content: never aggregated on fewer points, never a failure of every

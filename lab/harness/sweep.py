@@ -229,7 +229,40 @@ def job_states(experiment: Experiment, scale: Scale, store: RunStore, code: JobC
                                        changed=None if changed is None else tuple(changed)))
             else:
                 states.append(JobState(condition.name, seed, FRESH, path, record))
-    return states
+    return _refuse_odd_records(states)
+
+
+def _names(record: dict[str, Any]) -> tuple[frozenset, frozenset]:
+    return frozenset(record["curves"]), frozenset(record["metrics"])
+
+
+def _refuse_odd_records(states: list[JobState]) -> list[JobState]:
+    """A fresh record whose curve or metric names differ from those of most of its condition's
+    fresh records (more than half agree) lost or gained an entry: it is refused as damaged (a
+    record without one of the curves would be aggregated as if the condition had fewer runs)."""
+    by_condition: dict[str, list[JobState]] = {}
+    for s in states:
+        if s.state == FRESH:
+            by_condition.setdefault(s.condition, []).append(s)
+    odd: dict[tuple[str, int], str] = {}
+    for group in by_condition.values():
+        counts: dict[tuple[frozenset, frozenset], int] = {}
+        for s in group:
+            counts[_names(s.record)] = counts.get(_names(s.record), 0) + 1
+        common, n = max(counts.items(), key=lambda item: item[1])
+        if 2 * n <= len(group):
+            continue  # no majority to judge by
+        for s in group:
+            curves, metrics = _names(s.record)
+            if (curves, metrics) != common:
+                missing = sorted((common[0] - curves) | (common[1] - metrics))
+                extra = sorted((curves - common[0]) | (metrics - common[1]))
+                odd[(s.condition, s.seed)] = (f"{s.path}: has {'no ' + ', '.join(map(repr, missing)) if missing else ''}"
+                                              f"{' and ' if missing and extra else ''}"
+                                              f"{'unexpected ' + ', '.join(map(repr, extra)) if extra else ''}"
+                                              f", unlike the other {n} records of condition {s.condition!r}")
+    return [JobState(s.condition, s.seed, UNREADABLE, s.path, detail=odd[(s.condition, s.seed)])
+            if (s.condition, s.seed) in odd else s for s in states]
 
 
 def _short_curve(record: dict[str, Any] | None, scale: Scale) -> str | None:

@@ -33,8 +33,17 @@ PATHS = [(), ("curves",), ("curves", "value"), ("metrics",), ("metrics", "final"
 
 
 def _toy_sweep() -> tuple[object, object, Path]:
+    # The toy experiments are found through LAB_EXPERIMENTS_PATH only while loading this one:
+    # set for good, every later test in the session would see them among the lab's experiments.
+    before = os.environ.get("LAB_EXPERIMENTS_PATH")
     os.environ["LAB_EXPERIMENTS_PATH"] = str(FIXTURES)
-    experiment = get_experiment("toy-sweep")
+    try:
+        experiment = get_experiment("toy-sweep")
+    finally:
+        if before is None:
+            del os.environ["LAB_EXPERIMENTS_PATH"]
+        else:
+            os.environ["LAB_EXPERIMENTS_PATH"] = before
     scale = experiment.scale("quick")
     out = Path(tempfile.mkdtemp(prefix="lab-fuzz-"))
     run_sweep(experiment, scale, out, progress=False)

@@ -199,10 +199,13 @@ def test_unknown_model_name_lists_the_known_ones():
 
 @pytest.mark.parametrize("name", list_models())
 def test_collision_detection_is_off_only_where_no_geom_can_collide(name):
-    # The models disable contact (<flag contact="disable"/>) for speed: that hides nothing only
-    # while every geom is visual. A geom that can collide needs the flag removed.
+    # A model with nothing to collide disables contact (<flag contact="disable"/>) for speed; the
+    # flag hides nothing only while every geom is visual, so a model whose geoms can collide (or
+    # that has explicit <contact><pair> elements, which collide regardless of contype) must not
+    # set it: the flag is on exactly where no geom can collide.
     model = load_model(name)
     can_collide = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-    assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
-    assert not can_collide.any(), [model.geom(i).name for i in np.flatnonzero(can_collide)]
-    assert model.npair == 0  # explicit <contact><pair> elements would collide regardless of contype
+    flag_on = bool(model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    nothing_collides = not can_collide.any() and model.npair == 0
+    assert flag_on == nothing_collides, ("flag on" if flag_on else "flag off",
+                                         [model.geom(i).name for i in np.flatnonzero(can_collide)], model.npair)

@@ -335,23 +335,31 @@ def test_rfwr_critic_cache_never_returns_a_value_from_before_an_update():
     assert critic.value(x) == float(np.clip(critic.rfwr_.predict(x)[0], -1.0, 1.0)) != before
 
 
+def _compiled_and_python_runs(options: dict, *, trials: int, steps: int):
+    """The same seeded learning run (real trials, one mental trial after each) of
+    ``swingup_agent(**options)`` with the compiled step and with the Python step: ``[(curves,
+    agent), (curves, agent)]``, compiled first."""
+    from lab.learners.ctd.dyna import learning_run
+    from lab_experiments._swingup import swingup_agent
+
+    env = lab.make("pendulum", max_episode_steps=steps)
+    runs = []
+    for compiled_step in (True, False):
+        agent = swingup_agent(seed=3, **options)
+        agent.use_compiled_step = compiled_step
+        assert agent._compiled_step_applies() is compiled_step
+        curves = learning_run(env, agent, trials=trials, steps=steps, mental_trials=1, mental_start=(np.pi, 0.05),
+                              seed=3)
+        runs.append((curves, agent))
+    return runs
+
+
 @pytest.mark.parametrize("prime", [{}, {"prime_actor": True}, {"prime_model": True}, {"model": "true"}])
 def test_compiled_agent_step_gives_the_python_steps_numbers_bit_for_bit(prime):
     """The compiled step and mental trial (lab.learners.ctd.compiled) against the Python step
     they replace, over real and DYNA mental trials, with the learned and the true model: the
     same curves and the same learned RFWR states, exactly."""
-    from lab.learners.ctd.dyna import learning_run
-    from lab_experiments._swingup import swingup_agent
-
-    env = lab.make("pendulum", max_episode_steps=300)
-    runs = {}
-    for compiled_step in (True, False):
-        agent = swingup_agent(seed=3, **prime)
-        agent.use_compiled_step = compiled_step
-        assert agent._compiled_step_applies() is compiled_step
-        curves = learning_run(env, agent, trials=3, steps=300, mental_trials=1, mental_start=(np.pi, 0.05), seed=3)
-        runs[compiled_step] = curves, agent
-    (fast_curves, fast), (slow_curves, slow) = runs[True], runs[False]
+    (fast_curves, fast), (slow_curves, slow) = _compiled_and_python_runs(prime, trials=3, steps=300)
     for name in fast_curves:
         np.testing.assert_array_equal(fast_curves[name], slow_curves[name])
     assert [t["mean_abs_td"] for t in fast.trials_] == [t["mean_abs_td"] for t in slow.trials_]
@@ -368,18 +376,7 @@ def test_compiled_agent_step_with_the_rbf_critic_agrees_with_the_python_step(par
     in another order, so the two agree to rounding, not bit for bit. Over 2 short trials and a
     mental trial a chaotic learning run has amplified that to ~1e-13 (measured); 1e-9 leaves
     room and still catches any real difference (a wrong sign or index moves these by > 1e-3)."""
-    from lab.learners.ctd.dyna import learning_run
-    from lab_experiments._swingup import swingup_agent
-
-    env = lab.make("pendulum", max_episode_steps=120)
-    runs = {}
-    for compiled_step in (True, False):
-        agent = swingup_agent(seed=3, **parts)
-        agent.use_compiled_step = compiled_step
-        assert agent._compiled_step_applies() is compiled_step
-        curves = learning_run(env, agent, trials=2, steps=120, mental_trials=1, mental_start=(np.pi, 0.05), seed=3)
-        runs[compiled_step] = curves, agent
-    (fast_curves, fast), (slow_curves, slow) = runs[True], runs[False]
+    (fast_curves, fast), (slow_curves, slow) = _compiled_and_python_runs(parts, trials=2, steps=120)
     for name in fast_curves:
         np.testing.assert_allclose(fast_curves[name], slow_curves[name], rtol=1e-9, atol=1e-12, err_msg=name)
     np.testing.assert_allclose(fast.critic.w_, slow.critic.w_, rtol=1e-9, atol=1e-12)

@@ -47,6 +47,36 @@ if _platform.machine().lower() in ("x86_64", "amd64") and _has_avx2_fma():
             _os.environ[_key] = CPU_KERNELS[_key]
 
 
+# Numba's on-disk cache (``cache=True``) checks only the source file of the function it
+# loads, not the kernels that function calls from other modules: after an edit to
+# lab/learners/rfwr/compiled.py a cached CTD agent step (lab/learners/ctd/compiled.py) would
+# still run the old RFWR kernels. So the cache lives in a folder named by a hash of every
+# module with compiled kernels (tests/test_packaging.py keeps this list complete); set
+# NUMBA_CACHE_DIR yourself to override.
+KERNEL_MODULES = ("learners/rfwr/compiled.py", "learners/ctd/compiled.py")
+
+
+def _kernel_cache_dir() -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    here = _os.path.dirname(_os.path.abspath(__file__))
+    for name in KERNEL_MODULES:
+        with open(_os.path.join(here, name), "rb") as f:
+            digest.update(f.read())
+    base = _os.environ.get("XDG_CACHE_HOME") or _os.path.join(_os.path.expanduser("~"), ".cache")
+    return _os.path.join(base, "lfd-lab", "numba", digest.hexdigest()[:16])
+
+
+if "NUMBA_CACHE_DIR" not in _os.environ:
+    if "numba" in _sys.modules:
+        _warnings.warn("numba was imported before lab, so its cache cannot be keyed by lab's kernel sources; "
+                       "a cached kernel may run stale code after an edit (import lab first)", RuntimeWarning,
+                       stacklevel=2)
+    else:
+        _os.environ["NUMBA_CACHE_DIR"] = _kernel_cache_dir()
+
+
 def make(name: str, **config):
     """Build a task's environment by env id (see `lab.list_envs()`), domain name or
     ``domain/task``; `config` overrides its defaults."""

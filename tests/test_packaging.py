@@ -46,3 +46,18 @@ def test_installed_wheel_loads_models_outside_the_repository(wheel, tmp_path):
         capture_output=True, text=True, check=True,
     ).stdout
     assert out.strip() == str(target / "lab" / "models")
+
+
+def test_numba_cache_is_keyed_by_every_module_with_compiled_kernels():
+    """lab.KERNEL_MODULES names the numba cache's folder (numba itself does not notice an edit
+    to a kernel that a cached kernel calls from another module): it must list every such module."""
+    import os
+
+    import lab
+
+    lab_dir = ROOT / "lab"
+    with_kernels = sorted(str(p.relative_to(lab_dir)) for p in lab_dir.rglob("*.py")
+                          if "@njit" in p.read_text(encoding="utf-8"))
+    assert with_kernels == sorted(lab.KERNEL_MODULES)
+    if "NUMBA_CACHE_DIR" in os.environ and os.environ["NUMBA_CACHE_DIR"].startswith(lab._kernel_cache_dir()[:-17]):
+        assert os.environ["NUMBA_CACHE_DIR"] == lab._kernel_cache_dir()

@@ -46,6 +46,11 @@ def state(model: RFWR) -> np.ndarray:
     return model._S[: model.n_fields].copy()
 
 
+def stored_slices(model: RFWR):
+    """The learned quantities' columns (not the activation box the compiled engine derives)."""
+    return [(name, sl) for name, sl in model._lay.slices.items() if sl.start < model._lay.stored_width]
+
+
 # ---------------------------------------------------------------------------------- learning
 
 
@@ -260,7 +265,7 @@ def test_fast_engines_learn_as_the_per_field_reference_does(kw, engine):
     # moves P by 1e-8 relative). Hence 1e-8 here; one update agrees to 1e-10 (next test).
     np.testing.assert_allclose(p_fast, p_slow, rtol=0, atol=1e-8)
     a, b = state(fast), state(slow)
-    for name, sl in fast._lay.slices.items():
+    for name, sl in stored_slices(fast):
         scale = np.max(np.abs(b[:, sl]), axis=1, keepdims=True) + 1e-300
         assert np.max(np.abs(a[:, sl] - b[:, sl]) / scale) < 1e-7, name
 
@@ -286,7 +291,7 @@ def test_one_compiled_update_agrees_with_the_reference_to_1e_10(kw):
         assert fast.n_fields == slow.n_fields
         changed += fast.n_fields != base.n_fields
         a, b, before = state(fast), state(slow), state(base)
-        for name, sl in fast._lay.slices.items():
+        for name, sl in stored_slices(fast):
             scale = np.max(np.abs(b[:, sl]), axis=1, keepdims=True) + 1e-300
             if len(b) >= len(before):  # no field pruned: the old rows are still in place
                 k = len(before)
@@ -294,6 +299,64 @@ def test_one_compiled_update_agrees_with_the_reference_to_1e_10(kw):
             assert np.max(np.abs(a[:, sl] - b[:, sl]) / scale) < 1e-10, (i, name)
         base.update(X[i], Y[i])
     assert changed >= 1  # the comparisons include field creation or pruning
+
+
+@pytest.mark.parametrize("kind", ["gaussian", "bisquare"])
+def test_activation_box_holds_every_point_a_field_weighs(kind):
+    """The compiled kernels skip a field outside its box: every point with q = |M (x − c)|²
+    below the kernel's zero-weight cut (14 Gaussian, 4 bisquare) must lie inside it, for
+    arbitrary upper-triangular metrics, however elongated, and a singular M's box is all space."""
+    from lab.learners.rfwr import compiled
+
+    rng = np.random.default_rng(3)
+    n = 3
+    model = RFWR(n, 1, kernel=kind)
+    model._ensure_state()
+    S, ints, oM, oC, oBox = model._S, model._packed[0], *(model._lay.slices[k].start for k in ("M", "c", "box"))
+    cut = 14.0 if kind == "gaussian" else 4.0
+    for trial in range(200):
+        M = np.triu(rng.normal(size=(n, n)) * np.exp(rng.uniform(-3, 3, (n, n))))
+        c = rng.normal(size=n)
+        S[0, oM : oM + n * n], S[0, oC : oC + n] = M.ravel(), c
+        compiled.refresh_boxes(S, 1, ints)
+        lo, hi = S[0, oBox : oBox + n], S[0, oBox + n : oBox + 2 * n]
+        # Points on the ellipsoid q = cut (the extreme ones) and inside it, mapped from a ball.
+        z = rng.normal(size=(500, n))
+        z *= (np.sqrt(cut) * rng.uniform(0.9, 1.0, (500, 1)) ** (1 / n)) / np.linalg.norm(z, axis=1, keepdims=True)
+        X = c + np.linalg.solve(M, z.T).T
+        assert np.all((X >= lo) & (X <= hi)), trial
+    S[0, oM : oM + n * n] = np.diag([1.0, 0.0, 2.0]).ravel()
+    compiled.refresh_boxes(S, 1, ints)
+    assert np.all(np.isinf(S[0, oBox : oBox + 2 * n]))
+
+
+@pytest.mark.parametrize("kw", ENGINE_OPTIONS)
+def test_compiled_engine_keeps_the_activation_boxes_current(kw, tmp_path):
+    """Boxes the kernels maintain (on creation, on every metric step) equal those recomputed
+    from scratch; after the NumPy engine learned or a load they are recomputed before use."""
+    from lab.learners.rfwr import compiled
+
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-1.0, 1.0, (600, 2))
+    Y = np.c_[cross(X), X[:, 0] * X[:, 1]]
+    model = RFWR(2, 2, init_D=10.0, **kw)
+    model.update_batch(X[:300], Y[:300], shuffle=True)
+    box = model._lay.slices["box"]
+    kept = model._S[: model._K, box].copy()
+    compiled.refresh_boxes(model._S, model._K, model._packed[0])
+    np.testing.assert_array_equal(kept, model._S[: model._K, box])
+    model._engine = "vectorized"
+    model.update_batch(X[300:400], Y[300:400])
+    assert model._boxes_stale
+    model._engine = "compiled"
+    expected = model.predict(X[:50])  # recomputes the boxes first
+    assert not model._boxes_stale
+    fresh = copy.deepcopy(model)
+    compiled.refresh_boxes(fresh._S, fresh._K, fresh._packed[0])
+    np.testing.assert_array_equal(model._S[: model._K, box], fresh._S[: fresh._K, box])
+    loaded = RFWR.load(model.save(tmp_path / "m.npz"))
+    np.testing.assert_array_equal(loaded.predict(X[:50]), expected)
+    np.testing.assert_array_equal(loaded._S[: loaded._K], model._S[: model._K])
 
 
 @pytest.mark.parametrize("kw", ENGINE_OPTIONS)

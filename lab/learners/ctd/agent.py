@@ -30,13 +30,13 @@ from lab.learners.ctd.actor import LowPassNoise, RFWRActor
 from lab.learners.ctd.critics import LinearCritic, PeriodicRBF, RFWRCritic
 from lab.learners.ctd.models import DynamicsModel, RFWRModel
 from lab.learners.ctd.state import wrap_state
-from lab.learners.rfwr.layout import grow
+from lab.learners.rfwr import compiled as rfwr_compiled
 from lab.policy import Policy
 
 __all__ = ["CTDAgent", "value_gradient_action"]
 
 # What the compiled step is handed for the parts an agent does not have (see _compiled_parts).
-_NO_RFWR = (np.zeros((1, 1)), 0, np.zeros(22, dtype=np.int64), np.zeros(9), np.zeros(1))
+_NO_RFWR = (np.zeros((1, 1)), 0, np.zeros(rfwr_compiled.N_INTS, dtype=np.int64), np.zeros(9), np.zeros(1))
 _NO_LINEAR_CRITIC = (np.zeros(0), np.zeros(0), np.zeros((0, 2)), np.ones(2))
 _NO_GAIN = np.zeros(2)
 
@@ -217,20 +217,18 @@ class CTDAgent(Policy):
     def _compiled_step_applies(self) -> bool:
         return self._compiled_kinds() is not None
 
-    def _compiled_parts(self, kinds: tuple[int, int]) -> tuple:
+    def _compiled_parts(self, kinds: tuple[int, int], actor_room: int = 1) -> tuple:
         """The arguments of :func:`lab.learners.ctd.compiled.agent_step` after ``learn_model``:
         the packed settings, then the critic's, the model's and the actor's state (placeholders
-        for the parts a kind does not use)."""
+        for the parts a kind does not use); the actor with room for ``actor_room`` new fields,
+        a learned model for one."""
         critic_kind, model_kind = kinds
         actor = self.actor.rfwr_
-        actor._ensure_state()
-        if actor._K == actor._S.shape[0]:
-            grow(actor)
+        actor_S = actor._kernel_state(room=actor_room)
         if critic_kind == compiled.CRITIC_RFWR:
             rfwr = self.critic.rfwr_
             bounds = self.critic.value_bounds or (-np.inf, np.inf)
-            critic = (rfwr._S if rfwr._S is not None else np.zeros((1, rfwr._lay.width)), rfwr._K, *rfwr._packed,
-                      *_NO_LINEAR_CRITIC)
+            critic = (rfwr._kernel_state(), rfwr._K, *rfwr._packed, *_NO_LINEAR_CRITIC)
             eta = 0.0
         else:
             features = self.critic.features
@@ -239,10 +237,7 @@ class CTDAgent(Policy):
             eta = self.critic.eta
         if model_kind == compiled.MODEL_RFWR:
             rfwr = self.model.rfwr_
-            rfwr._ensure_state()
-            if rfwr._K == rfwr._S.shape[0]:
-                grow(rfwr)
-            model = (rfwr._S, rfwr._K, *rfwr._packed, _NO_GAIN)
+            model = (rfwr._kernel_state(room=1), rfwr._K, *rfwr._packed, _NO_GAIN)
         else:
             model = (*_NO_RFWR, np.ascontiguousarray(self.model.constant_jacobian_u[:, 0], dtype=np.float64))
         settings = (self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1], self.control == "actor",
@@ -250,7 +245,7 @@ class CTDAgent(Policy):
         if getattr(self, "_step_settings", None) != settings:  # packed once, re-packed if one is changed
             self._step_settings = settings
             self._step_params = np.array(settings, dtype=np.float64)
-        return (self._step_params, *critic, *model, actor._S, actor._K, *actor._packed)
+        return (self._step_params, *critic, *model, actor_S, actor._K, *actor._packed)
 
     def act(self, observation) -> np.ndarray:
         self._open = True
@@ -319,14 +314,11 @@ class CTDAgent(Policy):
         have been reset and be covered by :func:`lab.learners.ctd.compiled.mental_trial`: an
         RFWR model); returns the visited states and the actions, and leaves the trial open."""
         kinds = self._compiled_kinds()
-        self.actor.rfwr_._ensure_state()
-        grow(self.actor.rfwr_, steps)  # the actor may add a field per step
-        self.model.rfwr_._ensure_state()
         noises = self._noise.draws(steps)
         states, seen = np.empty((steps + 1, 2)), np.empty((steps, 2))
         actions = np.empty(steps)
         rewards, deltas = np.empty(steps - 1), np.empty(steps - 1)
-        parts = self._compiled_parts(kinds)
+        parts = self._compiled_parts(kinds, actor_room=steps)  # the actor may add a field per step
         actor_K, actor_updates = compiled.mental_trial(x0, self._u_prev, noises, float(speed_bound), *parts,
                                                        states, seen, actions, rewards, deltas)
         self._open = True

@@ -35,8 +35,9 @@ if TYPE_CHECKING:
 # of the packed row in _OFFSET_NAMES' order (see Layout).
 (_N, _NOUT, _KERNEL, _UPDATE_D, _META) = range(5)
 _OFFSET_NAMES = ("W", "WJ", "S", "E", "HR", "lam", "trust", "count", "c", "mean", "b0", "M", "D", "P", "loga",
-                 "hm", "beta")
-(_W, _WJ, _SS, _E, _HR, _LAM, _TRUST, _COUNT, _C, _MEAN, _B0, _M, _D, _P, _LOGA, _HM, _BETA) = range(5, 22)
+                 "hm", "beta", "box")
+(_W, _WJ, _SS, _E, _HR, _LAM, _TRUST, _COUNT, _C, _MEAN, _B0, _M, _D, _P, _LOGA, _HM, _BETA, _BOX) = range(5, 23)
+N_INTS = 23
 # floats, in this order.
 (_W_GEN, _W_PRUNE, _STATS_FROM, _LEARN_FROM, _TAU, _LAM_STEP, _PENALTY, _META_RATE, _LAMBDA_INIT) = range(9)
 
@@ -68,6 +69,74 @@ def _weight(kernel: int, q: float) -> float:
     return u * u
 
 
+# The activation box. _weight is exactly 0 from q = _Q_ZERO[kernel] on (the bisquare's
+# (1 − q/4)² from q = 4), and q = |M (x − c)|² ≥ (x_i − c_i)² / ‖row i of M⁻¹‖² for every i
+# (x − c = M⁻¹ z with |z|² = q, and Cauchy–Schwarz). So outside the box c ± h, with
+# h_i = √cut ‖row i of M⁻¹‖, a field's weight is 0 and the kernels skip it without changing a
+# bit of any result. The margin covers the rounding of M⁻¹ and of the corners.
+_Q_ZERO = (_GAUSSIAN_Q_CUT, 4.0)
+_BOX_MARGIN = 1.0 + 1e-6
+
+
+@njit(cache=True)
+def _set_box(row, n, off, kernel):
+    """The field's activation box from its c and M (infinite where M is singular)."""
+    oM, oC, oBox = off[_M], off[_C], off[_BOX]
+    # M⁻¹ by Gauss–Jordan with partial pivoting (M is n × n, n small).
+    A = np.empty((n, 2 * n))
+    for r in range(n):
+        for c in range(n):
+            A[r, c] = row[oM + r * n + c]
+            A[r, n + c] = 1.0 if r == c else 0.0
+    singular = False
+    for c in range(n):
+        pivot = c
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > abs(A[pivot, c]):
+                pivot = r
+        if not abs(A[pivot, c]) > 0.0:
+            singular = True
+            break
+        if pivot != c:
+            for j in range(2 * n):
+                A[c, j], A[pivot, j] = A[pivot, j], A[c, j]
+        inv = 1.0 / A[c, c]
+        for j in range(2 * n):
+            A[c, j] *= inv
+        for r in range(n):
+            if r != c and A[r, c] != 0.0:
+                f = A[r, c]
+                for j in range(2 * n):
+                    A[r, j] -= f * A[c, j]
+    radius = math.sqrt(_Q_ZERO[kernel]) * _BOX_MARGIN
+    for i in range(n):
+        h = np.inf
+        if not singular:
+            acc = 0.0
+            for j in range(n):
+                acc += A[i, n + j] * A[i, n + j]
+            h = radius * math.sqrt(acc)
+            if not math.isfinite(h):
+                h = np.inf
+        row[oBox + i] = row[oC + i] - h
+        row[oBox + n + i] = row[oC + i] + h
+
+
+@njit(cache=True)
+def refresh_boxes(S, K, ints):
+    """Every field's activation box (after another engine, or a load, changed the fields)."""
+    for k in range(K):
+        _set_box(S[k], ints[_N], ints, ints[_KERNEL])
+
+
+@njit(cache=True, inline="always")
+def _outside_box(S, k, x, n, oBox):
+    for i in range(n):
+        if x[i] < S[k, oBox + i] or x[i] > S[k, oBox + n + i]:
+            return True
+    return False
+
+
 @njit(cache=True)
 def step(S, K, xn, y, ints, floats, consts, pred):
     """Learn the scaled sample ``(xn, y)`` in the first ``K`` rows of ``S`` (which must have
@@ -86,8 +155,11 @@ def step(S, K, xn, y, ints, floats, consts, pred):
     w_all = np.empty(K)
     d_all = np.empty((K, n))
     Md_all = np.empty((K, n))
-    oC, oM = off[_C], off[_M]
+    oC, oM, oBox = off[_C], off[_M], off[_BOX]
     for k in range(K):  # S[k, j], not a row view: a view per field costs reference counting
+        if _outside_box(S, k, xn, n, oBox):
+            w_all[k] = 0.0  # what _weight gives it
+            continue
         q = 0.0
         for i in range(n):
             d_all[k, i] = xn[i] - S[k, oC + i]
@@ -127,6 +199,24 @@ def step(S, K, xn, y, ints, floats, consts, pred):
         for o in range(m):
             pred[o] = num[o] / wsum
     return _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init)
+
+
+@njit(cache=True)
+def step_rows(S, K, Xn, Y, order, start, ints, floats, consts, preds):  # noqa: PLR0913
+    """:func:`step` on the rows ``order[start], order[start + 1], …`` of ``Xn`` and ``Y``, each
+    prediction into the same row of ``preds``, until the rows run out or ``S`` is full (then
+    the caller grows it and calls again from the returned index); returns ``(K, next
+    index)``. The same calls of :func:`step` in the same order as one per row, in one
+    dispatch."""
+    pred = np.empty(ints[_NOUT])
+    capacity = S.shape[0]
+    i = start
+    while i < order.shape[0] and K < capacity:
+        r = order[i]
+        K = step(S, K, Xn[r], Y[r], ints, floats, consts, pred)
+        preds[r, :] = pred
+        i += 1
+    return K, i
 
 
 @njit(cache=True)
@@ -288,6 +378,7 @@ def _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ, n, m, off, floats
             for j in range(n):
                 acc += row[oM + j * n + r] * row[oM + j * n + c]
             row[oD + r * n + c] = acc
+    _set_box(row, n, off, flags[_KERNEL])
     if meta:
         # IDBD trace (engine.py).
         d2Jdw2 = 2.0 * E_sum / WJ**3 - 2.0 * e2 / WJ**2
@@ -358,6 +449,7 @@ def _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source):  # noqa:
     row[off[_W]] = 1.0
     row[off[_LAM]] = floats[_LAMBDA_INIT]
     row[off[_COUNT]] = 1.0
+    _set_box(row, n, off, off[_KERNEL])
 
 
 @njit(cache=True)
@@ -399,32 +491,29 @@ def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # 
     ``w > 0.001`` (RFWR.predict's equations), into the caller's ``Y`` ``(N, m)``, ``std``
     ``(N, m)`` and ``J`` ``(N, m, n)`` (filled only when ``confidence`` / ``jacobian``; they
     must hold ``inf`` and 0 on entry, what a point without active fields gets) and
-    ``active`` ``(N,)``."""
+    ``active`` ``(N,)``. Sums run over a point's active fields in field order."""
     N = Xn.shape[0]
     n, m, kernel = ints[_N], ints[_NOUT], ints[_KERNEL]
     off = ints
-    trusted = np.empty(K, dtype=np.int64)
-    T = 0
-    for k in range(K):
-        if S[k, off[_TRUST]] == 1.0:
-            trusted[T] = k
-            T += 1
-    if T == 0:
-        return
-    oC, oM, oMean, oB0, oBeta, oP = off[_C], off[_M], off[_MEAN], off[_B0], off[_BETA], off[_P]
-    w = np.empty(T)
-    y_k = np.empty((T, m))
-    dx = np.empty((T, n))
-    dwdx = np.empty((T, n))
+    oC, oM, oMean, oB0, oBeta, oP, oBox, oTrust = (off[_C], off[_M], off[_MEAN], off[_B0], off[_BETA], off[_P],
+                                                   off[_BOX], off[_TRUST])
+    fields = np.empty(K, dtype=np.int64)  # a point's active fields
+    w = np.empty(K)
+    y_k = np.empty((K, m))
+    dx = np.empty((K, n))
+    dwdx = np.empty((K, n))
     d = np.empty(n)
     Md = np.empty(n)
     for p in range(N):
+        x = Xn[p]
         sw = 0.0
-        for t in range(T):
-            k = trusted[t]  # S[k, j], not a row view: a view per field costs reference counting
+        A = 0
+        for k in range(K):  # S[k, j], not a row view: a view per field costs reference counting
+            if _outside_box(S, k, x, n, oBox) or S[k, oTrust] != 1.0:
+                continue
             q = 0.0
             for i in range(n):
-                d[i] = Xn[p, i] - S[k, oC + i]
+                d[i] = x[i] - S[k, oC + i]
             for i in range(n):
                 acc = 0.0
                 for j in range(n):
@@ -433,18 +522,18 @@ def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # 
                 q += acc * acc
             wk = _weight(kernel, q)
             if not wk > W_ACTIVE:
-                w[t] = 0.0
                 continue
-            w[t] = wk
+            fields[A] = k
+            w[A] = wk
             row = S[k]
             sw += wk
             for i in range(n):
-                dx[t, i] = Xn[p, i] - row[oMean + i]
+                dx[A, i] = x[i] - row[oMean + i]
             for o in range(m):
                 acc = 0.0
                 for i in range(n):
-                    acc += dx[t, i] * row[oBeta + i * m + o]
-                y_k[t, o] = row[oB0 + o] + acc
+                    acc += dx[A, i] * row[oBeta + i * m + o]
+                y_k[A, o] = row[oB0 + o] + acc
             if jacobian:
                 # ∂w/∂x = dw/dq · 2 Mᵀ M (x − c)
                 dwdq = -0.5 * wk if kernel == 0 else -0.5 * math.sqrt(wk)
@@ -452,40 +541,38 @@ def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # 
                     acc = 0.0
                     for j in range(n):
                         acc += row[oM + j * n + i] * Md[j]
-                    dwdx[t, i] = 2.0 * dwdq * acc
+                    dwdx[A, i] = 2.0 * dwdq * acc
+            A += 1
         if not sw > 0:
             continue
         active[p] = True
         for o in range(m):
             acc = 0.0
-            for t in range(T):
-                if w[t] > 0:
-                    acc += w[t] * y_k[t, o]
+            for a in range(A):
+                acc += w[a] * y_k[a, o]
             Y[p, o] = acc / sw
         if confidence:
             for o in range(m):
                 var = 0.0
-                for t in range(T):
-                    if w[t] > 0:
-                        row = S[trusted[t]]
-                        WJ = row[off[_WJ]]
-                        s2 = row[off[_E] + o] / (WJ if WJ > 0 else 1.0)
-                        lev = 1.0 / row[off[_W]]
-                        for i in range(n):
-                            acc = 0.0
-                            for j in range(n):
-                                acc += row[oP + i * n + j] * dx[t, j]
-                            lev += dx[t, i] * acc
-                        dev = y_k[t, o] - Y[p, o]
-                        var += w[t] * (s2 * (1.0 + lev) + dev * dev)
+                for a in range(A):
+                    row = S[fields[a]]
+                    WJ = row[off[_WJ]]
+                    s2 = row[off[_E] + o] / (WJ if WJ > 0 else 1.0)
+                    lev = 1.0 / row[off[_W]]
+                    for i in range(n):
+                        acc = 0.0
+                        for j in range(n):
+                            acc += row[oP + i * n + j] * dx[a, j]
+                        lev += dx[a, i] * acc
+                    dev = y_k[a, o] - Y[p, o]
+                    var += w[a] * (s2 * (1.0 + lev) + dev * dev)
                 std[p, o] = math.sqrt(max(var / sw, 0.0))
         if jacobian:
             for o in range(m):
                 for i in range(n):
                     slope = 0.0
                     spread = 0.0
-                    for t in range(T):
-                        if w[t] > 0:
-                            slope += w[t] * S[trusted[t], oBeta + i * m + o]
-                            spread += (y_k[t, o] - Y[p, o]) * dwdx[t, i]
+                    for a in range(A):
+                        slope += w[a] * S[fields[a], oBeta + i * m + o]
+                        spread += (y_k[a, o] - Y[p, o]) * dwdx[a, i]
                     J[p, o, i] = (slope + spread) / sw / norm[i]

@@ -33,6 +33,7 @@ class Layout:
             ("lam", ()), ("trust", ()), ("count", ()), ("c", (n,)), ("mean", (n,)), ("b0", (m,)),
             ("M", (n, n)), ("D", (n, n)), ("P", (n, n)), ("loga", (n, n)), ("hm", (n, n)),
             ("beta", (n, m)),
+            ("box", (2, n)),
         ]  # fmt: skip
         self.slices: dict[str, slice] = {}
         self.shapes: dict[str, tuple[int, ...]] = {}
@@ -43,6 +44,10 @@ class Layout:
             self.shapes[name] = shape
             offset += size
         self.width = offset
+        # box: the lower and upper corner of a box around the field's activation region, derived
+        # from c and M by the compiled engine (lab.learners.rfwr.compiled) to skip fields that
+        # cannot be active; not part of what is saved (stored_width).
+        self.stored_width = self.slices["box"].start
         self.decayed = slice(self.slices["W"].start, self.slices["HR"].stop)
         self.mean_b0 = slice(self.slices["mean"].start, self.slices["b0"].stop)
         self.col = {name: self.slices[name].start for name in ("W", "WJ", "lam", "trust", "count")}

@@ -122,6 +122,7 @@ class RFWR:
         self._K = 0
         self._n_updates = 0
         self._rng: np.random.Generator | None = None
+        self._boxes_stale = False  # the fields' activation boxes (see _kernel_state)
 
     # ------------------------------------------------------------------ hyperparameters
 
@@ -233,6 +234,18 @@ class RFWR:
             self._S = np.zeros((16, self._lay.width))
             self._rng = np.random.default_rng(self.seed)
 
+    def _kernel_state(self, room: int = 0) -> np.ndarray:
+        """The packed state as the compiled kernels need it: allocated, with room for ``room``
+        more fields, and the fields' activation boxes (columns ``box``, which the kernels use to
+        skip fields that cannot be active) current. The compiled kernels keep the boxes; the
+        NumPy engines and a load do not, and mark them stale."""
+        self._ensure_state()
+        if room:
+            grow(self, room)
+        if self._boxes_stale:
+            compiled.refresh_boxes(self._S, self._K, self._packed[0])
+            self._boxes_stale = False
+        return self._S
 
     # ------------------------------------------------------------------ learning
 
@@ -261,12 +274,10 @@ class RFWR:
         if self._engine != "compiled":
             self._step(x / self._norm, y)
             return self._point(x_query, jacobian=jacobian)
-        if self._K == self._S.shape[0]:
-            grow(self)
         n, m = self.n_in, self.n_out
         out = np.empty(m + m * n + 1)
-        self._K = compiled.step_then_point(self._S, self._K, x / self._norm, y, *self._packed, np.empty(m), x_query,
-                                           out, jacobian)
+        self._K = compiled.step_then_point(self._kernel_state(room=1), self._K, x / self._norm, y, *self._packed,
+                                           np.empty(m), x_query, out, jacobian)
         self._n_updates += 1
         return out[:m], out[m : m + m * n].reshape(m, n), bool(out[-1])
 
@@ -285,23 +296,29 @@ class RFWR:
         if X.shape[0] != Y.shape[0]:
             raise ValueError(f"X has {X.shape[0]} rows but Y has {Y.shape[0]}")
         self._ensure_state()
-        order = self._rng.permutation(X.shape[0]) if shuffle else range(X.shape[0])
+        order = self._rng.permutation(X.shape[0]) if shuffle else np.arange(X.shape[0])
         Xn = X / self._norm
         preds = np.zeros((X.shape[0], self.n_out))
+        if self._engine == "compiled":  # the rows in one compiled loop (the same steps in the same order)
+            Y = np.ascontiguousarray(Y)
+            done = 0
+            while done < len(order):
+                S = self._kernel_state(room=1)
+                self._K, done_now = compiled.step_rows(S, self._K, Xn, Y, order, done, *self._packed, preds)
+                self._n_updates += done_now - done
+                done = done_now
+            return preds
         for i in order:
             preds[i] = self._step(Xn[i], Y[i])
         return preds
 
     def _step(self, xn: np.ndarray, y: np.ndarray) -> np.ndarray:
         if self._engine == "compiled":
-            if self._K == self._S.shape[0]:
-                grow(self)
             pred = np.empty(self.n_out)
-            self._K = compiled.step(self._S, self._K, xn, y, *self._packed, pred)
-        elif self._engine == "reference":
-            pred = reference.step(self, xn, y)
+            self._K = compiled.step(self._kernel_state(room=1), self._K, xn, y, *self._packed, pred)
         else:
-            pred = engine.step(self, xn, y)
+            pred = reference.step(self, xn, y) if self._engine == "reference" else engine.step(self, xn, y)
+            self._boxes_stale = True
         self._n_updates += 1
         return pred
 
@@ -357,7 +374,7 @@ class RFWR:
             return Y[0], (J[0] if jacobian else np.zeros((m, n))), bool(active[0])
         out = np.empty(m + m * n + 1)
         if self._K:
-            compiled.evaluate_point(self._S, self._K, x, *self._packed, out, jacobian)
+            compiled.evaluate_point(self._kernel_state(), self._K, x, *self._packed, out, jacobian)
         else:
             out[:] = 0.0
         return out[:m], out[m : m + m * n].reshape(m, n), bool(out[-1])
@@ -379,7 +396,8 @@ class RFWR:
         if self._K == 0:
             return Y, std, J, active
         if self._engine == "compiled":
-            compiled.evaluate(self._S, self._K, np.ascontiguousarray(X / self._norm), self._packed[0], self._norm,
+            compiled.evaluate(self._kernel_state(), self._K, np.ascontiguousarray(X / self._norm), self._packed[0],
+                              self._norm,
                               Y, std if confidence else Y, J if jacobian else _NO_JACOBIAN, active, confidence,
                               jacobian)
             return Y, std, J, active

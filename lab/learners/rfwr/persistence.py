@@ -29,7 +29,8 @@ def save(model: RFWR, path: str | os.PathLike[str]) -> Path:
     arrays = {
         "format": np.array(FORMAT),
         "params": np.array(json.dumps(params)),
-        "state": np.zeros((0, model._lay.width)) if model._S is None else model._S[: model._K].copy(),
+        "state": np.zeros((0, model._lay.stored_width)) if model._S is None else
+                 model._S[: model._K, : model._lay.stored_width].copy(),
         "n_updates": np.array(model._n_updates, dtype=np.int64),
         "rng": np.array("" if model._rng is None else json.dumps(model._rng.bit_generator.state)),
     }
@@ -66,9 +67,9 @@ def _decode(cls: type[RFWR], contents: dict[str, np.ndarray]) -> RFWR:
     n_in, n_out = params.pop("n_in"), params.pop("n_out")
     model = cls(n_in, n_out, **params)
     state = contents["state"]
-    if state.dtype != np.float64 or state.ndim != 2 or state.shape[1] != model._lay.width:
+    if state.dtype != np.float64 or state.ndim != 2 or state.shape[1] != model._lay.stored_width:
         raise ValueError(
-            f"state has dtype {state.dtype} and shape {state.shape}; expected float64 (K, {model._lay.width})"
+            f"state has dtype {state.dtype} and shape {state.shape}; expected float64 (K, {model._lay.stored_width})"
         )
     if not np.all(np.isfinite(state)):
         bad = np.argwhere(~np.isfinite(state))[0]
@@ -76,8 +77,9 @@ def _decode(cls: type[RFWR], contents: dict[str, np.ndarray]) -> RFWR:
     model._ensure_state()
     K = state.shape[0]
     model._S = np.zeros((max(16, K), model._lay.width))
-    model._S[:K] = state
+    model._S[:K, : model._lay.stored_width] = state
     model._K = K
+    model._boxes_stale = True
     model._n_updates = int(contents["n_updates"])
     rng_state = str(contents["rng"])
     if rng_state:

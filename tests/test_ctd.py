@@ -404,3 +404,12 @@ def test_compiled_agent_step_is_used_only_where_it_applies():
     assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=LinearCritic(_quadratic_features, 3))._compiled_step_applies()
     assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(target="td"))._compiled_step_applies()
     assert not CTDAgent(dt=1 / 60, u_max=5.0, reward_fn=lambda x: -x[0] ** 2)._compiled_step_applies()
+
+
+def test_compiled_agent_step_refuses_parts_of_other_sizes():
+    """The kernels index (θ, θ̇), one action and the RBF grid unchecked: parts of other sizes
+    take the Python step (which names what is wrong) rather than write out of bounds."""
+    features = PeriodicRBF()
+    short = LinearCritic(features, features.n_features - 1)
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=short)._compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(n_in=3, norm_in=(1, 3, 1)))._compiled_step_applies()

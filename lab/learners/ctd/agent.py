@@ -59,6 +59,10 @@ def value_gradient_action(dV_dx: ArrayLike, df_du: ArrayLike, *, u_max: float, c
     return u_max * np.tanh(B.T @ g / c)
 
 
+def _compiled_rfwr(rfwr, n_in: int, n_out: int) -> bool:
+    return rfwr._engine == "compiled" and rfwr.n_in == n_in and rfwr.n_out == n_out
+
+
 def _cos_reward(x: np.ndarray) -> float:
     return math.cos(x[0])
 
@@ -142,12 +146,23 @@ class CTDAgent(Policy):
         self._noise = LowPassNoise(self.noise_sigma, self.noise_tau, self.dt, self.rng_)
         self.trials_: list[dict[str, float]] = []
         self.learn_model = True  # off during DYNA's mental trials (lab.learners.ctd.dyna)
-        # Act through lab.learners.ctd.compiled where it applies (the same numbers, faster);
-        # False forces the Python step (the compiled one's oracle in the tests).
-        self.use_compiled_step = True
         self._step_out = np.empty(compiled.OUT_SIZE)
         self._open = False
+        self.use_compiled_step = True
         self._begin()
+
+    @property
+    def use_compiled_step(self) -> bool:
+        """Act through :mod:`lab.learners.ctd.compiled` where it applies (the same numbers,
+        faster); False forces the Python step (the compiled one's oracle in the tests). Which
+        step covers the agent's parts, and their settings, are decided once per trial (at
+        ``reset``, or when this is set): swap parts or change settings between trials."""
+        return self._use_compiled_step
+
+    @use_compiled_step.setter
+    def use_compiled_step(self, value: bool) -> None:
+        self._use_compiled_step = bool(value)
+        self._trial_kinds: tuple[int, int] | None | bool = False  # False: not decided yet
 
     def _begin(self) -> None:
         self._x_prev: np.ndarray | None = None
@@ -155,11 +170,21 @@ class CTDAgent(Policy):
         self._u_prev = np.zeros(1)
         self._deltas: list[float] = []
         self._rewards: list[float] = []
+        # The compiled step's transitions for an RFWR critic, handed over at the trial's end.
+        self._seen_prev: list[np.ndarray] = []
+        self._seen: list[np.ndarray] = []
+        self._trial_kinds = False
 
     def end_trial(self, *, mental: bool = False) -> None:
         """Close the running trial: the critic's end-of-trial update (if it has one) and the
         trial's statistics into ``trials_`` (``reset`` does it too); ``mental`` marks a DYNA
         trial in the learned model."""
+        if self._seen:
+            start = len(self._rewards) - len(self._seen)  # the compiled steps' rewards are the last ones
+            self.critic.record(np.array(self._seen_prev), self._rewards[start:], np.array(self._seen), dt=self.dt,
+                               tau=self.tau, kappa=self.kappa)
+            self._seen_prev.clear()
+            self._seen.clear()
         critic_end = getattr(self.critic, "end_trial", None)
         if critic_end is not None:
             critic_end()
@@ -194,19 +219,30 @@ class CTDAgent(Policy):
 
     def _compiled_kinds(self) -> tuple[int, int] | None:
         """``(critic kind, model kind)`` of :mod:`lab.learners.ctd.compiled` for this agent's
-        parts, or None where the compiled step does not cover them (the Python step runs)."""
+        parts, or None where the compiled step does not cover them (the Python step runs);
+        decided once per trial."""
+        if self._trial_kinds is False:
+            self._trial_kinds = self._decide_kinds()
+            self._step_settings = None
+        return self._trial_kinds
+
+    def _decide_kinds(self) -> tuple[int, int] | None:
+        # The kernels index the parts' arrays with the sizes of (θ, θ̇) and one action, unchecked:
+        # parts of other sizes take the Python step, whose checks name what is wrong.
         critic, model, actor = self.critic, self.model, self.actor
-        if not (self.use_compiled_step and type(actor) is RFWRActor and actor.rfwr_._engine == "compiled"
+        if not (self.use_compiled_step and type(actor) is RFWRActor and _compiled_rfwr(actor.rfwr_, 2, 1)
                 and self.reward_fn is _cos_reward):
             return None
         if (type(critic) is RFWRCritic and critic.target == "lambda_return" and critic.trace_steps == 0
-                and critic.rfwr_._engine == "compiled"):
+                and _compiled_rfwr(critic.rfwr_, 2, 1)):
             critic_kind = compiled.CRITIC_RFWR
-        elif type(critic) is LinearCritic and type(critic.features) is PeriodicRBF:
+        elif (type(critic) is LinearCritic and type(critic.features) is PeriodicRBF
+              and critic.w_.shape == critic.e_.shape == (critic.features.centers.shape[0],)
+              and critic.features.centers.shape[1:] == (2,)):
             critic_kind = compiled.CRITIC_RBF
         else:
             return None
-        if type(model) is RFWRModel and model.rfwr_._engine == "compiled":
+        if type(model) is RFWRModel and _compiled_rfwr(model.rfwr_, 3, 2):
             model_kind = compiled.MODEL_RFWR
         elif getattr(model, "constant_jacobian_u", None) is not None and np.shape(model.constant_jacobian_u) == (2, 1):
             model_kind = compiled.MODEL_FIXED
@@ -215,7 +251,9 @@ class CTDAgent(Policy):
         return critic_kind, model_kind
 
     def _compiled_step_applies(self) -> bool:
-        return self._compiled_kinds() is not None
+        """Whether the compiled step covers the agent's parts as they are now (a trial decides
+        it at its start)."""
+        return self._decide_kinds() is not None
 
     def _compiled_parts(self, kinds: tuple[int, int], actor_room: int = 1) -> tuple:
         """The arguments of :func:`lab.learners.ctd.compiled.agent_step` after ``learn_model``:
@@ -240,11 +278,10 @@ class CTDAgent(Policy):
             model = (rfwr._kernel_state(room=1), rfwr._K, *rfwr._packed, _NO_GAIN)
         else:
             model = (*_NO_RFWR, np.ascontiguousarray(self.model.constant_jacobian_u[:, 0], dtype=np.float64))
-        settings = (self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1], self.control == "actor",
-                    critic_kind, model_kind, eta, self.kappa)
-        if getattr(self, "_step_settings", None) != settings:  # packed once, re-packed if one is changed
-            self._step_settings = settings
-            self._step_params = np.array(settings, dtype=np.float64)
+        if self._step_settings is None:  # packed once a trial
+            self._step_settings = (self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1],
+                                   self.control == "actor", critic_kind, model_kind, eta, self.kappa)
+            self._step_params = np.array(self._step_settings, dtype=np.float64)
         return (self._step_params, *critic, *model, actor_S, actor._K, *actor._packed)
 
     def act(self, observation) -> np.ndarray:
@@ -289,8 +326,9 @@ class CTDAgent(Policy):
             self.model.speed_seen_ = max(self.model.speed_seen_, abs(float(x_prev[1])), abs(float(x[1])))
         if has_prev:
             r, delta = float(out[1]), float(out[2])
-            if kinds[0] == compiled.CRITIC_RFWR:
-                self.critic.record(x_prev[None], (r,), x[None], dt=self.dt, tau=self.tau, kappa=self.kappa)
+            if kinds[0] == compiled.CRITIC_RFWR:  # for the critic at end_trial
+                self._seen_prev.append(x_prev)
+                self._seen.append(x)
             self._deltas.append(delta)
             self._rewards.append(r)
             self.last_delta_ = delta
@@ -333,7 +371,10 @@ class CTDAgent(Policy):
         return states, actions[:, None]
 
     def observe(self, action) -> None:
-        self._u_prev = np.array(np.ravel(action)[:1], dtype=np.float64)
+        if type(action) is np.ndarray and action.ndim == 1 and action.dtype == np.float64:
+            self._u_prev = action[:1].copy()
+        else:
+            self._u_prev = np.array(np.ravel(action)[:1], dtype=np.float64)
 
     # Priming from demonstrations (the experiments' conditions b-d of 001 §2.1.1).
     def prime(self, demonstrations, *, actor: bool = False, model: bool = False) -> CTDAgent:

@@ -67,6 +67,56 @@ def _cos_reward(x: np.ndarray) -> float:
     return math.cos(x[0])
 
 
+(_HAS_PREV, _K_MODEL, _K_ACTOR, _MODEL_UPDATES, _ACTOR_UPDATES, _STEPS) = range(compiled.COUNTS_SIZE)
+
+
+class _CompiledTrial:
+    """The arrays of an agent's compiled steps within a trial (:func:`compiled.agent_step`):
+    its memory and counts, its packed parts, and the trial's record of states, rewards and TD
+    errors (grown by doubling)."""
+
+    def __init__(self, agent: CTDAgent, kinds: tuple[int, int]) -> None:
+        self.agent, self.kinds = agent, kinds
+        self.had_prev = agent._x_prev is not None
+        self.x_prev0 = np.array(agent._x_prev if self.had_prev else np.zeros(2), dtype=np.float64)
+        model_rfwr = kinds[1] == compiled.MODEL_RFWR
+        self.memory = np.array([*self.x_prev0, agent._u_prev[0], agent._v_prev,
+                                agent.model.speed_seen_ if model_rfwr else 0.0], dtype=np.float64)
+        self.counts = np.zeros(compiled.COUNTS_SIZE, dtype=np.int64)
+        self.counts[_HAS_PREV] = self.had_prev
+        self.states, self.rewards, self.deltas = np.empty((256, 2)), np.empty(256), np.empty(256)
+        self.pack(agent, kinds)
+
+    def pack(self, agent: CTDAgent, kinds: tuple[int, int]) -> None:
+        """The parts' arrays (again after the model's or the actor's ran out of room)."""
+        params, critic, model, model_K, actor, actor_K = agent._compiled_pieces(kinds)
+        self.parts = (params, *critic, *model, *actor)
+        self.model_rfwr = agent.model.rfwr_ if kinds[1] == compiled.MODEL_RFWR else None
+        self.actor_rfwr = agent.actor.rfwr_
+        self.model_capacity = model[0].shape[0] if self.model_rfwr is not None else -1
+        self.actor_capacity = actor[0].shape[0]
+        self.counts[_K_MODEL], self.counts[_K_ACTOR] = model_K, actor_K
+        # The RFWRs' update counts when the counts' own were zero.
+        self.model_updates0 = self.model_rfwr._n_updates - int(self.counts[_MODEL_UPDATES]) if self.model_rfwr else 0
+        self.actor_updates0 = self.actor_rfwr._n_updates - int(self.counts[_ACTOR_UPDATES])
+
+    def sync(self) -> None:
+        """The RFWRs' field and update counts, and the model's speed seen, from the counts."""
+        counts = self.counts
+        if self.model_rfwr is not None:
+            self.model_rfwr._K = int(counts[_K_MODEL])
+            self.model_rfwr._n_updates = self.model_updates0 + int(counts[_MODEL_UPDATES])
+            self.agent.model.speed_seen_ = float(self.memory[4])
+        self.actor_rfwr._K = int(counts[_K_ACTOR])
+        self.actor_rfwr._n_updates = self.actor_updates0 + int(counts[_ACTOR_UPDATES])
+
+    def grow_record(self) -> None:
+        n = self.states.shape[0]
+        self.states = np.concatenate([self.states, np.empty((n, 2))])
+        self.rewards = np.concatenate([self.rewards, np.empty(n)])
+        self.deltas = np.concatenate([self.deltas, np.empty(n)])
+
+
 class CTDAgent(Policy):
     """Online CTD for a system with state ``(θ, θ̇)`` (θ an angle) and one bounded action:
     critic, model, value-gradient policy and actor, learning from every transition while it
@@ -146,7 +196,6 @@ class CTDAgent(Policy):
         self._noise = LowPassNoise(self.noise_sigma, self.noise_tau, self.dt, self.rng_)
         self.trials_: list[dict[str, float]] = []
         self.learn_model = True  # off during DYNA's mental trials (lab.learners.ctd.dyna)
-        self._step_out = np.empty(compiled.OUT_SIZE)
         self._open = False
         self.use_compiled_step = True
         self._begin()
@@ -170,21 +219,14 @@ class CTDAgent(Policy):
         self._u_prev = np.zeros(1)
         self._deltas: list[float] = []
         self._rewards: list[float] = []
-        # The compiled step's transitions for an RFWR critic, handed over at the trial's end.
-        self._seen_prev: list[np.ndarray] = []
-        self._seen: list[np.ndarray] = []
+        self._compiled_trial: _CompiledTrial | None = None  # the compiled steps' arrays, while they run
         self._trial_kinds = False
 
     def end_trial(self, *, mental: bool = False) -> None:
         """Close the running trial: the critic's end-of-trial update (if it has one) and the
         trial's statistics into ``trials_`` (``reset`` does it too); ``mental`` marks a DYNA
         trial in the learned model."""
-        if self._seen:
-            start = len(self._rewards) - len(self._seen)  # the compiled steps' rewards are the last ones
-            self.critic.record(np.array(self._seen_prev), self._rewards[start:], np.array(self._seen), dt=self.dt,
-                               tau=self.tau, kappa=self.kappa)
-            self._seen_prev.clear()
-            self._seen.clear()
+        self._close_compiled_steps()
         critic_end = getattr(self.critic, "end_trial", None)
         if critic_end is not None:
             critic_end()
@@ -256,10 +298,17 @@ class CTDAgent(Policy):
         return self._decide_kinds() is not None
 
     def _compiled_parts(self, kinds: tuple[int, int], actor_room: int = 1) -> tuple:
-        """The arguments of :func:`lab.learners.ctd.compiled.agent_step` after ``learn_model``:
-        the packed settings, then the critic's, the model's and the actor's state (placeholders
-        for the parts a kind does not use); the actor with room for ``actor_room`` new fields,
-        a learned model for one."""
+        """The arguments of :func:`lab.learners.ctd.compiled.mental_trial` after ``speed_bound``:
+        the packed settings, then the critic's, the model's and the actor's state (see
+        :meth:`_compiled_pieces`)."""
+        params, critic, (Sm, *model_rest), Km, (Sa, *actor_rest), Ka = self._compiled_pieces(kinds, actor_room)
+        return (params, *critic, Sm, Km, *model_rest, Sa, Ka, *actor_rest)
+
+    def _compiled_pieces(self, kinds: tuple[int, int], actor_room: int = 1) -> tuple:
+        """``(settings, critic, model, model K, actor, actor K)`` for the compiled kernels: the
+        packed settings, the critic's state (RFWR and linear, placeholders for the kind it is
+        not), the model's ``(S, ints, floats, consts, gain)`` and the actor's ``(S, ints, floats,
+        consts)``; the actor with room for ``actor_room`` new fields, a learned model for one."""
         critic_kind, model_kind = kinds
         actor = self.actor.rfwr_
         actor_S = actor._kernel_state(room=actor_room)
@@ -275,21 +324,22 @@ class CTDAgent(Policy):
             eta = self.critic.eta
         if model_kind == compiled.MODEL_RFWR:
             rfwr = self.model.rfwr_
-            model = (rfwr._kernel_state(room=1), rfwr._K, *rfwr._packed, _NO_GAIN)
+            model, model_K = (rfwr._kernel_state(room=1), *rfwr._packed, _NO_GAIN), rfwr._K
         else:
-            model = (*_NO_RFWR, np.ascontiguousarray(self.model.constant_jacobian_u[:, 0], dtype=np.float64))
+            S, K, *packed = _NO_RFWR
+            model, model_K = (S, *packed, np.array(self.model.constant_jacobian_u[:, 0], dtype=np.float64)), K
         if self._step_settings is None:  # packed once a trial
             self._step_settings = (self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1],
                                    self.control == "actor", critic_kind, model_kind, eta, self.kappa)
             self._step_params = np.array(self._step_settings, dtype=np.float64)
-        return (self._step_params, *critic, *model, actor_S, actor._K, *actor._packed)
+        return self._step_params, critic, model, model_K, (actor_S, *actor._packed), actor._K
 
     def act(self, observation) -> np.ndarray:
         self._open = True
-        x = wrap_state(observation)
         kinds = self._compiled_kinds()
         if kinds is not None:
-            return self._act_compiled(x, kinds)
+            return self._act_compiled(observation, kinds)
+        x = wrap_state(observation)
         if self._x_prev is not None:
             # Trapezoidal reward of the step (ours; see the module docstring).
             r = 0.5 * (self.reward_fn(self._x_prev) + self.reward_fn(x))
@@ -314,29 +364,48 @@ class CTDAgent(Policy):
         self._u_prev = u  # until observe() reports what was executed
         return u
 
-    def _act_compiled(self, x: np.ndarray, kinds: tuple[int, int]) -> np.ndarray:
+    def _act_compiled(self, observation, kinds: tuple[int, int]) -> np.ndarray:
         """``act`` by :func:`lab.learners.ctd.compiled.agent_step` (same numbers as below)."""
-        has_prev = self._x_prev is not None
-        x_prev = self._x_prev if has_prev else x
-        out = self._step_out
-        compiled.agent_step(x, has_prev, x_prev, self._u_prev, self._v_prev, self._noise(), self.learn_model,
-                            *self._compiled_parts(kinds), out)
-        self._after_compiled(kinds, int(out[4]), int(out[5]), bool(out[6]), bool(out[7]))
-        if out[6]:
-            self.model.speed_seen_ = max(self.model.speed_seen_, abs(float(x_prev[1])), abs(float(x[1])))
-        if has_prev:
-            r, delta = float(out[1]), float(out[2])
-            if kinds[0] == compiled.CRITIC_RFWR:  # for the critic at end_trial
-                self._seen_prev.append(x_prev)
-                self._seen.append(x)
-            self._deltas.append(delta)
-            self._rewards.append(r)
-            self.last_delta_ = delta
-        self._v_prev = float(out[3])
-        u = np.array([out[0]])
-        self._x_prev = x
-        self._u_prev = u  # until observe() reports what was executed
-        return u
+        trial = self._compiled_trial
+        if trial is None:
+            trial = self._compiled_trial = _CompiledTrial(self, kinds)
+        counts = trial.counts
+        if counts[_STEPS] == trial.states.shape[0]:
+            trial.grow_record()
+        if counts[_K_MODEL] == trial.model_capacity or counts[_K_ACTOR] == trial.actor_capacity:
+            trial.sync()
+            trial.pack(self, kinds)
+        if type(observation) is not np.ndarray or observation.dtype != np.float64 or observation.shape != (2,):
+            observation = np.array(observation, dtype=np.float64).reshape(-1)
+            if observation.shape != (2,):
+                raise ValueError(f"observation must be (θ, θ̇), got shape {observation.shape}")
+        u = compiled.agent_step(observation, self._noise(), self.learn_model, trial.memory, counts, *trial.parts,
+                                trial.states, trial.rewards, trial.deltas)
+        trial.sync()
+        return np.array([u])
+
+    def _close_compiled_steps(self) -> None:
+        """Hand the compiled steps' record to the agent's lists and, for an RFWR critic, its
+        transitions to the critic; the memory back to the agent's attributes."""
+        trial, self._compiled_trial = self._compiled_trial, None
+        if trial is None:
+            return
+        trial.sync()
+        n = int(trial.counts[_STEPS])
+        first = 0 if trial.had_prev else 1  # the first step without a previous state has no transition
+        if n > first:
+            X = trial.states[first:n]
+            X_prev = trial.states[first - 1 : n - 1] if first else np.vstack([trial.x_prev0, trial.states[: n - 1]])
+            rewards, deltas = trial.rewards[first:n], trial.deltas[first:n]
+            if trial.kinds[0] == compiled.CRITIC_RFWR:
+                self.critic.record(X_prev, rewards, X, dt=self.dt, tau=self.tau, kappa=self.kappa)
+            self._deltas.extend(deltas.tolist())
+            self._rewards.extend(rewards.tolist())
+            self.last_delta_ = float(deltas[-1])
+        if trial.counts[_HAS_PREV]:
+            self._x_prev = trial.memory[:2].copy()
+            self._u_prev = trial.memory[2:3].copy()
+            self._v_prev = float(trial.memory[3])
 
     def _after_compiled(self, kinds: tuple[int, int], model_K: int, actor_K: int, model_updates: int,
                         actor_updates: int) -> None:
@@ -351,6 +420,7 @@ class CTDAgent(Policy):
         """:func:`lab.learners.ctd.dyna.mental_trial`'s loop in one compiled call (the agent must
         have been reset and be covered by :func:`lab.learners.ctd.compiled.mental_trial`: an
         RFWR model); returns the visited states and the actions, and leaves the trial open."""
+        self._close_compiled_steps()
         kinds = self._compiled_kinds()
         noises = self._noise.draws(steps)
         states, seen = np.empty((steps + 1, 2)), np.empty((steps, 2))
@@ -375,6 +445,8 @@ class CTDAgent(Policy):
             self._u_prev = action[:1].copy()
         else:
             self._u_prev = np.array(np.ravel(action)[:1], dtype=np.float64)
+        if self._compiled_trial is not None:
+            self._compiled_trial.memory[2] = self._u_prev[0]
 
     # Priming from demonstrations (the experiments' conditions b-d of 001 §2.1.1).
     def prime(self, demonstrations, *, actor: bool = False, model: bool = False) -> CTDAgent:

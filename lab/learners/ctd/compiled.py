@@ -18,8 +18,10 @@ One call does what :meth:`CTDAgent.act <lab.learners.ctd.agent.CTDAgent.act>` do
 update, the actor's action, the noisy command), with the same RFWR kernels
 (:mod:`lab.learners.rfwr.compiled`) and the same order of arithmetic. The RFWR parts give the
 Python step's numbers bit for bit; the RBF features' ``exp`` is libm's, NumPy's is its own, so
-the RBF critic agrees with its Python form to rounding (``tests/test_ctd.py`` checks both). What
-stays in Python: the state's wrap, the exploration noise's draws and the trial's bookkeeping.
+the RBF critic agrees with its Python form to rounding (``tests/test_ctd.py`` checks both). The
+agent's memory between steps, its counts and the trial's record live in arrays the kernel
+updates, so a step is one call with little Python around it; what stays in Python is the
+exploration noise's draw and growing the arrays.
 """
 
 from __future__ import annotations
@@ -178,17 +180,53 @@ def _step(x, has_prev, x_prev, u_prev, v_prev, noise, learn_model, params,  # no
     out[7] = actor_learned
 
 
+# memory: the agent's x_{t−Δt} (θ, θ̇), u_{t−Δt}, V(x_{t−Δt}) and the model's largest |θ̇| seen.
+(_X_PREV, _U_PREV, _V_PREV, _SPEED_SEEN) = (0, 2, 3, 4)
+MEMORY_SIZE = 5
+# counts: whether x_{t−Δt} exists, K of the model and of the actor, how many updates each made
+# in the trial, the trial's steps so far.
+(_HAS_PREV, _K_MODEL, _K_ACTOR, _MODEL_UPDATES, _ACTOR_UPDATES, _STEPS) = range(6)
+COUNTS_SIZE = 6
+
+
 @njit(cache=True)
-def agent_step(x, has_prev, x_prev, u_prev, v_prev, noise, learn_model, params,  # noqa: PLR0913
-               Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, Km, im, fm, cm, gain, Sa, Ka, ia, fa, ca, out):
-    """One agent step at the wrapped state ``x`` (see the module docstring). ``S*``, ``K*`` and
-    the packed ``i*, f*, c*`` are the RFWR states of the critic, the model and the actor (the
-    model and the actor must have room for one more field); ``w, e, centers, widths`` the
-    linear critic's weights, trace and features (updated in place); ``gain`` a fixed model's
-    ∂f/∂u; the parts a kind does not use are placeholders. Writes :data:`OUT_SIZE` values into
-    ``out``."""
-    _step(x, has_prev, x_prev, u_prev, v_prev, noise, learn_model, params,
-          Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, Km, im, fm, cm, gain, Sa, Ka, ia, fa, ca, out)
+def agent_step(observation, noise, learn_model, memory, counts, params,  # noqa: PLR0913
+               Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, im, fm, cm, gain, Sa, ia, fa, ca,
+               states, rewards, deltas):
+    """One agent step at ``observation`` ``(θ, θ̇)`` (see the module docstring); returns the
+    command. The agent's memory between steps and its counts are updated in place (see
+    :data:`MEMORY_SIZE`, :data:`COUNTS_SIZE`); the step's wrapped state, reward and TD error
+    go into row ``counts[steps]`` of ``states``, ``rewards`` and ``deltas`` (reward and TD
+    error meaningless on a step without a previous state). ``S*`` and the packed ``i*, f*,
+    c*`` are the RFWR states of the critic, the model and the actor (the model and the actor
+    must have room for one more field); ``w, e, centers, widths`` the linear critic's weights,
+    trace and features (updated in place); ``gain`` a fixed model's ∂f/∂u; the parts a kind
+    does not use are placeholders."""
+    x = np.empty(2)
+    x[0] = (observation[0] + math.pi) % _TWO_PI - math.pi  # lab.angles.wrap_angle, bit for bit
+    x[1] = observation[1]
+    x_prev = memory[_X_PREV:_X_PREV + 2]
+    has_prev = counts[_HAS_PREV] != 0
+    out = np.empty(OUT_SIZE)
+    _step(x, has_prev, x_prev, memory[_U_PREV:_U_PREV + 1], memory[_V_PREV], noise, learn_model, params,
+          Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, counts[_K_MODEL], im, fm, cm, gain,
+          Sa, counts[_K_ACTOR], ia, fa, ca, out)
+    if out[6] > 0.0:
+        memory[_SPEED_SEEN] = max(memory[_SPEED_SEEN], abs(x_prev[1]), abs(x[1]))
+    counts[_K_MODEL] = int(out[4])
+    counts[_K_ACTOR] = int(out[5])
+    counts[_MODEL_UPDATES] += int(out[6])
+    counts[_ACTOR_UPDATES] += int(out[7])
+    k = counts[_STEPS]
+    states[k, 0], states[k, 1] = x[0], x[1]
+    rewards[k] = out[1]
+    deltas[k] = out[2]
+    counts[_STEPS] = k + 1
+    counts[_HAS_PREV] = 1
+    memory[_X_PREV], memory[_X_PREV + 1] = x[0], x[1]
+    memory[_U_PREV] = out[0]  # until the agent observes what was executed
+    memory[_V_PREV] = out[3]
+    return out[0]
 
 
 @njit(cache=True)

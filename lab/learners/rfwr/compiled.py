@@ -129,6 +129,22 @@ def refresh_boxes(S, K, ints):
         _set_box(S[k], ints[_N], ints, ints[_KERNEL])
 
 
+@njit(cache=True)
+def _in_box(S, K, x, n, oBox, oTrust, candidates):
+    """The trusted fields whose box holds ``x``, in order, into ``candidates``; returns how many."""
+    C = 0
+    for k in range(K):
+        inside = True
+        for i in range(n):  # early exit: most fields fail on the first coordinate
+            if x[i] < S[k, oBox + i] or x[i] > S[k, oBox + n + i]:
+                inside = False
+                break
+        if inside and S[k, oTrust] == 1.0:
+            candidates[C] = k
+            C += 1
+    return C
+
+
 @njit(cache=True, inline="always")
 def _outside_box(S, k, x, n, oBox):
     for i in range(n):
@@ -498,6 +514,7 @@ def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # 
     oC, oM, oMean, oB0, oBeta, oP, oBox, oTrust = (off[_C], off[_M], off[_MEAN], off[_B0], off[_BETA], off[_P],
                                                    off[_BOX], off[_TRUST])
     fields = np.empty(K, dtype=np.int64)  # a point's active fields
+    candidates = np.empty(K, dtype=np.int64)
     w = np.empty(K)
     y_k = np.empty((K, m))
     dx = np.empty((K, n))
@@ -508,9 +525,9 @@ def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # 
         x = Xn[p]
         sw = 0.0
         A = 0
-        for k in range(K):  # S[k, j], not a row view: a view per field costs reference counting
-            if _outside_box(S, k, x, n, oBox) or S[k, oTrust] != 1.0:
-                continue
+        C = _in_box(S, K, x, n, oBox, oTrust, candidates)
+        for ci in range(C):
+            k = candidates[ci]  # S[k, j], not a row view: a view per field costs reference counting
             q = 0.0
             for i in range(n):
                 d[i] = x[i] - S[k, oC + i]

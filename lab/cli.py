@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -241,6 +242,22 @@ def _number(kind: type, low: float, what: str):
     return parse
 
 
+def _output_file(suffix: str):
+    """An argparse type: a path to write a ``suffix`` file to, checked before any work is done
+    (not a folder; its folder exists or can be made, and is writable)."""
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if path.suffix.lower() != suffix:
+            raise argparse.ArgumentTypeError(f"must be a {suffix} file path, got {text!r}")
+        if path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text!r} is a folder; give the {suffix} file to write in it")
+        folder = next((p for p in (path.parent, *path.parent.parents) if p.exists()), Path("."))
+        if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+            raise argparse.ArgumentTypeError(f"cannot write {text!r}: {str(folder)!r} is not a writable folder")
+        return path
+    return parse
+
+
 _POSITIVE_INT = _number(int, 1, "a positive integer")
 _SEED = _number(int, 0, "a non-negative integer (a seed)")
 _POSITIVE_SECONDS = _number(float, 1e-9, "a positive, finite number of seconds")
@@ -256,21 +273,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="domains (models, tasks, experts), experiments and benchmarks")
     p.set_defaults(func=cmd_list)
 
-    def add_rollout_arguments(p: argparse.ArgumentParser, seconds: float, out_help: str) -> None:
+    def add_rollout_arguments(p: argparse.ArgumentParser, seconds: float, suffix: str, out_help: str) -> None:
         p.add_argument("env", help="env id or domain name, e.g. cartpole")
         p.add_argument("--seconds", type=_POSITIVE_SECONDS, default=seconds)
         p.add_argument("--seed", type=_SEED, default=0)
-        p.add_argument("--out", type=Path, required=True, help=out_help)
+        p.add_argument("--out", type=_output_file(suffix), required=True, help=out_help)
         p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override an env config field, e.g. --set actuator_noise_std=0.5 (JSON values)")
 
     p = sub.add_parser("demo", help="record expert demonstrations to .npz")
-    add_rollout_arguments(p, 30.0, "the .npz file to write")
+    add_rollout_arguments(p, 30.0, ".npz", "the .npz file to write")
     p.add_argument("--episodes", type=_POSITIVE_INT, default=1)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("render", help="render a policy's rollout to MP4 (off-screen)")
-    add_rollout_arguments(p, 10.0, "the .mp4 file to write")
+    add_rollout_arguments(p, 10.0, ".mp4", "the .mp4 file to write")
     p.add_argument("--policy", choices=["expert", "random", "zero"], default="expert")
     p.add_argument("--camera", default="", help="named camera (default: the env's)")
     p.add_argument("--width", type=_POSITIVE_INT, default=480)

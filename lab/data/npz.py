@@ -99,6 +99,12 @@ def _read_archive(path: Path) -> dict[str, np.ndarray]:
     except OSError as exc:  # permissions, a path that vanished since the is_file check
         raise _unreadable(path, exc) from None
     with file:
+        head = file.read(6)
+        file.seek(0)
+        if not head.startswith((b"PK\x03\x04", b"PK\x05\x06", b"\x93NUMPY")):
+            # np.load would call anything else "pickled data"
+            raise DemonstrationError(f"{path}: not an .npz archive (an .npz file is a zip archive; this one starts "
+                                     f"with {head!r})")
         try:
             npz = np.load(file, allow_pickle=False)
         except _READ_ERRORS as exc:

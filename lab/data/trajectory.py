@@ -24,6 +24,11 @@ from typing import Any
 
 import numpy as np
 
+# How far a trajectory's sample spacing may stray from the declared control period (relative).
+# Ours: a simulated or logged control loop keeps its period to well under 1 %, a dropped
+# sample doubles an interval.
+TIME_STEP_TOLERANCE = 0.1
+
 # The per-time-step array fields of a Trajectory, in storage order.
 ARRAY_FIELDS: tuple[str, ...] = ("t", "observations", "actions", "states", "images")
 OPTIONAL_FIELDS: tuple[str, ...] = ("states", "images")
@@ -425,6 +430,21 @@ class Demonstrations:
             raise DemonstrationError(f"env_spec['id'] is {spec_id!r} but env_id is {env_id!r}")
         return clean, spec_id
 
+    def _check_time_axis(self, traj: Trajectory, where: str) -> None:
+        """Consecutive samples are one control period ``1 / rate_hz`` apart, within
+        :data:`TIME_STEP_TOLERANCE`: a gap (dropped or spliced samples) or a wrong rate would
+        silently change what every learner reads as one step."""
+        if traj.T < 2:
+            return
+        steps = np.diff(traj.t) * self.rate_hz  # in control periods
+        bad = np.flatnonzero(np.abs(steps - 1.0) > TIME_STEP_TOLERANCE)
+        if bad.size:
+            k = int(bad[0])
+            raise DemonstrationError(
+                f"{where}: t[{k + 1}] - t[{k}] = {traj.t[k + 1] - traj.t[k]:g} s, but rate_hz={self.rate_hz:g} "
+                f"means one step is {1.0 / self.rate_hz:g} s (tolerance {TIME_STEP_TOLERANCE:.0%}); "
+                "split the trajectory at the gap or give the rate it was sampled at")
+
     def _check_trajectories(self) -> None:
         if not self.trajectories:
             raise DemonstrationError("trajectories is empty; expected at least one Trajectory")
@@ -436,6 +456,7 @@ class Demonstrations:
                     f"trajectory {i} is a {type(traj).__name__}, not a Trajectory"
                 )
             where = f"trajectory {i} ({traj.name!r})"
+            self._check_time_axis(traj, where)
             expected = {"observations": len(self.observation_names),
                         "actions": len(self.action_names), "states": len(self.state_names)}
             for key, width in expected.items():

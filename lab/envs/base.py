@@ -24,6 +24,7 @@ import numpy as np
 
 from lab.envs.channels import Camera, Sensors
 from lab.sim import ActuatorNoise, ForceDisturbance, Renderer, SensorNoise, Simulation, load_model
+from lab.sim.errors import ModelError
 
 
 @dataclass(frozen=True)
@@ -48,12 +49,50 @@ class EnvConfig:
     control_rate_hz: float = 60.0
     episode_seconds: float = 60.0
     sensor_noise_std: Mapping[str, float] = field(default_factory=dict)
-    actuator_noise_std: float = 0.0
+    actuator_noise_std: float | tuple[float, ...] = 0.0
     disturbance_std: Mapping[str, float] = field(default_factory=dict)
     observation_delay: float = 0.0
     render_camera: str = ""
     render_width: int = 320
     render_height: int = 240
+
+    # What each field may hold, checked when a config is made (``dataclasses.replace`` too):
+    # "positive", "non-negative" or "finite" numbers (each entry of a tuple), and, for the
+    # noise mappings, names to non-negative standard deviations. A field annotated ``float``
+    # must be a finite number even when not listed. Subclasses add their own fields' limits.
+    LIMITS: ClassVar[Mapping[str, str]] = {
+        "control_rate_hz": "positive", "episode_seconds": "positive", "actuator_noise_std": "non-negative",
+        "observation_delay": "non-negative", "render_width": "positive", "render_height": "positive",
+        "sensor_noise_std": "mapping", "disturbance_std": "mapping",
+    }
+
+    def __post_init__(self) -> None:
+        limits: dict[str, str] = {}
+        for klass in reversed(type(self).__mro__):
+            limits.update(klass.__dict__.get("LIMITS", {}))
+        for f in dataclasses.fields(self):
+            value, where = getattr(self, f.name), f"{type(self).__name__}.{f.name}"
+            kind = limits.get(f.name)
+            if kind == "mapping":
+                if not isinstance(value, Mapping):
+                    raise ValueError(f"{where} maps names to standard deviations, e.g. {{\"name\": 0.01}}; got {value!r}")
+                for key, std in value.items():
+                    _check_number(f"{where}[{key!r}]", std, "non-negative")
+            elif f.type in ("int", int):
+                if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                    raise ValueError(f"{where} must be a whole number, got {value!r}")
+                _check_number(where, value, kind or "finite")
+            elif kind is not None or f.type in ("float", float):
+                sequence = isinstance(value, (tuple, list, np.ndarray))
+                if sequence and ("tuple" not in str(f.type) or np.size(value) == 0):
+                    raise ValueError(f"{where} must be a number{' or a non-empty tuple' if 'tuple' in str(f.type) else ''}"
+                                     f", got {value!r}")
+                for entry in (np.ravel(value).tolist() if sequence else (value,)):
+                    _check_number(where, entry, kind or "finite")
+        steps = self.episode_seconds * self.control_rate_hz
+        if not (math.isfinite(steps) and round(steps) >= 1):
+            raise ValueError(f"{type(self).__name__}: episode_seconds × control_rate_hz = {steps:g} control steps; "
+                             "an episode needs at least one")
 
     @property
     def max_episode_steps(self) -> int:
@@ -130,14 +169,23 @@ class MujocoEnv(gym.Env):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.config.control_rate_hz}
 
-        cfg = self.config
-        if not (np.isfinite(cfg.observation_delay) and cfg.observation_delay >= 0):
-            raise ValueError(f"observation_delay must be finite and >= 0 s, got {cfg.observation_delay}")
+        cfg = self.config  # its values were checked when it was made (EnvConfig.LIMITS)
         delays = {name: cfg.observation_delay for name in self.observation_sensors} if cfg.observation_delay else {}
-        model = load_model(self.model_name, sensor_delays=delays)
+        try:
+            model = load_model(self.model_name, sensor_delays=delays)
+        except ModelError as error:
+            raise ModelError(f"{type(cfg).__name__}.observation_delay = {cfg.observation_delay:g} s: {error}"
+                             if delays else str(error)) from None
         if model.nq != model.nv:
             raise NotImplementedError("MujocoEnv assumes qpos and qvel have the same size (no free/ball joints)")
-        sim = Simulation(model, 1.0 / cfg.control_rate_hz)
+        try:
+            sim = Simulation(model, 1.0 / cfg.control_rate_hz)
+        except ValueError as error:  # the rate does not divide the physics rate
+            raise ValueError(f"{type(cfg).__name__}.control_rate_hz: {error}") from None
+        n_actuators = model.nu
+        if np.size(cfg.actuator_noise_std) not in (1, n_actuators):
+            raise ValueError(f"{type(cfg).__name__}.actuator_noise_std has {np.size(cfg.actuator_noise_std)} entries; "
+                             f"give one number or one per actuator ({n_actuators})")
         unknown_noise = sorted(set(cfg.sensor_noise_std) - set(self.observation_sensors))
         if unknown_noise:
             raise ValueError(f"sensor_noise_std names {unknown_noise}; observation sensors: {list(self.observation_sensors)}")
@@ -375,6 +423,14 @@ def _json_form(value: Any, name: str) -> Any:
             raise TypeError(f"config field {name} has key {bad[0]!r}; JSON objects have string keys")
         return {k: _json_form(v, f"{name}[{k!r}]") for k, v in value.items()}
     raise TypeError(f"config field {name} is a {type(value).__name__}, which JSON cannot carry")
+
+
+def _check_number(where: str, value: Any, kind: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{where} must be a number, got {value!r}")
+    ok = math.isfinite(value) and (kind == "finite" or value > 0 or (kind == "non-negative" and value == 0))
+    if not ok:
+        raise ValueError(f"{where} must be a finite {'' if kind == 'finite' else kind + ' '}number, got {value!r}")
 
 
 def _from_json_form(config: EnvConfig, overrides: Mapping[str, Any]) -> dict[str, Any]:

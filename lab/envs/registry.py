@@ -44,6 +44,12 @@ def make(env_id: str, **kwargs) -> gym.Env:
     if env_id not in _ENTRY_POINTS:
         raise KeyError(f"unknown environment {env_id!r}; registered: {registered()} (import lab.domains to register "
                        "the lab's domains)")
+    modes = env_class(_ENTRY_POINTS[env_id]).metadata["render_modes"]
+    if kwargs.get("render_mode") not in (None, *modes):
+        # Gymnasium would wrap an rgb_array env in its pygame window for "human" and fail at
+        # reset; the lab is headless: render frames and write videos instead (lab render).
+        raise ValueError(f"{env_id}: render_mode must be one of {modes} or None, got {kwargs['render_mode']!r} "
+                         "(the lab renders off-screen; `lab render` writes videos)")
     if "max_episode_steps" not in kwargs and ({"episode_seconds", "control_rate_hz"} & set(kwargs)):
         config = kwargs.get("config") or env_class(_ENTRY_POINTS[env_id]).config_class()
         timing = {k: kwargs[k] for k in ("episode_seconds", "control_rate_hz") if k in kwargs}

@@ -62,6 +62,14 @@ def model_path(name_or_path: str | Path, *, scene: bool = True) -> Path:
     return path
 
 
+MAX_HISTORY_SAMPLES = 2**24  # MuJoCo's limit on a sensor's history buffer
+
+
+def _one_line(error: BaseException) -> str:
+    """MuJoCo's message (which names the element on a second line) on one line."""
+    return "; ".join(line.strip() for line in str(error).splitlines() if line.strip())
+
+
 def history_samples(delay: float, timestep: float) -> int:
     """Length of the sensor history buffer MuJoCo needs to serve readings ``delay`` s old."""
     # One sample per physics step; two spare so interpolation always has a bracket.
@@ -91,7 +99,7 @@ def load_model(
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
-        raise ModelError(f"{path}: {exc}") from None
+        raise ModelError(f"{path}: {_one_line(exc)}") from None
     for sensor_name, delay in (sensor_delays or {}).items():
         if not (math.isfinite(delay) and delay >= 0):
             raise ModelError(f"{path}: delay for sensor {sensor_name!r} must be finite and >= 0, got {delay}")
@@ -100,12 +108,20 @@ def load_model(
             names = [s.name for s in spec.sensors]
             raise ModelError(f"{path}: no sensor named {sensor_name!r} to delay; sensors: {names}")
         if delay > 0:
+            samples = delay / spec.option.timestep
+            if not samples <= MAX_HISTORY_SAMPLES - 2:
+                raise ModelError(f"{path}: delay for sensor {sensor_name!r} of {delay:g} s is {samples:.3g} physics "
+                                 f"steps; MuJoCo's sensor history holds at most {MAX_HISTORY_SAMPLES}")
             sensor.delay = delay
             sensor.nsample = max(sensor.nsample, history_samples(delay, spec.option.timestep))
             sensor.interp = _INTERP_LINEAR
     if edit is not None:
         edit(spec)
     try:
-        return spec.compile()
+        model = spec.compile()
     except ValueError as exc:
-        raise ModelError(f"{path}: {exc}") from None
+        raise ModelError(f"{path}: {_one_line(exc)}") from None
+    if not (math.isfinite(model.opt.timestep) and model.opt.timestep > 0):  # MuJoCo compiles it, then fails
+        raise ModelError(f"{path}: <option timestep> must be a finite positive number of seconds, "
+                         f"got {model.opt.timestep}")
+    return model

@@ -6,6 +6,7 @@ more than the rest of the frame and carry no information for learning.
 
 from __future__ import annotations
 
+import glob
 import os
 import tempfile
 from pathlib import Path
@@ -72,6 +73,27 @@ class Renderer:
         self.close()
 
 
+_TEMP_SUFFIX = ".partial.mp4"  # OpenCV picks the container by the extension
+
+
+def _remove_dead_writers_files(path: Path) -> None:
+    """Temporary videos for ``path`` left by writers that were killed (their process is gone)."""
+    for tmp in path.parent.glob(f".{glob.escape(path.name)}.*{_TEMP_SUFFIX}"):
+        pid = tmp.name[len(path.name) + 2:].split(".", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            tmp.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
 class VideoWriter:
     """Writes RGB frames to an MP4 file, atomically: the file appears only on a clean close.
 
@@ -89,7 +111,10 @@ class VideoWriter:
         self._writer: cv2.VideoWriter | None = None
         self._size: tuple[int, int] | None = None
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(suffix=".mp4", prefix=f".{self.path.stem}.", dir=self.path.parent)
+        _remove_dead_writers_files(self.path)
+        # The writer's pid in the name: a killed writer's file is found and removed next time.
+        fd, tmp = tempfile.mkstemp(suffix=_TEMP_SUFFIX, prefix=f".{self.path.name}.{os.getpid()}.",
+                                   dir=self.path.parent)
         mask = os.umask(0)
         os.umask(mask)
         os.fchmod(fd, 0o666 & ~mask)  # mkstemp makes 0600; a video is meant to be shared

@@ -30,6 +30,9 @@ class CartPoleConfig(EnvConfig):
     R: float = constants.R
     render_camera: str = "side"
 
+    LIMITS = {"initial_angle_spread": "non-negative", "fail_angle": "positive", "rail_limit": "positive",
+              "Q_diag": "non-negative", "R": "positive"}
+
 
 class CartPoleBalance(CartPolePhysics, MujocoEnv):
     model_name = "cartpole"

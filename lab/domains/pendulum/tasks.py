@@ -29,6 +29,8 @@ class PendulumConfig(EnvConfig):
     initial_angle_spread: float = 0.05  # theta(0) ~ centre + U(-spread, spread), theta_dot(0) = 0
     render_camera: str = "front"
 
+    LIMITS = {"initial_angle_spread": "non-negative"}
+
 
 _TWO_PI = 2.0 * np.pi
 

@@ -58,6 +58,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from lab.learners.policy_id.policies import (
+    BANDWIDTH_SCALE_RANGE,
     PolicyLearner,
     Segment,
     Standardizer,
@@ -201,7 +202,7 @@ class HSEPSRPolicy(PolicyLearner):
         check_positive(self.kbr_reg, "kbr_reg", allow_auto=True)
         check_choice(self.kbr, "kbr", ("stationary", "conditional"))
         check_choice(self.future, "future", ("actions", "joint"))
-        check_positive(self.bandwidth_scale, "bandwidth_scale")
+        check_positive(self.bandwidth_scale, "bandwidth_scale", within=BANDWIDTH_SCALE_RANGE)
         check_positive(self.refine, "refine", integer=True, allow_zero=True)
         check_seed(self.seed)
 

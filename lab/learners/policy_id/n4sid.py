@@ -96,6 +96,20 @@ class N4SIDPolicy(PolicyLearner):
     def _fit(self, sequences: list[Segment], params: dict[str, Any]) -> None:
         obs = np.concatenate([s.observations for s in sequences])
         act = np.concatenate([s.actions for s in sequences])
+        # Data without variation leave the subspace matrices rank-deficient (LAPACK fails deep
+        # inside): say what is missing instead.
+        flat = np.flatnonzero(np.ptp(act, axis=0) == 0)
+        if flat.size:
+            raise ValueError(f"actions[:, {flat[0]}] is constant ({act[0, flat[0]]:g}) over all the data: there is no "
+                             "policy dynamics to identify")
+        if np.all(np.ptp(obs, axis=0) == 0):
+            raise ValueError("the observations are constant over all the data: the input does not excite the policy")
+        horizon, n_actions = int(params["horizon"]), act.shape[1]
+        limit = (horizon - 1) * n_actions if params["method"] == "n4sid" else horizon * n_actions
+        if not isinstance(self.order, str) and self.order > limit:
+            raise ValueError(f"order={self.order} is more than {params['method']} with horizon={horizon} and "
+                             f"{n_actions} action(s) can identify (at most {limit}); lengthen the horizon or lower "
+                             "the order")
         self.observation_scaler_, self.action_scaler_ = Standardizer(obs), Standardizer(act)
         us = [self.observation_scaler_(s.observations) for s in sequences]
         ys = [self.action_scaler_(s.actions) for s in sequences]
@@ -127,6 +141,9 @@ class N4SIDPolicy(PolicyLearner):
         self.action_mean_ = self.action_scaler_.mean
         self.target_mean_ = target_mean if params["method"] == "pbsid" and labelled else self.action_mean_
         self.order_ = model.order
+        if not isinstance(self.order, str) and model.order < self.order:
+            warnings.warn(f"order={self.order} was asked for, but the data's subspace has rank {model.order}: "
+                          f"fitted order {model.order}", IdentificationWarning, stacklevel=4)
         self.singular_values_ = model.singular_values
         self.correlations_ = model.correlations
         self.eigenvalues_ = np.linalg.eigvals(self.A_)

@@ -378,12 +378,22 @@ def check_choice(value: Any, name: str, options: Sequence[Any]) -> None:
 
 
 def check_positive(value: Any, name: str, *, integer: bool = False, allow_zero: bool = False,
-                   allow_auto: bool = False) -> None:
+                   allow_auto: bool = False, within: tuple[float, float] | None = None) -> None:
+    """``value`` is a (finite) number > 0 (>= 0 with ``allow_zero``), or "auto" with
+    ``allow_auto``; with ``within``, also inside that closed range."""
     if allow_auto and isinstance(value, str) and value == AUTO:
         return
     ok_type = isinstance(value, (int, np.integer)) if integer else isinstance(value, (int, float, np.integer, np.floating))
-    if isinstance(value, bool) or not ok_type or not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+    ok = not isinstance(value, bool) and ok_type and np.isfinite(value) and value >= 0 and (value > 0 or allow_zero)
+    if not ok or (within is not None and not within[0] <= value <= within[1]):
         kind = "an integer" if integer else "a number"
         bound = ">= 0" if allow_zero else "> 0"
+        if within is not None:
+            bound = f"in [{within[0]:g}, {within[1]:g}]"
         extra = ' or "auto"' if allow_auto else ""
         raise ValueError(f"{name} must be {kind} {bound}{extra}, got {value!r}")
+
+
+# Bandwidth scales multiply a median-heuristic bandwidth of standardised data (about 1):
+# beyond this range every kernel value is 0 or 1 (or its squares overflow). Ours.
+BANDWIDTH_SCALE_RANGE = (1e-6, 1e6)

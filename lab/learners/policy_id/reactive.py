@@ -22,6 +22,7 @@ import scipy.linalg
 
 from lab.learners.policy_id.policies import (
     AUTO,
+    BANDWIDTH_SCALE_RANGE,
     PolicyLearner,
     Segment,
     Standardizer,
@@ -235,7 +236,7 @@ class KernelPolicy(_Reactive):
     def _check_params(self) -> None:
         super()._check_params()
         check_positive(self.alpha, "alpha", allow_auto=True)
-        check_positive(self.bandwidth_scale, "bandwidth_scale", allow_auto=True)
+        check_positive(self.bandwidth_scale, "bandwidth_scale", allow_auto=True, within=BANDWIDTH_SCALE_RANGE)
         check_choice(self.estimator, "estimator", ("ridge", "nadaraya-watson"))
         check_choice(self.approximation, "approximation", ("auto", "exact", "nystroem", "rff"))
         check_positive(self.n_components, "n_components", integer=True)

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lab.learners.rfwr import compiled, engine, kernels, persistence, reference
-from lab.learners.rfwr.constants import KERNELS, LEARN_FACTOR, PREDICT_CHUNK, STATS_FACTOR, W_ACTIVE
+from lab.learners.rfwr.constants import KERNELS, LEARN_FACTOR, PREDICT_CHUNK, SAMPLE_BOUND, STATS_FACTOR, W_ACTIVE
 from lab.learners.rfwr.layout import Layout, grow
 from lab.learners.rfwr.validation import (
     check_nonneg,
@@ -256,8 +256,8 @@ class RFWR:
             ValueError: if ``x`` is not ``(n_in,)`` or ``y`` not ``(n_out,)`` (a scalar when
                 ``n_out == 1``), or either holds NaN/inf; the model is then unchanged.
         """
-        x = finite_vector(x, "x", self.n_in)
-        y = finite_vector(y, "y", self.n_out)
+        x = finite_vector(x, "x", self.n_in, bound=SAMPLE_BOUND)
+        y = finite_vector(y, "y", self.n_out, bound=SAMPLE_BOUND)
         self._ensure_state()
         return self._step(x / self._norm, y)
 
@@ -267,8 +267,8 @@ class RFWR:
         ``jacobian``, else zeros) in the updated model: one compiled call for a learner that
         learns a transition and then asks at the next state. Returns ``(ŷ, ∂ŷ/∂x, active)``
         at ``x_query``; the same checks as ``update`` and ``predict``."""
-        x = finite_vector(x, "x", self.n_in)
-        y = finite_vector(y, "y", self.n_out)
+        x = finite_vector(x, "x", self.n_in, bound=SAMPLE_BOUND)
+        y = finite_vector(y, "y", self.n_out, bound=SAMPLE_BOUND)
         x_query = finite_vector(x_query, "x_query", self.n_in)
         self._ensure_state()
         if self._engine != "compiled":
@@ -291,8 +291,8 @@ class RFWR:
             ValueError: on wrong shapes or NaN/inf anywhere (the row and column are named);
                 nothing is learned then.
         """
-        X = finite_matrix(X, "X", self.n_in)
-        Y = finite_matrix(Y, "Y", self.n_out, allow_1d=self.n_out == 1)
+        X = finite_matrix(X, "X", self.n_in, bound=SAMPLE_BOUND)
+        Y = finite_matrix(Y, "Y", self.n_out, allow_1d=self.n_out == 1, bound=SAMPLE_BOUND)
         if X.shape[0] != Y.shape[0]:
             raise ValueError(f"X has {X.shape[0]} rows but Y has {Y.shape[0]}")
         self._ensure_state()

@@ -1,0 +1,218 @@
+"""Property-based fuzzing of what users hand the lab (Hypothesis): env configs, actions,
+demonstration files and learner inputs. Each input is either refused with a one-line error of
+the lab's own kinds that names what is wrong, or accepted with a valid result; never a silent
+change of meaning (a noise setting that turns into no noise, a learner corrupted by a sample),
+never a crash from deep inside a library."""
+
+from __future__ import annotations
+
+import copy
+import io
+import json
+import math
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import lab
+from lab.data import DemonstrationError, load_npz, save_npz
+from lab.learners.rfwr import RFWR
+
+ENV_ID = "lab/CartPole-v0"
+BASE = lab.make(ENV_ID).unwrapped
+SENSORS = list(BASE.observation_sensors)
+JOINTS = ["slider", "hinge"]
+
+numbers = (st.floats(allow_nan=True, allow_infinity=True) | st.integers(-10, 10**6)
+           | st.sampled_from([0, 0.0, -0.0, 1e-300, 1e300, -1e-9]))
+junk = st.none() | st.booleans() | st.text(max_size=4) | st.lists(numbers, max_size=3)
+
+
+@st.composite
+def config_overrides(draw):
+    """One or two fields set to a number, a junk value, or (for the noise mappings) a mapping."""
+    fields = {
+        "control_rate_hz": numbers | junk, "episode_seconds": numbers | junk,
+        "actuator_noise_std": numbers | junk, "observation_delay": numbers | junk,
+        "render_width": numbers | junk, "render_height": numbers | junk,
+        "initial_angle_spread": numbers | junk, "fail_angle": numbers | junk,
+        "sensor_noise_std": st.dictionaries(st.sampled_from(SENSORS), numbers | junk, max_size=2) | numbers,
+        "disturbance_std": st.dictionaries(st.sampled_from(JOINTS), numbers | junk, max_size=2) | numbers,
+    }
+    names = draw(st.lists(st.sampled_from(sorted(fields)), min_size=1, max_size=2, unique=True))
+    return {name: draw(fields[name]) for name in names}
+
+
+def _valid_number(value, *, positive: bool) -> bool:
+    return (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            and (value > 0 or (not positive and value == 0)))
+
+
+@given(config_overrides())
+def test_env_config_is_refused_naming_the_field_or_builds_an_env_that_steps(overrides):
+    try:
+        env = lab.make(ENV_ID, **overrides)
+    except (ValueError, TypeError) as error:  # the lab's config errors, one line, naming the field
+        message = str(error)
+        assert "\n" not in message
+        assert any(name in message for name in overrides), message
+        return
+    # Accepted: then every given value was a meaningful one (no silent "noise off" for -1 or NaN).
+    for name, value in overrides.items():
+        if name in ("sensor_noise_std", "disturbance_std"):
+            assert all(_valid_number(v, positive=False) for v in value.values()), (name, value)
+        elif name in ("actuator_noise_std", "observation_delay", "initial_angle_spread"):
+            assert _valid_number(value, positive=False), (name, value)
+    env.reset(seed=0)
+    observation, reward, *_ = env.step(np.zeros(env.action_space.shape))
+    assert np.all(np.isfinite(observation)) and math.isfinite(reward)
+    env.close()
+
+
+ENV = lab.make(ENV_ID)
+ENV.reset(seed=0)
+
+
+@given(st.one_of(
+    st.lists(numbers, min_size=0, max_size=3),
+    numbers,
+    st.lists(st.lists(st.floats(-10, 10), min_size=1, max_size=2), min_size=1, max_size=2),
+))
+def test_action_is_refused_naming_it_or_executed_within_limits(action):
+    try:
+        array = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        return
+    try:
+        _, _, _, _, info = ENV.step(array)
+    except ValueError as error:
+        assert "action" in str(error) and "\n" not in str(error)
+        return
+    executed = info["executed_action"]
+    assert np.all(np.isfinite(executed))
+    assert np.all(executed >= ENV.action_space.low) and np.all(executed <= ENV.action_space.high)
+    assert np.all(np.isfinite(array)) and array.size == 1
+
+
+# ------------------------------------------------------------------ demonstration files
+
+def _saved_demo() -> tuple[Path, dict[str, np.ndarray]]:
+    from lab.domains import make_expert
+    from lab.rollout import demonstrations_from, rollout
+
+    env = lab.make(ENV_ID, max_episode_steps=40)
+    expert = make_expert(ENV_ID, env)
+    trajectories = [rollout(env, expert, steps=40, seed=i, name=f"d{i}") for i in range(2)]
+    path = Path(tempfile.mkdtemp(prefix="lab-fuzz-demo-")) / "d.npz"
+    save_npz(demonstrations_from(env, trajectories, source="expert:lqr"), path)
+    with np.load(path, allow_pickle=False) as npz:
+        return path, {key: npz[key] for key in npz.files}
+
+
+DEMO_PATH, DEMO_ARRAYS = _saved_demo()
+ARRAY_KEYS = sorted(k for k in DEMO_ARRAYS if DEMO_ARRAYS[k].dtype.kind == "f")
+META_KEYS = sorted(k for k in DEMO_ARRAYS if DEMO_ARRAYS[k].dtype.kind == "U")
+
+
+@st.composite
+def demo_mutations(draw):
+    """A saved file changed in one way that breaks it: an array's dtype, shape, a NaN, its time
+    axis (a gap, a wrong rate, a step back), a missing entry, damaged metadata, or not a zip."""
+    kind = draw(st.sampled_from(["dtype", "shape", "nan", "time_gap", "time_rate", "time_back", "drop", "meta",
+                                 "bytes"]))
+    arrays = {k: v.copy() for k, v in DEMO_ARRAYS.items()}
+    key = draw(st.sampled_from(ARRAY_KEYS))
+    times = [k for k in ARRAY_KEYS if k.endswith("/t") or k.endswith("_t") or k.split("/")[-1] == "t"]
+    if kind == "dtype":
+        arrays[key] = arrays[key].astype(draw(st.sampled_from([np.float32, np.int64, np.complex128])))
+    elif kind == "shape":
+        arrays[key] = arrays[key][: draw(st.integers(0, max(len(arrays[key]) - 1, 0)))]
+    elif kind == "nan":
+        flat = arrays[key].reshape(-1)
+        flat[draw(st.integers(0, flat.size - 1))] = draw(st.sampled_from([np.nan, np.inf, -np.inf]))
+    elif kind in ("time_gap", "time_rate", "time_back") and times:
+        t = arrays[draw(st.sampled_from(times))]
+        k = draw(st.integers(1, len(t) - 1))
+        if kind == "time_gap":
+            t[k:] += draw(st.sampled_from([100.0, 0.5, 2.0 / 50]))
+        elif kind == "time_rate":
+            t *= draw(st.sampled_from([10.0, 0.1, 2.0]))
+        else:
+            t[k] = t[k - 1]
+    elif kind == "drop":
+        del arrays[draw(st.sampled_from(sorted(arrays)))]
+    elif kind == "meta":
+        meta_key = draw(st.sampled_from(META_KEYS))
+        text = str(arrays[meta_key][()])
+        cut = draw(st.integers(0, len(text)))
+        arrays[meta_key] = np.array(draw(st.sampled_from([text[:cut], text[:cut] + "}", "[]", "null", '{"a": 1}'])))
+    else:
+        cut = draw(st.integers(0, 10**6))
+        return kind, (cut, draw(st.sampled_from(["truncated", "text", "padded"])))
+    return kind, arrays
+
+
+def _file_bytes(kind, payload) -> bytes:
+    buffer = io.BytesIO()
+    if kind != "bytes":
+        np.savez(buffer, **payload)
+        return buffer.getvalue()
+    np.savez(buffer, **DEMO_ARRAYS)
+    raw, (cut, how) = buffer.getvalue(), payload
+    cut %= len(raw)
+    return {"truncated": raw[:cut], "text": b"hello, world\n" * 4, "padded": raw[:cut] + b"\x00" * 7}[how]
+
+
+@given(demo_mutations())
+def test_damaged_demonstration_file_is_refused_with_one_line_naming_the_file(mutation):
+    kind, payload = mutation
+    path = DEMO_PATH.with_name(f"damaged-{kind}.npz")
+    path.write_bytes(_file_bytes(kind, payload))
+    try:
+        demos = load_npz(path)
+    except DemonstrationError as error:
+        assert "\n" not in str(error)
+        assert str(path) in str(error) or "trajectory" in str(error), str(error)
+        return
+    # Loaded: then it holds exactly what the file holds (a float32 or integer array read as
+    # float64 is the file's content; nothing dropped, reordered or reinterpreted).
+    assert kind == "dtype", kind  # every other mutation breaks the file
+    for i, traj in enumerate(demos.trajectories):
+        for name in ("t", "observations", "actions", "states"):
+            stored = payload.get(f"traj_{i}/{name}")
+            if stored is not None:
+                assert stored.dtype.kind in "fi"
+                np.testing.assert_array_equal(getattr(traj, name), stored.astype(np.float64))
+
+
+# ------------------------------------------------------------------ learner inputs
+
+def _learned_rfwr() -> RFWR:
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (200, 2))
+    model = RFWR(2, 1, init_D=10.0)
+    model.update_batch(X, np.sin(X[:, :1] * 2))
+    return model
+
+
+RFWR_MODEL = _learned_rfwr()
+samples = st.lists(numbers, min_size=0, max_size=3) | numbers | junk
+
+
+@given(samples, samples)
+def test_rfwr_update_is_refused_leaving_the_model_unchanged_or_keeps_it_finite(x, y):
+    model = copy.deepcopy(RFWR_MODEL)
+    before = model._S[: model._K].copy()
+    try:
+        model.update(x, y)
+    except ValueError as error:
+        assert "\n" not in str(error) and ("x" in str(error) or "y" in str(error))
+        np.testing.assert_array_equal(model._S[: model._K], before)  # nothing learned
+        return
+    assert np.all(np.isfinite(model._S[: model._K]))
+    assert np.all(np.isfinite(model.predict(np.zeros(2))))

@@ -169,6 +169,22 @@ def test_demonstrations_checks_widths_units_and_rate():
         make_demos(demos[0], demos[0])
 
 
+@pytest.mark.parametrize(("times", "where"), [
+    (np.r_[np.arange(5), 100 + np.arange(5, 10)] / RATE_HZ, r"t\[5\] - t\[4\]"),  # a 100-step gap
+    (np.arange(10) * 10 / RATE_HZ, r"t\[1\] - t\[0\]"),  # ten times the stated period
+    (np.arange(10) / (2 * RATE_HZ), r"t\[1\] - t\[0\]"),  # half of it
+])
+def test_demonstrations_refuse_a_time_axis_off_the_stated_rate(times, where):
+    """A gap or a wrong rate would change what a learner reads as one step: refused, naming the
+    trajectory and the interval; the tolerance (10 %) admits a logger's jitter."""
+    n = len(times)
+    traj = Trajectory(times, np.zeros((n, 4)), np.zeros((n, 1)), states=np.zeros((n, 4)), name="gappy")
+    with pytest.raises(DemonstrationError, match=r"trajectory 0 \('gappy'\): " + where):
+        make_demos(traj)
+    jitter = np.arange(n) / RATE_HZ + np.r_[0.0, 0.05 / RATE_HZ * np.sin(np.arange(1, n))]
+    make_demos(Trajectory(jitter, np.zeros((n, 4)), np.zeros((n, 1)), states=np.zeros((n, 4))))
+
+
 def test_demonstrations_indexing_and_concatenation(demos):
     assert len(demos) == 2
     assert demos["demo-1"] is demos[1] is demos[-1]
@@ -265,8 +281,9 @@ def test_load_refuses_truncated_foreign_and_missing_files(saved, tmp_path):
 
     text = tmp_path / "notes.npz"
     text.write_text("x, theta\n0.0, 0.1\n")
-    with pytest.raises(DemonstrationError, match=re.escape(str(text)) + ": not a readable .npz"):
+    with pytest.raises(DemonstrationError, match=re.escape(str(text)) + ": not a readable .npz") as refused:
         load_npz(text)
+    assert "zip archive" in str(refused.value) and "pickle" not in str(refused.value)  # not NumPy's guess
 
     array = tmp_path / "array.npy"
     np.save(array, np.zeros(3))
@@ -447,7 +464,7 @@ def test_per_camera_images_and_groups_round_trip_npz_and_minari(tmp_path):
 
 def test_a_camera_only_trajectory_has_no_observation_vector(tmp_path):
     frames = {"eye": np.zeros((5, 2, 2, 3), dtype=np.uint8)}
-    traj = Trajectory(np.arange(5.0), np.zeros((5, 0)), np.zeros((5, 1)), images=frames)
+    traj = Trajectory(np.arange(5.0) / 10.0, np.zeros((5, 0)), np.zeros((5, 1)), images=frames)
     demos = Demonstrations(trajectories=(traj,), observation_names=(), action_names=("yaw",), rate_hz=10.0)
     assert demos.cameras == {"eye": 10.0}  # default: trajectory 0's cameras at the control rate
     assert equal(from_minari(to_minari(demos, "eye-v0", data_path=tmp_path)), demos)

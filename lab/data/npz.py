@@ -103,8 +103,8 @@ def _read_archive(path: Path) -> dict[str, np.ndarray]:
         file.seek(0)
         if not head.startswith((b"PK\x03\x04", b"PK\x05\x06", b"\x93NUMPY")):
             # np.load would call anything else "pickled data"
-            raise DemonstrationError(f"{path}: not an .npz archive (an .npz file is a zip archive; this one starts "
-                                     f"with {head!r})")
+            raise DemonstrationError(f"{path}: not a readable .npz file (an .npz file is a zip archive; this one "
+                                     f"starts with {head!r})")
         try:
             npz = np.load(file, allow_pickle=False)
         except _READ_ERRORS as exc:

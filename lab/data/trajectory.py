@@ -456,7 +456,6 @@ class Demonstrations:
                     f"trajectory {i} is a {type(traj).__name__}, not a Trajectory"
                 )
             where = f"trajectory {i} ({traj.name!r})"
-            self._check_time_axis(traj, where)
             expected = {"observations": len(self.observation_names),
                         "actions": len(self.action_names), "states": len(self.state_names)}
             for key, width in expected.items():
@@ -499,6 +498,7 @@ class Demonstrations:
                         f"{where}: name repeats trajectory {seen_names[traj.name]}'s"
                     )
                 seen_names[traj.name] = i
+            self._check_time_axis(traj, where)  # last: a structural fault is the clearer message
 
     def validate(self) -> None:
         """Re-check every trajectory and the collection (e.g. before writing it to disk)."""

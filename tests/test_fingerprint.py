@@ -379,3 +379,28 @@ def test_metrics_and_report_state_the_runs_per_condition_against_the_scale(tmp_p
     failing, _ = run_experiment("toy-failing", quick=True, out_dir=tmp_path / "failing", progress=False)
     assert failing["runs"]["statement"] == ("runs per condition: flat 3, boom 0 of 3 seeds "
                                             "(3 job(s) failed; quick scale: 3)")
+
+
+def test_a_job_that_loads_mjcf_models_depends_on_the_model_files(tmp_path, monkeypatch):
+    """Part (d): an experiment whose code can compile MJCF models counts every file of the
+    models' folder (its prose excepted); one whose code cannot does not."""
+    import shutil
+
+    from lab.harness import get_experiment
+    from lab.harness.fingerprint import job_code
+    from lab.sim import model as sim_model
+
+    swingup = get_experiment("swingup-ctd")
+    parts = job_code(swingup).parts({})
+    assert "models/pendulum/pendulum.xml" in parts and "models/common/visual.xml" in parts
+    assert not any(name.endswith(".md") for name in parts)
+    before = code_fingerprint(swingup, "scratch")
+    copy = tmp_path / "models"
+    shutil.copytree(sim_model.models_dir(), copy)
+    monkeypatch.setattr(sim_model, "models_dir", lambda: copy)
+    assert code_fingerprint(swingup, "scratch") == before  # the same bytes elsewhere
+    (copy / "README.md").write_text("prose only")
+    assert code_fingerprint(swingup, "scratch") == before
+    xml = copy / "pendulum" / "pendulum.xml"
+    xml.write_text(xml.read_text().replace('damping="0.01"', 'damping="0.02"'))
+    assert code_fingerprint(swingup, "scratch") != before

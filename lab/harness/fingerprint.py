@@ -14,7 +14,10 @@ A record is fresh while its fingerprint matches the current one. The fingerprint
     ``lab.cli`` are analysis and plumbing and never count; third-party modules are not
     followed (the record carries their versions). Importing ``a.b.c`` runs ``a`` and ``a.b``
     too, so a module's parent packages are in the closure with it;
-(c) the condition's parameters and the lab's version.
+(c) the condition's parameters and the lab's version;
+(d) when the closure holds ``lab.sim.model`` (which compiles the MJCF models), every file of the
+    models' folder (``models/``: MJCF, meshes, textures; not its ``.md`` prose), byte for byte:
+    a job's physics is as much its code as the Python is.
 
 Every piece is hashed as ``code_text`` (docstrings, comments and blank lines dropped), so
 prose never makes a record stale. The closure is found from the files that exist, not from a
@@ -44,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 EXCLUDED = ("lab.harness", "lab.cli")  # analysis and plumbing: never part of a job's code
+MODELS_MODULE = "lab.sim.model"  # compiles the MJCF models: a job that can run it depends on models/
 EXPERIMENTS_PACKAGE = "lab_experiments"  # the package registry.load_file loads experiment modules into
 JOB_PART = "job function"  # the names of the parts in a record's ``code_parts``
 PARAMS_PART = "condition parameters"
@@ -375,9 +379,22 @@ def job_code(experiment, roots: Mapping[str, Sequence[Path]] | None = None) -> J
     roots = package_roots(path) if roots is None else roots
     module = f"{EXPERIMENTS_PACKAGE}.{Path(path).stem}"
     texts = {JOB_PART: job_source(Path(path).read_bytes(), str(path), getattr(experiment.run, "__name__", ""))}
-    for name, file in import_closure(Path(path), module, roots).items():
+    closure = import_closure(Path(path), module, roots)
+    for name, file in closure.items():
         texts[name] = _read(file)[0]
+    if MODELS_MODULE in closure:
+        texts.update(model_texts())
     return JobCode(texts, lab.__version__)
+
+
+def model_texts() -> dict[str, bytes]:
+    """Part (d): ``{"models/<path>": bytes}`` of every file under the MJCF models' folder but
+    its prose (``.md``), for a job whose closure loads models."""
+    from lab.sim.model import models_dir
+
+    base = models_dir()
+    files = sorted(p for p in base.rglob("*") if p.is_file() and p.suffix.lower() != ".md")
+    return {f"models/{p.relative_to(base).as_posix()}": p.read_bytes() for p in files}
 
 
 def code_fingerprint(experiment, condition: str, roots: Mapping[str, Sequence[Path]] | None = None) -> str:

@@ -1,0 +1,104 @@
+"""Issue 14's bad inputs, one test each: refused at the boundary where they enter, with one line
+that names what is wrong, and nothing changed or half-written (the fuzz suites,
+tests/test_fuzz_*.py, keep the general properties)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import lab
+from lab.data import Demonstrations, Trajectory
+from lab.learners.policy_id.n4sid import N4SIDPolicy
+from lab.learners.policy_id.reactive import KernelPolicy
+from lab.learners.rfwr import RFWR
+from lab.sim import ModelError, load_model
+from lab.sim.render import VideoWriter
+
+
+@pytest.mark.parametrize(("overrides", "field"), [
+    ({"actuator_noise_std": -1}, "actuator_noise_std"),
+    ({"actuator_noise_std": float("nan")}, "actuator_noise_std"),
+    ({"sensor_noise_std": {"pole_angle": -1}}, "sensor_noise_std['pole_angle']"),
+    ({"disturbance_std": {"slider": float("nan")}}, "disturbance_std['slider']"),
+    ({"sensor_noise_std": 0.1}, "sensor_noise_std"),  # was: 'float' object is not iterable
+    ({"control_rate_hz": 0}, "control_rate_hz"),  # was: ZeroDivisionError
+    ({"control_rate_hz": 7}, "control_rate_hz"),  # does not divide the physics rate
+    ({"observation_delay": 1e9}, "observation_delay"),
+    ({"actuator_noise_std": [0.1, 0.1, 0.1]}, "actuator_noise_std"),  # one actuator
+])
+def test_a_meaningless_env_setting_is_refused_naming_its_field(overrides, field):
+    with pytest.raises(ValueError) as refused:
+        lab.make("lab/CartPole-v0", **overrides)
+    assert f"CartPoleConfig.{field}" in str(refused.value) and "\n" not in str(refused.value)
+
+
+def test_render_mode_human_is_refused_by_make_not_at_reset():
+    with pytest.raises(ValueError, match="render_mode must be one of"):
+        lab.make("lab/Pendulum-v0", render_mode="human")
+
+
+def test_an_mjcf_timestep_that_is_not_positive_is_refused_at_load(tmp_path):
+    path = tmp_path / "m.xml"
+    path.write_text('<mujoco><option timestep="-1"/><worldbody><body><joint type="hinge"/>'
+                    '<geom size="0.1"/></body></worldbody></mujoco>')
+    with pytest.raises(ModelError, match=r"timestep> must be a finite positive number of seconds, got -1"):
+        load_model(path)
+
+
+def test_an_rfwr_sample_that_could_overflow_its_statistics_is_refused_and_changes_nothing():
+    model = RFWR(2, 1)
+    rng = np.random.default_rng(0)
+    model.update_batch(rng.uniform(-1, 1, (50, 2)), rng.uniform(-1, 1, 50))
+    before = model._S[: model._K].copy(), model.n_updates_
+    with pytest.raises(ValueError, match=r"y\[0\] is 1e\+160, beyond ±1e\+30"):
+        model.update([0.1, 0.2], [1e160])  # was: 80 state entries inf, a RuntimeWarning only
+    with pytest.raises(ValueError, match=r"X\[3, 1\] is -1e\+40"):
+        model.update_batch(np.r_[np.zeros((3, 2)), [[0.0, -1e40]]], np.zeros(4))
+    np.testing.assert_array_equal(model._S[: model._K], before[0])
+    assert model.n_updates_ == before[1]
+
+
+def _demos(actions: np.ndarray) -> Demonstrations:
+    rng = np.random.default_rng(1)
+    n = actions.shape[0]
+    trajectories = [Trajectory(np.arange(n) / 50.0, rng.normal(size=(n, 2)), actions, name=f"d{i}") for i in range(2)]
+    return Demonstrations(trajectories=trajectories, observation_names=("a", "b"), action_names=("u",), rate_hz=50.0)
+
+
+def test_n4sid_refuses_an_order_its_horizon_cannot_identify_and_actions_without_variation():
+    walk = np.cumsum(np.random.default_rng(2).normal(size=(400, 1)), axis=0) * 0.1
+    with pytest.raises(ValueError, match=r"order=100 is more than pbsid with horizon=10 and 1 action\(s\) can "
+                                         r"identify \(at most 10\)"):
+        N4SIDPolicy(order=100).fit(_demos(walk))  # was: silently fitted order 10
+    with pytest.raises(ValueError, match=r"actions\[:, 0\] is constant \(0\) over all the data"):
+        N4SIDPolicy(order=2).fit(_demos(np.zeros((400, 1))))  # was: LAPACK's DLASCL message, LinAlgError
+
+
+def test_a_bandwidth_scale_outside_its_range_is_refused():
+    with pytest.raises(ValueError, match=r"bandwidth_scale must be a number in \[1e-06, 1e\+06\]"):
+        KernelPolicy(bandwidth_scale=1e300).fit(_demos(np.ones((100, 1)) + np.arange(100)[:, None]))
+
+
+def test_cli_out_is_checked_before_any_work(tmp_path):
+    folder = tmp_path / "d.npz"
+    folder.mkdir()
+    result = subprocess.run([sys.executable, "-m", "lab.cli", "demo", "cartpole", "--seconds", "1", "--out", str(folder)],
+                            capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 2 and "is a folder" in result.stderr
+    assert list(tmp_path.iterdir()) == [folder] and not list(folder.iterdir())  # nothing written
+
+
+def test_a_killed_video_writers_temp_file_is_removed_by_the_next_writer(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / f".v.mp4.{int(dead.stdout)}.x1.partial.mp4"  # a writer that no longer runs
+    alive = tmp_path / f".v.mp4.{os.getpid()}.x2.partial.mp4"  # this process: still writing
+    stale.write_bytes(b"half a video")
+    alive.write_bytes(b"in progress")
+    with VideoWriter(tmp_path / "v.mp4", 30) as writer:
+        writer.write(np.zeros((16, 16, 3), np.uint8))
+    assert not stale.exists() and alive.exists() and (tmp_path / "v.mp4").stat().st_size > 0

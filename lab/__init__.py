@@ -65,7 +65,19 @@ def _kernel_cache_dir() -> str:
         with open(_os.path.join(here, name), "rb") as f:
             digest.update(f.read())
     base = _os.environ.get("XDG_CACHE_HOME") or _os.path.join(_os.path.expanduser("~"), ".cache")
-    return _os.path.join(base, "lfd-lab", "numba", digest.hexdigest()[:16])
+    folder = _os.path.join(base, "lfd-lab", "numba", digest.hexdigest()[:16])
+    try:
+        _os.makedirs(folder, exist_ok=True)
+        probe = _os.path.join(folder, f".write-probe-{_os.getpid()}")
+        with open(probe, "w"):
+            pass
+        _os.remove(probe)
+    except OSError:  # no writable home (a locked-down server or container): the temp folder
+        import tempfile
+
+        user = getattr(_os, "getuid", lambda: 0)()
+        folder = _os.path.join(tempfile.gettempdir(), f"lfd-lab-numba-{user}", digest.hexdigest()[:16])
+    return folder
 
 
 if "NUMBA_CACHE_DIR" not in _os.environ:

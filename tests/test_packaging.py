@@ -61,3 +61,21 @@ def test_numba_cache_is_keyed_by_every_module_with_compiled_kernels():
     assert with_kernels == sorted(lab.KERNEL_MODULES)
     if "NUMBA_CACHE_DIR" in os.environ and os.environ["NUMBA_CACHE_DIR"].startswith(lab._kernel_cache_dir()[:-17]):
         assert os.environ["NUMBA_CACHE_DIR"] == lab._kernel_cache_dir()
+
+
+def test_numba_cache_falls_back_to_the_temp_folder_without_a_writable_home(tmp_path, monkeypatch):
+    """With no writable cache home (a read-only home on a server), the kernels' cache goes to
+    the temp folder instead of failing on the first compiled call."""
+    import os
+    import tempfile
+
+    import lab
+
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the cache home should be")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    folder = lab._kernel_cache_dir()
+    assert folder.startswith(tempfile.gettempdir())
+    assert len(os.path.basename(folder)) == 16  # still named by the kernels' hash
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    assert lab._kernel_cache_dir().startswith(str(tmp_path / "cache"))

@@ -26,6 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lab.learners.ctd import compiled
+from lab.learners.ctd.compiled import (ACTOR_UPDATES, HAS_PREV, K_ACTOR, K_MODEL, MODEL_UPDATES, SPEED_SEEN, STEPS, U_PREV,
+                                      V_PREV, X_PREV)
 from lab.learners.ctd.actor import LowPassNoise, RFWRActor
 from lab.learners.ctd.critics import LinearCritic, PeriodicRBF, RFWRCritic
 from lab.learners.ctd.models import DynamicsModel, RFWRModel
@@ -67,7 +69,9 @@ def _cos_reward(x: np.ndarray) -> float:
     return math.cos(x[0])
 
 
-(_HAS_PREV, _K_MODEL, _K_ACTOR, _MODEL_UPDATES, _ACTOR_UPDATES, _STEPS) = range(compiled.COUNTS_SIZE)
+def _store_counts(rfwr, K: int, n_updates: int) -> None:
+    """An RFWR's field and update counts after compiled steps changed its arrays in place."""
+    rfwr._K, rfwr._n_updates = int(K), int(n_updates)
 
 
 class _CompiledTrial:
@@ -80,10 +84,12 @@ class _CompiledTrial:
         self.had_prev = agent._x_prev is not None
         self.x_prev0 = np.array(agent._x_prev if self.had_prev else np.zeros(2), dtype=np.float64)
         model_rfwr = kinds[1] == compiled.MODEL_RFWR
-        self.memory = np.array([*self.x_prev0, agent._u_prev[0], agent._v_prev,
-                                agent.model.speed_seen_ if model_rfwr else 0.0], dtype=np.float64)
+        self.memory = np.zeros(compiled.MEMORY_SIZE)
+        self.memory[X_PREV : X_PREV + 2] = self.x_prev0
+        self.memory[U_PREV], self.memory[V_PREV] = agent._u_prev[0], agent._v_prev
+        self.memory[SPEED_SEEN] = agent.model.speed_seen_ if model_rfwr else 0.0
         self.counts = np.zeros(compiled.COUNTS_SIZE, dtype=np.int64)
-        self.counts[_HAS_PREV] = self.had_prev
+        self.counts[HAS_PREV] = self.had_prev
         self.states, self.rewards, self.deltas = np.empty((256, 2)), np.empty(256), np.empty(256)
         self.pack(agent, kinds)
 
@@ -95,20 +101,18 @@ class _CompiledTrial:
         self.actor_rfwr = agent.actor.rfwr_
         self.model_capacity = model[0].shape[0] if self.model_rfwr is not None else -1
         self.actor_capacity = actor[0].shape[0]
-        self.counts[_K_MODEL], self.counts[_K_ACTOR] = model_K, actor_K
+        self.counts[K_MODEL], self.counts[K_ACTOR] = model_K, actor_K
         # The RFWRs' update counts when the counts' own were zero.
-        self.model_updates0 = self.model_rfwr._n_updates - int(self.counts[_MODEL_UPDATES]) if self.model_rfwr else 0
-        self.actor_updates0 = self.actor_rfwr._n_updates - int(self.counts[_ACTOR_UPDATES])
+        self.model_updates0 = self.model_rfwr._n_updates - int(self.counts[MODEL_UPDATES]) if self.model_rfwr else 0
+        self.actor_updates0 = self.actor_rfwr._n_updates - int(self.counts[ACTOR_UPDATES])
 
     def sync(self) -> None:
         """The RFWRs' field and update counts, and the model's speed seen, from the counts."""
         counts = self.counts
         if self.model_rfwr is not None:
-            self.model_rfwr._K = int(counts[_K_MODEL])
-            self.model_rfwr._n_updates = self.model_updates0 + int(counts[_MODEL_UPDATES])
-            self.agent.model.speed_seen_ = float(self.memory[4])
-        self.actor_rfwr._K = int(counts[_K_ACTOR])
-        self.actor_rfwr._n_updates = self.actor_updates0 + int(counts[_ACTOR_UPDATES])
+            _store_counts(self.model_rfwr, counts[K_MODEL], self.model_updates0 + counts[MODEL_UPDATES])
+            self.agent.model.speed_seen_ = float(self.memory[SPEED_SEEN])
+        _store_counts(self.actor_rfwr, counts[K_ACTOR], self.actor_updates0 + counts[ACTOR_UPDATES])
 
     def grow_record(self) -> None:
         n = self.states.shape[0]
@@ -370,9 +374,9 @@ class CTDAgent(Policy):
         if trial is None:
             trial = self._compiled_trial = _CompiledTrial(self, kinds)
         counts = trial.counts
-        if counts[_STEPS] == trial.states.shape[0]:
+        if counts[STEPS] == trial.states.shape[0]:
             trial.grow_record()
-        if counts[_K_MODEL] == trial.model_capacity or counts[_K_ACTOR] == trial.actor_capacity:
+        if counts[K_MODEL] == trial.model_capacity or counts[K_ACTOR] == trial.actor_capacity:
             trial.sync()
             trial.pack(self, kinds)
         if type(observation) is not np.ndarray or observation.dtype != np.float64 or observation.shape != (2,):
@@ -391,7 +395,7 @@ class CTDAgent(Policy):
         if trial is None:
             return
         trial.sync()
-        n = int(trial.counts[_STEPS])
+        n = int(trial.counts[STEPS])
         first = 0 if trial.had_prev else 1  # the first step without a previous state has no transition
         if n > first:
             X = trial.states[first:n]
@@ -402,19 +406,10 @@ class CTDAgent(Policy):
             self._deltas.extend(deltas.tolist())
             self._rewards.extend(rewards.tolist())
             self.last_delta_ = float(deltas[-1])
-        if trial.counts[_HAS_PREV]:
-            self._x_prev = trial.memory[:2].copy()
-            self._u_prev = trial.memory[2:3].copy()
-            self._v_prev = float(trial.memory[3])
-
-    def _after_compiled(self, kinds: tuple[int, int], model_K: int, actor_K: int, model_updates: int,
-                        actor_updates: int) -> None:
-        """The RFWRs' field and update counts after compiled steps."""
-        if kinds[1] == compiled.MODEL_RFWR:
-            self.model.rfwr_._K = model_K
-            self.model.rfwr_._n_updates += model_updates
-        self.actor.rfwr_._K = actor_K
-        self.actor.rfwr_._n_updates += actor_updates
+        if trial.counts[HAS_PREV]:
+            self._x_prev = trial.memory[X_PREV : X_PREV + 2].copy()
+            self._u_prev = trial.memory[U_PREV : U_PREV + 1].copy()
+            self._v_prev = float(trial.memory[V_PREV])
 
     def _mental_trial_compiled(self, x0: np.ndarray, steps: int, speed_bound: float) -> tuple[np.ndarray, np.ndarray]:
         """:func:`lab.learners.ctd.dyna.mental_trial`'s loop in one compiled call (the agent must
@@ -430,7 +425,7 @@ class CTDAgent(Policy):
         actor_K, actor_updates = compiled.mental_trial(x0, self._u_prev, noises, float(speed_bound), *parts,
                                                        states, seen, actions, rewards, deltas)
         self._open = True
-        self._after_compiled(kinds, self.model.rfwr_._K, actor_K, 0, actor_updates)
+        _store_counts(self.actor.rfwr_, actor_K, self.actor.rfwr_._n_updates + actor_updates)  # the model learns nothing
         if kinds[0] == compiled.CRITIC_RFWR and steps > 1:
             self.critic.record(seen[:-1], rewards, seen[1:], dt=self.dt, tau=self.tau, kappa=self.kappa)
         self._deltas.extend(deltas.tolist())
@@ -446,7 +441,7 @@ class CTDAgent(Policy):
         else:
             self._u_prev = np.array(np.ravel(action)[:1], dtype=np.float64)
         if self._compiled_trial is not None:
-            self._compiled_trial.memory[2] = self._u_prev[0]
+            self._compiled_trial.memory[U_PREV] = self._u_prev[0]
 
     # Priming from demonstrations (the experiments' conditions b-d of 001 §2.1.1).
     def prime(self, demonstrations, *, actor: bool = False, model: bool = False) -> CTDAgent:

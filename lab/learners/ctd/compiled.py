@@ -180,12 +180,13 @@ def _step(x, has_prev, x_prev, u_prev, v_prev, noise, learn_model, params,  # no
     out[7] = actor_learned
 
 
-# memory: the agent's x_{t−Δt} (θ, θ̇), u_{t−Δt}, V(x_{t−Δt}) and the model's largest |θ̇| seen.
-(_X_PREV, _U_PREV, _V_PREV, _SPEED_SEEN) = (0, 2, 3, 4)
+# memory: the agent's x_{t−Δt} (θ, θ̇), u_{t−Δt}, V(x_{t−Δt}) and the model's largest |θ̇| seen
+# (offsets public: the agent reads and writes them between steps).
+(X_PREV, U_PREV, V_PREV, SPEED_SEEN) = (0, 2, 3, 4)
 MEMORY_SIZE = 5
 # counts: whether x_{t−Δt} exists, K of the model and of the actor, how many updates each made
 # in the trial, the trial's steps so far.
-(_HAS_PREV, _K_MODEL, _K_ACTOR, _MODEL_UPDATES, _ACTOR_UPDATES, _STEPS) = range(6)
+(HAS_PREV, K_MODEL, K_ACTOR, MODEL_UPDATES, ACTOR_UPDATES, STEPS) = range(6)
 COUNTS_SIZE = 6
 
 
@@ -205,27 +206,27 @@ def agent_step(observation, noise, learn_model, memory, counts, params,  # noqa:
     x = np.empty(2)
     x[0] = (observation[0] + math.pi) % _TWO_PI - math.pi  # lab.angles.wrap_angle, bit for bit
     x[1] = observation[1]
-    x_prev = memory[_X_PREV:_X_PREV + 2]
-    has_prev = counts[_HAS_PREV] != 0
+    x_prev = memory[X_PREV:X_PREV + 2]
+    has_prev = counts[HAS_PREV] != 0
     out = np.empty(OUT_SIZE)
-    _step(x, has_prev, x_prev, memory[_U_PREV:_U_PREV + 1], memory[_V_PREV], noise, learn_model, params,
-          Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, counts[_K_MODEL], im, fm, cm, gain,
-          Sa, counts[_K_ACTOR], ia, fa, ca, out)
+    _step(x, has_prev, x_prev, memory[U_PREV:U_PREV + 1], memory[V_PREV], noise, learn_model, params,
+          Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, counts[K_MODEL], im, fm, cm, gain,
+          Sa, counts[K_ACTOR], ia, fa, ca, out)
     if out[6] > 0.0:
-        memory[_SPEED_SEEN] = max(memory[_SPEED_SEEN], abs(x_prev[1]), abs(x[1]))
-    counts[_K_MODEL] = int(out[4])
-    counts[_K_ACTOR] = int(out[5])
-    counts[_MODEL_UPDATES] += int(out[6])
-    counts[_ACTOR_UPDATES] += int(out[7])
-    k = counts[_STEPS]
+        memory[SPEED_SEEN] = max(memory[SPEED_SEEN], abs(x_prev[1]), abs(x[1]))
+    counts[K_MODEL] = int(out[4])
+    counts[K_ACTOR] = int(out[5])
+    counts[MODEL_UPDATES] += int(out[6])
+    counts[ACTOR_UPDATES] += int(out[7])
+    k = counts[STEPS]
     states[k, 0], states[k, 1] = x[0], x[1]
     rewards[k] = out[1]
     deltas[k] = out[2]
-    counts[_STEPS] = k + 1
-    counts[_HAS_PREV] = 1
-    memory[_X_PREV], memory[_X_PREV + 1] = x[0], x[1]
-    memory[_U_PREV] = out[0]  # until the agent observes what was executed
-    memory[_V_PREV] = out[3]
+    counts[STEPS] = k + 1
+    counts[HAS_PREV] = 1
+    memory[X_PREV], memory[X_PREV + 1] = x[0], x[1]
+    memory[U_PREV] = out[0]  # until the agent observes what was executed
+    memory[V_PREV] = out[3]
     return out[0]
 
 

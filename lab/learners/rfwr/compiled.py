@@ -3,7 +3,12 @@ engine of an :class:`~lab.learners.rfwr.RFWR`.
 
 One call learns one sample: it weighs every field, updates the active ones (``w > 0.001``)
 field by field in scalar code, and adds or prunes a field, all inside the compiled function,
-so a learning step costs one Python call and no temporary arrays beyond a few per call. The
+so a learning step costs one Python call. The work is done by kernels compiled without
+numba's reference counting (``_nrt=False``: ``_step``, ``_update_field``, ``_metric_step``,
+``_set_box``, ``_evaluate``...): they allocate nothing, their scratch comes from the entry
+points (``step``, ``step_rows``, ``evaluate``), which allocate it once per call (``step_rows``
+once for all its rows). With reference counting, every array argument and view of a small
+field's update cost an atomic increment and decrement, together most of the update's time. The
 arithmetic is that of :mod:`lab.learners.rfwr.engine` written out per field (the equations
 and their derivations are there); :mod:`lab.learners.rfwr.reference` is the oracle both agree
 with. The results differ from NumPy's in the last bits only (libm's ``exp`` and the order of a
@@ -78,12 +83,12 @@ _Q_ZERO = (_GAUSSIAN_Q_CUT, 4.0)
 _BOX_MARGIN = 1.0 + 1e-6
 
 
-@njit(cache=True)
-def _set_box(row, n, off, kernel):
-    """The field's activation box from its c and M (infinite where M is singular)."""
+@njit(cache=True, _nrt=False)
+def _set_box(row, n, off, kernel, A):
+    """The field's activation box from its c and M (infinite where M is singular); ``A`` is
+    ``(n, 2n)`` scratch."""
     oM, oC, oBox = off[_M], off[_C], off[_BOX]
     # M⁻¹ by Gauss–Jordan with partial pivoting (M is n × n, n small).
-    A = np.empty((n, 2 * n))
     for r in range(n):
         for c in range(n):
             A[r, c] = row[oM + r * n + c]
@@ -125,32 +130,30 @@ def _set_box(row, n, off, kernel):
 @njit(cache=True)
 def refresh_boxes(S, K, ints):
     """Every field's activation box (after another engine, or a load, changed the fields)."""
+    n = ints[_N]
+    A = np.empty((n, 2 * n))
     for k in range(K):
-        _set_box(S[k], ints[_N], ints, ints[_KERNEL])
-
-
-@njit(cache=True)
-def _in_box(S, K, x, n, oBox, oTrust, candidates):
-    """The trusted fields whose box holds ``x``, in order, into ``candidates``; returns how many."""
-    C = 0
-    for k in range(K):
-        inside = True
-        for i in range(n):  # early exit: most fields fail on the first coordinate
-            if x[i] < S[k, oBox + i] or x[i] > S[k, oBox + n + i]:
-                inside = False
-                break
-        if inside and S[k, oTrust] == 1.0:
-            candidates[C] = k
-            C += 1
-    return C
+        _set_box(S[k], n, ints, ints[_KERNEL], A)
 
 
 @njit(cache=True, inline="always")
 def _outside_box(S, k, x, n, oBox):
-    for i in range(n):
+    """Whether ``x`` lies outside field ``k``'s box (then its weight is 0)."""
+    for i in range(n):  # early exit: most fields fail on the first coordinate
         if x[i] < S[k, oBox + i] or x[i] > S[k, oBox + n + i]:
             return True
     return False
+
+
+@njit(cache=True, _nrt=False)
+def _in_box(S, K, x, n, oBox, oTrust, candidates):
+    """The trusted fields whose box holds ``x``, in order, into ``candidates``; returns how many."""
+    C = 0
+    for k in range(K):
+        if not _outside_box(S, k, x, n, oBox) and S[k, oTrust] == 1.0:
+            candidates[C] = k
+            C += 1
+    return C
 
 
 @njit(cache=True)
@@ -158,47 +161,52 @@ def step(S, K, xn, y, ints, floats, consts, pred):
     """Learn the scaled sample ``(xn, y)`` in the first ``K`` rows of ``S`` (which must have
     room for one more field); writes the prediction before learning into ``pred`` ``(n_out,)``
     and returns the new number of fields."""
+    w_all, dMd, buf, A = _step_scratch(max(K, 1), ints[_N], ints[_NOUT])
+    return _step(S, K, xn, y, ints, floats, consts, pred, w_all, dMd, buf, A)
+
+
+@njit(cache=True)
+def _step_scratch(K, n, m):
+    """The scratch :func:`_step` needs for up to ``K`` fields: ``(w_all, dMd, buf, A)``."""
+    return np.empty(K), np.empty((K, 2 * n)), np.empty(_buffer_size(n, m)), np.empty((n, 2 * n))
+
+
+@njit(cache=True, _nrt=False)
+def _step(S, K, xn, y, ints, floats, consts, pred, w_all, dMd, buf, A):  # noqa: PLR0913
+    """:func:`step` with the caller's scratch (:func:`_step_scratch`, for at least ``K``
+    fields): each field's weight into ``w_all``, its ``x − c`` and ``M (x − c)`` into a row of
+    ``dMd``."""
     n, m = ints[_N], ints[_NOUT]
     off = ints
     flags = ints
     nn = n * n
     mask, M_init, loga_init = consts[:nn], consts[nn:2 * nn], consts[2 * nn:3 * nn]
-    pred[:] = 0.0
+    for o in range(m):
+        pred[o] = 0.0
     if K == 0:
-        _create(S, 0, xn, y, n, m, off, floats, M_init, loga_init, -1)
+        _create(S, 0, xn, y, n, m, off, floats, M_init, loga_init, -1, A)
         return 1
     kernel = flags[_KERNEL]
-    w_all = np.empty(K)
-    d_all = np.empty((K, n))
-    Md_all = np.empty((K, n))
     oC, oM, oBox = off[_C], off[_M], off[_BOX]
-    for k in range(K):  # S[k, j], not a row view: a view per field costs reference counting
+    for k in range(K):  # S[k, j], not a row view
         if _outside_box(S, k, xn, n, oBox):
             w_all[k] = 0.0  # what _weight gives it
             continue
         q = 0.0
         for i in range(n):
-            d_all[k, i] = xn[i] - S[k, oC + i]
+            dMd[k, i] = xn[i] - S[k, oC + i]
         for i in range(n):
             acc = 0.0
             for j in range(n):
-                acc += S[k, oM + i * n + j] * d_all[k, j]
-            Md_all[k, i] = acc
+                acc += S[k, oM + i * n + j] * dMd[k, j]
+            dMd[k, n + i] = acc
             q += acc * acc
         w_all[k] = _weight(kernel, q)
 
-    # Buffers of one field's update.
-    d0 = np.empty(n)
-    y_k = np.empty(m)
-    e_cv = np.empty(m)
-    xt = np.empty(n)
-    Px = np.empty(n)
-    gain = np.empty(n)
-    z = np.empty(n + 1)
-    Pz = np.empty(n + 1)
-    rhs = np.empty(m + n + 1)
-    scale = np.empty(n)
-    num = np.zeros(m)
+    y_k = buf[n : n + m]  # _update_field's prediction of the field
+    num = buf[_buffer_size(n, m) - m :]
+    for o in range(m):
+        num[o] = 0.0
     wsum = 0.0
     for k in range(K):
         w = w_all[k]
@@ -206,15 +214,14 @@ def step(S, K, xn, y, ints, floats, consts, pred):
             continue
         row = S[k]
         wt = w * row[off[_TRUST]]
-        _update_field(row, w, d_all[k], Md_all[k], xn, y, n, m, off, floats, flags, mask,
-                      d0, y_k, e_cv, xt, Px, gain, z, Pz, rhs, scale)
+        _update_field(row, w, dMd[k, :n], dMd[k, n:], xn, y, n, m, off, floats, flags, mask, buf, A)
         wsum += wt
         for o in range(m):
             num[o] += wt * y_k[o]
     if wsum > 0:
         for o in range(m):
             pred[o] = num[o] / wsum
-    return _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init)
+    return _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init, A)
 
 
 @njit(cache=True)
@@ -226,19 +233,36 @@ def step_rows(S, K, Xn, Y, order, start, ints, floats, consts, preds):  # noqa: 
     dispatch."""
     pred = np.empty(ints[_NOUT])
     capacity = S.shape[0]
+    w_all, dMd, buf, A = _step_scratch(capacity, ints[_N], ints[_NOUT])
     i = start
     while i < order.shape[0] and K < capacity:
         r = order[i]
-        K = step(S, K, Xn[r], Y[r], ints, floats, consts, pred)
+        K = _step(S, K, Xn[r], Y[r], ints, floats, consts, pred, w_all, dMd, buf, A)
         preds[r, :] = pred
         i += 1
     return K, i
 
 
-@njit(cache=True)
-def _update_field(row, w, d, Md, xn, y, n, m, off, floats, flags, mask,  # noqa: PLR0913
-                  d0, y_k, e_cv, xt, Px, gain, z, Pz, rhs, scale):
-    """One active field's update in place (``y_k`` returns its prediction before it)."""
+@njit(cache=True, inline="always")
+def _buffer_size(n, m):
+    """The length of :func:`_step`'s scratch ``buf``: :func:`_update_field`'s, then m."""
+    return 8 * n + 4 * m + 3 + 2 * n * n
+
+
+# The per-field functions are compiled without numba's reference counting (_nrt=False): they
+# allocate nothing (their scratch comes from the caller), and with it every array argument and
+# view costs an atomic increment and decrement per call, which for a small field was most of
+# the cost of its update.
+@njit(cache=True, _nrt=False)
+def _update_field(row, w, d, Md, xn, y, n, m, off, floats, flags, mask, buf, A):  # noqa: PLR0913
+    """One active field's update in place; ``buf`` (:func:`_buffer_size`) and ``A``
+    ``(n, 2n)`` are scratch, and ``buf[n : n + m]`` returns its prediction before the update."""
+    d0, y_k, e_cv = buf[:n], buf[n : n + m], buf[n + m : n + 2 * m]
+    o = n + 2 * m
+    xt, Px, gain, scale = buf[o : o + n], buf[o + n : o + 2 * n], buf[o + 2 * n : o + 3 * n], buf[o + 3 * n : o + 4 * n]
+    o += 4 * n
+    z, Pz, rhs = buf[o : o + n + 1], buf[o + n + 1 : o + 2 * n + 2], buf[o + 2 * n + 2 : o + 3 * n + 3 + m]
+    metric_buf = buf[o + 3 * n + 3 + m :]
     oW, oWJ, oS, oE, oHR = off[_W], off[_WJ], off[_SS], off[_E], off[_HR]
     oMean, oB0, oP, oBeta = off[_MEAN], off[_B0], off[_P], off[_BETA]
     W_old = row[oW]
@@ -316,7 +340,7 @@ def _update_field(row, w, d, Md, xn, y, n, m, off, floats, flags, mask,  # noqa:
         for i in range(n):
             Pz[i] = (rs / w) * gain[i]
         Pz[n] = 1.0 / W_new
-        _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ_new, n, m, off, floats, flags, mask)
+        _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ_new, n, m, off, floats, flags, mask, metric_buf, A)
 
     c1 = uw / one_minus_h
     for o in range(m):
@@ -337,9 +361,10 @@ def _update_field(row, w, d, Md, xn, y, n, m, off, floats, flags, mask,  # noqa:
     row[off[_COUNT]] += 1.0
 
 
-@njit(cache=True)
-def _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ, n, m, off, floats, flags, mask):  # noqa: PLR0913
-    """One guarded gradient step on M of one field (engine.py's ``_metric_step``)."""
+@njit(cache=True, _nrt=False)
+def _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ, n, m, off, floats, flags, mask, buf, A):  # noqa: PLR0913
+    """One guarded gradient step on M of one field (engine.py's ``_metric_step``); ``buf``
+    (2 n² long) and ``A`` are scratch."""
     oHR, oM, oD, oLoga, oHm = off[_HR], off[_M], off[_D], off[_LOGA], off[_HM]
     width = m + n + 1
     tH = 0.0
@@ -364,7 +389,7 @@ def _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ, n, m, off, floats
     pen = (4.0 * floats[_PENALTY] / n) * w / WJ
     meta = flags[_META] != 0
     nn = n * n
-    grad = np.empty(nn)
+    grad = buf[:nn]
     for r in range(n):
         for c in range(n):
             md = 0.0
@@ -375,7 +400,7 @@ def _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ, n, m, off, floats
         for i in range(nn):
             la = row[oLoga + i] - floats[_META_RATE] * grad[i] * row[oHm + i]
             row[oLoga + i] = min(max(la, _LOGA_LOW), _LOGA_HIGH)
-    step = np.empty(nn)
+    step = buf[nn : 2 * nn]
     step_max = 0.0
     M_max = 0.0
     for i in range(nn):
@@ -394,7 +419,7 @@ def _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ, n, m, off, floats
             for j in range(n):
                 acc += row[oM + j * n + r] * row[oM + j * n + c]
             row[oD + r * n + c] = acc
-    _set_box(row, n, off, flags[_KERNEL])
+    _set_box(row, n, off, flags[_KERNEL], A)
     if meta:
         # IDBD trace (engine.py).
         d2Jdw2 = 2.0 * E_sum / WJ**3 - 2.0 * e2 / WJ**2
@@ -413,8 +438,8 @@ def _metric_step(row, w, d, Md, e_cv, e2, one_minus_h, Pz, WJ, n, m, off, floats
                 row[oHm + i] = row[oHm + i] * max(1.0 - math.exp(row[oLoga + i]) * curv, 0.0) - step[i]
 
 
-@njit(cache=True)
-def _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init):  # noqa: PLR0913
+@njit(cache=True, _nrt=False)
+def _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init, A):  # noqa: PLR0913
     """layout.create_or_prune in the kernel; returns the new K."""
     best, second = -1, -1
     for k in range(K):  # the two most active fields, the earlier one first on a tie
@@ -424,7 +449,7 @@ def _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init): 
             second = k
     if w_all[best] <= floats[_W_GEN]:
         source = best if (w_all[best] > W_ACTIVE and S[best, off[_TRUST]] == 1.0) else -1
-        _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source)
+        _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source, A)
         return K + 1
     w_prune = floats[_W_PRUNE]
     if second < 0 or not (w_all[best] > w_prune and w_all[second] > w_prune):
@@ -436,17 +461,19 @@ def _create_or_prune(S, K, xn, y, w_all, n, m, off, floats, M_init, loga_init): 
         det_b *= S[second, off[_M] + i * n + i]
     det_a, det_b = det_a**2, det_b**2
     drop = best if (det_a > det_b or (det_a == det_b and best > second)) else second
-    for k in range(drop, K - 1):
-        S[k] = S[k + 1]
+    for k in range(drop, K - 1):  # element by element: a row assignment needs numba's allocator
+        for j in range(S.shape[1]):
+            S[k, j] = S[k + 1, j]
     return K - 1
 
 
-@njit(cache=True)
-def _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source):  # noqa: PLR0913
+@njit(cache=True, _nrt=False)
+def _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source, A):  # noqa: PLR0913
     """A new field in row K, centred at xn, holding (xn, y) with weight 1; its metric is
     row ``source``'s (when ≥ 0) or ``M_init`` (layout.create_field)."""
     row = S[K]
-    row[:] = 0.0
+    for j in range(row.shape[0]):
+        row[j] = 0.0
     nn = n * n
     for i in range(nn):
         row[off[_M] + i] = S[source, off[_M] + i] if source >= 0 else M_init[i]
@@ -465,7 +492,7 @@ def _create(S, K, xn, y, n, m, off, floats, M_init, loga_init, source):  # noqa:
     row[off[_W]] = 1.0
     row[off[_LAM]] = floats[_LAMBDA_INIT]
     row[off[_COUNT]] = 1.0
-    _set_box(row, n, off, off[_KERNEL])
+    _set_box(row, n, off, off[_KERNEL], A)
 
 
 @njit(cache=True)
@@ -508,19 +535,23 @@ def evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian):  # 
     ``(N, m)`` and ``J`` ``(N, m, n)`` (filled only when ``confidence`` / ``jacobian``; they
     must hold ``inf`` and 0 on entry, what a point without active fields gets) and
     ``active`` ``(N,)``. Sums run over a point's active fields in field order."""
+    n, m = ints[_N], ints[_NOUT]
+    fields = np.empty((2, K), dtype=np.int64)  # a point's candidates and its active fields
+    per_field = np.empty((K, 1 + m + 2 * n))  # their w, y_k, x − mean and ∂w/∂x
+    _evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian, fields, per_field, np.empty(2 * n))
+
+
+@njit(cache=True, _nrt=False)
+def _evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian, fields2, per_field, dMd):  # noqa: PLR0913
+    """:func:`evaluate` with the caller's scratch."""
     N = Xn.shape[0]
     n, m, kernel = ints[_N], ints[_NOUT], ints[_KERNEL]
     off = ints
     oC, oM, oMean, oB0, oBeta, oP, oBox, oTrust = (off[_C], off[_M], off[_MEAN], off[_B0], off[_BETA], off[_P],
                                                    off[_BOX], off[_TRUST])
-    fields = np.empty(K, dtype=np.int64)  # a point's active fields
-    candidates = np.empty(K, dtype=np.int64)
-    w = np.empty(K)
-    y_k = np.empty((K, m))
-    dx = np.empty((K, n))
-    dwdx = np.empty((K, n))
-    d = np.empty(n)
-    Md = np.empty(n)
+    candidates, fields = fields2[0], fields2[1]
+    w, y_k, dx, dwdx = per_field[:, 0], per_field[:, 1 : 1 + m], per_field[:, 1 + m : 1 + m + n], per_field[:, 1 + m + n :]
+    d, Md = dMd[:n], dMd[n:]
     for p in range(N):
         x = Xn[p]
         sw = 0.0

@@ -254,7 +254,9 @@ class RFWR:
 
         Raises:
             ValueError: if ``x`` is not ``(n_in,)`` or ``y`` not ``(n_out,)`` (a scalar when
-                ``n_out == 1``), or either holds NaN/inf; the model is then unchanged.
+                ``n_out == 1``), or either holds NaN/inf or a value beyond ±``SAMPLE_BOUND``
+                (1e30: its squares in the sufficient statistics would overflow); the model is
+                then unchanged.
         """
         x = finite_vector(x, "x", self.n_in, bound=SAMPLE_BOUND)
         y = finite_vector(y, "y", self.n_out, bound=SAMPLE_BOUND)

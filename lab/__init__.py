@@ -53,7 +53,7 @@ if _platform.machine().lower() in ("x86_64", "amd64") and _has_avx2_fma():
 # still run the old RFWR kernels. So the cache lives in a folder named by a hash of every
 # module with compiled kernels (tests/test_packaging.py keeps this list complete); set
 # NUMBA_CACHE_DIR yourself to override.
-KERNEL_MODULES = ("learners/rfwr/compiled.py", "learners/ctd/compiled.py")
+KERNEL_MODULES = ("learners/rfwr/compiled.py", "learners/ctd/compiled.py", "sim/native.py")
 
 
 def _kernel_cache_dir() -> str:
@@ -68,10 +68,8 @@ def _kernel_cache_dir() -> str:
     folder = _os.path.join(base, "lfd-lab", "numba", digest.hexdigest()[:16])
     try:
         _os.makedirs(folder, exist_ok=True)
-        probe = _os.path.join(folder, f".write-probe-{_os.getpid()}")
-        with open(probe, "w"):
-            pass
-        _os.remove(probe)
+        if not _os.access(folder, _os.W_OK | _os.X_OK):
+            raise PermissionError(folder)
     except OSError:  # no writable home (a locked-down server or container): the temp folder
         import tempfile
 

@@ -9,6 +9,13 @@ import numpy as np
 _TWO_PI = 2.0 * math.pi
 
 
+def wrap_float(theta: float) -> float:
+    """One Python float wrapped to [-pi, pi), as a Python float: the same IEEE operations as
+    ``wrap_angle`` (Python's float ``%`` is NumPy's floor modulo), bit for bit, without the
+    array (the env's per-step path)."""
+    return (theta + math.pi) % _TWO_PI - math.pi
+
+
 def wrap_angle(theta):
     """Angle(s) wrapped to [-pi, pi)."""
     if isinstance(theta, float):  # a scalar (np.float64 too): Python's float % is NumPy's, bit for bit

@@ -25,3 +25,13 @@ class Policy(ABC):
 
     def observe(self, action: np.ndarray) -> None:
         """Condition on the action that was executed after the last ``act``."""
+
+    def run_native(self, step, plant: np.ndarray, observation: np.ndarray, steps: int) -> int | None:
+        """Optional fast path of ``lab.rollout.rollout``: up to ``steps`` rounds of ``act``,
+        ``step`` and ``observe`` in compiled code. ``step`` is a C function
+        ``status = step(plant, command, executed, observation)`` (``lab.sim.native``'s
+        ``PLANT_STEP_SIGNATURE``) that executes ``command`` in the plant, writes the executed
+        action into ``executed`` and the next observation into ``observation`` (it starts as
+        the current one); stop at the first nonzero status and return it, else return 0. The
+        default returns ``None``: no native run (nothing done; the Python loop runs)."""
+        return None

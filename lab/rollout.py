@@ -106,6 +106,10 @@ def rollout(
     layout = _layout(env)
     observation, info = env.reset(seed=seed, options=options)
     policy.reset()
+    if on_frame is None:
+        native = _native_rollout(env, policy, steps, seed=seed, name=name)
+        if native is not None:
+            return native
     has_time, has_state = "time" in info, "state" in info
     period = None if has_time else _control_period(env, dt)
     times, observations, actions, states = [], [], [], []
@@ -151,6 +155,55 @@ def rollout(
             "return": float(total_reward),
             "terminated": bool(terminated),
             "truncated": bool(truncated),
+        },
+        name=name,
+    )
+
+
+# Wrappers that neither change what a step does nor see it (a native rollout goes past them).
+_TRANSPARENT_WRAPPERS = (gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing)
+
+
+def _native_rollout(env: gym.Env, policy: Policy, steps: int, *, seed: int | None, name: str) -> Trajectory | None:
+    """The episode in one compiled call, where the env offers a native plant
+    (``MujocoEnv.native_plant``: ``lab.sim.native``) and the policy a native run
+    (``Policy.run_native``), behind no wrapper but a time limit; ``None`` otherwise (nothing
+    done: the Python loop runs). The same trajectory, bit for bit, as the Python loop."""
+    limit, wrapper = None, env
+    while isinstance(wrapper, gym.Wrapper):
+        if not isinstance(wrapper, _TRANSPARENT_WRAPPERS):
+            return None
+        if isinstance(wrapper, gym.wrappers.TimeLimit):
+            limit = wrapper
+        wrapper = wrapper.env
+    base = env.unwrapped
+    make_plant = getattr(base, "native_plant", None)
+    if make_plant is None or getattr(type(policy), "run_native", Policy.run_native) is Policy.run_native:
+        return None
+    if limit is not None:
+        steps = min(steps, limit._max_episode_steps - limit._elapsed_steps)
+    plant = make_plant(steps)
+    if plant is None:
+        return None
+    status = policy.run_native(plant.function, plant.descriptor, plant.observation, steps)
+    if status is None:
+        return None
+    n = plant.steps
+    if limit is not None:
+        limit._elapsed_steps += n
+    plant.check(status)
+    total_reward = base.end_native(plant)
+    return Trajectory(
+        t=plant.times[:n].copy(),
+        observations=plant.observations[:n].copy(),
+        actions=plant.actions[:n].copy(),
+        states=plant.states[:n].copy(),
+        images=None,
+        info={
+            "seed": None if seed is None else int(seed),
+            "return": float(total_reward),
+            "terminated": False,  # a native plant has no terminal states
+            "truncated": bool(limit is not None and limit._elapsed_steps >= limit._max_episode_steps),
         },
         name=name,
     )

@@ -17,14 +17,18 @@ import operator
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
+from lab.angles import wrap_float
 from lab.envs.channels import Camera, Sensors
 from lab.sim import ActuatorNoise, ForceDisturbance, Renderer, SensorNoise, Simulation, load_model
 from lab.sim.errors import ModelError
+
+if TYPE_CHECKING:
+    from lab.sim.native import NativePlant
 
 
 @dataclass(frozen=True)
@@ -126,6 +130,9 @@ class MujocoEnv(gym.Env):
     state_index: ClassVar[tuple[int, ...]]
     # Named accessors of the true state, one per state coordinate (from the domain's physics).
     state_accessors: ClassVar[tuple[str, ...]] = ()
+    # The state coordinates and observation labels that are angles, wrapped to [-pi, pi).
+    wrapped_states: ClassVar[tuple[str, ...]] = ()
+    wrapped_observations: ClassVar[tuple[str, ...]] = ()
     # Derived from the declarations above (see __init_subclass__).
     observation_sensors: ClassVar[tuple[str, ...]]
     observation_names: ClassVar[tuple[str, ...]]
@@ -154,6 +161,12 @@ class MujocoEnv(gym.Env):
         cls.observation_cameras = tuple(c for c in channels if isinstance(c, Camera))
         cls.units = {**{label: unit for g in groups for label, unit in zip(g.labels, g.units)},
                      **dict(zip(cls.action_names, cls.action_units))}
+        for declared, names in (("wrapped_states", cls.state_names), ("wrapped_observations", cls.observation_names)):
+            unknown = sorted(set(getattr(cls, declared)) - set(names))
+            if unknown:
+                raise TypeError(f"{cls.__name__}.{declared} names {unknown}, which are not among {list(names)}")
+        cls._state_wraps = tuple(name in cls.wrapped_states for name in cls.state_names)
+        cls._observation_wraps = tuple(name in cls.wrapped_observations for name in cls.observation_names)
 
     def __init__(self, render_mode: str | None = None, config: EnvConfig | None = None, **overrides: Any):
         config = config if config is not None else self.config_class()
@@ -274,7 +287,15 @@ class MujocoEnv(gym.Env):
         return False
 
     def observation_from_readings(self, readings: np.ndarray) -> np.ndarray:
-        """Turn concatenated sensor readings into the observation (e.g. wrap an angle)."""
+        """Turn concatenated sensor readings into the observation: the ``wrapped_observations``
+        wrapped to [-pi, pi). A task may override it (its env then steps in Python only, see
+        ``native_plant``)."""
+        if not any(self._observation_wraps):
+            return readings
+        readings = readings.copy()
+        for i, wrapped in enumerate(self._observation_wraps):
+            if wrapped:
+                readings[i] = wrap_float(readings.item(i))
         return readings
 
     # ------------------------------------------------------------- state maps
@@ -283,13 +304,18 @@ class MujocoEnv(gym.Env):
         return self._physics.control_dt
 
     def state(self) -> np.ndarray:
-        """The true task state (noise-free, undelayed), in ``state_names`` order."""
+        """The true task state (noise-free, undelayed), in ``state_names`` order, the
+        ``wrapped_states`` wrapped to [-pi, pi)."""
         return np.array(self._state_values())
 
     def _state_values(self) -> list[float]:
         """``state()`` as a list of Python floats (exact; on a few numbers cheaper than numpy's
         concatenate and gather)."""
-        return list(self._state_pick(self._qpos_view.tolist() + self._qvel_view.tolist()))
+        values = list(self._state_pick(self._qpos_view.tolist() + self._qvel_view.tolist()))
+        for i, wrapped in enumerate(self._state_wraps):
+            if wrapped:
+                values[i] = wrap_float(values[i])
+        return values
 
     def _qpos_qvel(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         state = np.asarray(state, dtype=np.float64)
@@ -360,6 +386,37 @@ class MujocoEnv(gym.Env):
         reward = float(self.reward(state, executed))
         terminated = bool(self.failed(state))
         return self._observation(), reward, terminated, False, self._info(info_state)
+
+    # ------------------------------------------------------------ native steps
+    def native_plant(self, capacity: int) -> NativePlant | None:
+        """This env's physics packed for compiled steps (``lab.sim.native``), with room for
+        ``capacity`` steps, from the state the env is in (call after ``reset``); ``None`` where
+        a step needs Python: noise wrappers, camera channels, terminal states, or a task's own
+        ``state`` or ``observation_from_readings``. ``lab.rollout.rollout`` uses it when the
+        policy can run natively too; ``end_native`` closes the run."""
+        own = type(self)
+        python_hooks = (own.failed is not MujocoEnv.failed or own.state is not MujocoEnv.state
+                        or own.observation_from_readings is not MujocoEnv.observation_from_readings)
+        if self.sim is not self._physics or self.observation_cameras or python_hooks:
+            return None
+        from lab.sim.native import NativePlant  # numba and the compiled step load only when asked for
+
+        return NativePlant.of(self._physics, observation_index=self._physics.sensor_index(self.observation_sensors),
+                              observation_wrap=self._observation_wraps, state_index=self.state_index,
+                              state_wrap=self._state_wraps, observation=self._observation(), capacity=capacity)
+
+    def end_native(self, plant: NativePlant) -> float:
+        """Account for the steps ``plant`` took (as ``step`` would have) and return the sum of
+        their rewards, in the order ``step`` would have paid them."""
+        n = plant.steps
+        self._control_steps += n
+        if n:
+            self._last_action = plant.actions[n - 1].copy()
+        total = 0.0
+        for k in range(n):
+            after = plant.states[k + 1] if k + 1 < n else self.state()
+            total += float(self.reward(after, plant.actions[k]))
+        return total
 
     def _observation(self) -> np.ndarray | dict[str, np.ndarray]:
         vector = self.observation_from_readings(self._read_sensors())

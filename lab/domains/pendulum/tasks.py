@@ -8,7 +8,6 @@ for ``episode_seconds`` (60 s in 001). ``info["up"]`` says whether theta is in t
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,15 +31,6 @@ class PendulumConfig(EnvConfig):
     LIMITS = {"initial_angle_spread": "non-negative"}
 
 
-_TWO_PI = 2.0 * np.pi
-
-
-def _wrap(theta: float) -> float:
-    """``wrap_angle`` of one Python float, in Python floats: the same IEEE operations as
-    NumPy's (its float ``%`` is Python's floor modulo), bit for bit, without the array."""
-    return (theta + math.pi) % _TWO_PI - math.pi
-
-
 class PendulumSwingUp(PendulumPhysics, MujocoEnv):
     model_name = "pendulum"
     config_class = PendulumConfig
@@ -51,16 +41,8 @@ class PendulumSwingUp(PendulumPhysics, MujocoEnv):
     action_units = ("N m",)
     state_names = ("theta", "theta_dot")
     state_index = (0, 1)
-
-    def state(self) -> np.ndarray:
-        values = self._state_values()
-        values[0] = _wrap(values[0])
-        return np.array(values)
-
-    def observation_from_readings(self, readings: np.ndarray) -> np.ndarray:
-        readings = readings.copy()
-        readings[0] = _wrap(readings.item(0))
-        return readings
+    wrapped_states = ("theta",)
+    wrapped_observations = ("theta",)
 
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         c = self.config

@@ -93,9 +93,10 @@ class _CompiledTrial:
         self.states, self.rewards, self.deltas = np.empty((256, 2)), np.empty(256), np.empty(256)
         self.pack(agent, kinds)
 
-    def pack(self, agent: CTDAgent, kinds: tuple[int, int]) -> None:
-        """The parts' arrays (again after the model's or the actor's ran out of room)."""
-        params, critic, model, model_K, actor, actor_K = agent._compiled_pieces(kinds)
+    def pack(self, agent: CTDAgent, kinds: tuple[int, int], room: int = 1) -> None:
+        """The parts' arrays (again after the model's or the actor's ran out of room), with
+        room for ``room`` new fields in each."""
+        params, critic, model, model_K, actor, actor_K = agent._compiled_pieces(kinds, actor_room=room, model_room=room)
         self.parts = (params, *critic, *model, *actor)
         self.model_rfwr = agent.model.rfwr_ if kinds[1] == compiled.MODEL_RFWR else None
         self.actor_rfwr = agent.actor.rfwr_
@@ -114,11 +115,21 @@ class _CompiledTrial:
             self.agent.model.speed_seen_ = float(self.memory[SPEED_SEEN])
         _store_counts(self.actor_rfwr, counts[K_ACTOR], self.actor_updates0 + counts[ACTOR_UPDATES])
 
-    def grow_record(self) -> None:
-        n = self.states.shape[0]
+    def grow_record(self, rows: int | None = None) -> None:
+        """``rows`` more rows of record (default: as many as it has)."""
+        n = self.states.shape[0] if rows is None else rows
         self.states = np.concatenate([self.states, np.empty((n, 2))])
         self.rewards = np.concatenate([self.rewards, np.empty(n)])
         self.deltas = np.concatenate([self.deltas, np.empty(n)])
+
+    def reserve(self, steps: int) -> None:
+        """Room for ``steps`` more steps without Python in between: record rows, and a new
+        field per step in the model and the actor."""
+        short = int(self.counts[STEPS]) + steps - self.states.shape[0]
+        if short > 0:
+            self.grow_record(short)
+        self.sync()
+        self.pack(self.agent, self.kinds, room=steps)
 
 
 class CTDAgent(Policy):
@@ -308,11 +319,12 @@ class CTDAgent(Policy):
         params, critic, (Sm, *model_rest), Km, (Sa, *actor_rest), Ka = self._compiled_pieces(kinds, actor_room)
         return (params, *critic, Sm, Km, *model_rest, Sa, Ka, *actor_rest)
 
-    def _compiled_pieces(self, kinds: tuple[int, int], actor_room: int = 1) -> tuple:
+    def _compiled_pieces(self, kinds: tuple[int, int], actor_room: int = 1, model_room: int = 1) -> tuple:
         """``(settings, critic, model, model K, actor, actor K)`` for the compiled kernels: the
         packed settings, the critic's state (RFWR and linear, placeholders for the kind it is
         not), the model's ``(S, ints, floats, consts, gain)`` and the actor's ``(S, ints, floats,
-        consts)``; the actor with room for ``actor_room`` new fields, a learned model for one."""
+        consts)``; the actor with room for ``actor_room`` new fields, a learned model for
+        ``model_room``."""
         critic_kind, model_kind = kinds
         actor = self.actor.rfwr_
         actor_S = actor._kernel_state(room=actor_room)
@@ -328,7 +340,7 @@ class CTDAgent(Policy):
             eta = self.critic.eta
         if model_kind == compiled.MODEL_RFWR:
             rfwr = self.model.rfwr_
-            model, model_K = (rfwr._kernel_state(room=1), *rfwr._packed, _NO_GAIN), rfwr._K
+            model, model_K = (rfwr._kernel_state(room=model_room), *rfwr._packed, _NO_GAIN), rfwr._K
         else:
             S, K, *packed = _NO_RFWR
             model, model_K = (S, *packed, np.array(self.model.constant_jacobian_u[:, 0], dtype=np.float64)), K
@@ -387,6 +399,28 @@ class CTDAgent(Policy):
                                 trial.states, trial.rewards, trial.deltas)
         trial.sync()
         return np.array([u])
+
+    def run_native(self, step, plant: np.ndarray, observation: np.ndarray, steps: int) -> int | None:
+        """``steps`` rounds of ``act`` and ``observe`` around the C function ``step`` in one
+        compiled call (:func:`lab.learners.ctd.compiled.real_trial`; see
+        :meth:`lab.policy.Policy.run_native`): the same numbers as the rounds in Python. The
+        exploration noise of all the steps is drawn first, as the steps would draw it. ``None``
+        where the compiled step does not cover the agent's parts."""
+        kinds = self._compiled_kinds()
+        if kinds is None:
+            return None
+        if type(observation) is not np.ndarray or observation.dtype != np.float64 or observation.shape != (2,):
+            raise ValueError(f"observation must be a float64 (θ, θ̇) array the plant writes into, got {observation!r}")
+        self._open = True
+        trial = self._compiled_trial
+        if trial is None:
+            trial = self._compiled_trial = _CompiledTrial(self, kinds)
+        trial.reserve(steps)
+        noises = self._noise.draws(steps)
+        status = compiled.real_trial(step, plant, observation, noises, self.learn_model, trial.memory, trial.counts,
+                                     *trial.parts, trial.states, trial.rewards, trial.deltas)
+        trial.sync()
+        return int(status)
 
     def _close_compiled_steps(self) -> None:
         """Hand the compiled steps' record to the agent's lists and, for an RFWR critic, its

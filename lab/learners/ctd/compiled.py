@@ -280,3 +280,27 @@ def mental_trial(x0, u0, noises, speed_bound, params,  # noqa: PLR0913
         x[1] = omega
         states[k + 1, 0], states[k + 1, 1] = x[0], x[1]
     return Ka, actor_updates
+
+
+@njit(cache=True)
+def real_trial(plant_step, plant, observation, noises, learn_model, memory, counts, params,  # noqa: PLR0913
+               Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, im, fm, cm, gain, Sa, ia, fa, ca,
+               states, rewards, deltas):
+    """:meth:`CTDAgent.run_native <lab.learners.ctd.agent.CTDAgent.run_native>`'s loop: per
+    entry of ``noises`` (the exploration noise of each step) one :func:`agent_step` at
+    ``observation``, then ``status = plant_step(plant, command, executed, observation)``, a C
+    function of the world the agent acts in that executes the command, writes what was
+    executed and the next observation; the agent observes the executed command. Stops at the
+    first nonzero status and returns it (0 when every step was taken). The model and the actor
+    must have room for a new field per step, the record for a row per step."""
+    command = np.empty(1)
+    executed = np.empty(1)
+    for k in range(noises.shape[0]):
+        command[0] = agent_step(observation, noises[k], learn_model, memory, counts, params,
+                                Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, im, fm, cm, gain, Sa, ia, fa, ca,
+                                states, rewards, deltas)
+        status = plant_step(plant.ctypes, command.ctypes, executed.ctypes, observation.ctypes)
+        if status != 0:
+            return status
+        memory[U_PREV] = executed[0]  # CTDAgent.observe
+    return 0

@@ -558,7 +558,7 @@ def _evaluate(S, K, Xn, ints, norm, Y, std, J, active, confidence, jacobian, fie
         A = 0
         C = _in_box(S, K, x, n, oBox, oTrust, candidates)
         for ci in range(C):
-            k = candidates[ci]  # S[k, j], not a row view: a view per field costs reference counting
+            k = candidates[ci]
             q = 0.0
             for i in range(n):
                 d[i] = x[i] - S[k, oC + i]

@@ -1,0 +1,110 @@
+"""The native rollout (lab.sim.native's plant step called from the CTD agent's compiled loop)
+against the Python loop it replaces: the same trajectories and learning, bit for bit, and the
+Python loop wherever the native one cannot say the same."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lab
+import lab.harness  # noqa: F401  (installs lab_experiments)
+import lab.rollout
+from lab.learners.ctd.dyna import learning_run
+from lab.rollout import rollout
+from lab.sim import SimulationError
+from lab_experiments._swingup import swingup_agent, trial_measures
+
+
+@pytest.fixture
+def python_loop(monkeypatch):
+    """Within the test: every rollout takes the Python loop."""
+
+    def force() -> None:
+        monkeypatch.setattr(lab.rollout, "_native_rollout", lambda *args, **kwargs: None)
+
+    return force
+
+
+def _learning(options: dict, *, native: bool, python_loop, steps: int = 240):
+    env = lab.make("pendulum", max_episode_steps=steps)
+    agent = swingup_agent(seed=4, **options)
+    if not native:
+        python_loop()
+    curves = learning_run(env, agent, trials=3, steps=steps, mental_trials=1, mental_start=(np.pi, 0.05),
+                          trial_measures=trial_measures(env), seed=4)
+    return curves, agent
+
+
+@pytest.mark.parametrize("options", [{}, {"prime_actor": True, "prime_model": True}, {"model": "true"}])
+def test_native_learning_gives_the_python_loops_numbers_bit_for_bit(options, python_loop):
+    native_curves, native = _learning(options, native=True, python_loop=python_loop)
+    python_curves, python = _learning(options, native=False, python_loop=python_loop)
+    for name in python_curves:
+        np.testing.assert_array_equal(native_curves[name], python_curves[name], err_msg=name)
+    assert native.trials_ == python.trials_
+    for part in ("critic", "actor") if options.get("model") == "true" else ("critic", "model", "actor"):
+        a, b = getattr(native, part).rfwr_, getattr(python, part).rfwr_
+        assert a.n_updates_ == b.n_updates_ > 0, part
+        np.testing.assert_array_equal(a._S[: a._K], b._S[: b._K], err_msg=part)
+    assert native.rng_.standard_normal() == python.rng_.standard_normal()  # the noise drew as much
+
+
+def test_a_native_rollout_records_what_the_python_loop_records_and_leaves_the_env_as_it_would(python_loop):
+    runs = []
+    for native in (True, False):
+        if not native:
+            python_loop()
+        env = lab.make("pendulum", max_episode_steps=50)
+        agent = swingup_agent(seed=1, prime_actor=True)
+        trajectory = rollout(env, agent, steps=80, seed=7)  # the time limit cuts it at 50
+        runs.append((trajectory, env))
+    (fast, fast_env), (slow, slow_env) = runs
+    assert fast.t.shape == (50,) and fast.info == slow.info and fast.info["truncated"]
+    for field in ("t", "observations", "actions", "states"):
+        np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field), err_msg=field)
+    assert fast_env.unwrapped._physics.time == slow_env.unwrapped._physics.time == pytest.approx(50 / 60)
+    np.testing.assert_array_equal(fast_env.unwrapped._last_action, slow_env.unwrapped._last_action)
+    assert fast_env.unwrapped._control_steps == slow_env.unwrapped._control_steps == 50
+
+
+def test_the_native_path_is_taken_only_where_it_says_the_same():
+    def native(env, agent) -> bool:
+        env.reset(seed=0)
+        agent.reset()
+        return lab.rollout._native_rollout(env, agent, 5, seed=0, name="") is not None
+
+    assert native(lab.make("pendulum", max_episode_steps=10), swingup_agent(seed=0))
+    python_step = swingup_agent(seed=0)
+    python_step.use_compiled_step = False  # the agent has no native run
+    assert not native(lab.make("pendulum", max_episode_steps=10), python_step)
+    noisy = lab.make("pendulum", max_episode_steps=10, sensor_noise_std={"angle": 0.01})  # a noise wrapper
+    assert noisy.unwrapped.native_plant(5) is None and not native(noisy, swingup_agent(seed=0))
+    cartpole = lab.make("lab/CartPole-v0")  # terminal states need Python
+    cartpole.reset(seed=0)
+    assert cartpole.unwrapped.native_plant(5) is None
+    from gymnasium.wrappers import TransformObservation
+
+    wrapped = TransformObservation(lab.make("pendulum", max_episode_steps=10), lambda o: o, None)
+    assert not native(wrapped, swingup_agent(seed=0))  # a wrapper might change what a step does
+
+
+def test_a_diverging_native_rollout_raises_the_simulations_error(python_loop):
+    """A state MuJoCo cannot integrate (θ̇ = 1e300 overflows) fails as the Python loop fails."""
+    errors = []
+    for native in (True, False):
+        if not native:
+            python_loop()
+        env = lab.make("pendulum", max_episode_steps=20)
+        with pytest.raises(SimulationError) as caught:
+            rollout(env, swingup_agent(seed=0), steps=20, seed=0, options={"state": [0.0, 1e300]})
+        errors.append(str(caught.value))
+    assert errors[0] == errors[1]
+
+
+def test_wrapped_coordinates_must_be_the_tasks_own():
+    from lab.domains.pendulum.tasks import PendulumSwingUp
+
+    with pytest.raises(TypeError, match="wrapped_states names \\['phi'\\]"):
+        type("Strange", (PendulumSwingUp,), {"observation_channels": PendulumSwingUp.observation_channels,
+                                            "wrapped_states": ("phi",)})

@@ -71,12 +71,15 @@ ORDER, HORIZON, BURN_IN = 3, 10, 50
                                "same data, split, order and horizon, both as steady-state Kalman predictors")
 def n4sid_vs_nfoursid(quick: bool) -> dict:
     """Each round draws a fresh data set from the same 3rd-order system (N samples to train,
-    N to test), fits both on the training half (timed, in alternating order), and runs both
+    N to test), fits both on the training half centred by its means (timed, in alternating
+    order; ours centres it itself, nfoursid, which assumes zero-mean data, is given it centred),
+    and runs both
     models as innovation-form predictors over the test half: ours with its own Kalman gain
     ``K_``, nfoursid's with the steady-state gain of its noise covariance (its ``Kalman``
     class is the time-varying filter from P = I, whose limit that gain is). Ours is run with
-    the lab's default weighting (CVA) for the headline and with N4SID's unit weighting (the
-    one nfoursid's unweighted SVD matches) for comparison."""
+    the lab's defaults (CVA weighting, prediction-error refinement) for the headline, and for
+    comparison with N4SID's unit weighting (the one nfoursid's unweighted SVD matches) and
+    without the refinement (the subspace estimate alone)."""
     import pandas as pd
     from nfoursid.nfoursid import NFourSID
 
@@ -90,16 +93,21 @@ def n4sid_vs_nfoursid(quick: bool) -> dict:
         u, y = _simulate(system, 2 * N, np.random.default_rng(1000 + r))
         (u_fit, y_fit), (u_test, y_test) = (u[:N], y[:N]), (u[N:], y[N:])
         train = Trajectory(t=np.arange(N) * 0.01, observations=u_fit, actions=y_fit)
-        frame = pd.DataFrame(np.hstack([u_fit, y_fit]), columns=["u0", "u1", "y0", "y1"])
+        # nfoursid assumes zero-mean data; ours centres its own. Both see the same data: the
+        # training half centred by its means (the test half centred the same way below).
+        u_mean, y_mean = u_fit.mean(axis=0), y_fit.mean(axis=0)
+        frame = pd.DataFrame(np.hstack([u_fit - u_mean, y_fit - y_mean]), columns=["u0", "u1", "y0", "y1"])
+        raw_frame = pd.DataFrame(np.hstack([u_fit, y_fit]), columns=["u0", "u1", "y0", "y1"])
         fitted, seconds = {}, {}
 
-        def ours(weighting="cva"):
-            fitted["ours"] = N4SIDPolicy(order=ORDER, horizon=HORIZON, method="n4sid", weighting=weighting).fit(train)
+        def ours(weighting="cva", refine=True):
+            fitted["ours"] = N4SIDPolicy(order=ORDER, horizon=HORIZON, method="n4sid", weighting=weighting,
+                                         refine=refine).fit(train)
 
-        def theirs():
-            peer = NFourSID(frame, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=HORIZON)
+        def theirs(data=frame, key="nfoursid"):
+            peer = NFourSID(data, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=HORIZON)
             peer.subspace_identification()
-            fitted["nfoursid"] = peer.system_identification(rank=ORDER)
+            fitted[key] = peer.system_identification(rank=ORDER)
 
         for name, fn in (("ours", ours), ("nfoursid", theirs))[:: 1 if r % 2 else -1]:
             start = time.perf_counter()
@@ -107,19 +115,24 @@ def n4sid_vs_nfoursid(quick: bool) -> dict:
             seconds[name] = time.perf_counter() - start
         ours(weighting="n4sid")
         fitted["ours_n4sid_weighting"] = fitted["ours"]
-        ours()  # fitted["ours"] back to the timed default-weighting fit (deterministic)
+        ours(refine=False)
+        fitted["ours_subspace_only"] = fitted["ours"]
+        theirs(raw_frame, "nfoursid_uncentred")
+        ours()  # fitted["ours"] back to the timed default fit (deterministic)
 
         rms, markov, eigs = {}, {}, {}
-        for name in ("ours", "ours_n4sid_weighting"):
+        for name in ("ours", "ours_n4sid_weighting", "ours_subspace_only"):
             p = fitted[name]
             errors = _one_step_errors(p.A_, p.B_, p.C_, p.D_, p.K_, u_test - p.observation_mean_, y_test - p.action_mean_)
             rms[name], markov[name], eigs[name] = _rms(errors, BURN_IN), rel(p.markov_parameters(20), truth), _eig_error(eig, p.eigenvalues_)
-        model, cov = fitted["nfoursid"]
-        l = model.c.shape[0]
-        K = _steady_state_gain(model.a, model.c, cov[l:, l:], cov[:l, :l], cov[l:, :l])
-        rms["nfoursid"] = _rms(_one_step_errors(model.a, model.b, model.c, model.d, K, u_test, y_test), BURN_IN)
-        markov["nfoursid"] = rel(markov_parameters(model.a, model.b, model.c, model.d, 20), truth)
-        eigs["nfoursid"] = _eig_error(eig, np.linalg.eigvals(model.a))
+        for name, (u_off, y_off) in (("nfoursid", (u_mean, y_mean)), ("nfoursid_uncentred", (0.0, 0.0))):
+            model, cov = fitted[name]
+            l = model.c.shape[0]
+            K = _steady_state_gain(model.a, model.c, cov[l:, l:], cov[:l, :l], cov[l:, :l])
+            errors = _one_step_errors(model.a, model.b, model.c, model.d, K, u_test - u_off, y_test - y_off)
+            rms[name] = _rms(errors, BURN_IN)
+            markov[name] = rel(markov_parameters(model.a, model.b, model.c, model.d, 20), truth)
+            eigs[name] = _eig_error(eig, np.linalg.eigvals(model.a))
         A, B, C, D, Ktrue = system
         rms["true_system"] = _rms(_one_step_errors(A, B, C, D, Ktrue, u_test, y_test), BURN_IN)
         if r > 0:
@@ -131,6 +144,8 @@ def n4sid_vs_nfoursid(quick: bool) -> dict:
     spread = lambda xs: {"median": float(np.median(xs)), "min": float(min(xs)), "max": float(max(xs))}  # noqa: E731
     time_ratio, error_ratio = per_round("fit_s", "ours"), per_round("rms_error", "ours")
     error_ratio_n4w = per_round("rms_error", "ours_n4sid_weighting")
+    error_ratio_subspace = per_round("rms_error", "ours_subspace_only")
+    error_ratio_uncentred = per_round("rms_error", "ours", "nfoursid_uncentred")
     median_error = spread(error_ratio)["median"]
     med = lambda key, name: float(np.median([row[key][name] for row in rows]))  # noqa: E731
     verdict = ("ours predicts at least as well as nfoursid" if median_error <= 1 else
@@ -149,14 +164,20 @@ def n4sid_vs_nfoursid(quick: bool) -> dict:
                 note=f"lab N4SID fit time / nfoursid fit time on the same data ({common}); < 1 is faster"),
             "n4sid_error_ratio_nfoursid": headline_entry(
                 error_ratio, target="<= 1", unit="x",
-                note=(f"one-step prediction RMS error on the held-out half, lab (CVA weighting) / nfoursid, both "
-                      f"innovation-form steady-state Kalman predictors, first {BURN_IN} steps skipped ({common}): "
-                      f"{verdict}; with N4SID weighting the ratio is {spread(error_ratio_n4w)['median']:.4f}")),
+                note=(f"one-step prediction RMS error on the held-out half, lab (CVA weighting, prediction-error "
+                      f"refinement) / nfoursid, both innovation-form steady-state Kalman predictors, first {BURN_IN} "
+                      f"steps skipped ({common}): {verdict}; with N4SID weighting the ratio is "
+                      f"{spread(error_ratio_n4w)['median']:.4f}, the subspace estimate alone (refine=False) "
+                      f"{spread(error_ratio_subspace)['median']:.4f}; against nfoursid given the uncentred data "
+                      f"(which have zero mean by construction, so not estimating a mean helps it) "
+                      f"{spread(error_ratio_uncentred)['median']:.4f}")),
         },
         "N": N, "rounds": rounds,
         "time_ratio_ours_to_nfoursid": spread(time_ratio),
         "error_ratio_ours_to_nfoursid": spread(error_ratio),
         "error_ratio_ours_n4sid_weighting_to_nfoursid": spread(error_ratio_n4w),
+        "error_ratio_ours_subspace_only_to_nfoursid": spread(error_ratio_subspace),
+        "error_ratio_ours_to_nfoursid_uncentred": spread(error_ratio_uncentred),
         "error_ratio_ours_to_true_system": spread(per_round("rms_error", "ours", "true_system")),
         "error_ratio_nfoursid_to_true_system": spread(per_round("rms_error", "nfoursid", "true_system")),
         "rounds_detail": rows,

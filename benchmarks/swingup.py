@@ -5,12 +5,14 @@ subprocess, interleaved with this code's trials: ``ctd_trial_speedup``), against
 the NumPy RFWR engine instead of the compiled one (``ctd_trial_speedup_engine_only``); a DYNA
 mental trial, compiled and by the Python agent step (``ctd_mental_trial_speedup_compiled``), and
 a real trial with Doya's RBF critic (the ablation's), compiled and by the Python step
-(``ctd_rbf_trial_speedup_compiled``); from them the CPU time of the swing-up experiments' full
-scales. Every candidate times itself (its agent's copy left out). Without a git checkout (an
+(``ctd_rbf_trial_speedup_compiled``), and this code's trial in rollout's Python loop instead of
+the native rollout (``ctd_native_rollout_speedup``); from them the CPU time of the swing-up
+experiments' full scales. Every candidate times itself (its agent's copy left out). Without a git checkout (an
 installed wheel) the baseline is skipped and said so."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import os
@@ -24,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import lab
+import lab.rollout
 from lab.harness import get_experiment
 from lab.harness.bench import benchmark, headline_entry, repeats_for, side_by_side
 from lab.learners.ctd.dyna import learning_run, mental_trial
@@ -86,6 +89,21 @@ class _Baseline:
         self._dir.cleanup()
 
 
+@contextlib.contextmanager
+def _native_rollouts(allowed: bool):
+    """Within the block, rollouts take the native path where it applies (``allowed``) or the
+    Python loop always (the native path's share of the speed-up)."""
+    if allowed:
+        yield
+        return
+    native = lab.rollout._native_rollout
+    lab.rollout._native_rollout = lambda *args, **kwargs: None
+    try:
+        yield
+    finally:
+        lab.rollout._native_rollout = native
+
+
 def _with_engine(agent, engine: str):
     """A copy of ``agent`` whose RFWR critic, model and actor (those it has) use ``engine``."""
     agent = copy.deepcopy(agent)
@@ -115,13 +133,14 @@ def swingup_trial(quick: bool) -> dict:
         fn()
         return time.perf_counter() - start
 
-    def real(warm_agent, engine: str = "compiled", compiled_step: bool = True):
+    def real(warm_agent, engine: str = "compiled", compiled_step: bool = True, native: bool = True):
         def go():  # as a learning run does it: the trial, then the critic's end-of-trial fit
             agent = _with_engine(warm_agent, engine)
             agent.use_compiled_step = compiled_step
 
             def trial():
-                rollout(env, agent, steps=steps, seed=1)
+                with _native_rollouts(native):
+                    rollout(env, agent, steps=steps, seed=1)
                 agent.end_trial()
             return timed(trial)
         return go
@@ -140,7 +159,8 @@ def swingup_trial(quick: bool) -> dict:
 
     candidates = {"real_trial": real(warm), "real_trial_numpy_engine": real(warm, "vectorized"),
                   "mental_trial": mental(True), "mental_trial_python_step": mental(False),
-                  "rbf_real_trial": real(rbf_warm), "rbf_real_trial_python_step": real(rbf_warm, compiled_step=False)}
+                  "rbf_real_trial": real(rbf_warm), "rbf_real_trial_python_step": real(rbf_warm, compiled_step=False),
+                  "real_trial_python_loop": real(warm, native=False)}
     if baseline is not None:
         candidates["real_trial_baseline_commit"] = baseline.trial  # the subprocess times its own trial
     try:
@@ -176,6 +196,11 @@ def swingup_trial(quick: bool) -> dict:
             engine_speedups, target=None, unit="ratio",
             note=f"a real {seconds:.0f} s trial + end-of-trial fit, this code with the NumPy RFWR engine over the "
                  "compiled one (same agent, seed and env: the engine's share of the speed-up)"),
+        "ctd_native_rollout_speedup": headline_entry(
+            speedups("real_trial", "real_trial_python_loop"), target=None, unit="ratio",
+            note=f"a real {seconds:.0f} s trial + end-of-trial fit, the compiled agent step in rollout's Python loop "
+                 "(env.step through the Gymnasium API) over the native rollout (one compiled call for the trial, "
+                 "lab.sim.native; the same numbers, tests/test_native_rollout.py)"),
         "ctd_real_trial_s": headline_entry(times["real_trial"], target=None, unit="s",
                                            note=f"one real {seconds:.0f} s trial + end-of-trial fit"),
         "ctd_mental_trial_s": headline_entry(times["mental_trial"], target=None, unit="s",

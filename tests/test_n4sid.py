@@ -20,7 +20,8 @@ from scipy.optimize import linear_sum_assignment
 import control
 from lab.data import Trajectory
 from lab.learners.policy_id.n4sid import N4SIDPolicy
-from lab.learners.policy_id.subspace import markov_parameters, n4sid, pbsid, svc_order
+from lab.learners.policy_id.subspace import (markov_parameters, n4sid, pbsid, prediction_errors,
+                                             refine_prediction_error, svc_order)
 
 # --------------------------------------------------------------------------- LQG set-up
 
@@ -136,7 +137,9 @@ def test_plain_n4sid_breaks_in_closed_loop_and_pbsid_does_not():
         for data_seed in range(4):
             o, a, _ = closed_loop(plant, ctrl, W, V, nu, 20_000, np.random.default_rng(1000 * seed + data_seed))
             for method in excess:
-                policy = N4SIDPolicy(order=4, horizon=10, method=method).fit(trajectory(o, a))
+                # The subspace estimates themselves (a prediction-error refinement is consistent
+                # in closed loop and would repair N4SID's bias where it starts near enough).
+                policy = N4SIDPolicy(order=4, horizon=10, method=method, refine=False).fit(trajectory(o, a))
                 mse = np.mean((policy.predict_actions(trajectory(o_test, a_test)) - a_test) ** 2)
                 excess[method].append(mse / optimal - 1.0)
     assert max(excess["pbsid"]) < 0.01, excess
@@ -228,8 +231,9 @@ def test_agrees_with_nfoursid_on_the_same_data(random_systems):
         peer = nfoursid.NFourSID(frame, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=10)
         peer.subspace_identification()
         theirs, _ = peer.system_identification(rank=len(eig))
-        ours = N4SIDPolicy(order=len(eig), horizon=10, method="n4sid").fit(trajectory(u, y))
-        # The input-output behaviour: much closer to each other than either is to the truth.
+        ours = N4SIDPolicy(order=len(eig), horizon=10, method="n4sid", refine=False).fit(trajectory(u, y))
+        # The input-output behaviour of the two subspace estimates: much closer to each other
+        # than either is to the truth.
         truth = markov_parameters(*system[:4], 20)
         theirs_markov = markov_parameters(theirs.a, theirs.b, theirs.c, theirs.d, 20)
         assert relative(ours.markov_parameters(20), theirs_markov) < 0.01
@@ -273,7 +277,51 @@ def test_statespace_export_and_means(random_systems):
     np.testing.assert_allclose(policy.observation_mean_, u.mean(0) + offset_u)
     ss = policy.to_statespace()
     np.testing.assert_allclose(np.sort_complex(ss.poles()), np.sort_complex(policy.eigenvalues_))
-    # Offsets are learned: predictions on the shifted data match the unshifted ones.
+    # Offsets are learned: predictions on the shifted data match the unshifted ones (to the
+    # prediction-error refinement's stopping tolerance: its two minima agree to ~2e-6 here).
     plain = N4SIDPolicy(order=len(eig), horizon=10).fit(trajectory(u, y))
     np.testing.assert_allclose(policy.predict_actions(trajectory(u + offset_u, y + offset_y)) - offset_y,
-                               plain.predict_actions(trajectory(u, y)), atol=1e-6)
+                               plain.predict_actions(trajectory(u, y)), atol=2e-5)
+
+
+# --------------------------------------------------------------------------- prediction-error refinement
+
+
+def _predictor_loop(A, B, C, D, K, u, y):
+    z, errors = np.zeros(A.shape[0]), np.empty_like(y)
+    for t in range(len(y)):
+        errors[t] = y[t] - C @ z - D @ u[t]
+        z = A @ z + B @ u[t] + K @ errors[t]
+    return errors
+
+
+def test_prediction_errors_are_the_predictor_recursion(random_systems):
+    system, eig, u, y = random_systems[2]
+    model = n4sid([u], [y], 10, len(eig))  # a Kalman predictor: stable, so rounding does not grow
+    u, y = u[:500], y[:500]
+    parts = (model.A, model.B, model.C, model.D, model.K)
+    expected = np.concatenate([_predictor_loop(*parts, u, y), _predictor_loop(*parts, u[:200], y[:200])])
+    errors = prediction_errors(*parts, [u, u[:200]], [y, y[:200]])
+    np.testing.assert_allclose(errors, expected, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(prediction_errors(*parts, [u, u[:200]], [y, y[:200]], skip=30),
+                                  np.concatenate([errors[30:500], errors[530:]]))
+
+
+def test_prediction_error_refinement_predicts_held_out_data_better(random_systems):
+    """From the N4SID estimate on 1500 samples, the refined model never predicts its training
+    data worse, and predicts the held-out rest better on most systems and on the median (the
+    maximum-likelihood estimate is efficient, the subspace one is not)."""
+    ratios = []
+    for system, eig, u, y in random_systems:
+        train, test = slice(0, 1500), slice(1500, None)
+        start = n4sid([u[train]], [y[train]], 10, len(eig))
+        refined = refine_prediction_error(start, [u[train]], [y[train]])
+        assert refined is not start
+
+        def mse(model, part):
+            return float(np.mean(prediction_errors(model.A, model.B, model.C, model.D, model.K, [u[part]],
+                                                   [y[part]])[50:] ** 2))
+
+        assert mse(refined, train) <= mse(start, train)
+        ratios.append(mse(refined, test) / mse(start, test))
+    assert np.median(ratios) < 1.0 and np.mean(np.array(ratios) < 1.0) >= 0.7, np.round(ratios, 4)

@@ -15,7 +15,12 @@ inputs and the actions as outputs: ``method="pbsid"`` (predictor-based, consiste
 closed loop, which is the LfD case: the environment's observations respond to past actions)
 or ``method="n4sid"`` (combined deterministic-stochastic N4SID, which assumes open-loop
 data). The order is given, chosen by Bauer's singular-value criterion (``order="auto"``) or
-by time-blocked cross-validation (``order="cv"``).
+by time-blocked cross-validation (``order="cv"``). By default the subspace estimate is then
+refined by the prediction-error method (``refine=True``;
+:func:`~lab.learners.policy_id.subspace.refine_prediction_error`), as system identification
+toolboxes do after a subspace fit: the subspace estimate is consistent but not efficient, the
+prediction-error minimum is the Gaussian maximum-likelihood one, and it predicts held-out
+actions better (``lab bench``: ``n4sid_error_ratio_nfoursid``).
 
 Data are centred and scaled per channel before identification; the fitted matrices ``A_``
 to ``K_`` are in the data's units (centred coordinates), so Markov parameters and transfer
@@ -37,7 +42,7 @@ from lab.learners.policy_id.policies import (
     check_choice,
     check_positive,
 )
-from lab.learners.policy_id.subspace import IdentificationWarning, markov_parameters, n4sid, pbsid
+from lab.learners.policy_id.subspace import IdentificationWarning, markov_parameters, n4sid, pbsid, refine_prediction_error
 
 __all__ = ["N4SIDPolicy"]
 
@@ -54,18 +59,21 @@ class N4SIDPolicy(PolicyLearner):
         weighting: N4SID's SVD weighting, "cva", "moesp" or "n4sid" (PBSID ignores it).
         feedthrough: estimate ``D`` (the action reacts to the current observation).
         max_order: the largest order "auto" and "cv" consider.
+        refine: refine the subspace estimate by the prediction-error method (not with
+            relabelled targets, whose errors are not the predictor's own).
     """
 
     auto_grids: ClassVar[dict[str, tuple[Any, ...]]] = {"horizon": (5, 10, 15, 20)}
 
     def __init__(self, order: int | str = AUTO, *, horizon: int | str = 10, method: str = "pbsid",
-                 weighting: str = "cva", feedthrough: bool = True, max_order: int = 10) -> None:
+                 weighting: str = "cva", feedthrough: bool = True, max_order: int = 10, refine: bool = True) -> None:
         self.order = order
         self.horizon = horizon
         self.method = method
         self.weighting = weighting
         self.feedthrough = feedthrough
         self.max_order = max_order
+        self.refine = refine
 
     def _check_params(self) -> None:
         if not (isinstance(self.order, str) and self.order in (AUTO, "cv")):
@@ -73,8 +81,9 @@ class N4SIDPolicy(PolicyLearner):
         check_positive(self.horizon, "horizon", integer=True, allow_auto=True)
         check_choice(self.method, "method", ("pbsid", "n4sid"))
         check_choice(self.weighting, "weighting", ("cva", "moesp", "n4sid"))
-        if not isinstance(self.feedthrough, bool):
-            raise ValueError(f"feedthrough must be a bool, got {self.feedthrough!r}")
+        for name in ("feedthrough", "refine"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
         check_positive(self.max_order, "max_order", integer=True)
 
     def _cv_grids(self) -> dict[str, tuple[Any, ...]]:
@@ -129,6 +138,8 @@ class N4SIDPolicy(PolicyLearner):
             targets = [(s.targets - target_mean) / self.action_scaler_.scale for s in sequences] if labelled else None
             model = pbsid(us, ys, int(params["horizon"]), order, feedthrough=params["feedthrough"],
                           max_order=int(params["max_order"]), targets=targets)
+        if params["refine"] and not labelled:
+            model = refine_prediction_error(model, us, ys, feedthrough=params["feedthrough"])
         # Back to data units: o = so * u + mo, a = sa * y + ma.
         so, sa = self.observation_scaler_.scale, self.action_scaler_.scale
         self.A_ = model.A

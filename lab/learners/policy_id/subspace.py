@@ -37,6 +37,13 @@ correlations (N4SID: between the future outputs and the past, both with the futu
 inputs projected out; PBSID: between the past and the innovation-corrected future
 ``y_{t+j} - D u_{t+j} - sum_{k<=j} Xi_k w_{t+j-k}``, which is the state's contribution plus
 white innovations): :func:`svc_order`.
+
+Either estimate can be refined by the prediction-error method (:func:`refine_prediction_error`;
+Ljung 1999, ch. 7): from the subspace estimate, Levenberg-Marquardt on ``(A, B, C, D, K)``
+minimises the summed squared one-step prediction errors of the training sequences. Subspace
+estimates are consistent but not efficient; the prediction-error minimum is the Gaussian
+maximum-likelihood estimate, consistent in closed loop too, and the subspace estimate is the
+starting point it needs (the criterion has local minima).
 """
 
 from __future__ import annotations
@@ -46,10 +53,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.optimize
+import scipy.signal
 
 from lab.learners.policy_id.policies import AUTO
 
-__all__ = ["StateSpaceModel", "IdentificationWarning", "markov_parameters", "n4sid", "pbsid", "svc_order"]
+__all__ = ["StateSpaceModel", "IdentificationWarning", "markov_parameters", "n4sid", "pbsid", "prediction_errors",
+           "refine_prediction_error", "svc_order"]
 
 
 class IdentificationWarning(UserWarning):
@@ -350,3 +360,79 @@ def _future_past_correlations(us, ys, targets, Xi, D, p, f) -> np.ndarray:
     Z, F = Z - Z.mean(0), F - F.mean(0)
     wz, wf = _inv_sqrt_psd(Z.T @ Z)[0], _inv_sqrt_psd(F.T @ F)[0]
     return np.clip(np.linalg.svd(wf @ (F.T @ Z) @ wz, compute_uv=False), 0.0, 1.0)
+
+
+# ---------------------------------------------------------------------------- prediction error
+
+
+def prediction_errors(A, B, C, D, K, us: list[np.ndarray], ys: list[np.ndarray], skip: int = 0) -> np.ndarray:
+    """One-step prediction errors ``e_t = y_t - C z_t - D u_t`` of the innovation-form
+    predictor ``z' = (A - K C) z + (B - K D) u + K y`` from ``z = 0`` on each sequence, stacked
+    ``(sum T_k, dy)``, each sequence's first ``skip`` left out. Computed as the predictor's transfer functions (one common denominator,
+    ``scipy.signal.lfilter`` per input-output pair), not a Python loop over time."""
+    m, l = B.shape[1], C.shape[0]
+    Abar, drive = A - K @ C, np.hstack([B - K @ D, K])
+    out_map = np.hstack([-D, np.eye(l)])
+    errors = []
+    numerators = []
+    for i in range(m + l):
+        num, den = scipy.signal.ss2tf(Abar, drive, -C, out_map, input=i)
+        numerators.append(np.atleast_2d(num))
+    for u, y in zip(us, ys):
+        w = np.hstack([u, y])
+        e = np.zeros_like(y)
+        for i, num in enumerate(numerators):
+            for j in range(l):
+                e[:, j] += scipy.signal.lfilter(num[j], den, w[:, i])
+        errors.append(e[skip:])
+    return np.concatenate(errors)
+
+
+# Relative tolerance of the refinement (on the criterion and the parameters): least_squares'
+# default 1e-8 stops where two fits of the same data, one shifted by constant offsets, still
+# predict ~4e-5 apart (in standardised units); 1e-10 brings that to ~2e-6 for ~25 % more time.
+_PEM_TOLERANCE = 1e-10
+
+
+def refine_prediction_error(model: StateSpaceModel, us: list[np.ndarray], ys: list[np.ndarray], *,
+                            feedthrough: bool = True, max_iterations: int = 30, skip: int = 0) -> StateSpaceModel:
+    """``model`` refined by the prediction-error method (see the module docstring): the
+    ``(A, B, C, D, K)`` (``D`` fixed at 0 without ``feedthrough``) that minimise the sum of
+    squared :func:`prediction_errors` on the (centred) sequences, by Levenberg-Marquardt
+    (``scipy.optimize.least_squares``, finite-difference Jacobian, at most ``max_iterations``
+    Jacobians, relative tolerance 1e-10) from ``model``, the first ``skip`` errors of each
+    sequence (the predictor's start-up from ``z = 0``) left out. The refined model is returned only if it predicts the
+    training data better and its predictor ``A - K C`` is stable; else ``model`` itself.
+    ``Re`` becomes the covariance of the refined errors."""
+    A, B, C, D, K = model.A, model.B, model.C, model.D, model.K
+    n, m, l = A.shape[0], B.shape[1], C.shape[0]
+    shapes = [(n, n), (n, m), (l, n), (l, m), (n, l)] if feedthrough else [(n, n), (n, m), (l, n), (n, l)]
+
+    def unpack(theta):
+        parts, start = [], 0
+        for shape in shapes:
+            size = shape[0] * shape[1]
+            parts.append(theta[start : start + size].reshape(shape))
+            start += size
+        if not feedthrough:
+            parts.insert(3, np.zeros((l, m)))
+        return parts
+
+    start = np.concatenate([M.ravel() for M in ((A, B, C, D, K) if feedthrough else (A, B, C, K))])
+
+    def residuals(theta):
+        return prediction_errors(*unpack(theta), us, ys, skip).ravel()
+
+    before = residuals(start)
+    if not np.all(np.isfinite(before)) or np.max(np.abs(np.linalg.eigvals(A - K @ C))) >= 1.0:
+        return model  # an unstable predictor's errors grow without bound: no criterion to descend
+    with np.errstate(over="ignore", invalid="ignore"):
+        fit = scipy.optimize.least_squares(residuals, start, method="lm", max_nfev=max_iterations * (start.size + 1),
+                                           ftol=_PEM_TOLERANCE, xtol=_PEM_TOLERANCE, gtol=_PEM_TOLERANCE)
+    A2, B2, C2, D2, K2 = unpack(fit.x)
+    stable = np.max(np.abs(np.linalg.eigvals(A2 - K2 @ C2))) < 1.0
+    if not (np.all(np.isfinite(fit.fun)) and stable and fit.fun @ fit.fun < before @ before):
+        return model
+    errors = fit.fun.reshape(-1, l)
+    Re = errors.T @ errors / errors.shape[0]
+    return StateSpaceModel(A2, B2, C2, D2, K2, (Re + Re.T) / 2, model.singular_values, model.correlations, model.order)

@@ -104,7 +104,10 @@ EXPERIMENT = Experiment(
     scales={
         # quick: the pipeline and the first trials (the early boost), not where learning ends
         "quick": Scale("quick", seeds=2, params={"trials": 3, "trial_seconds": 60.0}),
-        "full": Scale("full", seeds=10, params={"trials": 50, "trial_seconds": 60.0}),
+        # full: 001 does not state its horizon. 70 trials (50 until issue 13, cut for CPU): at 50,
+        # 4 of 10 scratch and all 10 primed-actor runs had not reached T_up > 45 s, which the
+        # claims read; the first 50 trials of a 70-trial run are the 50-trial run's, bit for bit.
+        "full": Scale("full", seeds=10, params={"trials": 70, "trial_seconds": 60.0}),
     },
     run=run,
     figures=(figure_time_up, figure_td_error),

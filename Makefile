@@ -12,8 +12,11 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# `lab compile`: the numba kernels compiled once here (~2 min) rather than in every worker of
+# the first sweep or test run.
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	OPENBLAS_NUM_THREADS=1 $(BIN)/lab compile
 	touch $(STAMP)
 
 install: $(STAMP)

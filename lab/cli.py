@@ -207,6 +207,14 @@ def cmd_golden(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
+def cmd_compile(args: argparse.Namespace) -> int:
+    from lab.harness.kernels import compile_kernels
+
+    seconds = compile_kernels()
+    print(f"numba kernels compiled or loaded in {seconds:.1f} s; cache: {os.environ.get('NUMBA_CACHE_DIR', '')}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from lab.harness.bench import headline_table, run_benchmarks, update_readme
 
@@ -329,6 +337,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=["update", "check"])
     p.add_argument("name")
     p.set_defaults(func=cmd_golden)
+
+    p = sub.add_parser("compile", help="compile the numba kernels into their on-disk cache (make install runs it)",
+                       description="Compile, or load if cached, every numba kernel the experiments use, in this one "
+                                   "process, so that sweep workers load them instead of each compiling them.")
+    p.set_defaults(func=cmd_compile)
 
     p = sub.add_parser("bench", help="run benchmarks (speed as side-by-side ratios)")
     p.add_argument("names", nargs="*", help="benchmarks to run (default: all)")

@@ -1,4 +1,4 @@
-"""The `lab` command as a user runs it: list, demo, render."""
+"""The `lab` command as a user runs it: list, compile, demo, render."""
 
 from __future__ import annotations
 
@@ -24,6 +24,25 @@ def test_console_script_lists_envs_experts_and_models():
     for domain in suite.domains():  # the suite, keyed consistently: domain, model folder, experts
         assert domain.name in out and f"models/{domain.model}/" in out
         assert all(expert.name in out for expert in domain.experts)
+
+
+def test_compile_leaves_nothing_for_a_learning_run_to_compile(capsys):
+    """After `lab compile`, a swing-up learning run of each kind compiles no kernel: every
+    dispatcher it calls already has its signature (loaded from the cache or compiled here)."""
+    from numba.core.registry import CPUDispatcher
+
+    import lab.learners.ctd.compiled as ctd_kernels
+    import lab.learners.rfwr.compiled as rfwr_kernels
+    from lab.harness.kernels import compile_kernels
+
+    assert main(["compile"]) == 0 and "numba kernels compiled or loaded" in capsys.readouterr().out
+    dispatchers = [f for module in (ctd_kernels, rfwr_kernels) for f in vars(module).values()
+                   if isinstance(f, CPUDispatcher)]
+    before = {f: len(f.signatures) for f in dispatchers}
+    called = {f.py_func.__name__ for f, n in before.items() if n}  # the entry points Python calls
+    assert {"real_trial", "mental_trial", "step_rows", "evaluate"} <= called, called
+    compile_kernels()
+    assert {f: len(f.signatures) for f in dispatchers} == before
 
 
 def test_demo_records_30_s_at_60_hz_that_round_trips_through_npz_and_minari(tmp_path, capsys):

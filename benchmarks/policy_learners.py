@@ -161,7 +161,8 @@ def n4sid_vs_nfoursid(quick: bool) -> dict:
         "headline": {
             "n4sid_time_ratio_nfoursid": headline_entry(
                 time_ratio, target=None, unit="x",
-                note=f"lab N4SID fit time / nfoursid fit time on the same data ({common}); < 1 is faster"),
+                note=f"lab N4SID fit time (subspace fit and prediction-error refinement) / nfoursid fit time (subspace "
+                     f"fit) on the same data ({common}); < 1 is faster"),
             "n4sid_error_ratio_nfoursid": headline_entry(
                 error_ratio, target="<= 1", unit="x",
                 note=(f"one-step prediction RMS error on the held-out half, lab (CVA weighting, prediction-error "

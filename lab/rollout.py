@@ -169,30 +169,32 @@ def _native_rollout(env: gym.Env, policy: Policy, steps: int, *, seed: int | Non
     (``MujocoEnv.native_plant``: ``lab.sim.native``) and the policy a native run
     (``Policy.run_native``), behind no wrapper but a time limit; ``None`` otherwise (nothing
     done: the Python loop runs). The same trajectory, bit for bit, as the Python loop."""
-    limit, wrapper = None, env
+    limits, wrapper = [], env
     while isinstance(wrapper, gym.Wrapper):
         if not isinstance(wrapper, _TRANSPARENT_WRAPPERS):
             return None
         if isinstance(wrapper, gym.wrappers.TimeLimit):
-            limit = wrapper
+            limits.append(wrapper)
         wrapper = wrapper.env
     base = env.unwrapped
     make_plant = getattr(base, "native_plant", None)
     if make_plant is None or getattr(type(policy), "run_native", Policy.run_native) is Policy.run_native:
         return None
-    if limit is not None:
-        steps = min(steps, limit._max_episode_steps - limit._elapsed_steps)
-    plant = make_plant(steps)
+    steps = min([steps] + [limit._max_episode_steps - limit._elapsed_steps for limit in limits])
+    plant = make_plant(steps) if steps >= 1 else None
     if plant is None:
         return None
     status = policy.run_native(plant.function, plant.descriptor, plant.observation, steps)
     if status is None:
         return None
-    n = plant.steps
-    if limit is not None:
-        limit._elapsed_steps += n
+    # The env's counts as the Python loop leaves them: a step that raised was not counted. (After
+    # an error the policy's exploration noise has been drawn for the whole episode; reset both.)
+    counted = plant.completed_steps(status)
+    for limit in limits:
+        limit._elapsed_steps += counted
+    total_reward = base.end_native(plant, counted)
     plant.check(status)
-    total_reward = base.end_native(plant)
+    n = counted
     return Trajectory(
         t=plant.times[:n].copy(),
         observations=plant.observations[:n].copy(),
@@ -203,7 +205,7 @@ def _native_rollout(env: gym.Env, policy: Policy, steps: int, *, seed: int | Non
             "seed": None if seed is None else int(seed),
             "return": float(total_reward),
             "terminated": False,  # a native plant has no terminal states
-            "truncated": bool(limit is not None and limit._elapsed_steps >= limit._max_episode_steps),
+            "truncated": any(limit._elapsed_steps >= limit._max_episode_steps for limit in limits),
         },
         name=name,
     )

@@ -175,7 +175,8 @@ HEADLINES = {
                     for d in (2, 4)},
     # ctd_trial_speedup needs the baseline commit from git (skipped, and said so, in a shallow clone)
     "swingup-trial": {"ctd_trial_speedup_engine_only", "ctd_real_trial_s", "ctd_mental_trial_s",
-                      "ctd_mental_trial_speedup_compiled", "ctd_rbf_trial_speedup_compiled"},
+                      "ctd_mental_trial_speedup_compiled", "ctd_rbf_trial_speedup_compiled",
+                      "ctd_native_rollout_speedup"},
 }
 
 

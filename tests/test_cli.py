@@ -26,22 +26,26 @@ def test_console_script_lists_envs_experts_and_models():
         assert all(expert.name in out for expert in domain.experts)
 
 
-def test_compile_leaves_nothing_for_a_learning_run_to_compile(capsys):
-    """After `lab compile`, a swing-up learning run of each kind compiles no kernel: every
-    dispatcher it calls already has its signature (loaded from the cache or compiled here)."""
+def test_compile_leaves_nothing_for_an_experiments_learning_run_to_compile(capsys):
+    """After `lab compile`, the swing-up experiments' own learning runs (the default learner
+    with DYNA, and the ablation's RBF critic with the true model) compile no kernel: every
+    dispatcher they call already has its signature (loaded from the cache or compiled here)."""
     from numba.core.registry import CPUDispatcher
 
+    import lab.harness  # noqa: F401  (installs lab_experiments)
     import lab.learners.ctd.compiled as ctd_kernels
+    import lab.learners.policy_id.subspace as subspace_kernels
     import lab.learners.rfwr.compiled as rfwr_kernels
-    from lab.harness.kernels import compile_kernels
+    from lab_experiments._swingup import swingup_record
 
     assert main(["compile"]) == 0 and "numba kernels compiled or loaded" in capsys.readouterr().out
-    dispatchers = [f for module in (ctd_kernels, rfwr_kernels) for f in vars(module).values()
+    dispatchers = [f for module in (ctd_kernels, rfwr_kernels, subspace_kernels) for f in vars(module).values()
                    if isinstance(f, CPUDispatcher)]
     before = {f: len(f.signatures) for f in dispatchers}
     called = {f.py_func.__name__ for f, n in before.items() if n}  # the entry points Python calls
-    assert {"real_trial", "mental_trial", "step_rows", "evaluate"} <= called, called
-    compile_kernels()
+    assert {"real_trial", "mental_trial", "step_rows", "evaluate", "_predictor_errors"} <= called, called
+    swingup_record(1, trials=2, trial_seconds=0.5, mental_trials=1)
+    swingup_record(1, trials=2, trial_seconds=0.5, critic="rbf", model="true", control="value_gradient")
     assert {f: len(f.signatures) for f in dispatchers} == before
 
 

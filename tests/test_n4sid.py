@@ -307,6 +307,21 @@ def test_prediction_errors_are_the_predictor_recursion(random_systems):
                                   np.concatenate([errors[30:500], errors[530:]]))
 
 
+def test_prediction_errors_stay_exact_at_high_order_with_slow_poles():
+    """Order 10, every pole at 0.99-0.995 (a 60 Hz policy's): where a transfer-function form
+    of the predictor loses all accuracy, the recursion does not."""
+    rng = np.random.default_rng(5)
+    n, m, l = 10, 4, 1
+    T = rng.standard_normal((n, n))
+    Abar = T @ np.diag(rng.uniform(0.99, 0.995, n) * rng.choice([-1.0, 1.0], n)) @ np.linalg.inv(T)
+    B, C, D, K = (rng.standard_normal(shape) for shape in ((n, m), (l, n), (l, m), (n, l)))
+    A = Abar + K @ C  # so that the predictor A - K C is Abar
+    u, y = rng.standard_normal((3000, m)), rng.standard_normal((3000, l))
+    expected = _predictor_loop(A, B, C, D, K, u, y)
+    np.testing.assert_allclose(prediction_errors(A, B, C, D, K, [u], [y]), expected, rtol=1e-9,
+                               atol=1e-9 * np.abs(expected).max())
+
+
 def test_prediction_error_refinement_predicts_held_out_data_better(random_systems):
     """From the N4SID estimate on 1500 samples, the refined model never predicts its training
     data worse, and predicts the held-out rest better on most systems and on the median (the

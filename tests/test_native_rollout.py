@@ -50,12 +50,13 @@ def test_native_learning_gives_the_python_loops_numbers_bit_for_bit(options, pyt
     assert native.rng_.standard_normal() == python.rng_.standard_normal()  # the noise drew as much
 
 
-def test_a_native_rollout_records_what_the_python_loop_records_and_leaves_the_env_as_it_would(python_loop):
+@pytest.mark.parametrize("config", [{}, {"observation_delay": 0.05}, {"control_rate_hz": 30.0}])
+def test_a_native_rollout_records_what_the_python_loop_records_and_leaves_the_env_as_it_would(config, python_loop):
     runs = []
     for native in (True, False):
         if not native:
             python_loop()
-        env = lab.make("pendulum", max_episode_steps=50)
+        env = lab.make("pendulum", max_episode_steps=50, **config)
         agent = swingup_agent(seed=1, prime_actor=True)
         trajectory = rollout(env, agent, steps=80, seed=7)  # the time limit cuts it at 50
         runs.append((trajectory, env))
@@ -63,7 +64,8 @@ def test_a_native_rollout_records_what_the_python_loop_records_and_leaves_the_en
     assert fast.t.shape == (50,) and fast.info == slow.info and fast.info["truncated"]
     for field in ("t", "observations", "actions", "states"):
         np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field), err_msg=field)
-    assert fast_env.unwrapped._physics.time == slow_env.unwrapped._physics.time == pytest.approx(50 / 60)
+    rate = config.get("control_rate_hz", 60.0)
+    assert fast_env.unwrapped._physics.time == slow_env.unwrapped._physics.time == pytest.approx(50 / rate)
     np.testing.assert_array_equal(fast_env.unwrapped._last_action, slow_env.unwrapped._last_action)
     assert fast_env.unwrapped._control_steps == slow_env.unwrapped._control_steps == 50
 
@@ -78,8 +80,10 @@ def test_the_native_path_is_taken_only_where_it_says_the_same():
     python_step = swingup_agent(seed=0)
     python_step.use_compiled_step = False  # the agent has no native run
     assert not native(lab.make("pendulum", max_episode_steps=10), python_step)
-    noisy = lab.make("pendulum", max_episode_steps=10, sensor_noise_std={"angle": 0.01})  # a noise wrapper
-    assert noisy.unwrapped.native_plant(5) is None and not native(noisy, swingup_agent(seed=0))
+    for noise in ({"sensor_noise_std": {"angle": 0.01}}, {"actuator_noise_std": 0.1},
+                  {"disturbance_std": {"hinge": 0.1}}):  # the noise wrappers
+        noisy = lab.make("pendulum", max_episode_steps=10, **noise)
+        assert noisy.unwrapped.native_plant(5) is None and not native(noisy, swingup_agent(seed=0)), noise
     cartpole = lab.make("lab/CartPole-v0")  # terminal states need Python
     cartpole.reset(seed=0)
     assert cartpole.unwrapped.native_plant(5) is None
@@ -87,6 +91,41 @@ def test_the_native_path_is_taken_only_where_it_says_the_same():
 
     wrapped = TransformObservation(lab.make("pendulum", max_episode_steps=10), lambda o: o, None)
     assert not native(wrapped, swingup_agent(seed=0))  # a wrapper might change what a step does
+    # A task or an agent with its own step, act or observe: the native run would skip them.
+    from lab.domains.pendulum.tasks import PendulumSwingUp
+    from lab.learners.ctd.agent import CTDAgent
+
+    class OwnStep(PendulumSwingUp):
+        observation_channels = PendulumSwingUp.observation_channels
+
+        def step(self, action):
+            return super().step(action)
+
+    own_step = OwnStep()
+    own_step.reset(seed=0)
+    assert own_step.native_plant(5) is None
+
+    class OwnAct(CTDAgent):
+        def act(self, observation):
+            return super().act(observation)
+
+    agent = swingup_agent(seed=0)
+    agent.__class__ = OwnAct
+    assert not native(lab.make("pendulum", max_episode_steps=10), agent)
+
+
+def test_every_time_limit_is_kept(python_loop):
+    """A time limit inside another: the tighter one ends the episode, both count the steps."""
+    from gymnasium.wrappers import TimeLimit
+
+    lengths = []
+    for native in (True, False):
+        if not native:
+            python_loop()
+        env = TimeLimit(lab.make("pendulum", max_episode_steps=50), max_episode_steps=30)
+        trajectory = rollout(env, swingup_agent(seed=2), steps=80, seed=3)
+        lengths.append((len(trajectory.t), trajectory.info["truncated"], env._elapsed_steps, env.env._elapsed_steps))
+    assert lengths[0] == lengths[1] == (30, True, 30, 30)
 
 
 def test_a_diverging_native_rollout_raises_the_simulations_error(python_loop):

@@ -395,8 +395,9 @@ class MujocoEnv(gym.Env):
         ``state`` or ``observation_from_readings``. ``lab.rollout.rollout`` uses it when the
         policy can run natively too; ``end_native`` closes the run."""
         own = type(self)
-        python_hooks = (own.failed is not MujocoEnv.failed or own.state is not MujocoEnv.state
-                        or own.observation_from_readings is not MujocoEnv.observation_from_readings)
+        # What the plant does in place of these methods: a task that overrides one needs Python.
+        replaced = ("step", "failed", "state", "_state_values", "_observation", "observation_from_readings")
+        python_hooks = any(getattr(own, name) is not getattr(MujocoEnv, name) for name in replaced)
         if self.sim is not self._physics or self.observation_cameras or python_hooks:
             return None
         from lab.sim.native import NativePlant  # numba and the compiled step load only when asked for
@@ -405,17 +406,18 @@ class MujocoEnv(gym.Env):
                               observation_wrap=self._observation_wraps, state_index=self.state_index,
                               state_wrap=self._state_wraps, observation=self._observation(), capacity=capacity)
 
-    def end_native(self, plant: NativePlant) -> float:
-        """Account for the steps ``plant`` took (as ``step`` would have) and return the sum of
-        their rewards, in the order ``step`` would have paid them."""
-        n = plant.steps
-        self._control_steps += n
-        if n:
-            self._last_action = plant.actions[n - 1].copy()
+    def end_native(self, plant: NativePlant, steps: int) -> float:
+        """Account for the first ``steps`` steps ``plant`` took, as ``step`` would have (its
+        step count and last action), and return the sum of their rewards in the order ``step``
+        would have paid them: ``reward`` of each step's resulting state and executed action
+        (copies; ``reward`` must depend on nothing else, as ``step`` promises its callers)."""
+        self._control_steps += steps
+        if steps:
+            self._last_action = plant.actions[steps - 1].copy()
         total = 0.0
-        for k in range(n):
-            after = plant.states[k + 1] if k + 1 < n else self.state()
-            total += float(self.reward(after, plant.actions[k]))
+        for k in range(steps):
+            after = plant.states[k + 1].copy() if k + 1 < plant.steps else self.state()
+            total += float(self.reward(after, plant.actions[k].copy()))
         return total
 
     def _observation(self) -> np.ndarray | dict[str, np.ndarray]:

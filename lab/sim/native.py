@@ -144,7 +144,7 @@ def plant_step(plant, command, executed, observation):
         obs[j] = _wrap(value) if obs_wrap[j] else value
     counts = carray(_pointer(head[_WARNINGS]), (head[_N_WARNINGS] * head[_WARNING_STRIDE],), dtype=np.int32)
     for i in range(head[_N_WARNINGS]):
-        if counts[i * head[_WARNING_STRIDE]] != warnings_seen[i]:
+        if counts[i * head[_WARNING_STRIDE]] > warnings_seen[i]:  # as check_divergence: a new warning
             return DIVERGED
     for i in range(nq):
         if not math.isfinite(qpos[i]):
@@ -182,8 +182,13 @@ class NativePlant:
         model, data = simulation.model, simulation.data
         obs_index = np.asarray(observation_index, dtype=np.int64)
         st_index = np.asarray(state_index, dtype=np.int64)
+        obs_wrap = np.asarray(observation_wrap, dtype=np.int64)
+        st_wrap = np.asarray(state_wrap, dtype=np.int64)
         if obs_index.size == 0 or capacity < 1:
             raise ValueError("a native plant needs at least one observation entry and room for one step")
+        if obs_wrap.shape != obs_index.shape or st_wrap.shape != st_index.shape:
+            raise ValueError(f"one wrap flag per index: observation {obs_wrap.shape} for {obs_index.shape}, "
+                             f"state {st_wrap.shape} for {st_index.shape}")
         warnings_number = data.warning.number  # a strided view of mjData.warning[i].number (int32)
         stride = warnings_number.strides[0] // warnings_number.itemsize
         n_obs, n_state, nu = obs_index.size, st_index.size, model.nu
@@ -198,21 +203,35 @@ class NativePlant:
             stride, warnings_number.size, simulation.n_substeps, nu, model.nq, model.nv, n_obs, n_state, capacity)
         header[[_TIMES, _OBSERVATIONS, _ACTIONS, _STATES]] = [record[k].ctypes.data for k in record]
         header[_FLOATS] = floats.ctypes.data
-        descriptor = np.concatenate([header, obs_index, np.asarray(observation_wrap, dtype=np.int64), st_index,
-                                     np.asarray(state_wrap, dtype=np.int64),
+        if warnings_number.flags.owndata or warnings_number.dtype != np.int32:
+            raise RuntimeError("mujoco's MjData.warning.number is not an int32 view into MjData: the plant cannot "
+                               "watch MuJoCo's warnings")
+        descriptor = np.concatenate([header, obs_index, obs_wrap, st_index, st_wrap,
                                      np.asarray(simulation._warnings_seen, dtype=np.int64)])
-        if descriptor[_HEADER + 2 * n_obs + 2 * n_state :].size != warnings_number.size:
-            raise ValueError("observation_wrap and state_wrap need one flag per index")
         return cls(simulation, descriptor, floats, np.array(observation, dtype=np.float64), **record)
 
     @property
     def steps(self) -> int:
-        """Steps taken so far."""
+        """Steps taken so far (a diverged one included)."""
         return int(self.descriptor[_STEP])
+
+    def completed_steps(self, status: int) -> int:
+        """The steps the Python loop would have completed had it stopped with ``status``: a
+        step that diverged raised inside ``env.step`` there."""
+        return self.steps - (status == DIVERGED)
+
+    @property
+    def time(self) -> float:
+        """The physics time the plant has counted (``mj_step`` advances ``d->time`` alike)."""
+        return float(self.floats[_TIME])
 
     def check(self, status: int) -> None:
         """Raise what the Python step would have raised for ``status``: the simulation's own
-        ``SimulationError`` after a divergence, a ``ValueError`` for a non-finite command."""
+        ``SimulationError`` after a divergence, a ``ValueError`` for a non-finite command; and
+        after a clean run check that the time it counted is MuJoCo's (the record's times are
+        counted as ``mj_step`` counts them, so a MuJoCo that counted otherwise would show)."""
+        if status == OK and self.time != self.simulation.time:
+            raise RuntimeError(f"the native plant counted t = {self.time!r} s, MuJoCo {self.simulation.time!r} s")
         if status == DIVERGED:
             self.simulation.check_divergence()
             raise SimulationError("the native step saw a divergence the simulation does not", time=self.simulation.time)

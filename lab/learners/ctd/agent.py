@@ -404,11 +404,13 @@ class CTDAgent(Policy):
         """``steps`` rounds of ``act`` and ``observe`` around the C function ``step`` in one
         compiled call (:func:`lab.learners.ctd.compiled.real_trial`; see
         :meth:`lab.policy.Policy.run_native`): the same numbers as the rounds in Python. The
-        exploration noise of all the steps is drawn first, as the steps would draw it. ``None``
-        where the compiled step does not cover the agent's parts."""
+        exploration noise of all the steps is drawn first, as the steps would draw it (all of
+        it, even if the plant stops early: reset after an error). ``None`` where the compiled
+        step does not cover the agent's parts, or a subclass has its own ``act`` or ``observe``."""
         kinds = self._compiled_kinds()
-        if kinds is None:
-            return None
+        own = type(self)
+        if kinds is None or own.act is not CTDAgent.act or own.observe is not CTDAgent.observe:
+            return None  # a subclass's own act or observe would be skipped
         if type(observation) is not np.ndarray or observation.dtype != np.float64 or observation.shape != (2,):
             raise ValueError(f"observation must be a float64 (θ, θ̇) array the plant writes into, got {observation!r}")
         self._open = True

@@ -20,7 +20,8 @@ refined by the prediction-error method (``refine=True``;
 :func:`~lab.learners.policy_id.subspace.refine_prediction_error`), as system identification
 toolboxes do after a subspace fit: the subspace estimate is consistent but not efficient, the
 prediction-error minimum is the Gaussian maximum-likelihood one, and it predicts held-out
-actions better (``lab bench``: ``n4sid_error_ratio_nfoursid``).
+actions better (``tests/test_n4sid.py``; ``lab bench``'s n4sid entry reports the held-out
+error with and without it).
 
 Data are centred and scaled per channel before identification; the fitted matrices ``A_``
 to ``K_`` are in the data's units (centred coordinates), so Markov parameters and transfer

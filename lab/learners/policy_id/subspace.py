@@ -54,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 import scipy.optimize
-import scipy.signal
+from numba import njit
 
 from lab.learners.policy_id.policies import AUTO
 
@@ -365,26 +365,48 @@ def _future_past_correlations(us, ys, targets, Xi, D, p, f) -> np.ndarray:
 # ---------------------------------------------------------------------------- prediction error
 
 
+@njit(cache=True)
+def _predictor_errors(Abar, drive, C, D, u, y, out):
+    """The predictor recursion of :func:`prediction_errors` on one sequence, into ``out``."""
+    n, m, l = Abar.shape[0], u.shape[1], y.shape[1]
+    z = np.zeros(n)
+    z_next = np.empty(n)
+    for t in range(u.shape[0]):
+        for j in range(l):
+            e = y[t, j]
+            for i in range(n):
+                e -= C[j, i] * z[i]
+            for i in range(m):
+                e -= D[j, i] * u[t, i]
+            out[t, j] = e
+        for i in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += Abar[i, k] * z[k]
+            for k in range(m):
+                acc += drive[i, k] * u[t, k]
+            for k in range(l):
+                acc += drive[i, m + k] * y[t, k]
+            z_next[i] = acc
+        for i in range(n):
+            z[i] = z_next[i]
+
+
 def prediction_errors(A, B, C, D, K, us: list[np.ndarray], ys: list[np.ndarray], skip: int = 0) -> np.ndarray:
     """One-step prediction errors ``e_t = y_t - C z_t - D u_t`` of the innovation-form
     predictor ``z' = (A - K C) z + (B - K D) u + K y`` from ``z = 0`` on each sequence, stacked
-    ``(sum T_k, dy)``, each sequence's first ``skip`` left out. Computed as the predictor's transfer functions (one common denominator,
-    ``scipy.signal.lfilter`` per input-output pair), not a Python loop over time."""
-    m, l = B.shape[1], C.shape[0]
-    Abar, drive = A - K @ C, np.hstack([B - K @ D, K])
-    out_map = np.hstack([-D, np.eye(l)])
+    ``(sum T_k, dy)``, each sequence's first ``skip`` left out. The recursion itself, compiled
+    (a transfer-function form, ``ss2tf`` + ``lfilter``, is faster but loses all accuracy at
+    orders ~8-10 with poles near 1, which a 60 Hz policy has)."""
+    Abar = np.ascontiguousarray(A - K @ C, dtype=np.float64)
+    drive = np.ascontiguousarray(np.hstack([B - K @ D, K]), dtype=np.float64)
+    C, D = np.ascontiguousarray(C, dtype=np.float64), np.ascontiguousarray(D, dtype=np.float64)
     errors = []
-    numerators = []
-    for i in range(m + l):
-        num, den = scipy.signal.ss2tf(Abar, drive, -C, out_map, input=i)
-        numerators.append(np.atleast_2d(num))
     for u, y in zip(us, ys):
-        w = np.hstack([u, y])
-        e = np.zeros_like(y)
-        for i, num in enumerate(numerators):
-            for j in range(l):
-                e[:, j] += scipy.signal.lfilter(num[j], den, w[:, i])
-        errors.append(e[skip:])
+        out = np.empty((u.shape[0], C.shape[0]))
+        _predictor_errors(Abar, drive, C, D, np.ascontiguousarray(u, dtype=np.float64),
+                          np.ascontiguousarray(y, dtype=np.float64), out)
+        errors.append(out[skip:])
     return np.concatenate(errors)
 
 
@@ -401,8 +423,10 @@ def refine_prediction_error(model: StateSpaceModel, us: list[np.ndarray], ys: li
     squared :func:`prediction_errors` on the (centred) sequences, by Levenberg-Marquardt
     (``scipy.optimize.least_squares``, finite-difference Jacobian, at most ``max_iterations``
     Jacobians, relative tolerance 1e-10) from ``model``, the first ``skip`` errors of each
-    sequence (the predictor's start-up from ``z = 0``) left out. The refined model is returned only if it predicts the
-    training data better and its predictor ``A - K C`` is stable; else ``model`` itself.
+    sequence (the predictor's start-up from ``z = 0``) left out. The refined model is returned
+    only if it predicts the training data better, its predictor ``A - K C`` is stable and
+    ``A`` is stable where ``model``'s was; else ``model`` itself. The parametrisation is the
+    full one (its n² similarity directions are flat; Levenberg-Marquardt's damping copes).
     ``Re`` becomes the covariance of the refined errors."""
     A, B, C, D, K = model.A, model.B, model.C, model.D, model.K
     n, m, l = A.shape[0], B.shape[1], C.shape[0]
@@ -429,9 +453,13 @@ def refine_prediction_error(model: StateSpaceModel, us: list[np.ndarray], ys: li
     with np.errstate(over="ignore", invalid="ignore"):
         fit = scipy.optimize.least_squares(residuals, start, method="lm", max_nfev=max_iterations * (start.size + 1),
                                            ftol=_PEM_TOLERANCE, xtol=_PEM_TOLERANCE, gtol=_PEM_TOLERANCE)
+    if not (np.all(np.isfinite(fit.x)) and np.all(np.isfinite(fit.fun)) and fit.fun @ fit.fun < before @ before):
+        return model
     A2, B2, C2, D2, K2 = unpack(fit.x)
-    stable = np.max(np.abs(np.linalg.eigvals(A2 - K2 @ C2))) < 1.0
-    if not (np.all(np.isfinite(fit.fun)) and stable and fit.fun @ fit.fun < before @ before):
+    # The predictor must stay stable, and so must A itself where the start's was: a policy
+    # acting on its own actions sees no innovation, and its filter then runs on A alone.
+    radius = np.max(np.abs(np.linalg.eigvals(A2)))
+    if np.max(np.abs(np.linalg.eigvals(A2 - K2 @ C2))) >= 1.0 or radius > max(np.max(np.abs(np.linalg.eigvals(A))), 1.0 - 1e-9):
         return model
     errors = fit.fun.reshape(-1, l)
     Re = errors.T @ errors / errors.shape[0]

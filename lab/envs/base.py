@@ -392,7 +392,7 @@ class MujocoEnv(gym.Env):
         """This env's physics packed for compiled steps (``lab.sim.native``), with room for
         ``capacity`` steps, from the state the env is in (call after ``reset``); ``None`` where
         a step needs Python: noise wrappers, camera channels, terminal states, or a task's own
-        ``state`` or ``observation_from_readings``. ``lab.rollout.rollout`` uses it when the
+        ``step``, ``state``, ``_state_values``, ``_observation`` or ``observation_from_readings``. ``lab.rollout.rollout`` uses it when the
         policy can run natively too; ``end_native`` closes the run."""
         own = type(self)
         # What the plant does in place of these methods: a task that overrides one needs Python.

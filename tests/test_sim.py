@@ -80,6 +80,58 @@ def _best_lag(observed: np.ndarray, true: np.ndarray, max_lag: int) -> int:
     return int(np.argmin(errors))
 
 
+@pytest.mark.parametrize("name", list_models())
+@pytest.mark.parametrize("delay", [0.0, 0.05])
+def test_split_control_steps_equal_mj_step_then_mj_forward_bit_for_bit(name, delay):
+    """``Simulation.advance``'s split form (mj_step2, mj_step × (n − 1), mj_step1) against the
+    plain one (mj_step × n, mj_forward) on a twin: positions, velocities, every sensor and the
+    delayed sensors' histories, with pushes hard enough to reach the joint limits and random
+    applied forces (the ForceDisturbance wrapper's way in)."""
+    reference = load_model(name)
+    delays = {reference.sensor(i).name: delay for i in range(reference.nsensor)} if delay else {}
+    sim = Simulation(load_model(name, sensor_delays=delays), 1 / 60)
+    assert sim.split_steps
+    twin_model = load_model(name, sensor_delays=delays)
+    twin = mujoco.MjData(twin_model)
+    sim.reset()
+    mujoco.mj_resetDataKeyframe(twin_model, twin, twin_model.key("home").id)
+    mujoco.mj_forward(twin_model, twin)
+    twin.history[:] = sim.data.history  # the filled delay lines of Simulation.reset
+    rng = np.random.default_rng(0)
+    reached = 0.0
+    for k in range(900):
+        command = np.full(sim.nu, 1.0 if (k // 150) % 2 else -1.0) * sim.ctrl_high * rng.uniform(0.5, 1.0)
+        push = rng.standard_normal(sim.model.nv)
+        sim.data.qfrc_applied[:] = twin.qfrc_applied[:] = push
+        sim.advance(command)
+        twin.ctrl[:] = command
+        mujoco.mj_step(twin_model, twin, sim.n_substeps)
+        mujoco.mj_forward(twin_model, twin)
+        for field in ("time", "qpos", "qvel", "sensordata", "history", "qacc_warmstart"):
+            assert np.array_equal(getattr(sim.data, field), getattr(twin, field)), (k, field)
+        reached = max(reached, float(np.max(np.abs(sim.data.qpos))))
+    if name == "cartpole":  # the cart ran into its end stops: the limit constraints were active
+        assert reached >= sim.model.jnt_range[0, 1] - 0.05
+
+
+@pytest.mark.parametrize("option, sensor", [('integrator="RK4"', '<jointpos joint="hinge"/>'),
+                                            ("", '<accelerometer site="tip"/>')])
+def test_control_steps_stay_whole_where_mj_step1_cannot_stand_in_for_mj_forward(option, sensor):
+    """An RK4 model (mj_step2 would integrate it by Euler) or an acceleration-stage sensor (not
+    evaluated by mj_step1) keeps mj_step + mj_forward, and the reading is the current one."""
+    xml = f"""<mujoco><option timestep="0.01" {option}/><worldbody><body><joint name="hinge" axis="0 1 0"/>
+      <geom size="0.05" fromto="0 0 0 0 0 -1" type="capsule"/><site name="tip" pos="0 0 -1"/></body></worldbody>
+      <actuator><motor joint="hinge"/></actuator><sensor>{sensor}</sensor></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    sim = Simulation(model, 0.05)
+    assert not sim.split_steps
+    sim.reset(keyframe=None, qpos=[0.4])
+    sim.advance(np.array([0.3]))
+    reading = sim.data.sensordata.copy()
+    mujoco.mj_forward(model, sim.data)
+    assert np.array_equal(reading, sim.data.sensordata)
+
+
 def test_configured_observation_delay_of_120_ms_is_observed():
     # At 600 Hz control, 120 ms is exactly 72 physics steps: readings equal the state 72 steps ago.
     observed, true = _delay_run(600.0, 0.12, steps=600)

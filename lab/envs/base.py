@@ -167,6 +167,9 @@ class MujocoEnv(gym.Env):
                 raise TypeError(f"{cls.__name__}.{declared} names {unknown}, which are not among {list(names)}")
         cls._state_wraps = tuple(name in cls.wrapped_states for name in cls.state_names)
         cls._observation_wraps = tuple(name in cls.wrapped_observations for name in cls.observation_names)
+        # The same as positions, so a step loops over the angles only (none for the cart-pole).
+        cls._state_wrap_index = tuple(i for i, wrapped in enumerate(cls._state_wraps) if wrapped)
+        cls._observation_wrap_index = tuple(i for i, wrapped in enumerate(cls._observation_wraps) if wrapped)
 
     def __init__(self, render_mode: str | None = None, config: EnvConfig | None = None, **overrides: Any):
         config = config if config is not None else self.config_class()
@@ -242,7 +245,8 @@ class MujocoEnv(gym.Env):
         self._action_shape = self.action_space.shape
         pick = operator.itemgetter(*self.state_index)
         self._state_pick = pick if len(self.state_index) > 1 else (lambda values: (pick(values),))
-        self._qpos_view, self._qvel_view = self._physics.data.qpos, self._physics.data.qvel
+        self._mjdata = self._physics.data
+        self._qpos_view, self._qvel_view = self._mjdata.qpos, self._mjdata.qvel
 
     def _camera_frame_intervals(self, model) -> tuple[int, ...]:
         """Control steps per frame of each camera channel, after checking the camera exists,
@@ -290,12 +294,11 @@ class MujocoEnv(gym.Env):
         """Turn concatenated sensor readings into the observation: the ``wrapped_observations``
         wrapped to [-pi, pi). A task may override it (its env then steps in Python only, see
         ``native_plant``)."""
-        if not any(self._observation_wraps):
+        if not self._observation_wrap_index:
             return readings
         readings = readings.copy()
-        for i, wrapped in enumerate(self._observation_wraps):
-            if wrapped:
-                readings[i] = wrap_float(readings.item(i))
+        for i in self._observation_wrap_index:
+            readings[i] = wrap_float(readings.item(i))
         return readings
 
     # ------------------------------------------------------------- state maps
@@ -308,12 +311,13 @@ class MujocoEnv(gym.Env):
         ``wrapped_states`` wrapped to [-pi, pi)."""
         return np.array(self._state_values())
 
-    def _state_values(self) -> list[float]:
-        """``state()`` as a list of Python floats (exact; on a few numbers cheaper than numpy's
+    def _state_values(self) -> tuple[float, ...] | list[float]:
+        """``state()`` as Python floats (exact; on a few numbers cheaper than numpy's
         concatenate and gather)."""
-        values = list(self._state_pick(self._qpos_view.tolist() + self._qvel_view.tolist()))
-        for i, wrapped in enumerate(self._state_wraps):
-            if wrapped:
+        values = self._state_pick(self._qpos_view.tolist() + self._qvel_view.tolist())
+        if self._state_wrap_index:
+            values = list(values)
+            for i in self._state_wrap_index:
                 values[i] = wrap_float(values[i])
         return values
 
@@ -364,10 +368,10 @@ class MujocoEnv(gym.Env):
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64)
-        if action.ndim != 1:
-            action = action.reshape(-1)
         if action.shape != self._action_shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+            action = action.reshape(-1)  # a scalar or a (1, nu) row is taken as the (nu,) vector
+            if action.shape != self._action_shape:
+                raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
         if not all(map(math.isfinite, action.tolist())):
             bad = np.flatnonzero(~np.isfinite(action))
             raise ValueError(f"action[{bad[0]}] is {action[bad[0]]}; actions must be finite")
@@ -381,7 +385,7 @@ class MujocoEnv(gym.Env):
                     line.popleft()
         executed = self._physics.executed_ctrl()
         self._last_action = executed
-        state = self.state()
+        state = np.array(self._state_values())
         info_state = state.copy()  # info's own copy, whatever the task hooks do with state
         reward = float(self.reward(state, executed))
         terminated = bool(self.failed(state))
@@ -443,7 +447,7 @@ class MujocoEnv(gym.Env):
     def _info(self, state: np.ndarray | None = None) -> dict[str, Any]:
         """The step's info; ``state``: a fresh copy of this step's ``state()`` if the caller
         has one already (taken as the info's own), else read here. Overrides pass it on."""
-        return {"time": self._physics.time, "state": self.state() if state is None else state,
+        return {"time": self._mjdata.time, "state": self.state() if state is None else state,
                 "executed_action": self._last_action.copy()}
 
     def render(self):

@@ -10,7 +10,7 @@ as its step-by-step loop (``tests/test_native_rollout.py``).
 
 :func:`plant_step` is what ``MujocoEnv.step`` does to the noise-free physics, described by
 numbers instead of Python hooks (:class:`NativePlant` packs them): write the command into
-``ctrl``, run ``n_substeps`` ``mj_step`` and one ``mj_forward`` (the same C calls as
+``ctrl``, run the ``n_substeps`` physics steps (the same C calls as
 :meth:`Simulation.advance <lab.sim.Simulation.advance>`), check for divergence (a new MuJoCo
 warning, a non-finite position or velocity), record the executed command (clamped to the
 control range as MuJoCo clamps it), read the observation sensors and the task state, wrapping
@@ -53,6 +53,8 @@ _load_mujoco_library()
 _STEP_SIGNATURE = types.void(types.voidptr, types.voidptr)
 mj_step = types.ExternalFunction("mj_step", _STEP_SIGNATURE)
 mj_forward = types.ExternalFunction("mj_forward", _STEP_SIGNATURE)
+mj_step1 = types.ExternalFunction("mj_step1", _STEP_SIGNATURE)
+mj_step2 = types.ExternalFunction("mj_step2", _STEP_SIGNATURE)
 
 # The C signature of a plant step: (plant, command, executed, observation) -> status. A
 # compiled policy declares its argument as this type and calls whatever step it is given.
@@ -60,9 +62,9 @@ PLANT_STEP_SIGNATURE = types.int64(types.voidptr, types.voidptr, types.voidptr, 
 OK, DIVERGED, BAD_COMMAND, FULL = 0, 1, 2, 3  # plant_step's status
 
 # The plant's int64 descriptor: addresses, sizes and the step counter, then the index lists.
-(_MODEL, _DATA, _CTRL, _SENSORS, _QPOS, _QVEL, _WARNINGS, _WARNING_STRIDE, _N_WARNINGS, _N_SUBSTEPS, _NU, _NQ, _NV,
- _N_OBS, _N_STATE, _STEP, _CAPACITY, _TIMES, _OBSERVATIONS, _ACTIONS, _STATES, _FLOATS) = range(22)
-_HEADER = 22
+(_MODEL, _DATA, _CTRL, _SENSORS, _QPOS, _QVEL, _WARNINGS, _WARNING_STRIDE, _N_WARNINGS, _N_SUBSTEPS, _SPLIT, _NU,
+ _NQ, _NV, _N_OBS, _N_STATE, _STEP, _CAPACITY, _TIMES, _OBSERVATIONS, _ACTIONS, _STATES, _FLOATS) = range(23)
+_HEADER = 23
 # The plant's float64 parameters: the timestep and the running time, then ctrl's limits.
 (_TIMESTEP, _TIME) = range(2)
 _FLOAT_HEADER = 2
@@ -128,10 +130,17 @@ def plant_step(plant, command, executed, observation):
         ctrl[i] = u[i]
     model, data = _pointer(head[_MODEL]), _pointer(head[_DATA])
     t = floats[_TIME]
+    if head[_SPLIT]:  # as Simulation.advance, see lab.sim.simulation.split_steps
+        mj_step2(model, data)
+        for _ in range(head[_N_SUBSTEPS] - 1):
+            mj_step(model, data)
+        mj_step1(model, data)
+    else:
+        for _ in range(head[_N_SUBSTEPS]):
+            mj_step(model, data)
+        mj_forward(model, data)
     for _ in range(head[_N_SUBSTEPS]):
-        mj_step(model, data)
         t += floats[_TIMESTEP]  # as mj_step advances d->time
-    mj_forward(model, data)
     floats[_TIME] = t
     head[_STEP] = k + 1
     low, high = floats[_FLOAT_HEADER : _FLOAT_HEADER + nu], floats[_FLOAT_HEADER + nu :]
@@ -199,8 +208,9 @@ class NativePlant:
         header[[_MODEL, _DATA]] = model._address, data._address
         header[[_CTRL, _SENSORS, _QPOS, _QVEL, _WARNINGS]] = [a.ctypes.data for a in (
             data.ctrl, data.sensordata, data.qpos, data.qvel, warnings_number)]
-        header[[_WARNING_STRIDE, _N_WARNINGS, _N_SUBSTEPS, _NU, _NQ, _NV, _N_OBS, _N_STATE, _CAPACITY]] = (
-            stride, warnings_number.size, simulation.n_substeps, nu, model.nq, model.nv, n_obs, n_state, capacity)
+        header[[_WARNING_STRIDE, _N_WARNINGS, _N_SUBSTEPS, _SPLIT, _NU, _NQ, _NV, _N_OBS, _N_STATE, _CAPACITY]] = (
+            stride, warnings_number.size, simulation.n_substeps, simulation.split_steps, nu, model.nq, model.nv, n_obs,
+            n_state, capacity)
         header[[_TIMES, _OBSERVATIONS, _ACTIONS, _STATES]] = [record[k].ctypes.data for k in record]
         header[_FLOATS] = floats.ctypes.data
         if warnings_number.flags.owndata or warnings_number.dtype != np.int32:

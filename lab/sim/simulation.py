@@ -6,9 +6,9 @@ warning and every non-finite position or velocity raises ``SimulationError``.
 
 The per-step path is kept lean (the env layer calls it at the control rate): ``step``
 validates the command once and calls ``advance``, which writes it into a cached view of
-``MjData.ctrl``, runs the ``n_substeps`` physics steps in one ``mj_step(..., nstep)`` call and
-checks divergence on Python lists of the warning counters and the state (no numpy reductions
-on the hot path). ``sensor_reader(names)`` returns a function reading a fixed list of sensors
+``MjData.ctrl``, runs the ``n_substeps`` physics steps (see ``split_steps``) and checks
+divergence on Python lists of the warning counters and the state (no numpy reductions on the
+hot path). ``sensor_reader(names)`` returns a function reading a fixed list of sensors
 by one gather from ``sensordata``.
 """
 
@@ -56,6 +56,7 @@ class Simulation:
         self.data = mujoco.MjData(model)
         self.control_dt = float(control_dt)
         self.n_substeps = substeps_per_control_step(self.control_dt, model.opt.timestep)
+        self.split_steps = split_steps(model)
         # Cached views into MjData (its arrays never move): reading them is then free of
         # pybind attribute look-ups on the hot path.
         self._ctrl = self.data.ctrl
@@ -162,10 +163,19 @@ class Simulation:
         """``step`` without the argument check: ``ctrl`` must already be a finite float64
         vector of length ``nu`` (the env validates its action once, at the API boundary)."""
         self._ctrl[:] = ctrl
-        mujoco.mj_step(self.model, self.data, self.n_substeps)
-        # mj_step evaluates sensors before integrating, so sensordata would lag one physics
-        # step; a forward pass makes readings (and delayed readings) refer to the current time.
-        mujoco.mj_forward(self.model, self.data)
+        model, data = self.model, self.data
+        if self.split_steps:
+            # The first step's position and velocity stages were computed at the end of the
+            # last control step (or by reset's forward pass); see ``split_steps``.
+            mujoco.mj_step2(model, data)
+            if self.n_substeps > 1:
+                mujoco.mj_step(model, data, self.n_substeps - 1)
+            mujoco.mj_step1(model, data)
+        else:
+            mujoco.mj_step(model, data, self.n_substeps)
+            # mj_step evaluates sensors before integrating, so sensordata would lag one physics
+            # step; a forward pass makes readings (and delayed readings) refer to the current time.
+            mujoco.mj_forward(model, data)
         self.check_divergence()
 
     def executed_ctrl(self) -> np.ndarray:
@@ -174,6 +184,8 @@ class Simulation:
 
     def check_divergence(self) -> None:
         """Raise ``SimulationError`` on any new MuJoCo warning or non-finite state."""
+        # (After a split step MuJoCo has checked the final state itself: mj_step1 warns on a
+        # non-finite or huge position or velocity, so the warning counters cover it.)
         # Fast path: plain-list comparisons (a handful of small numpy reductions would cost
         # more than the physics step of a small model); the slow path names the fault.
         counts = self._warning_counts.tolist()
@@ -186,6 +198,8 @@ class Simulation:
                 self._warnings_seen = counts
                 raise SimulationError(f"MuJoCo warning {kind.name} (info {info})", time=self.time,
                                       quantity=kind.name)
+        if self.split_steps:
+            return
         isfinite = math.isfinite
         if not (all(map(isfinite, self._qpos.tolist())) and all(map(isfinite, self._qvel.tolist()))):
             for field in ("qpos", "qvel"):
@@ -264,6 +278,23 @@ try:
     _clip = np._core.umath.clip
 except AttributeError:  # pragma: no cover - another numpy layout
     _clip = np.clip
+
+
+def split_steps(model: mujoco.MjModel) -> bool:
+    """Whether a control step of ``model`` may run as ``mj_step2``, ``mj_step`` × (n − 1),
+    ``mj_step1`` instead of ``mj_step`` × n and ``mj_forward``.
+
+    Both compute the same stages on the same data in the same order (``mj_step`` is
+    ``mj_step1`` then ``mj_step2``; the position and velocity stages do not read ``ctrl``), so
+    the trajectory, the sensors and their delay histories are equal bit for bit
+    (``tests/test_sim.py``), and the split form skips the forward pass's
+    acceleration stage, which the next step recomputes anyway. It needs every sensor to be a
+    position or velocity sensor (``mj_step1`` does not evaluate acceleration-stage sensors,
+    e.g. accelerometers and force sensors) and an integrator ``mj_step2`` implements (it
+    integrates RK4 models by Euler).
+    """
+    readable = model.nsensor == 0 or int(model.sensor_needstage.max()) < int(mujoco.mjtStage.mjSTAGE_ACC)
+    return readable and model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
 
 
 def _checked_vector(values: Sequence[float], size: int, name: str) -> np.ndarray:

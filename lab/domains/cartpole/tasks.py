@@ -52,13 +52,14 @@ class CartPoleBalance(CartPolePhysics, MujocoEnv):
 
     def cost(self, state: np.ndarray, action: np.ndarray) -> float:
         """The paper's one-step cost r = s^T Q s + u^T R u."""
-        q_diag = self.__dict__.get("_q_diag")
-        if q_diag is None or self._q_diag_of is not self.config.Q_diag:  # made once per config
-            q_diag = self._q_diag = np.asarray(self.config.Q_diag)
-            self._q_diag_of = self.config.Q_diag
-            self._q_list = q_diag.tolist()
-        if (isinstance(state, np.ndarray) and state.dtype == np.float64 and state.shape == q_diag.shape
-                and isinstance(action, np.ndarray) and action.size == 1):
+        config = self.config
+        if self.__dict__.get("_cost_config") is not config:  # the weights, made once per config
+            self._q_diag = np.asarray(config.Q_diag)
+            self._q_list = self._q_diag.tolist()
+            self._cost_config = config
+        q_diag = self._q_diag
+        if (type(state) is np.ndarray and type(action) is np.ndarray and action.size == 1
+                and state.shape == q_diag.shape and state.dtype == np.float64):
             # In Python floats, the same operations in the same order as the array expression
             # below (np.dot of a few numbers sums them one by one from 0.0, unfused), at a
             # fraction of its call overhead; u^T u of a single force is its square exactly.
@@ -66,8 +67,8 @@ class CartPoleBalance(CartPolePhysics, MujocoEnv):
             for q, x in zip(self._q_list, state.tolist()):
                 sq += (q * x) * x
             u = action.item()
-            return float(sq + self.config.R * (u * u))
-        return float(np.dot(q_diag * state, state) + self.config.R * float(np.dot(action, action)))
+            return float(sq + config.R * (u * u))
+        return float(np.dot(q_diag * state, state) + config.R * float(np.dot(action, action)))
 
     def reward(self, state: np.ndarray, action: np.ndarray) -> float:
         return -self.cost(state, action)

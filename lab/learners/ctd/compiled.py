@@ -46,6 +46,12 @@ OUT_SIZE = 8
 _TWO_PI = 2.0 * math.pi
 
 
+@njit(cache=True, inline="always")
+def _wrap(theta):
+    """``theta`` wrapped to [-pi, pi): ``lab.angles.wrap_angle``'s operations, bit for bit."""
+    return (theta + math.pi) % _TWO_PI - math.pi
+
+
 @njit(cache=True)
 def rbf_features(x, centers, widths, phi, dphi):
     """:class:`~lab.learners.ctd.critics.PeriodicRBF`'s ``(φ, ∂φ/∂x)`` at ``x`` into ``phi``
@@ -55,7 +61,7 @@ def rbf_features(x, centers, widths, phi, dphi):
     w0, w1 = widths[0], widths[1]
     q_min = np.inf
     for i in range(p):
-        z0 = ((x[0] - centers[i, 0] + math.pi) % _TWO_PI - math.pi) / w0
+        z0 = _wrap(x[0] - centers[i, 0]) / w0
         z1 = (x[1] - centers[i, 1]) / w1
         q = 0.5 * (z0 * z0 + z1 * z1)
         phi[i] = q
@@ -142,7 +148,7 @@ def _step(x, has_prev, x_prev, u_prev, v_prev, noise, learn_model, params,  # no
             xn[0], xn[1], xn[2] = x_prev[0] / norm[0], x_prev[1] / norm[1], u_prev[0] / norm[2]
             target = np.empty(2)
             d0 = x[0] - x_prev[0]
-            target[0] = ((d0 + math.pi) % _TWO_PI - math.pi) / dt  # the wrapped angle increment
+            target[0] = _wrap(d0) / dt  # the wrapped angle increment
             target[1] = (x[1] - x_prev[1]) / dt
             Km = step_then_point(Sm, Km, xn, target, im, fm, cm, np.empty(2), query, model_out, True)
             model_learned = 1.0
@@ -204,7 +210,7 @@ def agent_step(observation, noise, learn_model, memory, counts, params,  # noqa:
     trace and features (updated in place); ``gain`` a fixed model's ∂f/∂u; the parts a kind
     does not use are placeholders."""
     x = np.empty(2)
-    x[0] = (observation[0] + math.pi) % _TWO_PI - math.pi  # lab.angles.wrap_angle, bit for bit
+    x[0] = _wrap(observation[0])
     x[1] = observation[1]
     x_prev = memory[X_PREV:X_PREV + 2]
     has_prev = counts[HAS_PREV] != 0
@@ -258,7 +264,7 @@ def mental_trial(x0, u0, noises, speed_bound, params,  # noqa: PLR0913
     actor_updates = 0
     for k in range(steps):
         # The agent wraps what it is given (CTDAgent.act), the trial integrates its own state.
-        x_agent[0], x_agent[1] = (x[0] + math.pi) % _TWO_PI - math.pi, x[1]
+        x_agent[0], x_agent[1] = _wrap(x[0]), x[1]
         _step(x_agent, k > 0, x_prev, u_prev, v_prev, noises[k], False, params,
               Sc, Kc, ic, fc, cc, w, e, centers, widths, Sm, Km, im, fm, cm, gain, Sa, Ka, ia, fa, ca, out)
         u = out[0]
@@ -276,7 +282,7 @@ def mental_trial(x0, u0, noises, speed_bound, params,  # noqa: PLR0913
         evaluate_point(Sm, Km, query, im, fm, cm, f, False)
         theta = x[0] + dt * f[0]
         omega = min(max(x[1] + dt * f[1], -speed_bound), speed_bound)
-        x[0] = (theta + math.pi) % _TWO_PI - math.pi
+        x[0] = _wrap(theta)
         x[1] = omega
         states[k + 1, 0], states[k + 1, 1] = x[0], x[1]
     return Ka, actor_updates

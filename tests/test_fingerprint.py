@@ -404,3 +404,72 @@ def test_a_job_that_loads_mjcf_models_depends_on_the_model_files(tmp_path, monke
     xml = copy / "pendulum" / "pendulum.xml"
     xml.write_text(xml.read_text().replace('damping="0.01"', 'damping="0.02"'))
     assert code_fingerprint(swingup, "scratch") != before
+
+
+def _domains_tree(root: Path) -> dict[str, list[Path]]:
+    """A lab with two domains found by discovery, each claiming its model folder, and a shared
+    folder no domain claims; experiments name a domain by name or by env id."""
+    files = {
+        "lab/__init__.py": "",
+        "lab/sim/__init__.py": "",
+        "lab/sim/model.py": "def load_model(name):\n    return name\n",
+        "lab/domains/__init__.py": "import importlib, pkgutil\nfor info in pkgutil.iter_modules(__path__):\n"
+                                   "    importlib.import_module(f'{__name__}.{info.name}')\n",
+        "lab/domains/alpha/__init__.py": "from lab.domains.alpha.tasks import Alpha\nTASK = 'lab/Alpha-v0'\n",
+        "lab/domains/alpha/tasks.py": "import lab.sim.model\nclass Alpha:\n    model_name = 'alpha'\n",
+        "lab/domains/beta/__init__.py": "from lab.domains.beta.tasks import Beta\nTASK = 'lab/Beta-v0'\n",
+        "lab/domains/beta/tasks.py": "import lab.sim.model\nclass Beta:\n    model_name = 'beta'\n",
+        "experiments/by_name.py": "import lab.domains\ndef run(condition, seed, scale):\n"
+                                  "    return lab.domains.make('alpha/balance')\n",
+        "experiments/by_env_id.py": "import lab.domains\ndef run(condition, seed, scale):\n"
+                                    "    return lab.domains.make('lab/Beta-v0')\n",
+        "models/alpha/alpha.xml": "<mujoco/>", "models/beta/beta.xml": "<mujoco/>",
+        "models/common/visual.xml": "<mujoco/>",
+    }
+    for name, text in files.items():
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(text)
+    return {"lab": [root / "lab"], "lab_experiments": [root / "experiments"]}
+
+
+def _experiment(root: Path, module: str) -> Experiment:
+    def run(condition, seed, scale):  # stands in for the module's run: the fingerprint reads the file
+        raise AssertionError("never called")
+
+    return Experiment(name=module, figure="none", description="", conditions=(Condition("a", {}),),
+                      scales={"quick": Scale("quick", 1), "full": Scale("full", 2)}, run=run,
+                      source_file=str(root / "experiments" / f"{module}.py"))
+
+
+def test_a_job_reaches_the_domain_it_names_and_its_models_and_no_other(tmp_path, monkeypatch):
+    """Domains are found by discovery, so a job's code holds the domains it names (``"alpha"``,
+    ``"alpha/balance"``, an env id ``"lab/Beta-v0"``) with their model folders and the shared
+    ones; adding or editing another domain, or its models, leaves its records fresh."""
+    from lab.harness.fingerprint import job_code
+    from lab.sim import model as sim_model
+
+    roots = _domains_tree(tmp_path)
+    monkeypatch.setattr(sim_model, "models_dir", lambda: tmp_path / "models")
+    by_name, by_env_id = _experiment(tmp_path, "by_name"), _experiment(tmp_path, "by_env_id")
+    parts = set(job_code(by_name, roots).texts)
+    assert {"lab.domains.alpha", "lab.domains.alpha.tasks", "models/alpha/alpha.xml", "models/common/visual.xml"} <= parts
+    assert not any("beta" in part for part in parts)
+    assert "lab.domains.beta.tasks" in job_code(by_env_id, roots).texts
+    assert not any("alpha" in part for part in job_code(by_env_id, roots).texts)
+
+    def fingerprint():
+        return code_fingerprint(by_name, "a", roots)
+
+    before = fingerprint()
+    (tmp_path / "lab/domains/gamma").mkdir()
+    (tmp_path / "lab/domains/gamma/__init__.py").write_text("class Gamma:\n    model_name = 'gamma'\n")
+    (tmp_path / "models/gamma").mkdir()
+    (tmp_path / "models/gamma/gamma.xml").write_text("<mujoco/>")
+    (tmp_path / "models/beta/beta.xml").write_text("<mujoco><option timestep='0.01'/></mujoco>")
+    (tmp_path / "lab/domains/beta/tasks.py").write_text("import lab.sim.model\nclass Beta:\n    model_name = 'beta'\nX = 2\n")
+    assert fingerprint() == before
+    (tmp_path / "models/common/visual.xml").write_text("<mujoco><visual/></mujoco>")
+    shared = fingerprint()
+    assert shared != before
+    (tmp_path / "models/alpha/alpha.xml").write_text("<mujoco><option timestep='0.01'/></mujoco>")
+    assert fingerprint() != shared

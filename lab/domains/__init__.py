@@ -7,10 +7,20 @@ configuration and observation channels (``tasks.py``), its analytic dynamics whe
 (``__init__.py``). The MJCF lives in ``models/<name>/``. Importing this package registers
 every domain, so ``gymnasium.make("lab.domains:lab/CartPole-v0")`` works for plain Gymnasium
 users.
+
+The domain packages are found, not listed: every subpackage of this folder is imported, in
+name order. Adding a domain is adding its folder; no shared file changes, so the records of
+the other domains' experiments stay fresh (``lab.harness.fingerprint`` follows a domain into
+a job's code when the job names it).
 """
 
-from lab.domains import cartpole, pendulum  # noqa: F401  (each registers itself)
+import importlib as _importlib
+import pkgutil as _pkgutil
+
 from lab.domains.suite import Domain, Expert, Task, domain, domains, list_envs, make, make_expert, register, task, tasks
+
+for _package in sorted(info.name for info in _pkgutil.iter_modules(__path__) if info.ispkg):
+    _importlib.import_module(f"{__name__}.{_package}")  # each registers itself
 
 __all__ = ["Domain", "Expert", "Task", "domain", "domains", "list_envs", "make", "make_expert", "register", "task",
            "tasks"]

@@ -17,7 +17,17 @@ A record is fresh while its fingerprint matches the current one. The fingerprint
 (c) the condition's parameters and the lab's version;
 (d) when the closure holds ``lab.sim.model`` (which compiles the MJCF models), every file of the
     models' folder (``models/``: MJCF, meshes, textures; not its ``.md`` prose), byte for byte:
-    a job's physics is as much its code as the Python is.
+    a job's physics is as much its code as the Python is. A model folder that a domain package
+    claims (a string ``model_name = "<folder>"`` or ``model="<folder>"`` in its code) counts
+    only for the jobs whose closure holds that domain; unclaimed folders (``common/``) count
+    for every such job.
+
+Domains are reached by name: ``lab.domains`` imports its domain packages by discovery (a new
+domain is a new folder, no edit to a shared file), and a string in a followed module that
+names a domain (``"cartpole"``, ``"cartpole/balance"``) or one of its env ids (a ``"lab/..."``
+string in the domain package's ``__init__.py``, e.g. ``"lab/CartPole-v0"``) counts as an import
+of that domain's package, as ``lab.make("cartpole")`` runs it. So a job's records stay fresh
+when another domain is added or edited.
 
 Every piece is hashed as ``code_text`` (docstrings, comments and blank lines dropped), so
 prose never makes a record stale. The closure is found from the files that exist, not from a
@@ -41,13 +51,14 @@ import io
 import json
 import re
 import tokenize
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 EXCLUDED = ("lab.harness", "lab.cli")  # analysis and plumbing: never part of a job's code
 MODELS_MODULE = "lab.sim.model"  # compiles the MJCF models: a job that can run it depends on models/
+DOMAINS_PACKAGE = "lab.domains"  # its subpackages are the domains, reached by name (module docstring)
 EXPERIMENTS_PACKAGE = "lab_experiments"  # the package registry.load_file loads experiment modules into
 JOB_PART = "job function"  # the names of the parts in a record's ``code_parts``
 PARAMS_PART = "condition parameters"
@@ -123,17 +134,69 @@ def _find(module: str, roots: Mapping[str, Sequence[Path]]) -> tuple[Path | None
 _DOTTED = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)+")  # a full module name, as a string would give it
 
 
+def domain_packages(roots: Mapping[str, Sequence[Path]]) -> dict[str, Path]:
+    """``{module: folder}`` of the domain packages (``lab/domains/<name>/__init__.py``)."""
+    top, _, rest = DOMAINS_PACKAGE.partition(".")
+    found: dict[str, Path] = {}
+    for root in roots.get(top, ()):
+        base = Path(root).joinpath(*rest.split("."))
+        for init in sorted(base.glob("*/__init__.py")) if base.is_dir() else ():
+            found.setdefault(f"{DOMAINS_PACKAGE}.{init.parent.name}", init.parent)
+    return found
+
+
+def _strings(path: Path) -> list[str]:
+    tree = _parse(path)
+    return [] if tree is None else [n.value for n in ast.walk(tree)
+                                    if isinstance(n, ast.Constant) and isinstance(n.value, str)]
+
+
+def domain_names(roots: Mapping[str, Sequence[Path]]) -> dict[str, str]:
+    """The strings that name a domain, to its package: its folder name and its env ids (the
+    ``"lab/..."`` strings of its ``__init__.py``)."""
+    names: dict[str, str] = {}
+    for module, folder in domain_packages(roots).items():
+        names[folder.name] = module
+        for text in _strings(folder / "__init__.py"):
+            if text.startswith("lab/") and "/" not in text[4:]:
+                names[text] = module
+    return names
+
+
+def claimed_models(roots: Mapping[str, Sequence[Path]]) -> dict[str, str]:
+    """``{model folder: domain package}`` of the model folders the domains claim: the strings a
+    domain's code assigns to ``model_name`` or passes as ``model=``."""
+    claims: dict[str, str] = {}
+    for module, folder in domain_packages(roots).items():
+        for path in sorted(folder.rglob("*.py")):
+            tree = _parse(path)
+            for node in ast.walk(tree) if tree is not None else ():
+                values = []
+                if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "model_name"
+                                                        for t in node.targets):
+                    values.append(node.value)
+                elif isinstance(node, ast.keyword) and node.arg == "model":
+                    values.append(node.value)
+                for value in values:
+                    if isinstance(value, ast.Constant) and isinstance(value.value, str):
+                        claims.setdefault(value.value, module)
+    return claims
+
+
 def _excluded(module: str, excluded: Iterable[str]) -> bool:
     return any(module == e or module.startswith(e + ".") for e in excluded)
 
 
 def _imports(tree: ast.AST, module: str, is_package: bool, roots: Mapping[str, Sequence[Path]], *,
-             named_in_strings: bool = True) -> set[str]:
+             named_in_strings: bool = True, domains: Mapping[str, str] | None = None) -> set[str]:
     """The modules ``tree`` (the code of ``module``) imports anywhere, resolved by the rule in
     the module docstring; names not under ``roots`` are kept too (the caller drops them).
     ``import a.b.c`` binds ``a``, through which the names of ``a`` and ``a.b`` are reachable:
-    all three count (``import a.b.c as m`` only ``a.b.c``). With ``named_in_strings``, so do modules under ``roots`` that a string names in full."""
+    all three count (``import a.b.c as m`` only ``a.b.c``). With ``named_in_strings``, so do
+    modules under ``roots`` that a string names in full, and the domains (``domains``, as
+    ``domain_names`` gives them) a string names."""
     package = module if is_package else module.rpartition(".")[0]
+    named = domain_names(roots) if domains is None and named_in_strings else domains
     found: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -153,12 +216,16 @@ def _imports(tree: ast.AST, module: str, is_package: bool, roots: Mapping[str, S
             for alias in node.names:
                 candidate = f"{base}.{alias.name}" if base else alias.name
                 found.add(candidate if alias.name != "*" and _find(candidate, roots)[0] is not None else base)
-        elif named_in_strings and isinstance(node, ast.Constant) and isinstance(node.value, str) \
-                and _DOTTED.fullmatch(node.value) and node.value.partition(".")[0] in roots \
-                and _find(node.value, roots)[0] is not None:
-            # A module named in full by a string: imported at run time (importlib.import_module, a
-            # package's lazy __getattr__ table), so counted like an import.
-            found.add(node.value)
+        elif named_in_strings and isinstance(node, ast.Constant) and isinstance(node.value, str):
+            if _DOTTED.fullmatch(node.value) and node.value.partition(".")[0] in roots \
+                    and _find(node.value, roots)[0] is not None:
+                # A module named in full by a string: imported at run time (importlib.import_module,
+                # a package's lazy __getattr__ table), so counted like an import.
+                found.add(node.value)
+            else:  # a domain by name or env id, as lab.make and the suite take them
+                domain = named.get(node.value) or named.get(node.value.partition("/")[0])
+                if domain is not None:
+                    found.add(domain)
     found.discard("")
     return found
 
@@ -179,13 +246,14 @@ def import_closure(source: Path, module: str, roots: Mapping[str, Sequence[Path]
     closure: dict[str, Path] = {}
     followed: dict[str, bool] = {module: True}  # name -> followed with its string-named modules too
     queue = [(module, Path(source), False, True)]
+    domains = domain_names(roots)
     while queue:
         name, path, is_package, direct = queue.pop()
         tree = _parse(path)
         if tree is None:
             continue
         # a parent only: its statements run, its lazy names are not looked up
-        for target in sorted(_imports(tree, name, is_package, roots, named_in_strings=direct)):
+        for target in sorted(_imports(tree, name, is_package, roots, named_in_strings=direct, domains=domains)):
             if _excluded(target, excluded):  # nor the parents it alone would bring in (lab for lab.harness)
                 continue
             parts = target.split(".")
@@ -383,17 +451,19 @@ def job_code(experiment, roots: Mapping[str, Sequence[Path]] | None = None) -> J
     for name, file in closure.items():
         texts[name] = _read(file)[0]
     if MODELS_MODULE in closure:
-        texts.update(model_texts())
+        claims = claimed_models(roots)
+        texts.update(model_texts(lambda folder: folder not in claims or claims[folder] in closure))
     return JobCode(texts, lab.__version__)
 
 
-def model_texts() -> dict[str, bytes]:
+def model_texts(counts: Callable[[str], bool] = lambda folder: True) -> dict[str, bytes]:
     """Part (d): ``{"models/<path>": bytes}`` of every file under the MJCF models' folder but
-    its prose (``.md``), for a job whose closure loads models."""
+    its prose (``.md``) whose top-level folder ``counts``, for a job whose closure loads models."""
     from lab.sim.model import models_dir
 
     base = models_dir()
-    files = sorted(p for p in base.rglob("*") if p.is_file() and p.suffix.lower() != ".md")
+    files = sorted(p for p in base.rglob("*") if p.is_file() and p.suffix.lower() != ".md"
+                   and counts(p.relative_to(base).parts[0]))
     return {f"models/{p.relative_to(base).as_posix()}": p.read_bytes() for p in files}
 
 

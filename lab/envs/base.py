@@ -217,6 +217,11 @@ class MujocoEnv(gym.Env):
         self.action_space = gym.spaces.Box(sim.ctrl_low, sim.ctrl_high, dtype=np.float64)
         groups = [c for c in self.observation_channels if isinstance(c, Sensors)]
         group_sizes = {g.name: sum(int(model.sensor(s).dim[0]) for s in g.sensors) for g in groups}
+        for g in groups:
+            if len(g.labels) != group_sizes[g.name]:
+                raise ValueError(f"{type(self).__name__}: Sensors {g.name!r} has {len(g.labels)} labels for "
+                                 f"{group_sizes[g.name]} readings of {list(g.sensors)} in model {self.model_name!r}; "
+                                 "give one label and unit per reading")
         obs_dim = sum(group_sizes.values())
         self._frame_intervals = self._camera_frame_intervals(model)
         if not self.observation_cameras:

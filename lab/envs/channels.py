@@ -27,8 +27,10 @@ def _check_name(kind: str, name: str) -> None:
 
 @dataclass(frozen=True)
 class Sensors:
-    """A group of MJCF sensors in the observation: ``sensors`` (MJCF names, each of dimension
-    one), the channel ``labels`` they appear under (e.g. ``theta``) and their ``units``."""
+    """A group of MJCF sensors in the observation: ``sensors`` (MJCF names), the ``labels``
+    their readings appear under (e.g. ``theta``) and their ``units``, one per reading: a
+    sensor of dimension one has one label, a gyro three (``gyro_x``, ``gyro_y``, ``gyro_z``).
+    The env checks the count against the model's sensor dimensions."""
 
     name: str
     sensors: tuple[str, ...]
@@ -37,9 +39,9 @@ class Sensors:
 
     def __post_init__(self):
         _check_name("Sensors", self.name)
-        if not self.sensors or not (len(self.sensors) == len(self.labels) == len(self.units)):
-            raise ValueError(f"Sensors {self.name!r}: need as many labels and units as sensors (at least one), got "
-                             f"{len(self.sensors)} sensors, {len(self.labels)} labels, {len(self.units)} units")
+        if not self.sensors or len(self.labels) != len(self.units) or len(self.labels) < len(self.sensors):
+            raise ValueError(f"Sensors {self.name!r}: need a label and a unit per reading (at least one per sensor), "
+                             f"got {len(self.sensors)} sensors, {len(self.labels)} labels, {len(self.units)} units")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,22 @@
+"""The slotcar of Boots & Fox (000, §4.1, Fig. 2): a 1:32 car with a hood IMU racing a 14 m
+track, driven by a robot that watches it from an overhead camera.
+
+Model ``models/slotcar/`` (generated from ``constants`` by ``models/slotcar/generate.py``);
+track geometry in ``track``; task ``race`` (``lab/Slotcar-v0``); expert ``camera-driver``.
+"""
+
+from lab.domains.slotcar.experts import camera_driver
+from lab.domains.slotcar.tasks import SlotcarConfig, SlotcarRace
+from lab.domains.suite import Domain, Expert, Task, register
+
+DOMAIN = register(Domain(
+    name="slotcar",
+    model="slotcar",
+    description="Boots & Fox's slotcar: 0-255 motor command, hood IMU, 10 Hz, 14 m track (000 Fig. 2)",
+    tasks=(Task("race", "lab/Slotcar-v0", "lab.domains.slotcar.tasks:SlotcarRace",
+                "race laps without de-slotting; reward metres of progress along the slot"),),
+    experts=(Expert("camera-driver", camera_driver,
+                    "000's robot driver: overhead-camera position, minimum-lap-time speed profile, speed feedback"),),
+))
+
+__all__ = ["DOMAIN", "SlotcarConfig", "SlotcarRace", "camera_driver"]

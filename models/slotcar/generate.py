@@ -1,0 +1,236 @@
+"""Write the slotcar's MJCF (``slotcar.xml``, ``scene.xml``) and its track texture from
+``lab.domains.slotcar.constants``.
+
+    python models/slotcar/generate.py          # rewrite the files
+    python models/slotcar/generate.py --check  # exit 1 if the committed files differ
+
+The slot is a pair of walls below the track surface, each a chain of capsules along the
+centreline (one per straight, chords of at most ``WALL_CHORD`` along a curve); the car's guide
+pin reaches into it and is held by contact, so the car follows the track only as the solver
+pushes it, and leaves it when it lifts out (a car that rolls over in a corner taken too fast
+lifts its guide over the wall: it de-slots). Collision groups keep the contacts to those that
+exist: the guide touches only the walls, the wheels and the chassis only the surface.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+TEXTURE_METRES_PER_PIXEL = 0.004
+TRACK_BAND_HALF_WIDTH = 0.05  # m: the lane drawn on the surface (a single lane, ours)
+SURFACE_MARGIN = 0.3  # m of felt around the track
+
+
+def _f(values) -> str:
+    return " ".join(f"{v:.6g}" for v in np.atleast_1d(values))
+
+
+def wall_pieces(track, half_width: float, radius: float, chord: float) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """Per track segment, the capsules of both walls: ``(from, to)`` points (x, y, z)."""
+    sections, start = [], 0.0
+    for seg in track.segments:
+        n = 1 if seg.radius == 0.0 else max(1, math.ceil(seg.length / chord))
+        s = start + np.linspace(0.0, seg.length, n + 1)
+        pieces = []
+        for side in (1.0, -1.0):
+            points = track.offset_points(s, side * (half_width + radius))
+            pieces += [(np.array([*a, -radius]), np.array([*b, -radius])) for a, b in zip(points[:-1], points[1:])]
+        sections.append(pieces)
+        start += seg.length
+    return sections
+
+
+def surface_extent(track) -> tuple[float, float, float, float]:
+    """``(centre x, centre y, half x, half y)`` of the textured surface (metres)."""
+    x0, x1, y0, y1 = track.bounds(SURFACE_MARGIN)
+    return (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2
+
+
+def track_texture(track) -> np.ndarray:
+    """The surface's picture (H, W, 3) uint8, RGB, row 0 at +y: felt, the lane, its slot and
+    the start line."""
+    import cv2
+
+    cx, cy, hx, hy = surface_extent(track)
+    width, height = int(round(2 * hx / TEXTURE_METRES_PER_PIXEL)), int(round(2 * hy / TEXTURE_METRES_PER_PIXEL))
+    image = np.empty((height, width, 3), np.uint8)
+    image[:] = (40, 95, 55)  # felt
+
+    def pixels(xy):
+        return np.stack([(xy[:, 0] - (cx - hx)) / TEXTURE_METRES_PER_PIXEL,
+                         ((cy + hy) - xy[:, 1]) / TEXTURE_METRES_PER_PIXEL], axis=1).round().astype(np.int32)
+
+    s = np.linspace(0.0, track.length, 3000)
+    lane = np.concatenate([pixels(track.offset_points(s, TRACK_BAND_HALF_WIDTH)),
+                           pixels(track.offset_points(s[::-1], -TRACK_BAND_HALF_WIDTH))])
+    cv2.fillPoly(image, [lane], (70, 70, 75), lineType=cv2.LINE_AA)
+    for side in (1, -1):
+        edge = pixels(track.offset_points(s, side * TRACK_BAND_HALF_WIDTH))
+        cv2.polylines(image, [edge], True, (225, 225, 225), 2, lineType=cv2.LINE_AA)
+    cv2.polylines(image, [pixels(track.offset_points(s, 0.0))], True, (15, 15, 15), 1, lineType=cv2.LINE_AA)
+    start = pixels(np.array([track.offset_points(0.0, TRACK_BAND_HALF_WIDTH), track.offset_points(0.0, -TRACK_BAND_HALF_WIDTH)]))
+    cv2.line(image, tuple(start[0]), tuple(start[1]), (240, 240, 240), 3)
+    return image
+
+
+def slotcar_xml(c) -> str:
+    """The bare model (the car, the slot, the surface) from the constants module ``c``."""
+    track = c.TRACK
+    # In the world body: there the broadphase prunes them geom by geom (a static body of their
+    # own made it test the whole body against the car: measured 20x slower).
+    walls = "\n".join(f'    <geom class="wall" fromto="{_f(a)} {_f(b)}"/>'
+                      for pieces in wall_pieces(track, c.SLOT_HALF_WIDTH, c.WALL_RADIUS, c.WALL_CHORD) for a, b in pieces)
+    cx, cy, hx, hy = surface_extent(track)
+    span_x, span_y = 2 * hx, 2 * hy
+    # The overhead camera sees the whole surface in a 16:9 frame from straight above.
+    fovy = 45.0
+    half_view = max(hy, hx * 9 / 16) * 1.02
+    height = half_view / math.tan(math.radians(fovy / 2))
+    guide_top = 0.004
+    guide = f"0 0 {guide_top} 0 0 {-c.GUIDE_DEPTH + c.GUIDE_RADIUS:.6g}"
+    rear_z = c.REAR_WHEEL_RADIUS
+    front_z = c.FRONT_WHEEL_RADIUS
+    w = c.WHEEL_TRACK_HALF
+    return f"""<!-- The slotcar of Boots & Fox (2013), "Learning Dynamic Policies from Demonstration", §4.1, Fig. 2:
+     a 1:32 slot car on a {track.length:.2f} m single-lane track with a 6-axis IMU on the hood.
+     GENERATED by models/slotcar/generate.py from lab/domains/slotcar/constants.py: edit those, then rerun it.
+     Units: SI. Command: the motor's supply, 0-255 (dcmotor voltage in command counts). See README.md. -->
+<mujoco model="slotcar">
+  <include file="../common/visual.xml"/>
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{c.PHYSICS_TIMESTEP:.6g}" integrator="implicitfast" gravity="0 0 -9.81"/>
+
+  <asset>
+    <texture name="track" type="2d" file="assets/track.png"/>
+    <material name="track" texture="track" texrepeat="1 1" reflectance="0"/>
+    <material name="chassis" rgba="0.8 0.1 0.1 1"/>
+    <material name="tyre" rgba="0.1 0.1 0.1 1"/>
+    <material name="marker" rgba="1 0 1 1"/>
+    <material name="wall" rgba="0.3 0.3 0.3 1"/>
+  </asset>
+
+  <default>
+    <!-- contype/conaffinity: bit 1 the surface and what rests on it, bit 2 the slot and the guide. -->
+    <default class="wall">
+      <geom type="capsule" size="{c.WALL_RADIUS:.6g}" contype="0" conaffinity="2" group="3" material="wall"
+            friction="{c.GUIDE_FRICTION:.6g} 0.005 0.0001"/>
+    </default>
+    <default class="rides">
+      <geom contype="1" conaffinity="0" condim="3"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <geom name="surface" type="plane" size="{hx:.6g} {hy:.6g} 0.05" pos="{cx:.6g} {cy:.6g} 0" material="track"
+          contype="0" conaffinity="1" friction="{c.SURFACE_FRICTION:.6g} 0.005 0.0001"/>
+{walls}
+    <camera name="{c.OVERHEAD_CAMERA}" pos="{cx:.6g} {cy:.6g} {height:.6g}" xyaxes="1 0 0 0 1 0" fovy="{fovy:g}"/>
+
+    <body name="car" gravcomp="{-c.MAGNET_WEIGHTS:.6g}">
+      <joint name="x" type="slide" axis="1 0 0"/>
+      <joint name="y" type="slide" axis="0 1 0"/>
+      <joint name="z" type="slide" axis="0 0 1"/>
+      <joint name="yaw" type="hinge" axis="0 0 1"/>
+      <joint name="roll" type="hinge" axis="1 0 0"/>
+      <joint name="pitch" type="hinge" axis="0 1 0"/>
+      <geom name="chassis" class="rides" type="box" pos="{_f(c.CHASSIS_CENTRE)}" size="{_f(c.CHASSIS_HALF_SIZE)}"
+            mass="{c.CHASSIS_MASS:.6g}" material="chassis" friction="0.3 0.005 0.0001"/>
+      <geom name="guide" type="capsule" fromto="{guide}" size="{c.GUIDE_RADIUS:.6g}" mass="0.001"
+            contype="2" conaffinity="0" condim="3" friction="{c.GUIDE_FRICTION:.6g} 0.005 0.0001" rgba="0.9 0.9 0.9 1"/>
+      <geom name="skid_left" class="rides" type="sphere" pos="{c.FRONT_AXLE_X:.6g} {w:.6g} {front_z:.6g}"
+            size="{front_z:.6g}" mass="0.001" material="tyre" friction="{c.SKID_FRICTION:.6g} 0.005 0.0001"/>
+      <geom name="skid_right" class="rides" type="sphere" pos="{c.FRONT_AXLE_X:.6g} {-w:.6g} {front_z:.6g}"
+            size="{front_z:.6g}" mass="0.001" material="tyre" friction="{c.SKID_FRICTION:.6g} 0.005 0.0001"/>
+      <geom name="marker" class="visual" type="box" size="{_f(c.MARKER_HALF_SIZE)}"
+            pos="{c.CHASSIS_CENTRE[0]:.6g} 0 {c.CHASSIS_CENTRE[2] + c.CHASSIS_HALF_SIZE[2] + c.MARKER_HALF_SIZE[2]:.6g}"
+            material="marker"/>
+      <site name="imu" pos="{_f(c.IMU_POSITION)}" size="0.004" rgba="0.1 0.8 0.1 1"/>
+      <site name="guide_tip" pos="0 0 {-c.GUIDE_DEPTH:.6g}" size="0.001"/>
+      <site name="marker" pos="{c.CHASSIS_CENTRE[0]:.6g} 0 {c.CHASSIS_CENTRE[2] + c.CHASSIS_HALF_SIZE[2]:.6g}" size="0.002"/>
+      <camera name="chase" mode="trackcom" pos="-0.6 0 0.35" xyaxes="0 -1 0 0.5 0 1" fovy="50"/>
+      <body name="rear_axle" pos="{c.REAR_AXLE_X:.6g} 0 {rear_z:.6g}">
+        <joint name="axle" type="hinge" axis="0 1 0" damping="{c.AXLE_DAMPING:.6g}"/>
+        <geom name="tyre_left" class="rides" type="cylinder" pos="0 {w:.6g} 0" zaxis="0 1 0"
+              size="{rear_z:.6g} {c.REAR_WHEEL_HALF_WIDTH:.6g}" mass="{c.AXLE_MASS / 2:.6g}" material="tyre"
+              friction="{c.TYRE_FRICTION:.6g} 0.005 0.0001"/>
+        <geom name="tyre_right" class="rides" type="cylinder" pos="0 {-w:.6g} 0" zaxis="0 1 0"
+              size="{rear_z:.6g} {c.REAR_WHEEL_HALF_WIDTH:.6g}" mass="{c.AXLE_MASS / 2:.6g}" material="tyre"
+              friction="{c.TYRE_FRICTION:.6g} 0.005 0.0001"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <dcmotor name="motor" joint="axle" gear="{c.GEAR_RATIO:.6g}" ctrlrange="0 {c.COMMAND_MAX:g}"
+             nominal="{c.COMMAND_MAX:g} {c.MOTOR_STALL_TORQUE:.6g} {c.MOTOR_NO_LOAD_SPEED:.6g}"/>
+  </actuator>
+
+  <sensor>
+    <gyro name="gyro" site="imu"/>
+    <accelerometer name="accelerometer" site="imu"/>
+  </sensor>
+
+  <keyframe>
+    <!-- At the start line, guide in the slot, resting on its wheels, at rest. -->
+    <key name="home" qpos="0 0 0 0 0 0 0"/>
+  </keyframe>
+</mujoco>
+"""
+
+
+SCENE_XML = """<!-- The slotcar on its track, lit for the overhead camera. This is the file the lab loads
+     (`lab.sim.load_model("slotcar")`); slotcar.xml alone is the bare model. GENERATED by generate.py. -->
+<mujoco model="slotcar scene">
+  <include file="slotcar.xml"/>
+  <include file="../common/stage.xml"/>
+
+  <worldbody>
+    <light name="key" pos="2 1 5" dir="0 0 -1" diffuse="0.7 0.7 0.7"/>
+  </worldbody>
+</mujoco>
+"""
+
+
+def outputs() -> dict[str, bytes]:
+    """``{file name: bytes}`` of everything the generator writes."""
+    import cv2
+
+    sys.path.insert(0, str(HERE.parent.parent))
+    from lab.domains.slotcar import constants
+
+    texture = track_texture(constants.TRACK)
+    ok, png = cv2.imencode(".png", texture[:, :, ::-1], [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    if not ok:
+        raise RuntimeError("OpenCV could not encode the track texture")
+    return {"slotcar.xml": slotcar_xml(constants).encode(), "scene.xml": SCENE_XML.encode(),
+            "assets/track.png": png.tobytes()}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--check", action="store_true", help="compare with the committed files instead of writing")
+    args = parser.parse_args(argv)
+    stale = []
+    for name, data in outputs().items():
+        path = HERE / name
+        if args.check:
+            if not path.is_file() or path.read_bytes() != data:
+                stale.append(name)
+            continue
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    if stale:
+        print(f"models/slotcar: {stale} differ from what generate.py writes; run python models/slotcar/generate.py",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

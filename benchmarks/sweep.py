@@ -13,7 +13,10 @@ from lab.harness.bench import benchmark, headline_entry, repeats_for, side_by_si
 from lab.harness.experiment import Scale
 from lab.harness.sweep import run_sweep
 
-EXPERIMENT = "cartpole-noise"  # the LQR expert under 5 noise levels: jobs of ~1.5 s at 2 x 30 s trials
+EXPERIMENT = "cartpole-noise"  # the LQR expert under 5 noise levels: jobs of ~0.85 s at 2 x 30 s trials
+# Rounds of ~13 s whose speed-ups spread over 1.37-2.03 on this 2-core VM (steal time): five
+# rounds gave medians of 1.63, 1.57 and 1.72 in three runs of the same code; 15 narrow that.
+SWEEP_REPEATS = 15
 
 
 @benchmark("sweep-scaling", f"a {EXPERIMENT} sweep on a Dask LocalCluster: 1 worker vs 2 workers (1 thread each)")
@@ -47,7 +50,7 @@ def sweep_scaling(quick: bool) -> dict:
             return run
 
         timing = side_by_side({"workers_1": sweep(one, "one"), "workers_2": sweep(two, "two")},
-                              repeats=repeats_for(quick), warmup=0 if quick else 1)
+                              repeats=repeats_for(quick, full=SWEEP_REPEATS), warmup=0 if quick else 1)
     speedups = [a / b for a, b in zip(timing["times_s"]["workers_1"], timing["times_s"]["workers_2"])]
     mean_job = statistics.mean(job_seconds)
     timing.update(

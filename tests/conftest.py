@@ -23,7 +23,10 @@ ENCODER_NOISE = {"m": 0.005, "m/s": 0.02, "rad": 0.005, "rad/s": 0.02}
 def noisy_config(env_id: str) -> dict:
     """Sensor and actuator noise for any registered task, from its declared channels."""
     base = lab.make(env_id).unwrapped
-    units = [base.units[label] for label in base.observation_names]
+    units, first = [], 0  # each sensor's unit: that of its first reading's label
+    for sensor in base.observation_sensors:
+        units.append(base.units[base.observation_names[first]])
+        first += int(base._physics.model.sensor(sensor).dim[0])
     half_range = float(np.max(base.action_space.high - base.action_space.low)) / 2
     return {
         "sensor_noise_std": {s: ENCODER_NOISE.get(u, 0.01) for s, u in zip(base.observation_sensors, units)},

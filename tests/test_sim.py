@@ -89,8 +89,8 @@ def test_split_control_steps_equal_mj_step_then_mj_forward_bit_for_bit(name, del
     applied forces (the ForceDisturbance wrapper's way in)."""
     reference = load_model(name)
     delays = {reference.sensor(i).name: delay for i in range(reference.nsensor)} if delay else {}
-    sim = Simulation(load_model(name, sensor_delays=delays), 1 / 60)
-    assert sim.split_steps
+    sim = Simulation(load_model(name, sensor_delays=delays), 10 * reference.opt.timestep)
+    assert sim.split_steps == (name != "slotcar")  # its accelerometer needs the acceleration stage
     twin_model = load_model(name, sensor_delays=delays)
     twin = mujoco.MjData(twin_model)
     sim.reset()
@@ -101,7 +101,7 @@ def test_split_control_steps_equal_mj_step_then_mj_forward_bit_for_bit(name, del
     reached = 0.0
     for k in range(900):
         command = np.full(sim.nu, 1.0 if (k // 150) % 2 else -1.0) * sim.ctrl_high * rng.uniform(0.5, 1.0)
-        push = rng.standard_normal(sim.model.nv)
+        push = rng.standard_normal(sim.model.nv) * 2.0 * sim.model.dof_M0  # ~2 m/s^2 or rad/s^2 per dof
         sim.data.qfrc_applied[:] = twin.qfrc_applied[:] = push
         sim.advance(command)
         twin.ctrl[:] = command

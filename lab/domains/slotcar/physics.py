@@ -16,10 +16,26 @@ def heading_error(yaw: float, track_heading: float) -> float:
     return (yaw - track_heading + math.pi) % (2.0 * math.pi) - math.pi
 
 
+JOINTS = ("x", "y", "z", "yaw", "roll", "pitch", "axle")  # the model's joints: the state's coordinates
+
+
+def _joint_accessor(joint: str, field: str):
+    def accessor(self) -> float:
+        return float(getattr(self._physics.data.joint(joint), field)[0])
+
+    accessor.__name__ = f"{joint}_{'position' if field == 'qpos' else 'velocity'}"
+    accessor.__doc__ = f"Joint ``{joint}``'s {'position' if field == 'qpos' else 'velocity'} (m or rad, per second for a velocity)."
+    return accessor
+
+
 class SlotcarPhysics:
-    """Accessors over ``self._physics`` (the task env's noise-free ``lab.sim.Simulation``)."""
+    """Accessors over ``self._physics`` (the task env's noise-free ``lab.sim.Simulation``): one
+    per joint position and velocity (``yaw_position``, ``axle_velocity`` ...) and the car's
+    place on the track."""
 
     track: Track = constants.TRACK
+    # The accessor of each task-state coordinate, in ``state_names`` order.
+    state_accessors = tuple(f"{j}_position" for j in JOINTS) + tuple(f"{j}_velocity" for j in JOINTS)
 
     def guide_position(self) -> np.ndarray:
         """World position (m) of the guide pin's tip, in the slot while the car is slotted."""
@@ -41,9 +57,6 @@ class SlotcarPhysics:
         """The guide's distance to the left of the slot's centreline (m)."""
         return self._guide_on_track()[1]
 
-    def yaw(self) -> float:
-        return float(self._physics.data.joint("yaw").qpos[0])
-
     def yaw_rate(self) -> float:
         """The car body's angular velocity about the vertical (rad/s)."""
         return float(self._physics.data.body("car").cvel[2])
@@ -60,12 +73,12 @@ class SlotcarPhysics:
     def drift_angle(self) -> float:
         """The car's heading relative to the slot's at the guide (rad, > 0 nose left): how far the
         tail has swung out."""
-        return heading_error(self.yaw(), self.track.heading(self.arc_position()))
+        return heading_error(self.yaw_position(), self.track.heading(self.arc_position()))
 
     def slip_angle(self) -> float:
         """Angle between the car's heading and the velocity of its chassis' centre (rad)."""
         data = self._physics.data
-        yaw = self.yaw()
+        yaw = self.yaw_position()
         # The body frame's origin (the guide) moves at (x_dot, y_dot); the chassis centre adds
         # the yaw rate times its lever arm (roll and pitch stay small on a slotted car).
         rate = float(data.joint("yaw").qvel[0])
@@ -84,7 +97,13 @@ class SlotcarPhysics:
         s, lateral = self.track.nearest(x, y)
         if abs(lateral) > constants.SLOT_HALF_WIDTH + constants.WALL_RADIUS:
             return True
-        return abs(heading_error(self.yaw(), self.track.heading(s))) > constants.GUIDE_SWIVEL_LIMIT
+        return abs(heading_error(self.yaw_position(), self.track.heading(s))) > constants.GUIDE_SWIVEL_LIMIT
+
+
+for _joint in JOINTS:  # x_position, x_velocity, ..., axle_velocity
+    for _field in ("qpos", "qvel"):
+        _accessor = _joint_accessor(_joint, _field)
+        setattr(SlotcarPhysics, _accessor.__name__, _accessor)
 
 
 class OverheadCamera:

@@ -23,10 +23,8 @@ from typing import Any
 import numpy as np
 
 from lab.domains.slotcar import constants
-from lab.domains.slotcar.physics import SlotcarPhysics
+from lab.domains.slotcar.physics import JOINTS, SlotcarPhysics
 from lab.envs import EnvConfig, MujocoEnv, Sensors
-
-_COORDINATES = ("x", "y", "z", "yaw", "roll", "pitch", "axle")
 
 
 @dataclass(frozen=True)
@@ -57,8 +55,8 @@ class SlotcarRace(SlotcarPhysics, MujocoEnv):
     )
     action_names = ("command",)
     action_units = ("counts",)
-    state_names = _COORDINATES + tuple(f"{name}_dot" for name in _COORDINATES)
-    state_index = tuple(range(2 * len(_COORDINATES)))
+    state_names = JOINTS + tuple(f"{name}_dot" for name in JOINTS)
+    state_index = tuple(range(2 * len(JOINTS)))
 
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         """At rest on the slot at arc position U(0, start_spread), heading along it."""

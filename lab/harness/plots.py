@@ -33,7 +33,7 @@ def _band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return mean, low, high
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
     """Write ``fig`` to ``path`` atomically (a kill mid-write leaves the old figure or none, never
     a truncated one) in the format its suffix names, and close it."""
     path = Path(path)
@@ -87,7 +87,7 @@ def learning_curves(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def bars(
@@ -113,4 +113,4 @@ def bars(
     ax.set(title=title, ylabel=ylabel)
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -143,18 +143,20 @@ class ClosedLoopScore:
 
 
 def closed_loop_score(env: gym.Env, policy: Policy, expert: Policy, *, steps: int, seeds: Sequence[int],
-                      expert_sees: ExpertInput = "observation", with_expert_returns: bool = True) -> ClosedLoopScore:
+                      expert_sees: ExpertInput = "observation", with_expert_returns: bool = True,
+                      options: dict[str, Any] | None = None) -> ClosedLoopScore:
     """Roll ``policy`` out in ``env`` for each seed while ``expert`` labels what it visits.
 
     ``expert_returns`` come from the expert controlling the env itself on the same seeds
-    (skipped, empty, with ``with_expert_returns=False``).
+    (skipped, empty, with ``with_expert_returns=False``). ``options`` go to every ``reset``
+    (e.g. ``{"state": s}``: every rollout from the same start).
     """
     if not len(seeds):
         raise ValueError("seeds is empty; give at least one seed")
     trajectories, labels, errors = [], [], []
     for seed in seeds:
         supervised = Supervised(policy, expert, env, expert_sees=expert_sees)
-        traj = rollout(env, supervised, steps=steps, seed=int(seed))
+        traj = rollout(env, supervised, steps=steps, seed=int(seed), options=options)
         commands, lab = np.asarray(supervised.commands), np.asarray(supervised.labels)
         trajectories.append(traj)
         labels.append(lab)
@@ -162,7 +164,7 @@ def closed_loop_score(env: gym.Env, policy: Policy, expert: Policy, *, steps: in
     expert_returns: list[float] = []
     if with_expert_returns:
         for seed in seeds:
-            own = rollout(env, _ExpertOnly(expert, env, expert_sees), steps=steps, seed=int(seed))
+            own = rollout(env, _ExpertOnly(expert, env, expert_sees), steps=steps, seed=int(seed), options=options)
             expert_returns.append(float(own.info["return"]))
     err = np.concatenate(errors, axis=0)
     return ClosedLoopScore(

@@ -139,7 +139,9 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     overrides = _parse_overrides(args.set)
     steps, rate = _steps(args.seconds, args.env, overrides)
-    overrides.update(render_width=args.width, render_height=args.height)
+    # The frame size the env's config gives (its camera's aspect) unless asked for another.
+    overrides.update({key: value for key, value in (("render_width", args.width), ("render_height", args.height))
+                      if value is not None})
     if args.camera:
         overrides["render_camera"] = args.camera
     task, env = _make_env(args.env, overrides, steps, for_expert=args.policy == "expert", render_mode="rgb_array")
@@ -298,8 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_rollout_arguments(p, 10.0, ".mp4", "the .mp4 file to write")
     p.add_argument("--policy", choices=["expert", "random", "zero"], default="expert")
     p.add_argument("--camera", default="", help="named camera (default: the env's)")
-    p.add_argument("--width", type=_POSITIVE_INT, default=480)
-    p.add_argument("--height", type=_POSITIVE_INT, default=360)
+    p.add_argument("--width", type=_POSITIVE_INT, default=None, help="frame width (default: the env's render_width)")
+    p.add_argument("--height", type=_POSITIVE_INT, default=None,
+                   help="frame height (default: the env's render_height)")
     p.set_defaults(func=cmd_render)
 
     from lab.harness.runner import add_run_arguments

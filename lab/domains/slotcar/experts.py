@@ -131,11 +131,7 @@ class OverheadCameraDriver(Policy):
 
     def act(self, observation) -> np.ndarray:
         s = self.measure()
-        if self._last_s is None:
-            speed = 0.0
-        else:
-            length = self.track.length
-            speed = ((s - self._last_s + length / 2) % length - length / 2) / self.dt
+        speed = 0.0 if self._last_s is None else self.track.arc_step(self._last_s, s) / self.dt
         self._last_s = s
         target = float(self.profile(s + max(speed, 0.0) * self.dt))  # where this command will act
         command = steady_command(target) + self.gain * (target - speed)

@@ -7,13 +7,9 @@ import math
 
 import numpy as np
 
+from lab.angles import wrap_float
 from lab.domains.slotcar import constants
 from lab.domains.slotcar.track import Track
-
-
-def heading_error(yaw: float, track_heading: float) -> float:
-    """``yaw - track_heading`` wrapped to [-pi, pi)."""
-    return (yaw - track_heading + math.pi) % (2.0 * math.pi) - math.pi
 
 
 JOINTS = ("x", "y", "z", "yaw", "roll", "pitch", "axle")  # the model's joints: the state's coordinates
@@ -73,7 +69,7 @@ class SlotcarPhysics:
     def drift_angle(self) -> float:
         """The car's heading relative to the slot's at the guide (rad, > 0 nose left): how far the
         tail has swung out."""
-        return heading_error(self.yaw_position(), self.track.heading(self.arc_position()))
+        return wrap_float(self.yaw_position() - self.track.heading(self.arc_position()))
 
     def slip_angle(self) -> float:
         """Angle between the car's heading and the velocity of its chassis' centre (rad)."""
@@ -86,7 +82,7 @@ class SlotcarPhysics:
         v = self.velocity() + rate * np.array([-offset[1], offset[0]])
         if np.hypot(*v) < 1e-3:
             return 0.0
-        return heading_error(math.atan2(v[1], v[0]), yaw)
+        return wrap_float(math.atan2(v[1], v[0]) - yaw)
 
     def deslotted(self) -> bool:
         """True once the guide has left the slot: lifted above the surface, pushed past a wall,
@@ -97,7 +93,7 @@ class SlotcarPhysics:
         s, lateral = self.track.nearest(x, y)
         if abs(lateral) > constants.SLOT_HALF_WIDTH + constants.WALL_RADIUS:
             return True
-        return abs(heading_error(self.yaw_position(), self.track.heading(s))) > constants.GUIDE_SWIVEL_LIMIT
+        return abs(wrap_float(self.yaw_position() - self.track.heading(s))) > constants.GUIDE_SWIVEL_LIMIT
 
 
 for _joint in JOINTS:  # x_position, x_velocity, ..., axle_velocity

@@ -84,10 +84,9 @@ class SlotcarRace(SlotcarPhysics, MujocoEnv):
         info = super()._info(state)
         s = self.arc_position()
         if self._progress is None:  # the episode's first reading: progress counts from here
-            self._start, self._last_s, self._progress = s, s, 0.0
-        length = self.track.length
-        self._progress += (s - self._last_s + length / 2) % length - length / 2
+            self._last_s, self._progress = s, 0.0
+        self._progress += self.track.arc_step(self._last_s, s)
         self._last_s = s
-        info.update(arc_position=s, progress=self._progress, laps=int(self._progress // length),
+        info.update(arc_position=s, progress=self._progress, laps=int(self._progress // self.track.length),
                     in_slot=not self.deslotted())
         return info

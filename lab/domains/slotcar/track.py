@@ -93,6 +93,12 @@ class Track:
         seg, h0 = self.segments[i], float(self._starts[i, 2])
         return h0 if seg.radius == 0.0 else h0 + math.copysign(1.0, seg.angle) * (s - float(self._offsets[i])) / seg.radius
 
+    def arc_step(self, s_from, s_to):
+        """The signed arc length (m) from ``s_from`` to ``s_to`` the short way round the lap, in
+        [-length/2, length/2) (floats or arrays): how far a car moved between two readings."""
+        half = self.length / 2
+        return (s_to - s_from + half) % self.length - half
+
     def curvature(self, s) -> np.ndarray:
         """Signed curvature (1/m) at arc position ``s``."""
         index, _ = self._locate(s)

@@ -67,6 +67,10 @@ def test_dagger_improves_a_policy_that_cannot_imitate_from_demonstrations_alone(
     assert errors[-1] < 0.25 * errors[0], errors
     assert dagger.history_[-1]["samples"] == 3 * STEPS + 4 * 2 * STEPS
     assert len(dagger.trajectories_) == len(dagger.targets_) == 3 + 4 * 2
+    # Each round's policy is kept; the last is the final one, the first knows only the demos.
+    assert len(dagger.policies_) == 5 and dagger.policies_[-1] is dagger.policy_
+    first = KernelPolicy(alpha=1e-2).fit(demos)
+    np.testing.assert_array_equal(dagger.policies_[0].predict_actions(demos[0]), first.predict_actions(demos[0]))
 
 
 def test_aggregated_data_keep_the_executed_actions_and_label_them(setting):

@@ -13,6 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 import lab
 import lab.domains as suite
+from lab.envs import Sensors
 from lab.sim import Simulation, list_models, load_model, model_folder, model_path
 from tests.conftest import noisy_config, random_actions
 
@@ -98,20 +99,34 @@ def test_named_accessors_read_the_true_state(env_id):
 
 def test_declared_channels_name_every_observation_entry_with_a_unit(env_id):
     env = lab.make(env_id).unwrapped
-    assert env.observation_space.shape == (len(env.observation_names),)
+    space = env.observation_space
+    if env.observation_cameras:  # a Dict: one Box per sensor group, one image per camera
+        groups = [c for c in env.observation_channels if isinstance(c, Sensors)]
+        assert list(space) == sorted([*(g.name for g in groups), *(c.name for c in env.observation_cameras)])
+        assert sum(space[g.name].shape[0] for g in groups) == len(env.observation_names)
+        assert all(space[c.name].shape == c.shape for c in env.observation_cameras)
+    else:
+        assert space.shape == (len(env.observation_names),)
     assert all(env.units[label] for label in (*env.observation_names, *env.action_names))
+
+
+def _flat(observation) -> np.ndarray:
+    """An observation as one float vector (a ``Dict``'s entries, sensors and frames, in key order)."""
+    if isinstance(observation, dict):
+        return np.concatenate([np.asarray(observation[key], dtype=np.float64).ravel() for key in sorted(observation)])
+    return observation
 
 
 def _trajectory(env_id: str, seed: int, steps: int = 500) -> np.ndarray:
     env = lab.make(env_id, **noisy_config(env_id), max_episode_steps=10_000)
     obs, _ = env.reset(seed=seed)
-    rows = [obs]
+    rows = [_flat(obs)]
     for action in random_actions(env, steps, seed=123):
         obs, reward, terminated, truncated, info = env.step(action * 0.2)
-        rows.append(np.concatenate([obs, [reward], info["state"], info["executed_action"]]))
+        rows.append(np.concatenate([_flat(obs), [reward], info["state"], info["executed_action"]]))
         if terminated:
             obs, _ = env.reset()
-            rows.append(obs)
+            rows.append(_flat(obs))
     return np.concatenate(rows)
 
 
@@ -146,7 +161,13 @@ def test_no_constant_observation(env_id):
     for action in random_actions(env, 200, seed=1):
         obs, *_ = env.step(action)
         rows.append(obs)
-    assert np.all(np.std(rows, axis=0) > 0), "an observation channel never changes"
+    if isinstance(obs, dict):  # every sensor reading varies; a camera's frame changes somewhere
+        cameras = {c.name for c in env.unwrapped.observation_cameras}
+        for key in obs:
+            spread = np.std([row[key] for row in rows], axis=0)
+            assert (spread.max() > 0) if key in cameras else np.all(spread > 0), f"channel {key!r} never changes"
+    else:
+        assert np.all(np.std(rows, axis=0) > 0), "an observation channel never changes"
 
 
 def test_renders_non_blank_frames_from_every_named_camera(env_id):

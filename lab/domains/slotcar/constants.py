@@ -85,6 +85,7 @@ CONTROL_RATE_HZ = 10.0  # 000 §4.1
 PHYSICS_TIMESTEP = 0.002  # s (ours): 100 substeps per control step; the guide stays in its 3.5 mm slot at speed
 IMU_POSITION = (-0.02, 0.0, 0.027)  # m: on the hood, in front of the chassis' centre (000 Fig. 2A)
 OVERHEAD_CAMERA = "overhead"
+OBSERVED_FRAME = (160, 90)  # width, height of the overhead view in race-seen observations (16:9, as the camera)
 MARKER_HALF_SIZE = (0.02, 0.015, 0.001)  # m: the magenta roof marker the overhead camera tracks
 # A guide blade swivels on the chassis within a stop; a car whose tail swings out past it
 # twists the blade out of the slot (ours: club guides swivel by about +-45 degrees).

@@ -24,7 +24,7 @@ import numpy as np
 
 from lab.domains.slotcar import constants
 from lab.domains.slotcar.physics import JOINTS, SlotcarPhysics
-from lab.envs import EnvConfig, MujocoEnv, Sensors
+from lab.envs import Camera, EnvConfig, MujocoEnv, Sensors
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,11 @@ class SlotcarRace(SlotcarPhysics, MujocoEnv):
 
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         """At rest on the slot at arc position U(0, start_spread), heading along it."""
-        s = rng.uniform(0.0, self.config.start_spread) if self.config.start_spread > 0 else 0.0
+        return self.state_on_slot(rng.uniform(0.0, self.config.start_spread) if self.config.start_spread > 0 else 0.0)
+
+    def state_on_slot(self, s: float) -> np.ndarray:
+        """The state of the car at rest in the slot at arc position ``s`` (m), heading along it:
+        where a race marshal puts a de-slotted car back (``reset(options={"state": ...})``)."""
         x, y, heading = self.track.pose(s)
         state = np.zeros(len(self.state_names))
         state[[0, 1, 3]] = x, y, heading
@@ -90,3 +94,13 @@ class SlotcarRace(SlotcarPhysics, MujocoEnv):
         info.update(arc_position=s, progress=self._progress, laps=int(self._progress // self.track.length),
                     in_slot=not self.deslotted())
         return info
+
+
+class SlotcarRaceSeen(SlotcarRace):
+    """The race with the overhead camera's view in the observation too (a ``Dict``: ``imu`` and
+    ``overhead``), a frame of the whole track every control step, small enough for a policy on
+    pixels (160x90) and rendered once per step, for learners that watch the car as the expert
+    does."""
+
+    observation_channels = SlotcarRace.observation_channels + (
+        Camera(constants.OVERHEAD_CAMERA, constants.OBSERVED_FRAME[0], constants.OBSERVED_FRAME[1]),)

@@ -51,9 +51,11 @@ class DAgger:
         expert_sees: "observation", "state" (privileged true state) or a function.
         seed: seeds the rollout seeds and the beta draws.
 
-    After ``fit(demos)``: ``policy_`` (the final fitted learner), ``errors_`` (closed-loop RMSE
+    After ``fit(demos)``: ``policy_`` (the final fitted learner), ``policies_`` (the fitted
+    learner of each round 0..iterations, ``policies_[-1] is policy_``), ``errors_`` (closed-loop RMSE
     per round, round 0 = demonstrations only), ``returns_`` (mean env return per round),
-    ``history_`` (one dict per round), ``trajectories_`` (the aggregated trajectories, with
+    ``history_`` (one dict per round; ``dropped``: its rollouts too short to fit on, measured
+    but not aggregated), ``trajectories_`` (the aggregated trajectories, with
     the executed actions) and ``targets_`` (their expert labels; the demonstrations' own
     actions for the demonstrations).
     """
@@ -100,8 +102,10 @@ class DAgger:
         rng = np.random.default_rng(self.seed)
         self.history_: list[dict[str, Any]] = []
         policy: PolicyLearner | None = None
+        self.policies_: list[PolicyLearner] = []
         for round_ in range(int(self.iterations) + 1):
             policy = self.learner.clone().fit(data, targets=targets)
+            self.policies_.append(policy)
             beta = betas[round_]
             collected, errors, returns, failures = [], [], [], 0
             for r in range(int(self.rollouts)):
@@ -131,9 +135,13 @@ class DAgger:
                 "failures": int(failures),
                 "steps": [int(t.T) for t, _ in collected],
             })
+            # A rollout shorter than the learner can fit on (a history window longer than a
+            # policy that de-slotted at once) is measured above but not aggregated.
+            usable = [(t, labels) for t, labels in collected if t.T >= self.learner.min_samples()]
+            self.history_[-1]["dropped"] = len(collected) - len(usable)
             if round_ < int(self.iterations):
-                data.extend(t for t, _ in collected)
-                targets.extend(labels for _, labels in collected)
+                data.extend(t for t, _ in usable)
+                targets.extend(labels for _, labels in usable)
         self.policy_ = policy
         self.errors_ = np.array([h["closed_loop_rmse"] for h in self.history_])
         self.returns_ = np.array([h["mean_return"] for h in self.history_])

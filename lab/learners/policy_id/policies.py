@@ -228,8 +228,7 @@ class PolicyLearner(Policy):
         sequences = as_sequences(demos, targets=targets)
         grids = self._cv_grids()
         # Before cross-validating, the data must suit at least the least demanding candidate.
-        lenient = {**self.get_params(), **{k: min(v, key=_demand) for k, v in grids.items()}}
-        self._check_lengths(sequences, lenient)
+        self._check_lengths(sequences, self._lenient_params(grids))
         base = self._resolve_for_data(sequences, self.get_params())
         if grids:
             chosen, scores = choose_hyperparameters(self, sequences, grids, base=base)
@@ -239,6 +238,17 @@ class PolicyLearner(Policy):
         self.chosen_params_ = dict(chosen)
         self.cv_scores_ = scores
         return self
+
+    def _lenient_params(self, grids: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The parameters with each cross-validated one at its least data-hungry candidate."""
+        grids = self._cv_grids() if grids is None else grids
+        return {**self.get_params(), **{k: min(v, key=_demand) for k, v in grids.items()}}
+
+    def min_samples(self) -> int:
+        """The fewest samples a trajectory needs for ``fit`` to accept it (with cross-validated
+        hyperparameters, for their least demanding candidate)."""
+        self._check_params()
+        return self._min_length_for(self._lenient_params())
 
     def _check_lengths(self, sequences: list[Segment], params: dict[str, Any]) -> None:
         need = self._min_length_for(params)

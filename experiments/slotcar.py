@@ -1,0 +1,359 @@
+"""000 §4.1, Fig. 2: learning the slotcar's speed policy from the IMU's yaw rate and the previous
+command, and (beyond the paper) letting every learned policy drive the car.
+
+One job is one run of 000's protocol: the overhead-camera expert drives ``steps`` control
+steps at 10 Hz (000: 5000) from a random place on the lap; the first half trains, the second
+tests. Each learner sees what 000's learners saw, the gyro's yaw rate and the executed
+commands (the env's observation reduced to ``gyro_z``); hyperparameters given as "auto" are
+chosen by time-blocked cross-validation on the training half only. The score is 000's: the
+RMSE of the expected action on the test half against the expert's (teacher forcing), also
+divided by the mean baseline's.
+
+Beyond the paper, in the same job:
+
+- **Replay drift** (Fig. 2B): the expert's executed commands replayed open loop, another draw
+  of the imprecision (supply noise, bumps), from the same start. Over sliding 10 s windows the
+  correlation of the replay's arc position with the expert's; the drift time is the first
+  window below 0.5 (or the replay's de-slot).
+- **Closed loop**: each learned policy drives from the start of the test half for
+  ``closed_loop_steps``, seeing only what its learner saw, while the expert labels every state
+  it visits; a de-slotted car is put back in the slot where it came off and drives on.
+  Recorded: laps, de-slots, the mean lap time over the expert's in the demonstration, and the
+  command RMSE against the labels.
+- **DAgger** (Ross et al. 2011) for ``ridge`` and ``hsepsr`` with the camera expert as labeller:
+  the same closed-loop numbers for each round's policy (curves ``dagger_<metric>_<learner>``,
+  round 0 being the policy fitted on the demonstration alone).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import gymnasium as gym
+import numpy as np
+
+import lab
+from lab.data import Trajectory
+from lab.domains.slotcar.constants import CONTROL_RATE_HZ, TRACK, TRACK_LENGTH
+from lab.domains.slotcar.experts import camera_driver
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.plots import save_figure
+from lab.learners import DAgger, HSEPSRPolicy, KernelPolicy, MeanPolicy, N4SIDPolicy, RidgePolicy
+from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse
+from lab.policy import Policy
+from lab.rollout import rollout
+
+LEARNERS = ("mean", "ridge", "kernel", "n4sid", "hsepsr")
+REACTIVE, DYNAMIC = ("ridge", "kernel"), ("n4sid", "hsepsr")
+DAGGER_LEARNERS = ("ridge", "hsepsr")
+YAW_RATE = 2  # gyro_z in the slotcar's observation (gyro x, y, z, accelerometer x, y, z)
+DRIFT_WINDOW_S = 10.0
+DRIFT_CORRELATION = 0.5  # issue 15: "falls below 0.5"
+DAGGER_ROLLOUTS = 5
+CLOSED_LOOP_METRICS = ("laps", "deslots", "lap_time_ratio", "command_rmse")
+
+
+class Replay(Policy):
+    """Commands a recorded sequence, whatever it sees (open loop)."""
+
+    def __init__(self, actions: np.ndarray):
+        self.actions, self.k = np.asarray(actions, dtype=np.float64), 0
+
+    def reset(self) -> None:
+        self.k = 0
+
+    def act(self, observation) -> np.ndarray:
+        action = self.actions[min(self.k, len(self.actions) - 1)]
+        self.k += 1
+        return action.copy()
+
+
+def make_learner(name: str, seed: int):
+    """000's five learners; "auto" hyperparameters by time-blocked CV on the training data."""
+    return {
+        "mean": lambda: MeanPolicy(),
+        "ridge": lambda: RidgePolicy(alpha="auto"),
+        "kernel": lambda: KernelPolicy(alpha="auto", bandwidth_scale="auto", seed=seed),
+        "n4sid": lambda: N4SIDPolicy(order="auto"),
+        "hsepsr": lambda: HSEPSRPolicy(ridge="auto", seed=seed),
+    }[name]()
+
+
+def yaw_rate_env(**config) -> gym.Env:
+    """The slotcar as 000's learners see it: the observation is the gyro's yaw rate alone."""
+    env = lab.make("slotcar", **config)
+    space = gym.spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
+    return gym.wrappers.TransformObservation(env, lambda o: np.asarray(o[YAW_RATE:YAW_RATE + 1]), space)
+
+
+def _part(traj: Trajectory, start: int, stop: int, name: str) -> Trajectory:
+    return Trajectory(t=traj.t[start:stop], observations=traj.observations[start:stop],
+                      actions=traj.actions[start:stop], states=traj.states[start:stop], name=name)
+
+
+def arc_progress(states: np.ndarray) -> np.ndarray:
+    """Unwrapped arc position (m) along the lap of each state's guide (x, y)."""
+    s = TRACK.project(states[:, :2])[0]
+    return s[0] + np.concatenate([[0.0], np.cumsum(TRACK.arc_step(s[:-1], s[1:]))])
+
+
+def drift_time(expert_s: np.ndarray, replay_s: np.ndarray, dt: float) -> tuple[float, list[float]]:
+    """The first time (s) the correlation of the arc positions (wrapped to the lap) over a
+    ``DRIFT_WINDOW_S`` window falls below ``DRIFT_CORRELATION``; the replay's end if it
+    de-slotted first (it is shorter); inf if neither. Also the correlation per window."""
+    window = int(round(DRIFT_WINDOW_S / dt))
+    n = min(len(expert_s), len(replay_s))
+    a_all, b_all = np.mod(expert_s[:n], TRACK_LENGTH), np.mod(replay_s[:n], TRACK_LENGTH)
+    correlations = []
+    for start in range(0, n - window + 1, window):
+        a, b = a_all[start:start + window], b_all[start:start + window]
+        correlations.append(float(np.corrcoef(a, b)[0, 1]) if a.std() > 0 and b.std() > 0 else 0.0)
+    below = [i for i, c in enumerate(correlations) if c < DRIFT_CORRELATION]
+    if below:
+        return below[0] * window * dt, correlations
+    return (n * dt if len(replay_s) < len(expert_s) else float("inf")), correlations
+
+
+def closed_loop(policy, env, expert, *, steps: int, seed: int, start_state, expert_lap_s: float) -> dict:
+    """``policy`` drives for ``steps`` control steps from ``start_state`` while ``expert`` labels
+    every state it visits. A car that de-slots is put back in the slot where it came off, at
+    rest, as a race marshal would, and the policy restarts there (its filter reset); the
+    de-slots are counted and the run goes on until ``steps`` steps have been driven in all."""
+    unwrapped = env.unwrapped
+    remaining, state, restarts = steps, start_state, 0
+    metres, squared_error, deslots = 0.0, 0.0, 0
+    while remaining > 0:
+        score = closed_loop_score(env, policy, expert, steps=remaining, seeds=[seed + restarts],
+                                  with_expert_returns=False, options={"state": state})
+        traj = score.trajectories[0]
+        progress = arc_progress(traj.states)
+        metres += float(progress[-1] - progress[0])
+        squared_error += score.rmse**2 * traj.T
+        remaining -= traj.T
+        if score.terminated:
+            deslots += 1
+            state = unwrapped.state_on_slot(float(np.mod(progress[-1], TRACK_LENGTH)))
+        restarts += 1
+    laps = metres / TRACK_LENGTH
+    return {"laps": laps, "deslots": float(deslots), "command_rmse": float(np.sqrt(squared_error / steps)),
+            "lap_time_ratio": (steps * unwrapped.dt / laps) / expert_lap_s if laps > 0 else float("inf")}
+
+
+def run(condition: Condition, seed: int, scale: Scale) -> dict:
+    steps, loop_steps = int(scale.steps), int(scale.closed_loop_steps)
+    env = yaw_rate_env(start_spread=TRACK_LENGTH, max_episode_steps=max(steps, loop_steps))
+    dt = env.unwrapped.dt
+    expert = camera_driver(env, seed=seed)
+    demo = rollout(env, expert, steps=steps, seed=seed, name="expert")
+    metrics: dict[str, float] = {"expert_deslotted": float(demo.T < steps)}
+    if demo.T < steps:  # the expert itself came off: the run has no test half
+        return {"metrics": metrics}
+    half = steps // 2
+    train, test = _part(demo, 0, half, "train"), _part(demo, half, steps, "test")
+    expert_s = arc_progress(demo.states)
+    expert_lap_s = (steps * dt) / ((expert_s[-1] - expert_s[0]) / TRACK_LENGTH)
+    metrics["expert_lap_s"] = expert_lap_s
+
+    # 000's comparison: teacher-forced expected actions on the test half.
+    fitted, arrays = {}, {"test_command": test.actions[:, 0].tolist()}
+    for name in LEARNERS:
+        learner = make_learner(name, seed).fit(train)
+        fitted[name] = learner
+        metrics[f"rmse_{name}"] = expected_action_rmse(learner, test)
+        arrays[f"predicted_{name}"] = learner.predict_actions(test)[:, 0].tolist()
+    for name in LEARNERS:
+        metrics[f"nrmse_{name}"] = metrics[f"rmse_{name}"] / metrics["rmse_mean"]
+
+    # Fig. 2B: the expert's commands replayed open loop from the same start under another draw
+    # of the imprecision (another seed for the noise).
+    replay = rollout(env, Replay(demo.actions), steps=steps, seed=seed + 20_000, options={"state": demo.states[0]},
+                     name="replay")
+    metrics["replay_drift_s"], correlations = drift_time(expert_s, arc_progress(replay.states), dt)
+    metrics["replay_deslotted"] = float(replay.T < steps)
+    arrays.update(replay_command=replay.actions[:, 0].tolist(), replay_correlation=correlations,
+                  expert_arc=np.mod(expert_s, TRACK_LENGTH).tolist(),
+                  replay_arc=np.mod(arc_progress(replay.states), TRACK_LENGTH).tolist())
+
+    # Beyond the paper: each learned policy drives from the start of the test half.
+    start = demo.states[half]
+    loop_seed = seed + 10_000  # the noise of the closed-loop runs: the same for every learner
+    for name in LEARNERS:
+        for key, value in closed_loop(fitted[name], env, expert, steps=loop_steps, seed=loop_seed, start_state=start,
+                                      expert_lap_s=expert_lap_s).items():
+            metrics[f"closed_{key}_{name}"] = value
+    curves = {}
+    for name in DAGGER_LEARNERS:
+        # The hyperparameters cross-validation chose on the training half, fixed for every round
+        # (refitting them on each round's aggregate cost 5x the rest of the job). Each round
+        # drives DAGGER_ROLLOUTS rollouts from random places on the lap (the env's start
+        # spread), a closed-loop run's worth of steps in all, so that a policy that de-slots
+        # early still brings back a useful amount of labelled data.
+        learner = make_learner(name, seed).clone(**fitted[name].chosen_params_)
+        dagger = DAgger(learner, expert, env, iterations=int(scale.dagger_rounds), rollouts=DAGGER_ROLLOUTS,
+                        steps=max(1, loop_steps // DAGGER_ROLLOUTS), seed=loop_seed).fit([train])
+        curves[f"dagger_rollout_rmse_{name}"] = list(dagger.errors_)
+        # Every round's policy driven as the others were: the same start, noise and length.
+        # Round 0 is the learner fitted on the demonstration alone, already measured above.
+        rounds = [{key: metrics[f"closed_{key}_{name}"] for key in CLOSED_LOOP_METRICS}]
+        rounds += [closed_loop(policy, env, expert, steps=loop_steps, seed=loop_seed, start_state=start,
+                               expert_lap_s=expert_lap_s) for policy in dagger.policies_[1:]]
+        for key in CLOSED_LOOP_METRICS:
+            curves[f"dagger_{key}_{name}"] = [r[key] for r in rounds]
+            metrics[f"dagger_{key}_{name}"] = rounds[-1][key]
+    return {"metrics": metrics, "curves": curves, "arrays": arrays}
+
+
+CONDITION = "demonstration"
+CONDITIONS = (Condition(CONDITION, {}),)
+
+
+def _paired_lower(records: Records, worse: str, better: str) -> dict:
+    """Mean and CI over runs of ``rmse_worse - rmse_better`` (paired by run)."""
+    return mean_ci(records.metric(CONDITION, f"rmse_{worse}") - records.metric(CONDITION, f"rmse_{better}"))
+
+
+@claim("slotcar_dynamic_beat_reactive",
+       "Both dynamic policies (N4SID, HSE-PSR) predict the expert's action on the test half better than both "
+       "reactive ones (ridge, kernel regression)",
+       expected="for each reactive-dynamic pair, the 95 % CI over runs of the paired RMSE difference is above 0")
+def dynamic_beat_reactive(records: Records):
+    pairs = {f"{r}-{d}": _paired_lower(records, r, d) for r in REACTIVE for d in DYNAMIC}
+    return all(p["ci_low"] > 0 for p in pairs.values()), {k: {"mean": p["mean"], "ci_low": p["ci_low"]}
+                                                          for k, p in pairs.items()}
+
+
+@claim("slotcar_hsepsr_beats_n4sid", "HSE-PSR's test RMSE is lower than N4SID's",
+       expected="95 % CI over runs of RMSE(N4SID) - RMSE(HSE-PSR) above 0")
+def hsepsr_beats_n4sid(records: Records):
+    p = _paired_lower(records, "n4sid", "hsepsr")
+    return p["ci_low"] > 0, p
+
+
+@claim("slotcar_all_beat_mean", "Every learner beats the mean baseline",
+       expected="95 % CI over runs of each learner's RMSE / the mean baseline's below 1")
+def all_beat_mean(records: Records):
+    ratios = {name: mean_ci(records.metric(CONDITION, f"nrmse_{name}")) for name in LEARNERS if name != "mean"}
+    return all(r["ci_high"] < 1 for r in ratios.values()), ratios
+
+
+@claim("slotcar_replay_drifts",
+       "Replaying the expert's commands open loop loses phase with the expert's run (000 Fig. 2B)",
+       expected="in most runs the 10 s-window correlation of arc position falls below 0.5 (or the replay de-slots) "
+                "within the run")
+def replay_drifts(records: Records):
+    drift = records.metric(CONDITION, "replay_drift_s")
+    drifted = np.isfinite(drift)
+    return bool(drifted.mean() > 0.5), {"runs_drifted": f"{int(drifted.sum())}/{drift.size}",
+                                        "median_drift_s": float(np.median(drift)) if drifted.any() else None}
+
+
+def aggregates(records: Records) -> dict:
+    """Per learner: test RMSE and its ratio to the mean baseline; closed-loop laps, de-slots,
+    lap-time ratio and command RMSE; the same after DAgger (mean and CI over runs)."""
+    out = {}
+    for name in LEARNERS:
+        block = {key: mean_ci(records.metric(CONDITION, f"{key}_{name}")) for key in ("rmse", "nrmse")}
+        for key in CLOSED_LOOP_METRICS:
+            block[f"closed_{key}"] = mean_ci(records.metric(CONDITION, f"closed_{key}_{name}"))
+            if name in DAGGER_LEARNERS:
+                block[f"dagger_{key}"] = mean_ci(records.metric(CONDITION, f"dagger_{key}_{name}"))
+        out[name] = block
+    out["expert_lap_s"] = mean_ci(records.metric(CONDITION, "expert_lap_s"))
+    return out
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def figure_replay(records: Records, out_dir):
+    """Fig. 2B: the expert's command and the replayed command against time, and the arc
+    positions of both runs (the first run)."""
+    plt = _plt()
+    arrays = records.of(CONDITION)[0]["arrays"]
+    dt = 1.0 / CONTROL_RATE_HZ
+    expert_arc, replay_arc = np.asarray(arrays["expert_arc"]), np.asarray(arrays["replay_arc"])
+    n = min(len(expert_arc), 1200)
+    t = np.arange(n) * dt
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    replay_arc = np.concatenate([replay_arc, np.full(max(0, n - len(replay_arc)), np.nan)])[:n]
+    top.plot(t, expert_arc[:n], color="black", lw=1.0, label="expert run")
+    top.plot(t, replay_arc, color="tab:green", lw=1.0, label="replayed commands")
+    top.set_ylabel("arc position (m)")
+    top.legend(loc="upper right", fontsize=8)
+    corr = np.asarray(arrays["replay_correlation"])
+    window = records.of(CONDITION)[0]["metrics"]["replay_drift_s"]
+    bottom.step(np.arange(len(corr)) * DRIFT_WINDOW_S, corr, where="post", color="tab:green")
+    bottom.axhline(DRIFT_CORRELATION, color="gray", ls="--", lw=0.8)
+    bottom.set_ylabel(f"arc-position correlation\n({DRIFT_WINDOW_S:g} s windows)")
+    bottom.set_xlabel("time (s)")
+    bottom.set_xlim(0, t[-1])
+    fig.suptitle(f"000 Fig. 2B: open-loop replay drifts out of phase (run 0: below {DRIFT_CORRELATION} at {window:.0f} s)")
+    return [save_figure(fig, out_dir / "fig2b_replay_drift.png")]
+
+
+def figure_prediction(records: Records, out_dir):
+    """Fig. 2C: predicted vs the expert's action over 30 s of the test half, best learner."""
+    plt = _plt()
+    best = min((n for n in LEARNERS if n != "mean"), key=lambda n: float(np.mean(records.metric(CONDITION, f"rmse_{n}"))))
+    arrays = records.of(CONDITION)[0]["arrays"]
+    truth, predicted = np.asarray(arrays["test_command"]), np.asarray(arrays[f"predicted_{best}"])
+    n = min(300, truth.size)
+    t = np.arange(n) / CONTROL_RATE_HZ
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    ax.plot(t, truth[:n], color="black", lw=1.2, label="expert (true policy)")
+    ax.plot(t, predicted[:n], color="tab:red", lw=1.0, label=f"{best} (expected action)")
+    ax.set_xlabel("time into the test half (s)")
+    ax.set_ylabel("command (0-255)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"000 Fig. 2C: the best learned policy ({best}) on held-out data, run 0")
+    return [save_figure(fig, out_dir / "fig2c_prediction.png")]
+
+
+def figure_comparison(records: Records, out_dir):
+    """Fig. 2D: test RMSE of each learner, mean and 95 % CI over runs."""
+    plt = _plt()
+    stats = [mean_ci(records.metric(CONDITION, f"rmse_{n}")) for n in LEARNERS]
+    means = np.array([s["mean"] for s in stats])
+    err = np.array([[s["mean"] - s["ci_low"], s["ci_high"] - s["mean"]] for s in stats]).T
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    colours = ["gray", "tab:blue", "tab:blue", "tab:orange", "tab:orange"]
+    ax.bar(LEARNERS, means, yerr=np.nan_to_num(err), capsize=4, color=colours)
+    ax.set_ylabel("test RMSE of the expected command (counts)")
+    ax.set_title(f"000 Fig. 2D: reactive (blue) vs dynamic (orange), {stats[0]['n']} runs")
+    return [save_figure(fig, out_dir / "fig2d_comparison.png")]
+
+
+EXPERIMENT = Experiment(
+    name="slotcar",
+    figure="000 Fig. 2",
+    description=(
+        "The overhead-camera expert drives the slotcar for 5000 steps at 10 Hz; mean, ridge and kernel "
+        "regression (reactive: previous command and yaw rate) and N4SID and HSE-PSR (dynamic: filtering the "
+        "history) learn its policy from the first half and are scored on the second by the RMSE of the expected "
+        "command, as in 000. Beyond the paper: the expert's commands replayed open loop, every learned policy "
+        "driving the car in closed loop, and DAgger with the camera expert as labeller."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=2, params={"steps": 600, "closed_loop_steps": 300, "dagger_rounds": 1}),
+        "full": Scale("full", seeds=10, params={"steps": 5000, "closed_loop_steps": 2500, "dagger_rounds": 3}),
+    },
+    run=run,
+    figures=(figure_replay, figure_prediction, figure_comparison),
+    claims=(dynamic_beat_reactive, hsepsr_beats_n4sid, all_beat_mean, replay_drifts),
+    aggregates=aggregates,
+    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation and fits; only float summation "
+                                                     "order may differ"),
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

@@ -36,17 +36,18 @@ import lab
 from lab.data import Trajectory
 from lab.domains.slotcar.constants import CONTROL_RATE_HZ, TRACK, TRACK_LENGTH
 from lab.domains.slotcar.experts import camera_driver
+from lab.envs.selection import select_observations
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
 from lab.harness.plots import save_figure
-from lab.learners import DAgger, HSEPSRPolicy, KernelPolicy, MeanPolicy, N4SIDPolicy, RidgePolicy
+from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse
+from lab.learners.policy_id.registry import DYNAMIC, POLICY_LEARNERS, REACTIVE, make_policy_learner
 from lab.policy import Policy
 from lab.rollout import rollout
 
-LEARNERS = ("mean", "ridge", "kernel", "n4sid", "hsepsr")
-REACTIVE, DYNAMIC = ("ridge", "kernel"), ("n4sid", "hsepsr")
+LEARNERS = POLICY_LEARNERS
 DAGGER_LEARNERS = ("ridge", "hsepsr")
-YAW_RATE = 2  # gyro_z in the slotcar's observation (gyro x, y, z, accelerometer x, y, z)
+LEARNERS_SEE = ("gyro_z",)  # 000: the learners' observation is the IMU's yaw rate
 DRIFT_WINDOW_S = 10.0
 DRIFT_CORRELATION = 0.5  # issue 15: "falls below 0.5"
 DAGGER_ROLLOUTS = 5
@@ -68,22 +69,9 @@ class Replay(Policy):
         return action.copy()
 
 
-def make_learner(name: str, seed: int):
-    """000's five learners; "auto" hyperparameters by time-blocked CV on the training data."""
-    return {
-        "mean": lambda: MeanPolicy(),
-        "ridge": lambda: RidgePolicy(alpha="auto"),
-        "kernel": lambda: KernelPolicy(alpha="auto", bandwidth_scale="auto", seed=seed),
-        "n4sid": lambda: N4SIDPolicy(order="auto"),
-        "hsepsr": lambda: HSEPSRPolicy(ridge="auto", seed=seed),
-    }[name]()
-
-
 def yaw_rate_env(**config) -> gym.Env:
     """The slotcar as 000's learners see it: the observation is the gyro's yaw rate alone."""
-    env = lab.make("slotcar", **config)
-    space = gym.spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
-    return gym.wrappers.TransformObservation(env, lambda o: np.asarray(o[YAW_RATE:YAW_RATE + 1]), space)
+    return select_observations(lab.make("slotcar", **config), LEARNERS_SEE)
 
 
 def _part(traj: Trajectory, start: int, stop: int, name: str) -> Trajectory:
@@ -157,7 +145,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     # 000's comparison: teacher-forced expected actions on the test half.
     fitted, arrays = {}, {"test_command": test.actions[:, 0].tolist()}
     for name in LEARNERS:
-        learner = make_learner(name, seed).fit(train)
+        learner = make_policy_learner(name, seed).fit(train)
         fitted[name] = learner
         metrics[f"rmse_{name}"] = expected_action_rmse(learner, test)
         arrays[f"predicted_{name}"] = learner.predict_actions(test)[:, 0].tolist()
@@ -188,7 +176,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         # drives DAGGER_ROLLOUTS rollouts from random places on the lap (the env's start
         # spread), a closed-loop run's worth of steps in all, so that a policy that de-slots
         # early still brings back a useful amount of labelled data.
-        learner = make_learner(name, seed).clone(**fitted[name].chosen_params_)
+        learner = make_policy_learner(name, seed).clone(**fitted[name].chosen_params_)
         dagger = DAgger(learner, expert, env, iterations=int(scale.dagger_rounds), rollouts=DAGGER_ROLLOUTS,
                         steps=max(1, loop_steps // DAGGER_ROLLOUTS), seed=loop_seed).fit([train])
         curves[f"dagger_rollout_rmse_{name}"] = list(dagger.errors_)

@@ -18,8 +18,8 @@ Beyond the paper, in the same job:
 - **Closed loop**: each learned policy drives from the start of the test half for
   ``closed_loop_steps``, seeing only what its learner saw, while the expert labels every state
   it visits; a de-slotted car is put back in the slot where it came off and drives on.
-  Recorded: laps, de-slots, the mean lap time over the expert's in the demonstration, and the
-  command RMSE against the labels.
+  Recorded: laps, de-slots, the time to the first de-slot, the mean lap time over the
+  expert's in the demonstration, and the command RMSE against the labels.
 - **DAgger** (Ross et al. 2011) for ``ridge`` and ``hsepsr`` with the camera expert as labeller:
   the same closed-loop numbers for each round's policy (curves ``dagger_<metric>_<learner>``,
   round 0 being the policy fitted on the demonstration alone).
@@ -27,7 +27,9 @@ Beyond the paper, in the same job:
 
 from __future__ import annotations
 
+import functools
 import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -51,7 +53,8 @@ LEARNERS_SEE = ("gyro_z",)  # 000: the learners' observation is the IMU's yaw ra
 DRIFT_WINDOW_S = 10.0
 DRIFT_CORRELATION = 0.5  # issue 15: "falls below 0.5"
 DAGGER_ROLLOUTS = 5
-CLOSED_LOOP_METRICS = ("laps", "deslots", "lap_time_ratio", "command_rmse")
+DATASET_ID = "lab/slotcar-camera-driver-v0"
+CLOSED_LOOP_METRICS = ("laps", "deslots", "first_deslot_s", "lap_time_ratio", "command_rmse")
 
 
 class Replay(Policy):
@@ -106,10 +109,12 @@ def closed_loop(policy, env, expert, *, steps: int, seed: int, start_state, expe
     """``policy`` drives for ``steps`` control steps from ``start_state`` while ``expert`` labels
     every state it visits. A car that de-slots is put back in the slot where it came off, at
     rest, as a race marshal would, and the policy restarts there (its filter reset); the
-    de-slots are counted and the run goes on until ``steps`` steps have been driven in all."""
+    de-slots are counted and the run goes on until ``steps`` steps have been driven in all.
+    ``first_deslot_s``: the time driven before the first de-slot (the run's length if none),
+    the run as it would end without the marshal."""
     unwrapped = env.unwrapped
     remaining, state, restarts = steps, start_state, 0
-    metres, squared_error, deslots = 0.0, 0.0, 0
+    metres, squared_error, deslots, first_deslot_s = 0.0, 0.0, 0, steps * unwrapped.dt
     while remaining > 0:
         score = closed_loop_score(env, policy, expert, steps=remaining, seeds=[seed + restarts],
                                   with_expert_returns=False, options={"state": state})
@@ -119,11 +124,13 @@ def closed_loop(policy, env, expert, *, steps: int, seed: int, start_state, expe
         squared_error += score.rmse**2 * traj.T
         remaining -= traj.T
         if score.terminated:
+            if not deslots:
+                first_deslot_s = (steps - remaining) * unwrapped.dt
             deslots += 1
             state = unwrapped.state_on_slot(float(np.mod(progress[-1], TRACK_LENGTH)))
         restarts += 1
     laps = metres / TRACK_LENGTH
-    return {"laps": laps, "deslots": float(deslots), "command_rmse": float(np.sqrt(squared_error / steps)),
+    return {"laps": laps, "deslots": float(deslots), "first_deslot_s": first_deslot_s, "command_rmse": float(np.sqrt(squared_error / steps)),
             "lap_time_ratio": (steps * unwrapped.dt / laps) / expert_lap_s if laps > 0 else float("inf")}
 
 
@@ -247,6 +254,22 @@ def aggregates(records: Records) -> dict:
                 block[f"dagger_{key}"] = mean_ci(records.metric(CONDITION, f"dagger_{key}_{name}"))
         out[name] = block
     out["expert_lap_s"] = mean_ci(records.metric(CONDITION, "expert_lap_s"))
+    out["one_step_vs_closed_loop"] = one_step_vs_closed_loop(records)
+    return out
+
+
+def one_step_vs_closed_loop(records: Records) -> dict:
+    """Does 000's one-step score rank the policies as driving them does? Per run, Spearman's
+    rank correlation over the five learners between the test RMSE and each closed-loop
+    measure (command RMSE, laps, de-slots, time to the first de-slot); mean and CI over runs."""
+    from scipy.stats import spearmanr
+
+    rmse = np.stack([records.metric(CONDITION, f"rmse_{n}") for n in LEARNERS], axis=1)
+    out = {}
+    for key in ("command_rmse", "laps", "deslots", "first_deslot_s"):
+        closed = np.stack([records.metric(CONDITION, f"closed_{key}_{n}") for n in LEARNERS], axis=1)
+        rho = [spearmanr(a, b).statistic for a, b in zip(rmse, closed) if np.ptp(a) > 0 and np.ptp(b) > 0]
+        out[f"spearman_rmse_vs_{key}"] = mean_ci(np.asarray(rho, dtype=np.float64))
     return out
 
 
@@ -317,6 +340,109 @@ def figure_comparison(records: Records, out_dir):
     return [save_figure(fig, out_dir / "fig2d_comparison.png")]
 
 
+def figure_closed_loop(records: Records, out_dir):
+    """Beyond the paper: each learned policy driving the car over the test half's duration
+    (laps, de-slots, time to the first, lap time and command RMSE against the expert's labels), beside the same
+    after DAgger; and DAgger's rounds (mean and 95 % CI over runs)."""
+    plt = _plt()
+    panels = (("laps", "laps in the test duration"), ("deslots", "de-slots (car put back each time)"),
+              ("first_deslot_s", "time to the first de-slot (s)"), ("lap_time_ratio", "mean lap time / expert's"),
+              ("command_rmse", "command RMSE vs expert labels"))
+    fig, axes = plt.subplots(2, len(panels), figsize=(18, 6.5))
+    x = np.arange(len(LEARNERS))
+    for ax, (key, label) in zip(axes[0], panels):
+        for offset, prefix, colour, names in ((-0.2, "closed", "tab:gray", LEARNERS), (0.2, "dagger", "tab:purple", DAGGER_LEARNERS)):
+            stats = {n: mean_ci(records.metric(CONDITION, f"{prefix}_{key}_{n}")) for n in names}
+            xs = np.array([LEARNERS.index(n) for n in names]) + offset
+            means = np.array([stats[n]["mean"] for n in names])
+            err = np.array([[stats[n]["mean"] - stats[n]["ci_low"], stats[n]["ci_high"] - stats[n]["mean"]] for n in names]).T
+            ax.bar(xs, means, width=0.4, yerr=np.nan_to_num(err), capsize=3, color=colour,
+                   label="fitted on the demonstration" if prefix == "closed" else "after DAgger")
+        ax.set_xticks(x, LEARNERS, fontsize=8)
+        ax.set_title(label, fontsize=9)
+        if key == "lap_time_ratio":
+            ax.axhline(1.0, color="black", lw=0.8, ls="--")
+    axes[0][0].legend(fontsize=7)
+    for ax, (key, label) in zip(axes[1], panels):
+        for name, colour in zip(DAGGER_LEARNERS, ("tab:blue", "tab:orange")):
+            curve = records.curve(CONDITION, f"dagger_{key}_{name}")  # (runs, rounds)
+            stats = [mean_ci(curve[:, r]) for r in range(curve.shape[1])]
+            rounds = np.arange(curve.shape[1])
+            ax.plot(rounds, [st["mean"] for st in stats], marker="o", color=colour, label=name)
+            ax.fill_between(rounds, [st["ci_low"] for st in stats], [st["ci_high"] for st in stats], color=colour, alpha=0.2)
+        ax.set_xlabel("DAgger round (0: demonstration only)")
+        ax.set_xticks(rounds)
+        ax.set_title(label, fontsize=9)
+    axes[1][0].legend(fontsize=7)
+    fig.suptitle(f"Beyond 000: the learned policies driving the car ({records.metric(CONDITION, 'rmse_mean').size} runs)")
+    return [save_figure(fig, out_dir / "closed_loop.png")]
+
+
+@functools.lru_cache(maxsize=2)
+def _demonstration_again(seed: int, steps: int) -> tuple[gym.Env, Trajectory]:
+    """Run ``seed``'s demonstration again in the slotcar as it observes (the whole IMU): the
+    same code and seed drive the same run (the learners' view only drops columns)."""
+    env = lab.make("slotcar", start_spread=TRACK_LENGTH, max_episode_steps=steps)
+    return env, rollout(env, camera_driver(env, seed=seed), steps=steps, seed=seed, name=f"expert-seed{seed}")
+
+
+def _first_run_demonstration(records: Records) -> tuple[gym.Env, Trajectory]:
+    """The first run's demonstration, run again, checked against the commands its record holds."""
+    record = records.of(CONDITION)[0]
+    steps = int(EXPERIMENT.scales[record["scale"]].steps)
+    env, demo = _demonstration_again(int(record["seed"]), steps)
+    if not np.array_equal(demo.actions[steps // 2:, 0], np.asarray(record["arrays"]["test_command"])):
+        raise RuntimeError(f"the demonstration of seed {record['seed']} did not come out as recorded "
+                           "(the code or versions differ from the record's): recompute the records")
+    return env, demo
+
+
+def dataset(records: Records, out_dir):
+    """The first run's demonstration (all IMU channels, states, executed commands) as a Minari
+    dataset ``DATASET_ID`` under ``minari/`` (``MINARI_DATASETS_PATH=<that folder>`` for
+    ``minari.load_dataset``, or ``lab.data.from_minari(DATASET_ID, data_path=...)``)."""
+    from lab.data import to_minari
+    from lab.rollout import demonstrations_from
+
+    env, demo = _first_run_demonstration(records)
+    demos = demonstrations_from(env, [demo], source="expert:camera-driver")
+    to_minari(demos, DATASET_ID, data_path=out_dir / "minari", overwrite=True)
+    return [out_dir / "minari" / DATASET_ID]
+
+
+def figure_track(records: Records, out_dir):
+    """Fig. 2A's setting: the overhead camera's view with the expert's first lap of run 0
+    drawn on it, coloured by speed, and the speed along the lap beside the planned profile."""
+    from lab.domains.slotcar.physics import overhead_camera
+
+    plt = _plt()
+    env, demo = _first_run_demonstration(records)
+    width, height = 960, 540
+    view = lab.make("slotcar", render_mode="rgb_array", render_width=width, render_height=height)
+    view.reset(options={"state": demo.states[0]})
+    frame = view.render()
+    view.close()
+    s = arc_progress(demo.states)
+    lap = s - s[0] <= TRACK_LENGTH
+    speed = np.hypot(demo.states[:, 7], demo.states[:, 8])
+    pixels = overhead_camera(env, width, height).pixels(np.column_stack([demo.states[lap, :2], np.zeros(int(lap.sum()))]))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(14, 4.2), gridspec_kw={"width_ratios": [1.6, 1]})
+    left.imshow(frame)
+    dots = left.scatter(pixels[:, 0], pixels[:, 1], c=speed[lap], s=6, cmap="viridis")
+    fig.colorbar(dots, ax=left, label="speed (m/s)", fraction=0.03)
+    left.set_axis_off()
+    left.set_title("the overhead camera's view, the expert's first lap of run 0", fontsize=9)
+    profile = camera_driver(env).profile
+    right.plot(profile.positions, profile.speeds, color="black", lw=1.0, label="planned (CasADi minimum lap time)")
+    right.scatter(np.mod(s, TRACK_LENGTH), speed, s=2, color="tab:green", alpha=0.3, label="driven (all of run 0)")
+    right.set_xlabel("arc position (m)")
+    right.set_ylabel("speed (m/s)")
+    right.legend(fontsize=8)
+    right.set_title(f"the speed along the lap (expert lap {records.metric(CONDITION, 'expert_lap_s')[0]:.2f} s)",
+                    fontsize=9)
+    return [save_figure(fig, out_dir / "fig2a_track.png")]
+
+
 EXPERIMENT = Experiment(
     name="slotcar",
     figure="000 Fig. 2",
@@ -333,7 +459,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=10, params={"steps": 5000, "closed_loop_steps": 2500, "dagger_rounds": 3}),
     },
     run=run,
-    figures=(figure_replay, figure_prediction, figure_comparison),
+    figures=(figure_track, figure_replay, figure_prediction, figure_comparison, figure_closed_loop, dataset),
     claims=(dynamic_beat_reactive, hsepsr_beats_n4sid, all_beat_mean, replay_drifts),
     aggregates=aggregates,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation and fits; only float summation "

@@ -3,6 +3,7 @@
     lab list
     lab demo cartpole --seconds 30 --out demo.npz [--seed 0] [--episodes 1] [--set key=value ...]
     lab render cartpole --policy expert --seconds 10 --out video.mp4 [--camera side]
+    lab render slotcar --policy hsepsr --demo demo.npz --observe gyro_z --seconds 60 --out video.mp4
     lab run NAME [--quick] [--seeds N] [--jobs N] [--scheduler ADDR] [--out DIR] [--force]
     lab status NAME [--quick] [--seeds N] [--out DIR]
     lab verify NAME [--seed S ...] [--condition C ...] [--out DIR] [--jobs N]
@@ -145,13 +146,60 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.camera:
         overrides["render_camera"] = args.camera
     task, env = _make_env(args.env, overrides, steps, for_expert=args.policy == "expert", render_mode="rgb_array")
-    policy = _policy(args.policy, task, env, args.seed)
+    if args.policy in _learner_names():
+        policy = _learned_policy(args, task)
+    else:
+        if args.demo is not None:
+            raise SystemExit(f"lab render: --demo is what a learner fits on; --policy {args.policy} learns nothing")
+        policy = _policy(args.policy, task, env, args.seed)
+    if args.observe:
+        from lab.envs.selection import select_observations
+
+        try:
+            env = select_observations(env, args.observe)
+        except ValueError as error:
+            raise SystemExit(f"lab render: --observe: {error}") from None
     with VideoWriter(args.out, fps=rate) as video:
         traj = rollout(env, policy, steps=steps, seed=args.seed, on_frame=video.write)
     env.close()
     print(f"wrote {args.out}: {video.frames_written} frames at {rate:g} fps ({traj.T} steps, "
           f"{'terminated early' if traj.info['terminated'] else 'ran to the end'})")
     return 0
+
+
+def _learner_names() -> tuple[str, ...]:
+    from lab.learners.policy_id.registry import POLICY_LEARNERS
+
+    return POLICY_LEARNERS
+
+
+def _learned_policy(args: argparse.Namespace, task):
+    """The learner ``args.policy`` fitted on the demonstrations in ``args.demo``, seeing the
+    observation entries ``args.observe`` (default all of them)."""
+    from lab.data import DemonstrationError, Trajectory, load_npz
+    from lab.learners.policy_id.registry import make_policy_learner
+
+    if args.demo is None:
+        raise SystemExit(f"lab render: --policy {args.policy} is learned from demonstrations; give --demo FILE.npz "
+                         f"(record one with: lab demo {args.env} --seconds 250 --out FILE.npz)")
+    try:
+        demos = load_npz(args.demo)
+    except (DemonstrationError, OSError) as error:
+        raise SystemExit(f"lab render: --demo {args.demo}: {error}") from None
+    if demos.env_id != task.env_id:
+        raise SystemExit(f"lab render: --demo {args.demo} holds demonstrations of {demos.env_id}, not {task.env_id}")
+    labels = list(args.observe or demos.observation_names)
+    unknown = [label for label in labels if label not in demos.observation_names]
+    if unknown:
+        raise SystemExit(f"lab render: --observe {','.join(unknown)}: not in {args.demo}'s observations "
+                         f"{list(demos.observation_names)}")
+    columns = [demos.observation_names.index(label) for label in labels]
+    seen = [Trajectory(t=traj.t, observations=traj.observations[:, columns], actions=traj.actions, states=traj.states,
+                       name=traj.name) for traj in demos.trajectories]
+    learner = make_policy_learner(args.policy, seed=args.seed).fit(seen)
+    print(f"fitted {args.policy} on {sum(t.T for t in seen)} steps of {args.demo} seeing {labels}; "
+          f"cross-validation chose {learner.chosen_params_}")
+    return learner
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -298,7 +346,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("render", help="render a policy's rollout to MP4 (off-screen)")
     add_rollout_arguments(p, 10.0, ".mp4", "the .mp4 file to write")
-    p.add_argument("--policy", choices=["expert", "random", "zero"], default="expert")
+    p.add_argument("--policy", choices=["expert", "random", "zero", *_learner_names()], default="expert",
+                   help="the domain's expert, random or zero commands, or a learner fitted on --demo")
+    p.add_argument("--demo", type=Path, default=None, help="the .npz demonstrations a learner fits on (lab demo)")
+    p.add_argument("--observe", type=lambda text: [label for label in text.split(",") if label], default=None,
+                   metavar="LABEL[,LABEL...]", help="the observation entries the policy sees (default all), "
+                                                    "e.g. gyro_z for the slotcar's learners")
     p.add_argument("--camera", default="", help="named camera (default: the env's)")
     p.add_argument("--width", type=_POSITIVE_INT, default=None, help="frame width (default: the env's render_width)")
     p.add_argument("--height", type=_POSITIVE_INT, default=None,

@@ -85,6 +85,34 @@ def test_render_writes_a_playable_mp4(tmp_path, capsys):
     assert "121 frames" in capsys.readouterr().out
 
 
+def test_render_drives_a_policy_learned_from_a_demonstration(tmp_path, capsys):
+    demo = tmp_path / "demo.npz"
+    assert main(["demo", "cartpole", "--seconds", "20", "--out", str(demo), "--set", "actuator_noise_std=0.5"]) == 0
+    out = tmp_path / "ridge.mp4"
+    # The columns in another order: the learner and the env it drives must see the same order.
+    assert main(["render", "cartpole", "--policy", "ridge", "--demo", str(demo), "--observe", "theta,theta_dot,x,x_dot",
+                 "--seconds", "5", "--width", "160", "--height", "120", "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "fitted ridge on 1200 steps" in said and "['theta', 'theta_dot', 'x', 'x_dot']" in said
+    assert "ran to the end" in said  # the linear policy learned from the LQR expert balances for 5 s
+    assert read_video(out).shape[0] == 301
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["--policy", "ridge"], "give --demo FILE.npz"),
+    (["--policy", "ridge", "--demo", "{demo}", "--observe", "theta,tilt"], "--observe tilt: not in"),
+    (["--policy", "expert", "--demo", "{demo}"], "--policy expert learns nothing"),
+    (["--policy", "ridge", "--demo", "{missing}"], "missing.npz"),
+])
+def test_a_learned_policy_without_usable_demonstrations_is_refused(tmp_path, capsys, argv, named):
+    demo = tmp_path / "demo.npz"
+    assert main(["demo", "cartpole", "--seconds", "1", "--out", str(demo)]) == 0
+    argv = [a.format(demo=demo, missing=tmp_path / "missing.npz") for a in argv]
+    assert main(["render", "cartpole", *argv, "--seconds", "1", "--out", str(tmp_path / "v.mp4")]) == 2
+    assert named in capsys.readouterr().err
+    assert not (tmp_path / "v.mp4").exists()
+
+
 def test_bad_input_fails_clearly_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "demo.npz"
     assert main(["demo", "cartpole", "--out", str(out), "--set", "no_such_field=1"]) == 2

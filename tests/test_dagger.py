@@ -153,3 +153,13 @@ def test_closed_loop_score_of_the_expert_and_of_a_learned_policy(setting):
     score = closed_loop_score(env, learned, expert, steps=60, seeds=[0, 1], expert_sees="state")
     assert 0.0 < score.rmse < 2.0 and len(score.returns) == 2 and score.steps == (60, 60)
     assert len(score.labels[0]) == score.trajectories[0].T
+
+
+def test_rollouts_too_short_for_the_learner_are_measured_but_not_aggregated(setting):
+    env, expert, demos = setting
+    learner = N4SIDPolicy(order=2, horizon=5)
+    steps = learner.min_samples() - 1  # every rollout one sample short of what a fit accepts
+    dagger = DAgger(learner, expert, env, iterations=2, steps=steps, rollouts=2, expert_sees="state", seed=0).fit(demos)
+    assert [h["dropped"] for h in dagger.history_] == [2, 2, 2]
+    assert [h["steps"] for h in dagger.history_] == [[steps, steps]] * 3  # measured all the same
+    assert len(dagger.trajectories_) == len(demos) and np.isfinite(dagger.errors_).all()

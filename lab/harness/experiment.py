@@ -119,7 +119,9 @@ class Experiment:
         run: ``run(condition, seed, scale) -> record``; the record is a JSON-serialisable dict
             with optional keys ``curves`` ({metric: [value per trial]}), ``metrics``
             ({name: number}) and ``arrays`` ({name: list}) for figures.
-        figures: functions ``(records, out_dir) -> list[Path]``.
+        figures: functions ``(records, out_dir) -> list[Path]``: the figures, and any other
+            output made from the records (a dataset, a table); the report shows images and
+            links the rest.
         claims: ``Claim`` objects.
         aggregates: optional ``records -> dict`` of extra named numbers for metrics.json.
         golden: tolerance of the golden-curve regression test.

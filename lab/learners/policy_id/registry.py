@@ -4,10 +4,10 @@ cross-validation on the training data ("auto"): what the experiments compare and
 
 from __future__ import annotations
 
-from lab.learners.policy_id.hsepsr import HSEPSRPolicy
-from lab.learners.policy_id.n4sid import N4SIDPolicy
-from lab.learners.policy_id.policies import PolicyLearner
-from lab.learners.policy_id.reactive import KernelPolicy, MeanPolicy, RidgePolicy
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from lab.learners.policy_id.policies import PolicyLearner
 
 __all__ = ["DYNAMIC", "POLICY_LEARNERS", "REACTIVE", "make_policy_learner"]
 
@@ -19,6 +19,11 @@ DYNAMIC = ("n4sid", "hsepsr")  # a filter over the history
 def make_policy_learner(name: str, seed: int = 0) -> PolicyLearner:
     """A fresh, unfitted learner ``name`` (one of ``POLICY_LEARNERS``); ``seed`` seeds the
     random features of the kernel and HSE-PSR learners."""
+    # Imported here, so that reading the names (a CLI's choices) loads no learner.
+    from lab.learners.policy_id.hsepsr import HSEPSRPolicy
+    from lab.learners.policy_id.n4sid import N4SIDPolicy
+    from lab.learners.policy_id.reactive import KernelPolicy, MeanPolicy, RidgePolicy
+
     makers = {
         "mean": lambda: MeanPolicy(),
         "ridge": lambda: RidgePolicy(alpha="auto"),

@@ -238,8 +238,13 @@ def all_beat_mean(records: Records):
 def replay_drifts(records: Records):
     drift = records.metric(CONDITION, "replay_drift_s")
     drifted = np.isfinite(drift)
+    # How each run lost phase: its arc positions decorrelated, or the replay came off first.
+    decorrelated = sum(min(r["arrays"]["replay_correlation"], default=1.0) < DRIFT_CORRELATION
+                       for r in records.of(CONDITION))
     return bool(drifted.mean() > 0.5), {"runs_drifted": f"{int(drifted.sum())}/{drift.size}",
-                                        "median_drift_s": float(np.median(drift)) if drifted.any() else None}
+                                        "median_drift_s": float(np.median(drift)) if drifted.any() else None,
+                                        "runs_decorrelated_before_deslot": f"{decorrelated}/{drift.size}",
+                                        "runs_replay_deslotted": f"{int(records.metric(CONDITION, 'replay_deslotted').sum())}/{drift.size}"}
 
 
 def aggregates(records: Records) -> dict:
@@ -283,28 +288,35 @@ def _plt():
 
 
 def figure_replay(records: Records, out_dir):
-    """Fig. 2B: the expert's command and the replayed command against time, and the arc
-    positions of both runs (the first run)."""
+    """Fig. 2B: the arc positions of the expert's run and of its commands replayed open loop,
+    for the run whose replay lasted longest, and each 10 s window's correlation of the two."""
     plt = _plt()
-    arrays = records.of(CONDITION)[0]["arrays"]
+    runs = records.of(CONDITION)
+    record = max(runs, key=lambda r: len(r["arrays"]["replay_arc"]))
+    arrays, metrics = record["arrays"], record["metrics"]
     dt = 1.0 / CONTROL_RATE_HZ
     expert_arc, replay_arc = np.asarray(arrays["expert_arc"]), np.asarray(arrays["replay_arc"])
-    n = min(len(expert_arc), 1200)
+    n = min(len(expert_arc), max(len(replay_arc) + 200, 600))
     t = np.arange(n) * dt
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
-    replay_arc = np.concatenate([replay_arc, np.full(max(0, n - len(replay_arc)), np.nan)])[:n]
     top.plot(t, expert_arc[:n], color="black", lw=1.0, label="expert run")
-    top.plot(t, replay_arc, color="tab:green", lw=1.0, label="replayed commands")
+    top.plot(t[:len(replay_arc)], replay_arc[:n], color="tab:green", lw=1.0, label="its commands replayed")
+    came_off = metrics["replay_deslotted"] and len(replay_arc) < n
+    if came_off:
+        top.plot(t[len(replay_arc) - 1], replay_arc[-1], "x", color="tab:red", ms=9, mew=2, label="replay de-slots")
     top.set_ylabel("arc position (m)")
     top.legend(loc="upper right", fontsize=8)
     corr = np.asarray(arrays["replay_correlation"])
-    window = records.of(CONDITION)[0]["metrics"]["replay_drift_s"]
-    bottom.step(np.arange(len(corr)) * DRIFT_WINDOW_S, corr, where="post", color="tab:green")
+    bottom.plot((np.arange(len(corr)) + 0.5) * DRIFT_WINDOW_S, corr, "o-", color="tab:green")
     bottom.axhline(DRIFT_CORRELATION, color="gray", ls="--", lw=0.8)
+    bottom.set_ylim(min(0.0, float(corr.min(initial=1.0))) - 0.05, 1.05)
     bottom.set_ylabel(f"arc-position correlation\n({DRIFT_WINDOW_S:g} s windows)")
     bottom.set_xlabel("time (s)")
     bottom.set_xlim(0, t[-1])
-    fig.suptitle(f"000 Fig. 2B: open-loop replay drifts out of phase (run 0: below {DRIFT_CORRELATION} at {window:.0f} s)")
+    how = "de-slotted" if came_off else f"correlation below {DRIFT_CORRELATION}"
+    fig.suptitle(f"000 Fig. 2B: the replayed commands lose phase (seed {record['seed']}, the longest replay: "
+                 f"{how} at {metrics['replay_drift_s']:.1f} s; median over runs "
+                 f"{float(np.median(records.metric(CONDITION, 'replay_drift_s'))):.1f} s)", fontsize=10)
     return [save_figure(fig, out_dir / "fig2b_replay_drift.png")]
 
 
@@ -406,7 +418,9 @@ def dataset(records: Records, out_dir):
 
     env, demo = _first_run_demonstration(records)
     demos = demonstrations_from(env, [demo], source="expert:camera-driver")
-    to_minari(demos, DATASET_ID, data_path=out_dir / "minari", overwrite=True)
+    # An absolute root: Minari's HDF5 storage resolves a relative one twice (to be fixed in
+    # lab.data.to_minari with the next change that recomputes every record).
+    to_minari(demos, DATASET_ID, data_path=(out_dir / "minari").resolve(), overwrite=True)
     return [out_dir / "minari" / DATASET_ID]
 
 
@@ -426,7 +440,7 @@ def figure_track(records: Records, out_dir):
     lap = s - s[0] <= TRACK_LENGTH
     speed = np.hypot(demo.states[:, 7], demo.states[:, 8])
     pixels = overhead_camera(env, width, height).pixels(np.column_stack([demo.states[lap, :2], np.zeros(int(lap.sum()))]))
-    fig, (left, right) = plt.subplots(1, 2, figsize=(14, 4.2), gridspec_kw={"width_ratios": [1.6, 1]})
+    fig, (left, right) = plt.subplots(1, 2, figsize=(14, 4.2), gridspec_kw={"width_ratios": [1.6, 1], "wspace": 0.3})
     left.imshow(frame)
     dots = left.scatter(pixels[:, 0], pixels[:, 1], c=speed[lap], s=6, cmap="viridis")
     fig.colorbar(dots, ax=left, label="speed (m/s)", fraction=0.03)

@@ -150,7 +150,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         policy = _learned_policy(args, task)
     else:
         if args.demo is not None:
-            raise SystemExit(f"lab render: --demo is what a learner fits on; --policy {args.policy} learns nothing")
+            raise ValueError(f"--demo is what a learner fits on; --policy {args.policy} learns nothing")
         policy = _policy(args.policy, task, env, args.seed)
     if args.observe:
         from lab.envs.selection import select_observations
@@ -158,7 +158,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         try:
             env = select_observations(env, args.observe)
         except ValueError as error:
-            raise SystemExit(f"lab render: --observe: {error}") from None
+            raise ValueError(f"--observe: {error}") from None
     with VideoWriter(args.out, fps=rate) as video:
         traj = rollout(env, policy, steps=steps, seed=args.seed, on_frame=video.write)
     env.close()
@@ -180,18 +180,18 @@ def _learned_policy(args: argparse.Namespace, task):
     from lab.learners.policy_id.registry import make_policy_learner
 
     if args.demo is None:
-        raise SystemExit(f"lab render: --policy {args.policy} is learned from demonstrations; give --demo FILE.npz "
+        raise ValueError(f"--policy {args.policy} is learned from demonstrations; give --demo FILE.npz "
                          f"(record one with: lab demo {args.env} --seconds 250 --out FILE.npz)")
     try:
         demos = load_npz(args.demo)
     except (DemonstrationError, OSError) as error:
-        raise SystemExit(f"lab render: --demo {args.demo}: {error}") from None
+        raise ValueError(f"--demo {args.demo}: {error}") from None
     if demos.env_id != task.env_id:
-        raise SystemExit(f"lab render: --demo {args.demo} holds demonstrations of {demos.env_id}, not {task.env_id}")
+        raise ValueError(f"--demo {args.demo} holds demonstrations of {demos.env_id}, not {task.env_id}")
     labels = list(args.observe or demos.observation_names)
     unknown = [label for label in labels if label not in demos.observation_names]
     if unknown:
-        raise SystemExit(f"lab render: --observe {','.join(unknown)}: not in {args.demo}'s observations "
+        raise ValueError(f"--observe {','.join(unknown)}: not in {args.demo}'s observations "
                          f"{list(demos.observation_names)}")
     columns = [demos.observation_names.index(label) for label in labels]
     seen = [Trajectory(t=traj.t, observations=traj.observations[:, columns], actions=traj.actions, states=traj.states,

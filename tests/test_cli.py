@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 import lab
 import lab.domains as suite
@@ -143,7 +144,6 @@ def test_episode_length_follows_the_config():
     assert steps == 60
 
 
-import pytest  # noqa: E402
 
 
 @pytest.mark.parametrize("argv, named", [

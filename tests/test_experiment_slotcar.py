@@ -22,9 +22,13 @@ def test_drift_time_is_when_the_arc_positions_stop_correlating():
     t = np.arange(3000) * dt
     expert = 2.3 * t  # unwrapped arc position (m): 2.3 m/s, a lap every 6.1 s
     assert slotcar.drift_time(expert, expert.copy(), dt)[0] == np.inf
-    drift, correlations = slotcar.drift_time(expert, 0.97 * expert, dt)  # 3 % slow: out of phase in ~3 laps
-    assert correlations[0] > 0.9 and 0 < drift < 100
-    assert all(c >= slotcar.DRIFT_CORRELATION for c in correlations[:int(drift / slotcar.DRIFT_WINDOW_S)])
+    # A replay a little slower than the expert falls behind by a lap's fraction each lap: the
+    # smaller the mismatch, the later it is out of phase (10 s windows: 0.1 s resolution is not
+    # the point, the order is).
+    drifts = [slotcar.drift_time(expert, slow * expert, dt)[0] for slow in (0.9, 0.97, 0.99, 0.995)]
+    assert 0 < drifts[0] < drifts[1] < drifts[2] < drifts[3] < 300
+    _, correlations = slotcar.drift_time(expert, 0.995 * expert, dt)
+    assert correlations[0] > 0.9 and min(correlations) < slotcar.DRIFT_CORRELATION
     # A replay that de-slotted at 25 s, in phase until then, drifted when it came off.
     assert slotcar.drift_time(expert, expert[:250].copy(), dt)[0] == pytest.approx(25.0)
 

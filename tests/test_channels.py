@@ -99,7 +99,10 @@ def test_camera_task_has_a_dict_space_of_its_channels_and_passes_check_env():
 
 def test_vector_tasks_keep_their_flat_box(env_id):
     env = lab.make(env_id).unwrapped
-    assert isinstance(env.observation_space, gym.spaces.Box) and env.observation_cameras == ()
+    if env.observation_cameras:  # a task that declares cameras observes a Dict (its layout: test_suite)
+        assert isinstance(env.observation_space, gym.spaces.Dict)
+        return
+    assert isinstance(env.observation_space, gym.spaces.Box)
     assert sum(map(len, env.sensor_groups.values())) == env.observation_space.shape[0]
 
 

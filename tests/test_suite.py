@@ -119,6 +119,8 @@ def _flat(observation) -> np.ndarray:
 
 def _trajectory(env_id: str, seed: int, steps: int = 500) -> np.ndarray:
     env = lab.make(env_id, **noisy_config(env_id), max_episode_steps=10_000)
+    if env.unwrapped.observation_cameras:  # a rendered frame per step costs ~20 ms: fewer steps
+        steps = min(steps, 100)
     obs, _ = env.reset(seed=seed)
     rows = [_flat(obs)]
     for action in random_actions(env, steps, seed=123):

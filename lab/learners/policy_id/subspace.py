@@ -39,8 +39,8 @@ inputs projected out; PBSID: between the past and the innovation-corrected futur
 white innovations): :func:`svc_order`.
 
 Either estimate can be refined by the prediction-error method (:func:`refine_prediction_error`;
-Ljung 1999, ch. 7): from the subspace estimate, Levenberg-Marquardt on ``(A, B, C, D, K)``
-minimises the summed squared one-step prediction errors of the training sequences. Subspace
+Ljung 1999, ch. 7): from the subspace estimate, a trust-region least-squares search on
+``(A, B, C, D, K)`` minimises the summed squared one-step prediction errors of the training sequences. Subspace
 estimates are consistent but not efficient; the prediction-error minimum is the Gaussian
 maximum-likelihood estimate, consistent in closed loop too, and the subspace estimate is the
 starting point it needs (the criterion has local minima).
@@ -420,14 +420,21 @@ def refine_prediction_error(model: StateSpaceModel, us: list[np.ndarray], ys: li
                             feedthrough: bool = True, max_iterations: int = 30, skip: int = 0) -> StateSpaceModel:
     """``model`` refined by the prediction-error method (see the module docstring): the
     ``(A, B, C, D, K)`` (``D`` fixed at 0 without ``feedthrough``) that minimise the sum of
-    squared :func:`prediction_errors` on the (centred) sequences, by Levenberg-Marquardt
-    (``scipy.optimize.least_squares``, finite-difference Jacobian, at most ``max_iterations``
-    Jacobians, relative tolerance 1e-10) from ``model``, the first ``skip`` errors of each
+    squared :func:`prediction_errors` on the (centred) sequences, by scipy's trust-region
+    reflective least squares (``least_squares(method="trf")``, finite-difference Jacobian, at
+    most ``max_iterations`` Jacobians' worth of evaluations, relative tolerance 1e-10) from
+    ``model``, the first ``skip`` errors of each
     sequence (the predictor's start-up from ``z = 0``) left out. The refined model is returned
     only if it predicts the training data better, its predictor ``A - K C`` is stable and
     ``A`` is stable where ``model``'s was; else ``model`` itself. The parametrisation is the
-    full one (its n² similarity directions are flat; Levenberg-Marquardt's damping copes).
-    ``Re`` becomes the covariance of the refined errors."""
+    full one (its n² similarity directions are flat; the trust region copes).
+    ``Re`` becomes the covariance of the refined errors.
+
+    Not ``method="lm"``: scipy's MINPACK path gave a different refined model from one call to
+    the next on the same inputs in the same process (up to 1e-3 in ``A`` after a few heap
+    allocations in between: the flat directions turn a last-bit difference into a drift), so
+    the same seed did not give the same numbers (``tests/test_policy_learners.py``
+    ``test_same_seed_same_model[pbsid]`` failed now and then). ``trf`` gives the same bits."""
     A, B, C, D, K = model.A, model.B, model.C, model.D, model.K
     n, m, l = A.shape[0], B.shape[1], C.shape[0]
     shapes = [(n, n), (n, m), (l, n), (l, m), (n, l)] if feedthrough else [(n, n), (n, m), (l, n), (n, l)]
@@ -451,7 +458,7 @@ def refine_prediction_error(model: StateSpaceModel, us: list[np.ndarray], ys: li
     if not np.all(np.isfinite(before)) or np.max(np.abs(np.linalg.eigvals(A - K @ C))) >= 1.0:
         return model  # an unstable predictor's errors grow without bound: no criterion to descend
     with np.errstate(over="ignore", invalid="ignore"):
-        fit = scipy.optimize.least_squares(residuals, start, method="lm", max_nfev=max_iterations * (start.size + 1),
+        fit = scipy.optimize.least_squares(residuals, start, method="trf", max_nfev=max_iterations * (start.size + 1),
                                            ftol=_PEM_TOLERANCE, xtol=_PEM_TOLERANCE, gtol=_PEM_TOLERANCE)
     if not (np.all(np.isfinite(fit.x)) and np.all(np.isfinite(fit.fun)) and fit.fun @ fit.fun < before @ before):
         return model

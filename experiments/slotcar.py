@@ -40,7 +40,7 @@ from lab.domains.slotcar.constants import CONTROL_RATE_HZ, TRACK, TRACK_LENGTH
 from lab.domains.slotcar.experts import camera_driver
 from lab.envs.selection import select_observations
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
-from lab.harness.plots import save_figure
+from lab.harness.plots import ci_error_bars, save_figure
 from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse
 from lab.learners.policy_id.registry import DYNAMIC, POLICY_LEARNERS, REACTIVE, make_policy_learner
@@ -342,8 +342,7 @@ def figure_comparison(records: Records, out_dir):
     """Fig. 2D: test RMSE of each learner, mean and 95 % CI over runs."""
     plt = _plt()
     stats = [mean_ci(records.metric(CONDITION, f"rmse_{n}")) for n in LEARNERS]
-    means = np.array([s["mean"] for s in stats])
-    err = np.array([[s["mean"] - s["ci_low"], s["ci_high"] - s["mean"]] for s in stats]).T
+    means, err = ci_error_bars(stats)
     fig, ax = plt.subplots(figsize=(6.5, 4))
     colours = ["gray", "tab:blue", "tab:blue", "tab:orange", "tab:orange"]
     ax.bar(LEARNERS, means, yerr=np.nan_to_num(err), capsize=4, color=colours)
@@ -364,10 +363,8 @@ def figure_closed_loop(records: Records, out_dir):
     x = np.arange(len(LEARNERS))
     for ax, (key, label) in zip(axes[0], panels):
         for offset, prefix, colour, names in ((-0.2, "closed", "tab:gray", LEARNERS), (0.2, "dagger", "tab:purple", DAGGER_LEARNERS)):
-            stats = {n: mean_ci(records.metric(CONDITION, f"{prefix}_{key}_{n}")) for n in names}
             xs = np.array([LEARNERS.index(n) for n in names]) + offset
-            means = np.array([stats[n]["mean"] for n in names])
-            err = np.array([[stats[n]["mean"] - stats[n]["ci_low"], stats[n]["ci_high"] - stats[n]["mean"]] for n in names]).T
+            means, err = ci_error_bars([mean_ci(records.metric(CONDITION, f"{prefix}_{key}_{n}")) for n in names])
             ax.bar(xs, means, width=0.4, yerr=np.nan_to_num(err), capsize=3, color=colour,
                    label="fitted on the demonstration" if prefix == "closed" else "after DAgger")
         ax.set_xticks(x, LEARNERS, fontsize=8)

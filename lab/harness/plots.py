@@ -90,6 +90,14 @@ def learning_curves(
     return save_figure(fig, path)
 
 
+def ci_error_bars(stats: Sequence[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """The means of ``mean_ci`` results and their (2, n) error bars to the 95 % CI's ends
+    (none for a single run), as ``Axes.bar(yerr=...)`` takes them."""
+    means = np.array([s["mean"] for s in stats])
+    err = np.array([[m - s["ci_low"], s["ci_high"] - m] if s["n"] > 1 else [0, 0] for m, s in zip(means, stats)]).T
+    return means, err
+
+
 def bars(
     records: Records,
     metric: str,
@@ -102,9 +110,7 @@ def bars(
 ) -> Path:
     """One bar per condition: mean over seeds with a 95 % CI error bar."""
     names = list(conditions or records.conditions)
-    stats = [mean_ci(records.metric(c, metric)) for c in names]
-    means = np.array([s["mean"] for s in stats])
-    err = np.array([[m - s["ci_low"], s["ci_high"] - m] if s["n"] > 1 else [0, 0] for m, s in zip(means, stats)]).T
+    means, err = ci_error_bars([mean_ci(records.metric(c, metric)) for c in names])
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     ax.bar(np.arange(len(names)), means, yerr=err, capsize=4, color="tab:blue", alpha=0.8)
     ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right")

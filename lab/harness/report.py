@@ -102,8 +102,9 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
         for error in r.get("figure_errors", []):
             lines += [f"Figure failed: `{_cell(error)}`", ""]
         for figure in r["figures"]:  # images shown; other outputs (a dataset, a video) linked
-            shown = "!" if Path(figure).suffix.lower() in (".png", ".jpg", ".svg") else ""
-            lines += [f"{shown}[{name}: {Path(figure).name if not shown else Path(figure).stem}]({name}/{figure})", ""]
+            image = Path(figure).suffix.lower() in (".png", ".jpg", ".svg")
+            label = Path(figure).stem if image else Path(figure).name
+            lines += [f"{'!' if image else ''}[{name}: {label}]({name}/{figure})", ""]
         lines += ["Rerun:", "", "```", rerun_command(name, r["scale"]["name"], out_dir), "```", ""]
     return "\n".join(lines)
 

@@ -40,8 +40,8 @@ white innovations): :func:`svc_order`.
 
 Either estimate can be refined by the prediction-error method (:func:`refine_prediction_error`;
 Ljung 1999, ch. 7): from the subspace estimate, a trust-region least-squares search on
-``(A, B, C, D, K)`` minimises the summed squared one-step prediction errors of the training sequences. Subspace
-estimates are consistent but not efficient; the prediction-error minimum is the Gaussian
+``(A, B, C, D, K)`` minimises the summed squared one-step prediction errors of the training
+sequences. Subspace estimates are consistent but not efficient; the prediction-error minimum is the Gaussian
 maximum-likelihood estimate, consistent in closed loop too, and the subspace estimate is the
 starting point it needs (the criterion has local minima).
 """
@@ -423,8 +423,8 @@ def refine_prediction_error(model: StateSpaceModel, us: list[np.ndarray], ys: li
     squared :func:`prediction_errors` on the (centred) sequences, by scipy's trust-region
     reflective least squares (``least_squares(method="trf")``, finite-difference Jacobian, at
     most ``max_iterations`` Jacobians' worth of evaluations, relative tolerance 1e-10) from
-    ``model``, the first ``skip`` errors of each
-    sequence (the predictor's start-up from ``z = 0``) left out. The refined model is returned
+    ``model``, the first ``skip`` errors of each sequence (the predictor's start-up from
+    ``z = 0``) left out. The refined model is returned
     only if it predicts the training data better, its predictor ``A - K C`` is stable and
     ``A`` is stable where ``model``'s was; else ``model`` itself. The parametrisation is the
     full one (its n² similarity directions are flat; the trust region copes).

@@ -415,9 +415,7 @@ def dataset(records: Records, out_dir):
 
     env, demo = _first_run_demonstration(records)
     demos = demonstrations_from(env, [demo], source="expert:camera-driver")
-    # An absolute root: Minari's HDF5 storage resolves a relative one twice (to be fixed in
-    # lab.data.to_minari with the next change that recomputes every record).
-    to_minari(demos, DATASET_ID, data_path=(out_dir / "minari").resolve(), overwrite=True)
+    to_minari(demos, DATASET_ID, data_path=out_dir / "minari", overwrite=True)
     return [out_dir / "minari" / DATASET_ID]
 
 

@@ -364,6 +364,14 @@ def test_minari_export_refuses_to_overwrite(tmp_path, demos):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["demos-v0"]  # no staging left over
 
 
+def test_minari_export_takes_a_relative_root(tmp_path, demos, monkeypatch):
+    # Minari's HDF5 storage joined a relative root onto itself a second time.
+    monkeypatch.chdir(tmp_path)
+    to_minari(demos, "lab/relative-v0", data_path="datasets")
+    assert equal(from_minari("lab/relative-v0", data_path="datasets"), demos)
+    assert (tmp_path / "datasets" / "lab" / "relative-v0" / "data" / "metadata.json").is_file()
+
+
 def test_minari_refusals(tmp_path, demos):
     with pytest.raises(DemonstrationError, match="not of the form"):
         to_minari(demos, "no-version", data_path=tmp_path)

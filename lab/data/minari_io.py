@@ -59,7 +59,8 @@ DEFAULT_GROUP = "observations"
 
 def _datasets_root(data_path: str | os.PathLike[str] | None) -> Path:
     if data_path is not None:
-        return Path(data_path)
+        # Absolute: Minari's HDF5 storage joins a relative root onto itself a second time.
+        return Path(data_path).resolve()
     from minari.storage.datasets_root_dir import get_dataset_path
 
     return get_dataset_path()  # honours MINARI_DATASETS_PATH, as minari.load_dataset does

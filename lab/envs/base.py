@@ -61,9 +61,11 @@ class EnvConfig:
     render_height: int = 240
 
     # What each field may hold, checked when a config is made (``dataclasses.replace`` too):
-    # "positive", "non-negative" or "finite" numbers (each entry of a tuple), and, for the
-    # noise mappings, names to non-negative standard deviations. A field annotated ``float``
-    # must be a finite number even when not listed. Subclasses add their own fields' limits.
+    # "positive", "non-negative" or "finite" numbers (each entry of a tuple), "angle-spread"
+    # (0 to pi: the half-width of a uniform start angle; beyond pi it wraps the circle more
+    # than once, and Hypothesis found a spread of 1e10 that MuJoCo called diverged at the
+    # first step), and, for the noise mappings, names to non-negative standard deviations. A
+    # field annotated ``float`` must be a finite number even when not listed. Subclasses add their own fields' limits.
     LIMITS: ClassVar[Mapping[str, str]] = {
         "control_rate_hz": "positive", "episode_seconds": "positive", "actuator_noise_std": "non-negative",
         "observation_delay": "non-negative", "render_width": "positive", "render_height": "positive",
@@ -234,10 +236,10 @@ class MujocoEnv(gym.Env):
             })
         self._group_sizes = tuple(group_sizes.items())
         self._renderer: Renderer | None = None
-        # Camera channels: one off-screen renderer per frame size (made at the first reset, so
+        # Camera channels: one off-screen renderer per frame size and fog (made at the first reset, so
         # an env made only to read its spaces opens no GL context), and per camera a delay
         # line whose oldest frame is what the channel shows.
-        self._camera_renderers: dict[tuple[int, int], Renderer] = {}
+        self._camera_renderers: dict[tuple[int, int, bool], Renderer] = {}
         self._frames: dict[str, deque[np.ndarray]] = {}
         self._control_steps = 0
         self._last_action = np.zeros(model.nu)
@@ -444,10 +446,10 @@ class MujocoEnv(gym.Env):
         return {key: observation[key] for key in self.observation_space.spaces}
 
     def _render_camera(self, camera: Camera) -> np.ndarray:
-        size = (camera.width, camera.height)
-        if size not in self._camera_renderers:
-            self._camera_renderers[size] = Renderer(self._physics.model, camera.width, camera.height)
-        return self._camera_renderers[size].render(self._physics.data, camera.name)
+        kind = (camera.width, camera.height, camera.fog)
+        if kind not in self._camera_renderers:
+            self._camera_renderers[kind] = Renderer(self._physics.model, camera.width, camera.height, fog=camera.fog)
+        return self._camera_renderers[kind].render(self._physics.data, camera.name)
 
     def _info(self, state: np.ndarray | None = None) -> dict[str, Any]:
         """The step's info; ``state``: a fresh copy of this step's ``state()`` if the caller
@@ -496,6 +498,11 @@ def _json_form(value: Any, name: str) -> Any:
 def _check_number(where: str, value: Any, kind: str) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f"{where} must be a number, got {value!r}")
+    if kind == "angle-spread":
+        if not (math.isfinite(value) and 0 <= value <= math.pi):
+            raise ValueError(f"{where} must be an angle from 0 to pi (the half-width of a uniform start on the circle), "
+                             f"got {value!r}")
+        return
     ok = math.isfinite(value) and (kind == "finite" or value > 0 or (kind == "non-negative" and value == 0))
     if not ok:
         raise ValueError(f"{where} must be a finite {'' if kind == 'finite' else kind + ' '}number, got {value!r}")

@@ -46,8 +46,9 @@ class Sensors:
 
 @dataclass(frozen=True)
 class Camera:
-    """A rendered view in the observation: the MJCF camera ``name``, the frame size in pixels
-    and the rate in Hz (``None``: a frame every control step).
+    """A rendered view in the observation: the MJCF camera ``name``, the frame size in pixels,
+    the rate in Hz (``None``: a frame every control step) and whether the model's fog is drawn
+    (a visibility range, ``lab.sim.Renderer``'s ``fog``).
 
     A camera slower than the control rate renders on every k-th control step (k = control
     rate / camera rate, a whole number) and its channel holds the last frame in between.
@@ -59,6 +60,7 @@ class Camera:
     width: int
     height: int
     rate_hz: float | None = None
+    fog: bool = False
 
     def __post_init__(self):
         _check_name("Camera", self.name)

@@ -1,7 +1,10 @@
 """Off-screen rendering with ``mujoco.Renderer`` and MP4 writing with OpenCV.
 
 Shadows and reflections are off unless asked for: with Mesa's software rasteriser they cost
-more than the rest of the frame and carry no information for learning.
+more than the rest of the frame and carry no information for learning. Fog (the model's
+``<visual><map fogstart fogend>`` and ``<rgba fog>``) is a scene flag too, off unless asked for:
+a view that needs a visibility range (the moth's eye) turns it on; an overview of the same
+scene from far above must not.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ class Renderer:
         width, height: frame size in pixels (must fit the model's off-screen buffer,
             ``<visual><global offwidth offheight>``).
         shadows, reflections: enable the costly lighting effects.
+        fog: draw the model's fog (linear from ``fogstart`` to ``fogend`` times the model's extent).
     """
 
     def __init__(
@@ -34,6 +38,7 @@ class Renderer:
         *,
         shadows: bool = False,
         reflections: bool = False,
+        fog: bool = False,
     ):
         offw, offh = model.vis.global_.offwidth, model.vis.global_.offheight
         if width > offw or height > offh:
@@ -55,6 +60,7 @@ class Renderer:
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = reflections
+        flags[mujoco.mjtRndFlag.mjRND_FOG] = fog
 
     def render(self, data: mujoco.MjData, camera: str | int = -1) -> np.ndarray:
         """An ``(height, width, 3)`` uint8 RGB frame; ``camera`` is a name, an index or -1 (free)."""

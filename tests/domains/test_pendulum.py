@@ -54,3 +54,10 @@ def test_pendulum_angle_is_wrapped_and_reward_is_cos_theta():
         assert reward == pytest.approx(np.cos(info["state"][0]))
         assert not terminated
         assert info["up"] == (abs(info["state"][0]) <= np.pi / 2)
+
+
+@pytest.mark.parametrize("env_id", ["pendulum", "cartpole"])
+def test_a_start_spread_beyond_half_the_circle_is_refused_naming_the_field(env_id):
+    lab.make(env_id, initial_angle_spread=np.pi)  # the whole circle: allowed
+    with pytest.raises(ValueError, match=r"initial_angle_spread must be an angle from 0 to pi.*got 3\.2"):
+        lab.make(env_id, initial_angle_spread=3.2)

@@ -8,7 +8,6 @@ the rails.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,16 +30,8 @@ class CartPoleConfig(EnvConfig):
     R: float = constants.R
     render_camera: str = "side"
 
-    LIMITS = {"initial_angle_spread": "non-negative", "fail_angle": "positive", "rail_limit": "positive",
+    LIMITS = {"initial_angle_spread": "angle-spread", "fail_angle": "positive", "rail_limit": "positive",
               "Q_diag": "non-negative", "R": "positive"}
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        # Beyond pi the start covers the circle more than once, and a spread of 1e10 puts a
-        # pole angle MuJoCo calls diverged into the first step (Hypothesis found it).
-        if self.initial_angle_spread > math.pi:
-            raise ValueError(f"CartPoleConfig.initial_angle_spread must be at most pi (a uniform start on the circle), "
-                             f"got {self.initial_angle_spread!r}")
 
 
 class CartPoleBalance(CartPolePhysics, MujocoEnv):

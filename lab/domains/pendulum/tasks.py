@@ -28,7 +28,7 @@ class PendulumConfig(EnvConfig):
     initial_angle_spread: float = 0.05  # theta(0) ~ centre + U(-spread, spread), theta_dot(0) = 0
     render_camera: str = "front"
 
-    LIMITS = {"initial_angle_spread": "non-negative"}
+    LIMITS = {"initial_angle_spread": "angle-spread"}
 
 
 class PendulumSwingUp(PendulumPhysics, MujocoEnv):

@@ -287,7 +287,7 @@ def _camera_vs_bare(env_id: str, camera: Camera, *, episodes: int, steps: int, r
     for ep in range(episodes):
         env.reset(seed=ep)
         starts.append((physics.data.qpos.copy(), physics.data.qvel.copy()))
-    lab_renderer = base._camera_renderers[(camera.width, camera.height)]
+    lab_renderer = base._camera_renderers[(camera.width, camera.height, camera.fog)]
     bare = _bare_renderer(model, camera.width, camera.height, lab_renderer)
     home = model.key("home").id
 
@@ -365,3 +365,66 @@ def env_render(quick: bool) -> dict:
                 f"frames/s vs bare mj_step + mujoco.Renderer {1 / per['bare']['median']:.0f} "
                 f"(MUJOCO_GL={detail['MUJOCO_GL']})")
     return {"headline": headline, "detail": detail}
+
+
+MOTH_ENV = "lab/MothFlight-v0"
+
+
+@benchmark("moth-view", "frames/s of the moth's fogged 96x32 view through MothFlight's eye channel (env.step) vs a "
+                        "bare mujoco.Renderer of the same scene, size and flags drawing every trunk")
+def moth_view(quick: bool) -> dict:
+    """The moth task renders its eye every control step with the trunks beyond the fog hidden
+    (the same pixels, checked here); the bare candidate draws the whole forest at the states
+    the env visited (``mj_forward`` then ``update_scene`` + ``render``), the cost of a naive
+    fogged view."""
+    from lab.domains.moth import constants, hawkmoth
+
+    steps, repeats = (10, 2) if quick else (100, 7)
+    env = lab.make(MOTH_ENV)
+    base = env.unwrapped
+    moth = hawkmoth(env, seed=0)
+    obs, _ = env.reset(seed=0)
+    actions, states = [], []
+    for _ in range(steps):  # the moth's own flight, replayed by both candidates
+        actions.append(moth.act(obs))
+        states.append((base._physics.data.qpos.copy(), base._physics.data.qvel.copy()))
+        obs, *_ = env.step(actions[-1])
+    model = base._physics.model
+    camera = base.observation_cameras[0]
+    bare = _bare_renderer(model, camera.width, camera.height, base._camera_renderers[(camera.width, camera.height, True)])
+    data = mujoco.MjData(model)
+
+    def lab_channel() -> float:
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        return time.perf_counter() - t0
+
+    def bare_channel() -> float:
+        t0 = time.perf_counter()
+        for qpos, qvel in states:
+            data.qpos[:], data.qvel[:] = qpos, qvel
+            mujoco.mj_forward(model, data)
+            bare.update_scene(data, camera=constants.EYE_CAMERA)
+            bare.render()
+        return time.perf_counter() - t0
+
+    env.reset(seed=0)
+    seen, *_ = env.step(actions[0])
+    data.qpos[:], data.qvel[:] = base._physics.data.qpos, base._physics.data.qvel
+    mujoco.mj_forward(model, data)
+    bare.update_scene(data, camera=constants.EYE_CAMERA)
+    identical = bool(np.array_equal(seen[constants.EYE_CAMERA], bare.render()))
+    times = interleaved({"bare": bare_channel, "lab": lab_channel}, repeats=repeats)
+    bare.close()
+    env.close()
+    per = summary(times, steps)
+    ratio = ratio_entry(times, "lab", "bare", invert=True)
+    return {"headline": {"moth_view_ratio_raw": _headline(
+                ratio, "> 1",
+                f"moth eye {camera.width}x{camera.height} through env.step {1 / per['lab']['median']:.0f} frames/s vs "
+                f"bare mujoco.Renderer of all {constants.TREE_COUNT} trunks {1 / per['bare']['median']:.0f} "
+                f"(MUJOCO_GL={os.environ.get('MUJOCO_GL', '')})")},
+            "detail": {"times": times, "per_frame_s": per, "frames_per_repeat": steps, "frames_identical": identical,
+                       "size": [camera.width, camera.height], "ratio": ratio}}

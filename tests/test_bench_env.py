@@ -46,3 +46,9 @@ def test_env_render_benchmark_returns_its_headline_ratios():
     assert all(e["target"] == ">= 0.9" for e in result["headline"].values())
     # The lab's frames are the bare renderer's frames (same scene, flags, camera and size).
     assert all(d["frames_identical"] for k, d in result["detail"].items() if ":" in k)
+
+
+def test_moth_view_benchmark_returns_its_headline_ratio_over_identical_frames():
+    result = _run("moth-view")
+    _check_headline(result["headline"], ["moth_view_ratio_raw"])
+    assert result["detail"]["frames_identical"]  # hiding the fogged-out trunks changes no pixel

@@ -68,13 +68,29 @@ def median_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
 class Records:
     """The records of a sweep, grouped by condition (successful jobs only, seed order)."""
 
-    def __init__(self, experiment: Experiment, records: Sequence[dict[str, Any]]):
+    def __init__(self, experiment: Experiment, records: Sequence[dict[str, Any]], *, out_dir: Path | None = None):
         self.experiment = experiment
+        self.out_dir = None if out_dir is None else Path(out_dir)  # the folder of every experiment's records
         self.all = list(records)
         self.ok = [r for r in self.all if r["status"] == "ok"]
         self.failed = [r for r in self.all if r["status"] != "ok"]
         present = {r["condition"] for r in self.ok}
         self.conditions = [c.name for c in experiment.conditions if c.name in present]
+
+    def sibling(self, name: str) -> Records | None:
+        """The records of experiment ``name`` in the same results folder (a claim that compares
+        two experiments reads them), or None when that experiment has no records there."""
+        from lab.harness.registry import get_experiment
+        from lab.harness.store import RunStore
+
+        if self.out_dir is None:
+            return None
+        other = get_experiment(name)
+        store = RunStore(self.out_dir / name)
+        rows = [store.read(c.name, int(p.stem)) for c in other.conditions
+                for p in sorted((store.runs / c.name).glob("*.json"), key=lambda p: p.stem) if p.stem.isdigit()]
+        rows = [r for r in rows if r is not None]
+        return Records(other, sorted(rows, key=lambda r: r["seed"]), out_dir=self.out_dir) if rows else None
 
     def of(self, condition: str) -> list[dict[str, Any]]:
         if condition not in {c.name for c in self.experiment.conditions}:
@@ -224,7 +240,7 @@ def write_outputs(
     """Write curves.csv, the figures and metrics.json under ``out_dir/NAME``; return the metrics.
     ``wall_time_s`` is the sweep's, which ran ``jobs_run`` of the jobs (the rest were kept)."""
     root = Path(out_dir) / experiment.name
-    records = Records(experiment, records_list)
+    records = Records(experiment, records_list, out_dir=Path(out_dir))
     write_text_atomic(root / "curves.csv", curves_csv(records))
     figures, figure_errors = [], []
     for make_figure in experiment.figures:

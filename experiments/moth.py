@@ -1,0 +1,406 @@
+"""000 §4.2, Fig. 3: learning the hawkmoth's steering policy from the images it saw, and
+(beyond the paper) letting every learned policy fly the moth.
+
+One job is one run: one forest (the run's seed plants it). In it the modelled moth
+(``lab.domains.moth.experts``) flies trials from the centre of the ring, each from its own
+start heading and with its own motor noise, until three trials have lasted the full
+``trial_seconds`` (000: "For every trial, the moth flew for at least 30s"; a trial that hits a
+trunk first is counted and flown again with the next seed, and the collision rate is recorded).
+The first two trials train, the third tests (000 Fig. 3B: "The two red paths were used as
+training data. The blue path was holdout as test data").
+
+The learners see image features: ``FEATURES`` (column-averaged luminance over two bands and
+Farneback horizontal motion over twelve column bins, standardised and projected on their
+first principal components), fitted on the two training trials only; then each learner's
+hyperparameters given as "auto" are chosen by time-blocked cross-validation on the same two
+trials. The score is 000's: the RMSE of the expected rotation on the test trial (teacher
+forcing), also divided by the mean baseline's.
+
+Beyond the paper, in the same job: each learned policy flies the moth from the test trial's
+start (same heading), seeing only the rendered frames through the same features, for the
+trial's length. Recorded: the time flown before a collision (capped at the trial length) and
+the path divergence, the mean distance between the policy's position and the moth's own at
+the same time over the time the policy flew.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+
+import numpy as np
+
+import lab
+from lab.data import Trajectory
+from lab.domains.moth import constants as moth_constants
+from lab.domains.moth.experts import hawkmoth
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.plots import ci_error_bars, save_figure
+from lab.learners.features import PCA, ColumnLuminance, Concat, FeaturePolicy, HorizontalMotion, Pipeline, Standardize
+from lab.learners.policy_id.evaluation import expected_action_rmse
+from lab.learners.policy_id.registry import POLICY_LEARNERS, make_policy_learner
+from lab.rollout import rollout
+
+LEARNERS = POLICY_LEARNERS
+TRIALS = 3  # 000: two train, one test
+MAX_ATTEMPTS = 12  # trials flown at most per run to get TRIALS full-length ones
+EYE = moth_constants.EYE_CAMERA
+PCA_COMPONENTS = 10
+DATASET_ID = "lab/moth-hawkmoth-v0"
+PATH_DECIMALS = 4  # positions kept in the records to 0.1 mm (for the figures)
+
+
+def features() -> Pipeline:
+    """The learners' image features, unfitted (fitted on the training trials of each run)."""
+    return Pipeline(Concat(ColumnLuminance(bands=2, columns_per_bin=4), HorizontalMotion(bins=12)), Standardize(),
+                    PCA(PCA_COMPONENTS))
+
+
+def moth_env(forest: int, trial_seconds: float):
+    return lab.make("lab/MothFlight-v0", forest_seed=forest, episode_seconds=trial_seconds)
+
+
+def fly_trials(forest: int, trial_seconds: float) -> tuple[list[Trajectory], int]:
+    """The moth's first ``TRIALS`` full-length flights in ``forest`` (images kept), and the
+    number of attempts they took. Attempt ``k`` starts with env seed and moth seed
+    ``1000 * forest + k`` (the start heading and the motor noise)."""
+    env = moth_env(forest, trial_seconds)
+    steps = env.unwrapped.config.max_episode_steps
+    flights, attempts = [], 0
+    while len(flights) < TRIALS:
+        if attempts == MAX_ATTEMPTS:
+            raise RuntimeError(f"forest {forest}: the moth flew {len(flights)} full trials of {trial_seconds:g} s "
+                               f"in {MAX_ATTEMPTS} attempts")
+        seed = 1000 * forest + attempts
+        attempts += 1
+        trial = rollout(env, hawkmoth(env, seed=seed), steps=steps, seed=seed, name=f"forest{forest}-attempt{seed}")
+        if trial.T == steps and not trial.info.get("terminated", False):
+            flights.append(trial)
+    env.close()
+    return flights, attempts
+
+
+def _feature_trajectory(pipeline: Pipeline, trial: Trajectory, name: str) -> Trajectory:
+    return Trajectory(t=trial.t, observations=pipeline.transform(trial.images[EYE]), actions=trial.actions,
+                      states=trial.states, name=name)
+
+
+def fly_policy(policy, forest: int, trial_seconds: float, start_state: np.ndarray, seed: int) -> Trajectory:
+    """``policy`` (on frames) flies from ``start_state`` for the trial's length or until it hits a trunk."""
+    env = moth_env(forest, trial_seconds)
+    try:
+        return rollout(env, policy, steps=env.unwrapped.config.max_episode_steps, seed=seed,
+                       options={"state": start_state}, name="closed-loop")
+    finally:
+        env.close()
+
+
+def path_divergence(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean distance (m) between two paths' positions at the same times, over the shorter."""
+    n = min(len(a), len(b))
+    return float(np.mean(np.hypot(*(a[:n, :2] - b[:n, :2]).T)))
+
+
+def run(condition: Condition, seed: int, scale: Scale) -> dict:
+    trial_seconds = float(scale.trial_seconds)
+    flights, attempts = fly_trials(seed, trial_seconds)
+    train_flights, test_flight = flights[:2], flights[2]
+    dt = 1.0 / moth_constants.CONTROL_RATE_HZ
+    metrics: dict[str, float] = {"attempts": float(attempts), "collision_rate": (attempts - TRIALS) / attempts}
+
+    pipeline = features().fit([f.images[EYE] for f in train_flights])
+    train = [_feature_trajectory(pipeline, f, f"train{i}") for i, f in enumerate(train_flights)]
+    test = _feature_trajectory(pipeline, test_flight, "test")
+    metrics["pca_explained_variance"] = float(np.sum(pipeline.steps[-1].explained_variance_ratio_))
+
+    arrays = {"test_rotation": test.actions[:, 0].tolist()}
+    for i, f in enumerate(flights):
+        arrays[f"path_{i}"] = np.round(f.states[:, :2], PATH_DECIMALS).tolist()
+    arrays["start_states"] = [f.states[0].tolist() for f in flights]
+    arrays["trial_seeds"] = [int(f.info["seed"]) for f in flights]
+    fitted = {}
+    for name in LEARNERS:
+        learner = make_policy_learner(name, seed).fit(train)
+        fitted[name] = learner
+        metrics[f"rmse_{name}"] = expected_action_rmse(learner, test)
+        arrays[f"predicted_{name}"] = learner.predict_actions(test)[:, 0].tolist()
+    for name in LEARNERS:
+        metrics[f"nrmse_{name}"] = metrics[f"rmse_{name}"] / metrics["rmse_mean"]
+
+    # Beyond the paper: each learned policy flies from the test trial's start.
+    for name in LEARNERS:
+        flown = fly_policy(FeaturePolicy(pipeline, fitted[name], camera=EYE), seed, trial_seconds,
+                           test_flight.states[0], int(test_flight.info["seed"]))
+        metrics[f"closed_flown_s_{name}"] = flown.T * dt
+        metrics[f"closed_collided_{name}"] = float(bool(flown.info.get("terminated", False)))
+        metrics[f"closed_divergence_m_{name}"] = path_divergence(flown.states, test_flight.states)
+        arrays[f"closed_path_{name}"] = np.round(flown.states[:, :2], PATH_DECIMALS).tolist()
+    return {"metrics": metrics, "arrays": arrays}
+
+
+CONDITION = "demonstration"
+CONDITIONS = (Condition(CONDITION, {}),)
+
+
+def _best_learner(records: Records) -> str:
+    return min((n for n in LEARNERS if n != "mean"), key=lambda n: float(np.mean(records.metric(CONDITION, f"rmse_{n}"))))
+
+
+@claim("moth_hsepsr_best",
+       "HSE-PSR has the lowest test RMSE of all learners, at least 20 % below the next best (000: \"The "
+       "nonparametric HSE-PSR model is the only approach that is able to learn a reasonably good policy\")",
+       expected="mean test RMSE over runs: HSE-PSR's <= 0.8 x the lowest of the other learners'")
+def hsepsr_best(records: Records):
+    means = {n: float(np.mean(records.metric(CONDITION, f"rmse_{n}"))) for n in LEARNERS}
+    others = {n: m for n, m in means.items() if n != "hsepsr"}
+    runner_up = min(others, key=others.get)
+    ratio = means["hsepsr"] / others[runner_up]
+    wins = int(np.sum(records.metric(CONDITION, "rmse_hsepsr")
+                      < np.min([records.metric(CONDITION, f"rmse_{n}") for n in others], axis=0)))
+    return bool(ratio <= 0.8), {"mean_rmse": means, "runner_up": runner_up, "hsepsr_over_runner_up": ratio,
+                                "runs_hsepsr_lowest": f"{wins}/{records.metric(CONDITION, 'rmse_mean').size}"}
+
+
+@claim("moth_harder_than_slotcar",
+       "The moth's policy is harder to learn than the slotcar's: the best learner's RMSE over the mean baseline's "
+       "is higher here than on the slotcar (000 Figs 2D and 3E)",
+       expected="mean over runs of the best learner's normalised RMSE: moth > slotcar (the slotcar experiment's "
+                "records in the same results folder)")
+def harder_than_slotcar(records: Records):
+    slotcar = records.sibling("slotcar")
+    best = _best_learner(records)
+    moth = float(np.mean(records.metric(CONDITION, f"nrmse_{best}")))
+    if slotcar is None:
+        return False, {"moth_best": best, "moth_best_nrmse": moth,
+                       "slotcar": "no slotcar records in this results folder: run `lab run slotcar` there first"}
+    slot_best = min((n for n in LEARNERS if n != "mean"),
+                    key=lambda n: float(np.mean(slotcar.metric(CONDITION, f"rmse_{n}"))))
+    slot = float(np.mean(slotcar.metric(CONDITION, f"nrmse_{slot_best}")))
+    return bool(moth > slot), {"moth_best": best, "moth_best_nrmse": moth, "slotcar_best": slot_best,
+                               "slotcar_best_nrmse": slot, "slotcar_runs": slotcar.metric(CONDITION, "rmse_mean").size}
+
+
+def aggregates(records: Records) -> dict:
+    """Per learner: test RMSE and its ratio to the mean baseline; closed-loop time flown,
+    collisions and path divergence (mean and CI over runs); the moth's own collision rate."""
+    out = {}
+    for name in LEARNERS:
+        out[name] = {key: mean_ci(records.metric(CONDITION, f"{key}_{name}"))
+                     for key in ("rmse", "nrmse", "closed_flown_s", "closed_collided", "closed_divergence_m")}
+    out["moth_collision_rate"] = mean_ci(records.metric(CONDITION, "collision_rate"))
+    out["pca_explained_variance"] = mean_ci(records.metric(CONDITION, "pca_explained_variance"))
+    return out
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _draw_forest(ax, forest_seed: int) -> None:
+    from lab.domains.moth.forest import plant
+
+    forest = plant(forest_seed)
+    for (x, y), r in zip(forest.xy, forest.radius):
+        ax.add_patch(_plt().Circle((x, y), r, color="0.25", lw=0))
+    ax.set_aspect("equal")
+    lim = moth_constants.FOREST_OUTER_RADIUS + 1
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+
+
+def figure_paths(records: Records, out_dir):
+    """Fig. 3B: overhead paths of the three trials of run 0 over its forest (two train, red;
+    the test, blue), and beside them the learned policies' closed-loop paths from the test start."""
+    plt = _plt()
+    record = records.of(CONDITION)[0]
+    arrays = record["arrays"]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 6.4))
+    for ax in (left, right):
+        _draw_forest(ax, int(record["seed"]))
+    for i, colour in enumerate(("tab:red", "tab:red", "tab:blue")):
+        path = np.asarray(arrays[f"path_{i}"])
+        left.plot(path[:, 0], path[:, 1], color=colour, lw=1.4, label=("train" if i == 0 else None) if i < 2 else "test")
+        left.plot(*path[0], "o", color="black", ms=4)
+    left.legend(loc="upper right", fontsize=8)
+    left.set_title(f"000 Fig. 3B: the moth's three trials in forest {record['seed']}", fontsize=10)
+    test = np.asarray(arrays["path_2"])
+    right.plot(test[:, 0], test[:, 1], color="tab:blue", lw=2.0, label="the moth (test trial)")
+    for name, colour in zip(LEARNERS, ("gray", "tab:green", "tab:olive", "tab:orange", "tab:purple")):
+        path = np.asarray(arrays[f"closed_path_{name}"])
+        hit = record["metrics"][f"closed_collided_{name}"]
+        right.plot(path[:, 0], path[:, 1], color=colour, lw=1.0, label=f"{name}{' (hit a trunk)' if hit else ''}")
+        if hit:
+            right.plot(*path[-1], "x", color=colour, ms=8, mew=2)
+    right.legend(loc="upper right", fontsize=7)
+    right.set_title("beyond 000: each learned policy flying from the test start", fontsize=10)
+    return [save_figure(fig, out_dir / "fig3b_paths.png")]
+
+
+def figure_views(records: Records, out_dir):
+    """Fig. 3C: the moth's view at four instants of run 0's test trial beside where it was."""
+    plt = _plt()
+    record = records.of(CONDITION)[0]
+    scale = EXPERIMENT.scales[record["scale"]]
+    test = np.asarray(record["arrays"]["path_2"])
+    frames = _test_frames(int(record["seed"]), float(scale.trial_seconds), tuple(record["arrays"]["start_states"][2]),
+                          int(record["arrays"]["trial_seeds"][2]))
+    instants = np.linspace(0, len(frames) - 1, 4).astype(int)
+    fig = plt.figure(figsize=(13, 6))
+    grid = fig.add_gridspec(4, 2, width_ratios=[1, 1.6])
+    overhead = fig.add_subplot(grid[:, 0])
+    _draw_forest(overhead, int(record["seed"]))
+    overhead.plot(test[:, 0], test[:, 1], color="tab:blue", lw=1.2)
+    dt = 1.0 / moth_constants.CONTROL_RATE_HZ
+    for row, k in enumerate(instants):
+        overhead.plot(*test[k], "o", color="tab:red", ms=6)
+        overhead.annotate(f"{k * dt:.0f} s", test[k], xytext=(4, 4), textcoords="offset points", fontsize=8)
+        ax = fig.add_subplot(grid[row, 1])
+        ax.imshow(frames[k], interpolation="nearest")
+        ax.set_axis_off()
+        ax.set_title(f"the moth's view at {k * dt:.1f} s ({moth_constants.EYE_FRAME[0]}x{moth_constants.EYE_FRAME[1]}, "
+                     f"{2 * np.degrees(np.arctan(3 * np.tan(np.radians(moth_constants.EYE_FOVY / 2)))):.0f} degrees wide)",
+                     fontsize=8)
+    overhead.set_title("000 Fig. 3C: where the moth was (test trial, run 0)", fontsize=10)
+    return [save_figure(fig, out_dir / "fig3c_views.png")]
+
+
+@functools.lru_cache(maxsize=2)
+def _test_frames(forest: int, trial_seconds: float, start_state: tuple, seed: int) -> np.ndarray:
+    """Run 0's test trial flown again (the same code and seeds fly the same trial), its frames."""
+    env = moth_env(forest, trial_seconds)
+    trial = rollout(env, hawkmoth(env, seed=seed), steps=env.unwrapped.config.max_episode_steps, seed=seed)
+    env.close()
+    if not np.array_equal(trial.states[0], np.asarray(start_state)):
+        raise RuntimeError(f"forest {forest}'s test trial did not come out as recorded: recompute the records")
+    return trial.images[EYE]
+
+
+def figure_prediction(records: Records, out_dir):
+    """Fig. 3D: the best learner's expected rotation against the moth's on run 0's test trial."""
+    plt = _plt()
+    best = _best_learner(records)
+    arrays = records.of(CONDITION)[0]["arrays"]
+    truth, predicted = np.asarray(arrays["test_rotation"]), np.asarray(arrays[f"predicted_{best}"])
+    t = np.arange(truth.size) / moth_constants.CONTROL_RATE_HZ
+    fig, ax = plt.subplots(figsize=(10, 3.5))
+    ax.plot(t, truth, color="tab:red", lw=1.0, label="the moth (true action)")
+    ax.plot(t, predicted, color="tab:blue", lw=1.0, label=f"{best} (expected action)")
+    ax.set_xlabel("time into the test trial (s)")
+    ax.set_ylabel("rotation (rad/s)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"000 Fig. 3D: the best learned policy ({best}) on the held-out trial, run 0")
+    return [save_figure(fig, out_dir / "fig3d_prediction.png")]
+
+
+def figure_comparison(records: Records, out_dir):
+    """Fig. 3E: test RMSE of each learner, mean and 95 % CI over runs; and its ratio to the mean baseline's."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    colours = ["gray", "tab:blue", "tab:blue", "tab:orange", "tab:orange"]
+    for ax, key, label in ((axes[0], "rmse", "test RMSE of the expected rotation (rad/s)"),
+                           (axes[1], "nrmse", "test RMSE / the mean baseline's")):
+        stats = [mean_ci(records.metric(CONDITION, f"{key}_{n}")) for n in LEARNERS]
+        means, err = ci_error_bars(stats)
+        ax.bar(LEARNERS, means, yerr=np.nan_to_num(err), capsize=4, color=colours)
+        ax.set_ylabel(label)
+        if key == "nrmse":
+            ax.axhline(1.0, color="black", lw=0.8, ls="--")
+    fig.suptitle(f"000 Fig. 3E: reactive (blue) vs dynamic (orange), {stats[0]['n']} runs (forests)")
+    return [save_figure(fig, out_dir / "fig3e_comparison.png")]
+
+
+def figure_closed_loop(records: Records, out_dir):
+    """Beyond the paper: time flown before a collision and path divergence per learned policy."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, key, label in ((axes[0], "closed_flown_s", "time flown before a collision (s, capped)"),
+                           (axes[1], "closed_divergence_m", "mean distance from the moth's own path (m)")):
+        means, err = ci_error_bars([mean_ci(records.metric(CONDITION, f"{key}_{n}")) for n in LEARNERS])
+        ax.bar(LEARNERS, means, yerr=np.nan_to_num(err), capsize=4, color="tab:gray")
+        ax.set_ylabel(label)
+    fig.suptitle("Beyond 000: the learned policies flying the moth from the test start, seeing only its view")
+    return [save_figure(fig, out_dir / "closed_loop.png")]
+
+
+def video(records: Records, out_dir):
+    """Run 0's test trial flown again: the overhead view and, beside it, the frame the moth
+    acts on at that step (MP4, 20 frames per second: real time)."""
+    import cv2
+
+    from lab.sim import VideoWriter
+
+    record = records.of(CONDITION)[0]
+    scale = EXPERIMENT.scales[record["scale"]]
+    seed = int(record["arrays"]["trial_seeds"][2])
+    size = 480
+    env = lab.make("lab/MothFlight-v0", forest_seed=int(record["seed"]), episode_seconds=float(scale.trial_seconds),
+                   render_mode="rgb_array", render_width=size, render_height=size)
+    overheads = []
+    trial = rollout(env, hawkmoth(env, seed=seed), steps=env.unwrapped.config.max_episode_steps, seed=seed, on_frame=overheads.append)
+    env.close()
+    if not np.array_equal(np.round(trial.states[:, :2], PATH_DECIMALS), np.asarray(record["arrays"]["path_2"])):
+        raise RuntimeError(f"run {record['seed']}'s test trial did not come out as recorded: recompute the records")
+    path = out_dir / "videos" / "test_trial.mp4"
+    eye_height = size * moth_constants.EYE_FRAME[1] // moth_constants.EYE_FRAME[0]
+    blank = np.full(((size - eye_height) // 2, size, 3), 255, np.uint8)
+    with VideoWriter(path, fps=moth_constants.CONTROL_RATE_HZ) as writer:
+        # overheads[k] is the world after step k (k = 0: after reset); the moth saw images[k] there.
+        for overhead, eye in zip(overheads, trial.images[EYE]):
+            scaled = cv2.resize(eye, (size, eye_height), interpolation=cv2.INTER_NEAREST)
+            side = np.vstack([blank, scaled, np.full((size - eye_height - blank.shape[0], size, 3), 255, np.uint8)])
+            writer.write(np.concatenate([overhead, side], axis=1))
+    return [path]
+
+
+def dataset(records: Records, out_dir):
+    """Run 0's three trials (the moth's frames, states and rotations) flown again, as a Minari
+    dataset ``DATASET_ID`` under ``minari/``."""
+    from lab.data import to_minari
+    from lab.rollout import demonstrations_from
+
+    record = records.of(CONDITION)[0]
+    scale = EXPERIMENT.scales[record["scale"]]
+    flights, _ = fly_trials(int(record["seed"]), float(scale.trial_seconds))
+    for i, flight in enumerate(flights):
+        if not np.array_equal(np.round(flight.states[:, :2], PATH_DECIMALS), np.asarray(record["arrays"][f"path_{i}"])):
+            raise RuntimeError(f"run {record['seed']}'s trial {i} did not come out as recorded: recompute the records")
+    env = moth_env(int(record["seed"]), float(scale.trial_seconds))
+    demos = demonstrations_from(env, flights, source="expert:hawkmoth")
+    to_minari(demos, DATASET_ID, data_path=out_dir / "minari", overwrite=True)
+    env.close()
+    return [out_dir / "minari" / DATASET_ID]
+
+
+EXPERIMENT = Experiment(
+    name="moth",
+    figure="000 Fig. 3",
+    description=(
+        "A modelled hawkmoth (motion detectors, looming-triggered saccades, optic-flow balancing, motor noise) "
+        "flies three 30 s trials from the centre of a ring-shaped forest of cylinders, seeing only its fogged "
+        "96x32 view; mean, ridge and kernel regression (reactive) and N4SID and HSE-PSR (dynamic) learn its "
+        "rotation from image features fitted on the first two trials and are scored on the third by the RMSE of "
+        "the expected rotation, as in 000. Beyond the paper: every learned policy flies the moth in closed loop."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=2, params={"trial_seconds": 5.0}),
+        "full": Scale("full", seeds=10, params={"trial_seconds": 30.0}),
+    },
+    run=run,
+    figures=(figure_paths, figure_views, figure_prediction, figure_comparison, figure_closed_loop, video, dataset),
+    claims=(hsepsr_best, harder_than_slotcar),
+    aggregates=aggregates,
+    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic rendering, simulation and fits; only float "
+                                                     "summation order may differ"),
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

@@ -1,0 +1,131 @@
+"""The moth's task: fly through the forest, steering by what it sees (000 §4.2, Fig. 3).
+
+Action: the commanded rotation (rad/s, positive to the left), the torque meter's reading as
+the arena calibrates it, saturated at ``TOP_YAW_RATE``; the arena turns the world through a
+first-order yaw lag (``YAW_TIME_CONSTANT``, in the MJCF as inertia and damping). The moth flies
+at ``FLIGHT_SPEED`` along its heading: at every frame the task sets the slides' velocities from
+the heading, as the arena's renderer moves the viewpoint once per displayed frame.
+
+Observation: the moth's view only (a ``Dict`` with the ``eye`` camera's frame, rendered with
+the model's fog every control step at ``CONTROL_RATE_HZ``). State: ``x``, ``y`` (m from the
+centre), ``heading`` (rad) and ``yaw_rate`` (rad/s). Reward: seconds flown (the step's
+duration). The episode fails when the moth comes within its half wingspan of a trunk. ``info``
+carries the position, heading, the nearest trunk and its distance.
+
+``forest_seed`` names the forest (``lab.domains.moth.forest.plant``); reset seeds draw the
+start heading in it.
+
+Rendering the eye: trunks wholly beyond the fog's end along the view axis (fog depth is at
+most the distance, so they would be drawn in the fog's colour alone, over a sky of that
+colour) are hidden from the eye's renders, which makes a frame ~10x cheaper with the same
+pixels (``tests/domains/test_moth.py`` compares them with full renders).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lab.domains.moth import constants
+from lab.domains.moth.forest import Forest, plant
+from lab.domains.moth.physics import MothPhysics
+from lab.envs import Camera, EnvConfig, MujocoEnv
+
+
+@dataclass(frozen=True)
+class MothConfig(EnvConfig):
+    """Arena settings; a trial of 000's "at least 30 s" is the default episode.
+
+    ``forest_seed``: which forest (one seed, one forest). ``flight_speed``: m/s, fixed in a
+    trial. ``start_heading_spread``: the start heading is U(-spread, spread) rad (pi: any).
+    """
+
+    control_rate_hz: float = constants.CONTROL_RATE_HZ
+    episode_seconds: float = 30.0
+    forest_seed: int = 0
+    flight_speed: float = constants.FLIGHT_SPEED
+    start_heading_spread: float = math.pi
+    render_camera: str = constants.OVERHEAD_CAMERA
+    render_width: int = 480
+    render_height: int = 480
+
+    LIMITS = {"flight_speed": "positive", "start_heading_spread": "angle-spread", "forest_seed": "non-negative"}
+
+
+class MothFlight(MothPhysics, MujocoEnv):
+    model_name = "moth_arena"
+    config_class = MothConfig
+    observation_channels = (Camera(constants.EYE_CAMERA, *constants.EYE_FRAME, fog=True),)
+    action_names = ("rotation",)
+    action_units = ("rad/s",)
+    state_names = ("x", "y", "heading", "yaw_rate")
+    state_index = (0, 1, 2, 5)  # into [qpos (x, y, yaw), qvel (x, y, yaw)]
+    wrapped_states = ("heading",)
+
+    def __init__(self, render_mode: str | None = None, config: MothConfig | None = None, **overrides: Any):
+        super().__init__(render_mode, config, **overrides)
+        self.forest = plant(self.config.forest_seed)
+        model = self._physics.model
+        self._trunk_ids = _place_trunks(model, self.forest)
+        self._eye_id = model.camera(constants.EYE_CAMERA).id
+
+    def initial_state(self, rng: np.random.Generator) -> np.ndarray:
+        """At the ring's centre, heading U(-spread, spread), not turning."""
+        spread = self.config.start_heading_spread
+        return np.array([0.0, 0.0, rng.uniform(-spread, spread) if spread > 0 else 0.0, 0.0])
+
+    def step(self, action):
+        # The frame's translation: the flight speed along the heading the frame starts with.
+        heading, qvel = float(self._physics.data.qpos[2]), self._physics.data.qvel
+        qvel[0] = self.config.flight_speed * math.cos(heading)
+        qvel[1] = self.config.flight_speed * math.sin(heading)
+        return super().step(action)
+
+    def _render_camera(self, camera: Camera) -> np.ndarray:
+        if camera.name != constants.EYE_CAMERA:
+            return super()._render_camera(camera)
+        model, data = self._physics.model, self._physics.data
+        eye = data.cam_xpos[self._eye_id]
+        forward = -data.cam_xmat[self._eye_id].reshape(3, 3)[:, 2]  # a camera looks along its -z
+        depth = (self.forest.xy - eye[:2]) @ forward[:2] - self.forest.radius
+        hidden = self._trunk_ids[depth > constants.FOG_END]
+        model.geom_group[hidden] = _HIDDEN_GROUP
+        try:
+            return super()._render_camera(camera)
+        finally:
+            model.geom_group[hidden] = _TRUNK_GROUP
+
+    def reward(self, state: np.ndarray, action: np.ndarray) -> float:
+        return self.dt
+
+    def failed(self, state: np.ndarray) -> bool:
+        return self.forest.nearest(float(state[0]), float(state[1]))[1] < constants.MOTH_RADIUS
+
+    def _info(self, state=None):
+        info = super()._info(state)
+        x, y = float(info["state"][0]), float(info["state"][1])
+        tree, clearance = self.forest.nearest(x, y)
+        info.update(position=np.array([x, y]), heading=float(info["state"][2]), nearest_tree=tree,
+                    tree_distance=clearance)
+        return info
+
+
+_TRUNK_GROUP = 0
+_HIDDEN_GROUP = 5  # MuJoCo's default visual options draw groups 0-2 only
+
+
+def _place_trunks(model, forest: Forest) -> np.ndarray:
+    """Move the model's trunk geoms to ``forest`` (positions, radii, shades and bounding
+    radii); their geom ids, in the forest's order."""
+    if len(forest) != constants.TREE_COUNT:
+        raise ValueError(f"forest has {len(forest)} trunks; the model has {constants.TREE_COUNT}")
+    ids = np.array([model.geom(f"tree_{i:03d}").id for i in range(len(forest))])
+    half_height = constants.TREE_HEIGHT / 2
+    model.geom_pos[ids, :2] = forest.xy
+    model.geom_size[ids, 0] = forest.radius
+    model.geom_rbound[ids] = np.hypot(forest.radius, half_height)
+    model.geom_rgba[ids, :3] = forest.shade[:, None]
+    return ids

@@ -60,24 +60,30 @@ def moth_env(forest: int, trial_seconds: float):
     return lab.make("lab/MothFlight-v0", forest_seed=forest, episode_seconds=trial_seconds)
 
 
-def fly_trials(forest: int, trial_seconds: float) -> tuple[list[Trajectory], int]:
+def fly_trials(forest: int, trial_seconds: float) -> tuple[list[Trajectory], list[float]]:
     """The moth's first ``TRIALS`` full-length flights in ``forest`` (images kept), and the
-    number of attempts they took. Attempt ``k`` starts with env seed and moth seed
+    seconds flown in every attempt they took. Attempt ``k`` starts with env seed and moth seed
     ``1000 * forest + k`` (the start heading and the motor noise)."""
     env = moth_env(forest, trial_seconds)
     steps = env.unwrapped.config.max_episode_steps
-    flights, attempts = [], 0
+    flights, flown = [], []
     while len(flights) < TRIALS:
-        if attempts == MAX_ATTEMPTS:
+        if len(flown) == MAX_ATTEMPTS:
             raise RuntimeError(f"forest {forest}: the moth flew {len(flights)} full trials of {trial_seconds:g} s "
                                f"in {MAX_ATTEMPTS} attempts")
-        seed = 1000 * forest + attempts
-        attempts += 1
+        seed = 1000 * forest + len(flown)
         trial = rollout(env, hawkmoth(env, seed=seed), steps=steps, seed=seed, name=f"forest{forest}-attempt{seed}")
-        if trial.T == steps and not trial.info.get("terminated", False):
+        flown.append(trial.T * env.unwrapped.dt)
+        if trial.T == steps and not trial.info["terminated"]:
             flights.append(trial)
     env.close()
-    return flights, attempts
+    return flights, flown
+
+
+def windowed_rmse(predicted: np.ndarray, truth: np.ndarray, window: int) -> list[float]:
+    """The RMSE over consecutive windows of ``window`` steps (the last one may be shorter)."""
+    error = (np.asarray(predicted) - np.asarray(truth)) ** 2
+    return [float(np.sqrt(error[i:i + window].mean())) for i in range(0, error.size, window)]
 
 
 def _feature_trajectory(pipeline: Pipeline, trial: Trajectory, name: str) -> Trajectory:
@@ -103,10 +109,12 @@ def path_divergence(a: np.ndarray, b: np.ndarray) -> float:
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     trial_seconds = float(scale.trial_seconds)
-    flights, attempts = fly_trials(seed, trial_seconds)
+    flights, flown = fly_trials(seed, trial_seconds)
     train_flights, test_flight = flights[:2], flights[2]
     dt = 1.0 / moth_constants.CONTROL_RATE_HZ
-    metrics: dict[str, float] = {"attempts": float(attempts), "collision_rate": (attempts - TRIALS) / attempts}
+    metrics: dict[str, float] = {"attempts": float(len(flown)), "collision_rate": (len(flown) - TRIALS) / len(flown)}
+    metrics["reach_m"] = float(np.mean([np.hypot(*f.states[:, :2].T).max() for f in flights]))
+    curves = {"attempt_flown_s": flown}
 
     pipeline = features().fit([f.images[EYE] for f in train_flights])
     train = [_feature_trajectory(pipeline, f, f"train{i}") for i, f in enumerate(train_flights)]
@@ -124,6 +132,9 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         fitted[name] = learner
         metrics[f"rmse_{name}"] = expected_action_rmse(learner, test)
         arrays[f"predicted_{name}"] = learner.predict_actions(test)[:, 0].tolist()
+        # Through the test trial, second by second (the golden curves guard these).
+        curves[f"test_rmse_{name}"] = windowed_rmse(arrays[f"predicted_{name}"], test.actions[:, 0],
+                                                    int(moth_constants.CONTROL_RATE_HZ))
     for name in LEARNERS:
         metrics[f"nrmse_{name}"] = metrics[f"rmse_{name}"] / metrics["rmse_mean"]
 
@@ -135,7 +146,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         metrics[f"closed_collided_{name}"] = float(bool(flown.info.get("terminated", False)))
         metrics[f"closed_divergence_m_{name}"] = path_divergence(flown.states, test_flight.states)
         arrays[f"closed_path_{name}"] = np.round(flown.states[:, :2], PATH_DECIMALS).tolist()
-    return {"metrics": metrics, "arrays": arrays}
+    return {"metrics": metrics, "curves": curves, "arrays": arrays}
 
 
 CONDITION = "demonstration"
@@ -188,6 +199,7 @@ def aggregates(records: Records) -> dict:
         out[name] = {key: mean_ci(records.metric(CONDITION, f"{key}_{name}"))
                      for key in ("rmse", "nrmse", "closed_flown_s", "closed_collided", "closed_divergence_m")}
     out["moth_collision_rate"] = mean_ci(records.metric(CONDITION, "collision_rate"))
+    out["moth_reach_m"] = mean_ci(records.metric(CONDITION, "reach_m"))
     out["pca_explained_variance"] = mean_ci(records.metric(CONDITION, "pca_explained_variance"))
     return out
 
@@ -367,7 +379,8 @@ def dataset(records: Records, out_dir):
     scale = EXPERIMENT.scales[record["scale"]]
     flights, _ = fly_trials(int(record["seed"]), float(scale.trial_seconds))
     for i, flight in enumerate(flights):
-        if not np.array_equal(np.round(flight.states[:, :2], PATH_DECIMALS), np.asarray(record["arrays"][f"path_{i}"])):
+        recorded = np.asarray(record["arrays"][f"path_{i}"])
+        if not np.array_equal(np.round(flight.states[:, :2], PATH_DECIMALS), recorded):
             raise RuntimeError(f"run {record['seed']}'s trial {i} did not come out as recorded: recompute the records")
     env = moth_env(int(record["seed"]), float(scale.trial_seconds))
     demos = demonstrations_from(env, flights, source="expert:hawkmoth")

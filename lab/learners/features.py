@@ -12,8 +12,8 @@ front of a policy learner, so the learned policy acts on frames in closed loop.
 
 - ``ColumnLuminance``: grey level per image column over horizontal bands (the column-averaged
   luminance of a view whose structure is vertical).
-- ``HorizontalMotion``: OpenCV's Farneback dense optic flow between consecutive frames, its
-  horizontal component averaged over column bins.
+- ``HorizontalMotion``: horizontal image motion between consecutive frames per column bin
+  (Lucas-Kanade's gradient method, horizontal only).
 - ``Standardize``, ``PCA``: fitted on the training samples.
 """
 
@@ -77,16 +77,24 @@ class ColumnLuminance(FeatureStep):
 
 
 class HorizontalMotion(FeatureStep):
-    """Farneback optic flow (``cv2.calcOpticalFlowFarneback``) from the previous frame to this
-    one; the horizontal flow (pixels per frame) averaged over ``bins`` column bins. The first
-    frame of a trajectory has no predecessor: zeros."""
+    """Horizontal image motion (pixels per frame, positive rightward) from the previous frame
+    to this one in ``bins`` column bins: the least-squares shift of each bin, Lucas & Kanade's
+    gradient method (1981) with the motion held horizontal, ``u = -sum(I_x I_t) / sum(I_x^2)``
+    over the bin's pixels of the frames blurred by ``blur_sigma`` pixels (which widens the
+    shifts it measures to a few pixels). The first frame of a trajectory has no predecessor:
+    zeros.
+
+    Not OpenCV's dense Farneback flow: its two-dimensional solve regularises the flow towards
+    zero where the image varies along one direction only (``tests/test_features.py`` measured
+    ~1e-7 px for moving vertical stripes), which is what vertical trunks against the sky are.
+    """
 
     stateful = True
 
-    def __init__(self, bins: int = 12):
-        if bins < 1:
-            raise ValueError(f"HorizontalMotion: bins must be >= 1, got {bins}")
-        self.bins = int(bins)
+    def __init__(self, bins: int = 12, blur_sigma: float = 1.5):
+        if bins < 1 or not blur_sigma > 0:
+            raise ValueError(f"HorizontalMotion: bins must be >= 1 and blur_sigma > 0, got {bins}, {blur_sigma}")
+        self.bins, self.blur_sigma = int(bins), float(blur_sigma)
         self.reset()
 
     def reset(self) -> None:
@@ -95,17 +103,24 @@ class HorizontalMotion(FeatureStep):
     def step(self, sample: np.ndarray) -> np.ndarray:
         import cv2
 
-        grey = np.ascontiguousarray((_grey(sample) * 255.0).astype(np.uint8))
+        grey = cv2.GaussianBlur(np.ascontiguousarray(_grey(sample)), (0, 0), self.blur_sigma)
         if grey.shape[1] % self.bins:
             raise ValueError(f"HorizontalMotion: {grey.shape[1]} columns do not split into {self.bins} bins")
-        if self._previous is None or self._previous.shape != grey.shape:
-            self._previous = grey
+        previous, self._previous = self._previous, grey
+        if previous is None or previous.shape != grey.shape:
             return np.zeros(self.bins)
-        flow = cv2.calcOpticalFlowFarneback(self._previous, grey, None, pyr_scale=0.5, levels=2, winsize=9,
-                                            iterations=3, poly_n=5, poly_sigma=1.1, flags=0)
-        self._previous = grey
-        u = flow[:, :, 0]
-        return u.reshape(u.shape[0], self.bins, -1).mean(axis=(0, 2)).astype(np.float64)
+        mean = 0.5 * (grey + previous)
+        ix = np.gradient(mean, axis=1)
+        it = grey - previous
+        h = grey.shape[0]
+        numerator = (ix * it).reshape(h, self.bins, -1).sum(axis=(0, 2))
+        denominator = (ix * ix).reshape(h, self.bins, -1).sum(axis=(0, 2))
+        return -numerator / (denominator + _GRADIENT_FLOOR * ix[0].size)
+
+
+# A bin without texture has no measurable motion: its estimate goes to zero rather than to
+# noise over a vanishing gradient (grey levels are 0-1; this is a 0.001 gradient per pixel).
+_GRADIENT_FLOOR = 1e-6
 
 
 class Standardize(FeatureStep):

@@ -1,0 +1,70 @@
+"""The moth experiment's own measures (experiments/moth.py): path divergence, the error through
+the test trial, and its claims computed from records (the cross-experiment one reads the
+slotcar's records beside them, or says they are absent). The whole experiment at its quick
+scale is checked against golden curves (test_golden.py)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+
+import numpy as np
+import pytest
+
+from lab.harness import Records, get_experiment
+
+EXPERIMENT = get_experiment("moth")
+moth = importlib.import_module("lab_experiments.moth")
+
+
+def test_path_divergence_is_the_mean_distance_at_equal_times_over_the_shorter_path():
+    a = np.column_stack([np.arange(10.0), np.zeros(10)])
+    b = a[:6] + [0.0, 2.0]  # two metres to the side, and stopped early (a collision)
+    assert moth.path_divergence(a, b) == pytest.approx(2.0)
+    assert moth.path_divergence(a, a) == 0.0
+
+
+def test_windowed_rmse_covers_the_trial_window_by_window():
+    truth = np.zeros(50)
+    predicted = np.concatenate([np.ones(20), np.zeros(20), 3 * np.ones(10)])
+    assert moth.windowed_rmse(predicted, truth, 20) == [1.0, 0.0, 3.0]
+
+
+def _row(seed: int, rmse: dict[str, float], experiment: str = "moth") -> dict:
+    metrics = {f"rmse_{n}": v for n, v in rmse.items()}
+    metrics.update({f"nrmse_{n}": v / rmse["mean"] for n, v in rmse.items()})
+    return {"experiment": experiment, "condition": "demonstration", "seed": seed, "status": "ok",
+            "metrics": metrics, "curves": {}}
+
+
+MOTH_RMSE = {"mean": 1.0, "ridge": 0.7, "kernel": 0.65, "n4sid": 0.8, "hsepsr": 0.5}
+
+
+def _claims(rows, out_dir=None) -> dict:
+    records = Records(EXPERIMENT, rows, out_dir=out_dir)
+    return {c.id: c.evaluate(records) for c in EXPERIMENT.claims}
+
+
+def test_hsepsr_best_needs_a_fifth_below_the_runner_up():
+    holds = _claims([_row(s, MOTH_RMSE) for s in range(3)])["moth_hsepsr_best"]
+    assert holds["holds"] is True and holds["measured"]["runner_up"] == "kernel"
+    assert holds["measured"]["hsepsr_over_runner_up"] == pytest.approx(0.5 / 0.65)
+    close = _claims([_row(s, {**MOTH_RMSE, "hsepsr": 0.6}) for s in range(3)])["moth_hsepsr_best"]
+    assert close["holds"] is False  # lowest, but only 8 % below kernel
+
+
+def test_harder_than_slotcar_reads_the_slotcar_records_beside_them(tmp_path):
+    rows = [_row(s, MOTH_RMSE) for s in range(3)]
+    absent = _claims(rows, out_dir=tmp_path)["moth_harder_than_slotcar"]
+    assert absent["holds"] is False and "no slotcar records" in absent["measured"]["slotcar"]
+    runs = tmp_path / "slotcar" / "runs" / "demonstration"
+    runs.mkdir(parents=True)
+    for seed in range(2):  # the slotcar's best learner at 0.4 of its mean baseline
+        (runs / f"{seed}.json").write_text(json.dumps(
+            _row(seed, {"mean": 10.0, "ridge": 6.0, "kernel": 5.5, "n4sid": 4.5, "hsepsr": 4.0}, "slotcar")))
+    found = _claims(rows, out_dir=tmp_path)["moth_harder_than_slotcar"]
+    assert found["holds"] is True  # the moth's best (hsepsr) at 0.5 of its baseline
+    assert found["measured"]["slotcar_best"] == "hsepsr" and found["measured"]["slotcar_best_nrmse"] == pytest.approx(0.4)
+    assert found["measured"]["slotcar_runs"] == 2
+    easier = _claims([_row(s, {**MOTH_RMSE, "hsepsr": 0.3}) for s in range(3)], out_dir=tmp_path)
+    assert easier["moth_harder_than_slotcar"]["holds"] is False

@@ -125,6 +125,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     for i, f in enumerate(flights):
         arrays[f"path_{i}"] = np.round(f.states[:, :2], PATH_DECIMALS).tolist()
     arrays["start_states"] = [f.states[0].tolist() for f in flights]
+    arrays["test_headings"] = np.round(test_flight.states[:, 2], PATH_DECIMALS).tolist()
     arrays["trial_seeds"] = [int(f.info["seed"]) for f in flights]
     fitted = {}
     for name in LEARNERS:
@@ -213,16 +214,23 @@ def _plt():
     return plt
 
 
-def _draw_forest(ax, forest_seed: int) -> None:
+def _draw_forest(ax, forest_seed: int, around: np.ndarray | None = None, margin: float = 3.0) -> None:
+    """The forest's trunks to scale; the whole ring, or the square around the points ``around``."""
     from lab.domains.moth.forest import plant
 
     forest = plant(forest_seed)
     for (x, y), r in zip(forest.xy, forest.radius):
         ax.add_patch(_plt().Circle((x, y), r, color="0.25", lw=0))
     ax.set_aspect("equal")
-    lim = moth_constants.FOREST_OUTER_RADIUS + 1
-    ax.set_xlim(-lim, lim)
-    ax.set_ylim(-lim, lim)
+    if around is None:
+        lim = moth_constants.FOREST_OUTER_RADIUS + 1
+        ax.set_xlim(-lim, lim)
+        ax.set_ylim(-lim, lim)
+        return
+    low, high = around.min(axis=0) - margin, around.max(axis=0) + margin
+    centre, half = (low + high) / 2, (high - low).max() / 2
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
 
 
 def figure_paths(records: Records, out_dir):
@@ -232,8 +240,9 @@ def figure_paths(records: Records, out_dir):
     record = records.of(CONDITION)[0]
     arrays = record["arrays"]
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 6.4))
-    for ax in (left, right):
-        _draw_forest(ax, int(record["seed"]))
+    _draw_forest(left, int(record["seed"]))
+    closed = np.concatenate([np.asarray(arrays[f"closed_path_{n}"]) for n in LEARNERS] + [np.asarray(arrays["path_2"])])
+    _draw_forest(right, int(record["seed"]), around=closed)
     for i, colour in enumerate(("tab:red", "tab:red", "tab:blue")):
         path = np.asarray(arrays[f"path_{i}"])
         left.plot(path[:, 0], path[:, 1], color=colour, lw=1.4, label=("train" if i == 0 else None) if i < 2 else "test")
@@ -265,12 +274,15 @@ def figure_views(records: Records, out_dir):
     fig = plt.figure(figsize=(13, 6))
     grid = fig.add_gridspec(4, 2, width_ratios=[1, 1.6])
     overhead = fig.add_subplot(grid[:, 0])
-    _draw_forest(overhead, int(record["seed"]))
+    _draw_forest(overhead, int(record["seed"]), around=test)
     overhead.plot(test[:, 0], test[:, 1], color="tab:blue", lw=1.2)
     dt = 1.0 / moth_constants.CONTROL_RATE_HZ
+    headings = np.asarray(record["arrays"]["test_headings"])
     for row, k in enumerate(instants):
-        overhead.plot(*test[k], "o", color="tab:red", ms=6)
-        overhead.annotate(f"{k * dt:.0f} s", test[k], xytext=(4, 4), textcoords="offset points", fontsize=8)
+        overhead.annotate("", xy=test[k] + 1.5 * np.array([np.cos(headings[k]), np.sin(headings[k])]), xytext=test[k],
+                          arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 1.5})
+        overhead.annotate(f"{k * dt:.1f} s", test[k], xytext=(-14, -12), textcoords="offset points", fontsize=8,
+                          color="tab:red")
         ax = fig.add_subplot(grid[row, 1])
         ax.imshow(frames[k], interpolation="nearest")
         ax.set_axis_off()
@@ -306,6 +318,7 @@ def figure_prediction(records: Records, out_dir):
     ax.set_ylabel("rotation (rad/s)")
     ax.legend(fontsize=8)
     ax.set_title(f"000 Fig. 3D: the best learned policy ({best}) on the held-out trial, run 0")
+    fig.tight_layout()
     return [save_figure(fig, out_dir / "fig3d_prediction.png")]
 
 

@@ -86,6 +86,9 @@ def moth_arena_xml(c, forest) -> str:
       <!-- What the overhead camera shows of the moth: an arrow along its heading, high above
            its eye (out of the eye's view, whose top edge is {c.EYE_FOVY / 2:g} degrees up). -->
       <geom name="marker" class="visual" type="capsule" fromto="0 0 1.2 0.6 0 1.2" size="0.2" material="moth"/>
+      <!-- Straight down on the moth, following it (orthographic: fovy is the view's height in m). -->
+      <camera name="{c.FOLLOW_CAMERA}" mode="trackcom" pos="0 0 {2 * c.TREE_HEIGHT + 10:.6g}" xyaxes="1 0 0 0 1 0"
+              projection="orthographic" fovy="{c.FOLLOW_SPAN:.6g}"/>
     </body>
   </worldbody>
 

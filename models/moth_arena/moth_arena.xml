@@ -349,6 +349,9 @@
       <!-- What the overhead camera shows of the moth: an arrow along its heading, high above
            its eye (out of the eye's view, whose top edge is 30 degrees up). -->
       <geom name="marker" class="visual" type="capsule" fromto="0 0 1.2 0.6 0 1.2" size="0.2" material="moth"/>
+      <!-- Straight down on the moth, following it (orthographic: fovy is the view's height in m). -->
+      <camera name="above" mode="trackcom" pos="0 0 22" xyaxes="1 0 0 0 1 0"
+              projection="orthographic" fovy="14"/>
     </body>
   </worldbody>
 

@@ -17,7 +17,7 @@ DOMAIN = register(Domain(
     tasks=(Task("fly", "lab/MothFlight-v0", "lab.domains.moth.tasks:MothFlight",
                 "fly 30 s through the forest from the centre without hitting a trunk; reward seconds flown"),),
     experts=(Expert("hawkmoth", hawkmoth,
-                    "a modelled moth: motion detectors, expansion-triggered saccades, optic-flow balancing"),),
+                    "a modelled moth: motion detectors, looming-triggered saccades, optic-flow balancing, motor noise"),),
 ))
 
 __all__ = ["DOMAIN", "MothConfig", "MothFlight", "hawkmoth"]

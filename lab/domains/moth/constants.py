@@ -39,7 +39,9 @@ YAW_INERTIA = 1e-3  # kg m^2 (virtual; only the ratio to the damping matters)
 CONTROL_RATE_HZ = 20.0  # the arena's display and recording rate (ours; see the README for the measurement)
 PHYSICS_TIMESTEP = 0.005  # s: 10 substeps per frame
 EYE_CAMERA = "eye"
-OVERHEAD_CAMERA = "overhead"
+OVERHEAD_CAMERA = "overhead"  # the whole ring from above
+FOLLOW_CAMERA = "above"  # straight down on the moth, following it: what videos show
+FOLLOW_SPAN = 14.0  # m across the follow camera's view
 EYE_FOVY = 60.0  # degrees vertical; with EYE_FRAME's 3:1 aspect, 120 degrees across
 EYE_FRAME = (96, 32)  # width, height in pixels of the moth's view (small: the moth's eye resolves ~1-2 degrees)
 # Visibility (000: "a fixed ... visibility range"): MuJoCo's linear fog, from clear to the fog's

@@ -48,7 +48,7 @@ class MothConfig(EnvConfig):
     forest_seed: int = 0
     flight_speed: float = constants.FLIGHT_SPEED
     start_heading_spread: float = math.pi
-    render_camera: str = constants.OVERHEAD_CAMERA
+    render_camera: str = constants.FOLLOW_CAMERA
     render_width: int = 480
     render_height: int = 480
 

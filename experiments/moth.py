@@ -202,6 +202,50 @@ def aggregates(records: Records) -> dict:
     out["moth_collision_rate"] = mean_ci(records.metric(CONDITION, "collision_rate"))
     out["moth_reach_m"] = mean_ci(records.metric(CONDITION, "reach_m"))
     out["pca_explained_variance"] = mean_ci(records.metric(CONDITION, "pca_explained_variance"))
+    out["error_by_phase"] = error_by_phase(records)
+    return out
+
+
+# The moth's saccades command +-2.8 rad/s and its smooth steering at most 1.0 rad/s before noise
+# (HawkmothParameters): a recorded rotation beyond this is a saccade step.
+SACCADE_ROTATION = 2.0
+PHASES = ("saccade_edge", "saccade_middle", "steering")
+
+
+def saccade_phases(rotation: np.ndarray) -> np.ndarray:
+    """Per step of a recorded rotation: "saccade_edge" (a saccade's first or last step, or the
+    step after it, where the command jumps), "saccade_middle" (the rest of a saccade) or
+    "steering" (between saccades)."""
+    inside = np.abs(np.asarray(rotation)) > SACCADE_ROTATION
+    phases = np.where(inside, "saccade_middle", "steering").astype(object)
+    change = np.flatnonzero(np.diff(inside.astype(int)) != 0) + 1  # first step of each new run
+    for k in change:
+        phases[k] = "saccade_edge"  # an onset, or the step after a saccade ends
+        if not inside[k]:
+            phases[k - 1] = "saccade_edge"  # a saccade's last step
+    if inside[0]:
+        phases[0] = "saccade_edge"
+    return phases
+
+
+def error_by_phase(records: Records) -> dict:
+    """Where each learner's test error lies: per phase of the moth's rotation (``saccade_phases``),
+    the share of the test trial's steps and of the learner's squared error, and the RMSE within
+    the phase (mean and CI over runs)."""
+    out: dict = {}
+    rows = records.of(CONDITION)
+    phases = [saccade_phases(np.asarray(r["arrays"]["test_rotation"])) for r in rows]
+    out["share_of_steps"] = {ph: mean_ci([float(np.mean(p == ph)) for p in phases]) for ph in PHASES}
+    for name in LEARNERS:
+        block: dict = {}
+        for ph in PHASES:
+            shares, rmses = [], []
+            for r, p in zip(rows, phases):
+                error = (np.asarray(r["arrays"][f"predicted_{name}"]) - np.asarray(r["arrays"]["test_rotation"])) ** 2
+                shares.append(float(error[p == ph].sum() / error.sum()))
+                rmses.append(float(np.sqrt(error[p == ph].mean())) if np.any(p == ph) else float("nan"))
+            block[ph] = {"share_of_squared_error": mean_ci(shares), "rmse": mean_ci(rmses)}
+        out[name] = block
     return out
 
 
@@ -352,6 +396,35 @@ def figure_closed_loop(records: Records, out_dir):
     return [save_figure(fig, out_dir / "closed_loop.png")]
 
 
+def figure_error_phases(records: Records, out_dir):
+    """Where the test error lies: per learner, the share of its squared error in each phase of
+    the moth's rotation (saccade edges, saccade middles, steering between saccades) beside the
+    phases' share of the steps; and the RMSE within each phase (means over runs)."""
+    plt = _plt()
+    phases = error_by_phase(records)
+    colours = {"saccade_edge": "tab:red", "saccade_middle": "tab:orange", "steering": "tab:blue"}
+    labels = ["steps", *LEARNERS]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
+    bottom = np.zeros(len(labels))
+    for ph in PHASES:
+        shares = [phases["share_of_steps"][ph]["mean"]] + [phases[n][ph]["share_of_squared_error"]["mean"] for n in LEARNERS]
+        left.bar(labels, shares, bottom=bottom, color=colours[ph], label=ph.replace("_", " "))
+        bottom += shares
+    left.set_ylabel("share of the test trial's steps / of squared error")
+    left.legend(fontsize=8, loc="lower right")
+    x = np.arange(len(LEARNERS))
+    for i, ph in enumerate(PHASES):
+        right.bar(x + (i - 1) * 0.27, [phases[n][ph]["rmse"]["mean"] for n in LEARNERS], width=0.27, color=colours[ph],
+                  label=ph.replace("_", " "))
+    right.set_xticks(x, LEARNERS)
+    right.set_ylabel("test RMSE within the phase (rad/s)")
+    right.legend(fontsize=8)
+    fig.suptitle(f"Where the learners miss the moth: saccade edges are {100 * phases['share_of_steps']['saccade_edge']['mean']:.0f} % "
+                 f"of the steps ({records.metric(CONDITION, 'rmse_mean').size} runs)")
+    fig.tight_layout()
+    return [save_figure(fig, out_dir / "error_by_phase.png")]
+
+
 def video(records: Records, out_dir):
     """Run 0's test trial flown again: the overhead view and, beside it, the frame the moth
     acts on at that step (MP4, 20 frames per second: real time)."""
@@ -418,7 +491,8 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=10, params={"trial_seconds": 30.0}),
     },
     run=run,
-    figures=(figure_paths, figure_views, figure_prediction, figure_comparison, figure_closed_loop, video, dataset),
+    figures=(figure_paths, figure_views, figure_prediction, figure_comparison, figure_closed_loop, figure_error_phases,
+             video, dataset),
     claims=(hsepsr_best, harder_than_slotcar),
     aggregates=aggregates,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic rendering, simulation and fits; only float "

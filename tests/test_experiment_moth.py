@@ -68,3 +68,21 @@ def test_harder_than_slotcar_reads_the_slotcar_records_beside_them(tmp_path):
     assert found["measured"]["slotcar_runs"] == 2
     easier = _claims([_row(s, {**MOTH_RMSE, "hsepsr": 0.3}) for s in range(3)], out_dir=tmp_path)
     assert easier["moth_harder_than_slotcar"]["holds"] is False
+
+
+def test_saccade_phases_mark_the_edges_where_the_command_jumps():
+    rotation = np.array([0.1, 0.0, 2.8, 2.9, 2.7, 2.8, 0.1, 0.2, -2.9, -2.8, 0.0])
+    assert list(moth.saccade_phases(rotation)) == [
+        "steering", "steering", "saccade_edge", "saccade_middle", "saccade_middle", "saccade_edge", "saccade_edge",
+        "steering", "saccade_edge", "saccade_edge", "saccade_edge"]
+
+
+def test_error_by_phase_puts_a_late_saccade_onsets_error_on_the_edge():
+    rotation = np.array([0.0] * 10 + [2.8] * 6 + [0.0] * 10)
+    late = rotation.copy()
+    late[10] = 0.0  # a policy that sees the saccade one step late
+    row = _row(0, {n: 1.0 for n in moth.LEARNERS})
+    row["arrays"] = {"test_rotation": rotation.tolist(), **{f"predicted_{n}": late.tolist() for n in moth.LEARNERS}}
+    phases = moth.error_by_phase(Records(EXPERIMENT, [row]))
+    assert phases["ridge"]["saccade_edge"]["share_of_squared_error"]["mean"] == pytest.approx(1.0)
+    assert phases["share_of_steps"]["saccade_edge"]["mean"] == pytest.approx(3 / 26)

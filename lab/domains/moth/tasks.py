@@ -15,10 +15,11 @@ carries the position, heading, the nearest trunk and its distance.
 ``forest_seed`` names the forest (``lab.domains.moth.forest.plant``); reset seeds draw the
 start heading in it.
 
-Rendering the eye: trunks wholly beyond the fog's end along the view axis (fog depth is at
-most the distance, so they would be drawn in the fog's colour alone, over a sky of that
-colour) are hidden from the eye's renders, which makes a frame ~10x cheaper with the same
-pixels (``tests/domains/test_moth.py`` compares them with full renders).
+Rendering the eye: trunks that cannot reach a pixel of it are hidden from the eye's renders:
+those outside its field of view, and those wholly beyond the fog's end along the view axis
+(fog depth is at most the distance, so they would be drawn in the fog's colour alone, over a
+sky of that colour). A frame costs a fraction of a full render's, with the same pixels
+(``tests/domains/test_moth.py`` compares them with full renders; ``lab bench moth-view``).
 """
 
 from __future__ import annotations
@@ -67,10 +68,18 @@ class MothFlight(MothPhysics, MujocoEnv):
 
     def __init__(self, render_mode: str | None = None, config: MothConfig | None = None, **overrides: Any):
         super().__init__(render_mode, config, **overrides)
-        self.forest = plant(self.config.forest_seed)
         model = self._physics.model
-        self._trunk_ids = _place_trunks(model, self.forest)
+        self.set_forest(plant(self.config.forest_seed))
         self._eye_id = model.camera(constants.EYE_CAMERA).id
+        eye = next(c for c in self.observation_cameras if c.name == constants.EYE_CAMERA)
+        half_width = math.atan(math.tan(math.radians(model.cam_fovy[self._eye_id] / 2)) * eye.width / eye.height)
+        self._side_cos, self._side_sin = math.cos(half_width), math.sin(half_width)
+
+    def set_forest(self, forest: Forest) -> None:
+        """Fly in ``forest`` from now on (``TREE_COUNT`` trunks; the config's seed planted the
+        first): the model's trunks move to it, and collisions and the eye's culling follow it."""
+        self._trunk_ids = _place_trunks(self._physics.model, forest)
+        self.forest = forest
 
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         """At the ring's centre, heading U(-spread, spread), not turning."""
@@ -88,10 +97,15 @@ class MothFlight(MothPhysics, MujocoEnv):
         if camera.name != constants.EYE_CAMERA:
             return super()._render_camera(camera)
         model, data = self._physics.model, self._physics.data
-        eye = data.cam_xpos[self._eye_id]
-        forward = -data.cam_xmat[self._eye_id].reshape(3, 3)[:, 2]  # a camera looks along its -z
-        depth = (self.forest.xy - eye[:2]) @ forward[:2] - self.forest.radius
-        hidden = self._trunk_ids[depth > constants.FOG_END]
+        axes = data.cam_xmat[self._eye_id].reshape(3, 3)
+        right, forward = axes[:2, 0], -axes[:2, 2]  # a camera looks along its -z; its x is to the right
+        offset = self.forest.xy - data.cam_xpos[self._eye_id][:2]
+        depth, lateral = offset @ forward, offset @ right
+        # The eye is level, so its side planes are vertical: a trunk whose axis lies farther than
+        # its radius outside one (behind the eye too) cannot reach a pixel.
+        outside = np.abs(lateral) * self._side_cos - depth * self._side_sin > self.forest.radius + _CULL_MARGIN
+        fogged = depth - self.forest.radius > constants.FOG_END
+        hidden = self._trunk_ids[outside | fogged]
         model.geom_group[hidden] = _HIDDEN_GROUP
         try:
             return super()._render_camera(camera)
@@ -113,6 +127,7 @@ class MothFlight(MothPhysics, MujocoEnv):
         return info
 
 
+_CULL_MARGIN = 0.05  # m: the trunks' facets and the rasteriser's pixel centres stay inside it
 _TRUNK_GROUP = 0
 _HIDDEN_GROUP = 5  # MuJoCo's default visual options draw groups 0-2 only
 

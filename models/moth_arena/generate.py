@@ -41,7 +41,11 @@ def moth_arena_xml(c, forest) -> str:
 <mujoco model="moth_arena">
   <include file="../common/visual.xml"/>
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{c.PHYSICS_TIMESTEP:.6g}" integrator="implicitfast" gravity="0 0 0"/>
+  <!-- No collision detection: no geom collides (collisions with trunks are measured by the
+       task from the forest's geometry), so the collision pass would only cost time. -->
+  <option timestep="{c.PHYSICS_TIMESTEP:.6g}" integrator="implicitfast" gravity="0 0 0">
+    <flag contact="disable"/>
+  </option>
   <!-- Fog is in units of the extent; znear too (0.001 x 25 m: a trunk stays drawn closer than the moth's radius). -->
   <statistic extent="{extent:.6g}" center="0 0 {c.EYE_HEIGHT:.6g}"/>
   <visual>

@@ -5,7 +5,11 @@
 <mujoco model="moth_arena">
   <include file="../common/visual.xml"/>
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="implicitfast" gravity="0 0 0"/>
+  <!-- No collision detection: no geom collides (collisions with trunks are measured by the
+       task from the forest's geometry), so the collision pass would only cost time. -->
+  <option timestep="0.005" integrator="implicitfast" gravity="0 0 0">
+    <flag contact="disable"/>
+  </option>
   <!-- Fog is in units of the extent; znear too (0.001 x 25 m: a trunk stays drawn closer than the moth's radius). -->
   <statistic extent="25" center="0 0 1"/>
   <visual>

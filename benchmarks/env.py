@@ -373,10 +373,11 @@ MOTH_ENV = "lab/MothFlight-v0"
 @benchmark("moth-view", "frames/s of the moth's fogged 96x32 view through MothFlight's eye channel (env.step) vs a "
                         "bare mujoco.Renderer of the same scene, size and flags drawing every trunk")
 def moth_view(quick: bool) -> dict:
-    """The moth task renders its eye every control step with the trunks beyond the fog hidden
-    (the same pixels, checked here); the bare candidate draws the whole forest at the states
-    the env visited (``mj_forward`` then ``update_scene`` + ``render``), the cost of a naive
-    fogged view."""
+    """The moth task renders its eye every control step with the trunks that cannot reach a
+    pixel hidden (the same pixels, checked here); the bare candidate draws the whole forest at
+    the states the env visited (``mj_forward`` then ``update_scene`` + ``render``), the cost of
+    a naive fogged view. ``detail`` also has control steps per second of the same flight with
+    the eye at each of ``MOTH_SIZES``."""
     from lab.domains.moth import constants, hawkmoth
 
     steps, repeats = (10, 2) if quick else (100, 7)
@@ -421,10 +422,37 @@ def moth_view(quick: bool) -> dict:
     env.close()
     per = summary(times, steps)
     ratio = ratio_entry(times, "lab", "bare", invert=True)
+    by_size = {f"{w}x{h}": 1.0 / summary(_eye_at(w, h, actions, repeats), steps)["lab"]["median"]
+               for w, h in MOTH_SIZES}
     return {"headline": {"moth_view_ratio_raw": _headline(
                 ratio, "> 1",
                 f"moth eye {camera.width}x{camera.height} through env.step {1 / per['lab']['median']:.0f} frames/s vs "
                 f"bare mujoco.Renderer of all {constants.TREE_COUNT} trunks {1 / per['bare']['median']:.0f} "
                 f"(MUJOCO_GL={os.environ.get('MUJOCO_GL', '')})")},
             "detail": {"times": times, "per_frame_s": per, "frames_per_repeat": steps, "frames_identical": identical,
-                       "size": [camera.width, camera.height], "ratio": ratio}}
+                       "size": [camera.width, camera.height], "ratio": ratio, "control_steps_per_s_by_eye_size": by_size}}
+
+
+# The eye sizes the moth's resolution was chosen among (models/moth_arena/README.md).
+MOTH_SIZES = ((48, 16), (96, 32), (192, 64), (384, 128))
+
+
+def _eye_at(width: int, height: int, actions, repeats: int) -> dict[str, list[float]]:
+    """Times of the moth's flight (``actions``) through ``env.step`` with the eye at another size."""
+    from lab.domains.moth import constants
+    from lab.domains.moth.tasks import MothFlight
+
+    task = type(f"MothFlight{width}x{height}", (MothFlight,),
+                {"observation_channels": (Camera(constants.EYE_CAMERA, width, height, fog=True),)})
+    env = task()
+
+    def run() -> float:
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        return time.perf_counter() - t0
+
+    times = interleaved({"lab": run}, repeats=repeats)
+    env.close()
+    return times

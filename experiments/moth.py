@@ -9,8 +9,8 @@ trunk first is counted and flown again with the next seed, and the collision rat
 The first two trials train, the third tests (000 Fig. 3B: "The two red paths were used as
 training data. The blue path was holdout as test data").
 
-The learners see image features: ``FEATURES`` (column-averaged luminance over two bands and
-Farneback horizontal motion over twelve column bins, standardised and projected on their
+The learners see image features, ``features()`` (column-averaged luminance over two bands and
+horizontal image motion over twelve column bins, standardised and projected on their
 first principal components), fitted on the two training trials only; then each learner's
 hyperparameters given as "auto" are chosen by time-blocked cross-validation on the same two
 trials. The score is 000's: the RMSE of the expected rotation on the test trial (teacher

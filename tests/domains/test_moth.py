@@ -4,7 +4,6 @@ the trial; the modelled moth's internal state matters and it flies through the f
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
@@ -15,17 +14,11 @@ from lab.domains.moth import constants as c
 from lab.domains.moth.experts import hawkmoth
 from lab.domains.moth.forest import plant
 from lab.sim import load_model, model_folder
-
-
-def _generator():
-    spec = importlib.util.spec_from_file_location("moth_generate", model_folder("moth_arena") / "generate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from tests.domains import model_generator
 
 
 def test_the_committed_model_is_what_the_generator_writes():
-    for name, data in _generator().outputs().items():
+    for name, data in model_generator("moth_arena").outputs().items():
         committed = (model_folder("moth_arena") / name).read_bytes()
         assert committed == data, f"models/moth_arena/{name} is stale: run python models/moth_arena/generate.py"
 

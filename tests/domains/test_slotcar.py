@@ -5,7 +5,6 @@ it, and replaying the expert's commands open loop drifts out of phase."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
@@ -17,21 +16,15 @@ from lab.domains.slotcar import constants as c
 from lab.domains.slotcar.experts import CAMERA_HEIGHT, CAMERA_WIDTH, plan_speed_profile, steady_command
 from lab.domains.slotcar.physics import overhead_camera
 from lab.sim import load_model, model_folder
+from tests.domains import model_generator
 
 QUIET = {"sensor_noise_std": {}, "actuator_noise_std": 0.0, "disturbance_std": {}}
-
-
-def _generator():
-    spec = importlib.util.spec_from_file_location("slotcar_generate", model_folder("slotcar") / "generate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_the_committed_model_is_what_the_generator_writes():
     import cv2
 
-    for name, data in _generator().outputs().items():
+    for name, data in model_generator("slotcar").outputs().items():
         committed = (model_folder("slotcar") / name).read_bytes()
         if name.endswith(".png"):  # compare pixels: PNG bytes depend on the encoder's version
             decode = lambda raw: cv2.imdecode(np.frombuffer(raw, np.uint8), cv2.IMREAD_COLOR)  # noqa: E731

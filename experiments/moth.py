@@ -309,11 +309,9 @@ def figure_paths(records: Records, out_dir):
 def figure_views(records: Records, out_dir):
     """Fig. 3C: the moth's view at four instants of run 0's test trial beside where it was."""
     plt = _plt()
-    record = records.of(CONDITION)[0]
-    scale = EXPERIMENT.scales[record["scale"]]
+    record, flights = _first_run_flights(records)
     test = np.asarray(record["arrays"]["path_2"])
-    frames = _test_frames(int(record["seed"]), float(scale.trial_seconds), tuple(record["arrays"]["start_states"][2]),
-                          int(record["arrays"]["trial_seeds"][2]))
+    frames = flights[2].images[EYE]
     instants = np.linspace(0, len(frames) - 1, 4).astype(int)
     fig = plt.figure(figsize=(13, 6))
     grid = fig.add_gridspec(4, 2, width_ratios=[1, 1.6])
@@ -337,15 +335,26 @@ def figure_views(records: Records, out_dir):
     return [save_figure(fig, out_dir / "fig3c_views.png")]
 
 
+def _check_as_recorded(record: dict, trial: int, states: np.ndarray) -> None:
+    """Refuse a trial flown again whose path is not the one ``record`` holds (other code or versions)."""
+    if not np.array_equal(np.round(states[:, :2], PATH_DECIMALS), np.asarray(record["arrays"][f"path_{trial}"])):
+        raise RuntimeError(f"run {record['seed']}'s trial {trial} did not come out as recorded: recompute the records")
+
+
 @functools.lru_cache(maxsize=2)
-def _test_frames(forest: int, trial_seconds: float, start_state: tuple, seed: int) -> np.ndarray:
-    """Run 0's test trial flown again (the same code and seeds fly the same trial), its frames."""
-    env = moth_env(forest, trial_seconds)
-    trial = rollout(env, hawkmoth(env, seed=seed), steps=env.unwrapped.config.max_episode_steps, seed=seed)
-    env.close()
-    if not np.array_equal(trial.states[0], np.asarray(start_state)):
-        raise RuntimeError(f"forest {forest}'s test trial did not come out as recorded: recompute the records")
-    return trial.images[EYE]
+def _fly_again(forest: int, trial_seconds: float) -> list[Trajectory]:
+    """A run's three trials flown again (the same code and seeds fly the same trials), frames
+    included, for the outputs that need what the records do not keep."""
+    return fly_trials(forest, trial_seconds)[0]
+
+
+def _first_run_flights(records: Records) -> tuple[dict, list[Trajectory]]:
+    """Run 0's record and its trials flown again, each checked against its recorded path."""
+    record = records.of(CONDITION)[0]
+    flights = _fly_again(int(record["seed"]), float(EXPERIMENT.scales[record["scale"]].trial_seconds))
+    for i, flight in enumerate(flights):
+        _check_as_recorded(record, i, flight.states)
+    return record, flights
 
 
 def figure_prediction(records: Records, out_dir):
@@ -441,8 +450,7 @@ def video(records: Records, out_dir):
     overheads = []
     trial = rollout(env, hawkmoth(env, seed=seed), steps=env.unwrapped.config.max_episode_steps, seed=seed, on_frame=overheads.append)
     env.close()
-    if not np.array_equal(np.round(trial.states[:, :2], PATH_DECIMALS), np.asarray(record["arrays"]["path_2"])):
-        raise RuntimeError(f"run {record['seed']}'s test trial did not come out as recorded: recompute the records")
+    _check_as_recorded(record, 2, trial.states)
     path = out_dir / "videos" / "test_trial.mp4"
     eye_height = size * moth_constants.EYE_FRAME[1] // moth_constants.EYE_FRAME[0]
     blank = np.full(((size - eye_height) // 2, size, 3), 255, np.uint8)
@@ -461,14 +469,8 @@ def dataset(records: Records, out_dir):
     from lab.data import to_minari
     from lab.rollout import demonstrations_from
 
-    record = records.of(CONDITION)[0]
-    scale = EXPERIMENT.scales[record["scale"]]
-    flights, _ = fly_trials(int(record["seed"]), float(scale.trial_seconds))
-    for i, flight in enumerate(flights):
-        recorded = np.asarray(record["arrays"][f"path_{i}"])
-        if not np.array_equal(np.round(flight.states[:, :2], PATH_DECIMALS), recorded):
-            raise RuntimeError(f"run {record['seed']}'s trial {i} did not come out as recorded: recompute the records")
-    env = moth_env(int(record["seed"]), float(scale.trial_seconds))
+    record, flights = _first_run_flights(records)
+    env = moth_env(int(record["seed"]), float(EXPERIMENT.scales[record["scale"]].trial_seconds))
     demos = demonstrations_from(env, flights, source="expert:hawkmoth")
     to_minari(demos, DATASET_ID, data_path=out_dir / "minari", overwrite=True)
     env.close()

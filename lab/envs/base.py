@@ -65,7 +65,8 @@ class EnvConfig:
     # (0 to pi: the half-width of a uniform start angle; beyond pi it wraps the circle more
     # than once, and Hypothesis found a spread of 1e10 that MuJoCo called diverged at the
     # first step), and, for the noise mappings, names to non-negative standard deviations. A
-    # field annotated ``float`` must be a finite number even when not listed. Subclasses add their own fields' limits.
+    # field annotated ``float`` must be a finite number even when not listed. Subclasses add
+    # their own fields' limits.
     LIMITS: ClassVar[Mapping[str, str]] = {
         "control_rate_hz": "positive", "episode_seconds": "positive", "actuator_noise_std": "non-negative",
         "observation_delay": "non-negative", "render_width": "positive", "render_height": "positive",

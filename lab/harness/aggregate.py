@@ -88,9 +88,9 @@ class Records:
         other = get_experiment(name)
         store = RunStore(self.out_dir / name)
         rows = [store.read(c.name, int(p.stem)) for c in other.conditions
-                for p in sorted((store.runs / c.name).glob("*.json"), key=lambda p: p.stem) if p.stem.isdigit()]
-        rows = [r for r in rows if r is not None]
-        return Records(other, sorted(rows, key=lambda r: r["seed"]), out_dir=self.out_dir) if rows else None
+                for p in (store.runs / c.name).glob("*.json") if p.stem.isdigit()]
+        rows = sorted((r for r in rows if r is not None), key=lambda r: r["seed"])
+        return Records(other, rows, out_dir=self.out_dir) if rows else None
 
     def of(self, condition: str) -> list[dict[str, Any]]:
         if condition not in {c.name for c in self.experiment.conditions}:

@@ -1,0 +1,19 @@
+"""Schaal's arm-held pole (001 §2.3, Figs 5-6): a 7-DoF anthropomorphic arm balancing a pole on
+its fingertip, watched by 60 Hz stereo vision with 120 ms delay.
+
+Model ``models/arm_pole/``; the command path (fingertip acceleration to joint torques) in
+``servo``; the eyes in ``vision``; task ``balance`` (``lab/ArmPole-v0``).
+"""
+
+from lab.domains.arm_pole.tasks import ArmPoleBalance, ArmPoleConfig
+from lab.domains.suite import Domain, Task, register
+
+DOMAIN = register(Domain(
+    name="arm_pole",
+    model="arm_pole",
+    description="Schaal's arm-held pole: fingertip acceleration command, 60 Hz stereo blobs, 120 ms delay (001 Figs 5-6)",
+    tasks=(Task("balance", "lab/ArmPole-v0", "lab.domains.arm_pole.tasks:ArmPoleBalance",
+                "balance the pole on the fingertip for 60 s, seeing it through delayed stereo vision; reward seconds balanced"),),
+))
+
+__all__ = ["DOMAIN", "ArmPoleBalance", "ArmPoleConfig"]

@@ -1,0 +1,71 @@
+"""Named accessors of the arm-held pole's true (noise-free, undelayed) physics, dm_control
+style. Mixed into every arm-pole task. The task's state is Cartesian: the fingertip from its
+home (x forward, y left) and the pole's tilts toward +x and +y (the angles of its axis'
+projections on the x-z and y-z planes, as the vision system measures them)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lab.domains.arm_pole import constants
+from lab.sim import mechanics
+
+
+class ArmPolePhysics:
+    """Accessors over ``self._physics`` (the task's noise-free ``lab.sim.Simulation``)."""
+
+    state_accessors = ("fingertip_x", "fingertip_x_velocity", "pole_tilt_x", "pole_tilt_x_rate",
+                       "fingertip_y", "fingertip_y_velocity", "pole_tilt_y", "pole_tilt_y_rate")
+
+    def _site_id(self, name: str) -> int:
+        cache = self.__dict__.setdefault("_site_ids", {})
+        if name not in cache:
+            cache[name] = self._physics.model.site(name).id
+        return cache[name]
+
+    def fingertip_position(self) -> np.ndarray:
+        """The fingertip (m) from its home, (x, y, z)."""
+        return self._physics.data.site_xpos[self._site_id("fingertip")] - np.asarray(constants.FINGERTIP_HOME)
+
+    def fingertip_velocity(self) -> np.ndarray:
+        return mechanics.site_velocity(self._physics.model, self._physics.data, self._site_id("fingertip"))[1]
+
+    def pole_axis(self) -> np.ndarray:
+        """The unit vector from the pivot along the pole."""
+        data = self._physics.data
+        axis = data.site_xpos[self._site_id("pole_top")] - data.site_xpos[self._site_id("fingertip")]
+        return axis / np.linalg.norm(axis)
+
+    def pole_tilts(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pole's tilts (theta_x, theta_y) and their rates."""
+        n = self.pole_axis()
+        omega = mechanics.site_velocity(self._physics.model, self._physics.data, self._site_id("pole_top"))[0]
+        n_dot = np.cross(omega, n)
+        angles = np.array([np.arctan2(n[0], n[2]), np.arctan2(n[1], n[2])])
+        rates = np.array([(n_dot[0] * n[2] - n[0] * n_dot[2]) / (n[0] ** 2 + n[2] ** 2),
+                          (n_dot[1] * n[2] - n[1] * n_dot[2]) / (n[1] ** 2 + n[2] ** 2)])
+        return angles, rates
+
+    def fingertip_x(self) -> float:
+        return float(self.fingertip_position()[0])
+
+    def fingertip_y(self) -> float:
+        return float(self.fingertip_position()[1])
+
+    def fingertip_x_velocity(self) -> float:
+        return float(self.fingertip_velocity()[0])
+
+    def fingertip_y_velocity(self) -> float:
+        return float(self.fingertip_velocity()[1])
+
+    def pole_tilt_x(self) -> float:
+        return float(self.pole_tilts()[0][0])
+
+    def pole_tilt_y(self) -> float:
+        return float(self.pole_tilts()[0][1])
+
+    def pole_tilt_x_rate(self) -> float:
+        return float(self.pole_tilts()[1][0])
+
+    def pole_tilt_y_rate(self) -> float:
+        return float(self.pole_tilts()[1][1])

@@ -1,0 +1,316 @@
+"""The arm-held pole's task: balance the pole on the fingertip by accelerating the fingertip
+(001 §2.3, Figs 5-6).
+
+Action: the fingertip's commanded horizontal acceleration (m/s², x forward and y left, each
+within ±``MAX_ACCELERATION``). The arm's servo (``lab.domains.arm_pole.servo``) turns it into
+joint torques at every physics step, holding the fingertip's height and the hand's orientation,
+inexactly by design. ``info["executed_action"]`` is the command the servo was given (the
+command path's own input: what an observer of the controller knows); the fingertip's actual
+acceleration over the step is ``info["fingertip_acceleration"]``, for analysis only.
+
+Observation: the stereo vision's measurement of the two blobs' centres (world frame, m: low
+blob then high, x y z each), ``vision_delay`` old (001: "about 120ms", 7 frames at 60 Hz), by
+the ``fast`` or the ``rendered`` path (``lab.domains.arm_pole.vision``); a blob out of view
+leaves the last measurement standing. ``vision.pole_coordinates`` turns it into (x, y,
+theta_x, theta_y). State (true, undelayed): per horizontal axis (x, x_dot, theta_x,
+theta_x_dot) and (y, y_dot, theta_y, theta_y_dot), the fingertip from its home and the pole's
+tilts (``ArmPolePhysics``). Reward: seconds balanced (the step's duration). The episode fails
+when a tilt passes ``fail_angle`` (the pole has dropped) or the fingertip leaves the
+workspace (``workspace_radius`` from home).
+
+The pole (length, mass) is the config's: the model's pole is resized when the env is made, as
+001 balanced "a large variety of physically different poles". ``robot_seed`` fixes the
+servo's model errors.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from lab.domains.arm_pole import constants, vision
+from lab.domains.arm_pole.physics import ArmPolePhysics
+from lab.domains.arm_pole.servo import FingertipServo
+from lab.envs import Camera, EnvConfig, MujocoEnv, Sensors
+from lab.sim import mechanics
+
+VISION_PATHS = ("fast", "rendered")
+
+
+@dataclass(frozen=True)
+class ArmPoleConfig(EnvConfig):
+    """Arm-pole settings; the defaults' sources are in ``constants``.
+
+    ``pole_length`` (m) and ``pole_mass`` (kg): the pole, a uniform rod. ``robot_seed``: the
+    servo's model errors (``mass_error``, the largest relative error of a link mass) and
+    ``torque_noise`` (a fraction of each joint's limit). ``vision``: ``"fast"`` or
+    ``"rendered"``; ``vision_delay`` (s, whole frames of the control rate); ``pixel_noise``
+    (px, the fast path's). ``initial_angle_spread``: each tilt starts U(-spread, spread) rad,
+    the rest at rest at home. Of ``EnvConfig``'s generic noise, ``sensor_noise_std`` adds
+    Gaussian noise (m) to a blob's measured centre and ``actuator_noise_std`` (one number,
+    m/s²) to each commanded acceleration; ``disturbance_std`` and ``observation_delay`` do not
+    apply (the vision's delay is ``vision_delay``) and must stay unset.
+    """
+
+    control_rate_hz: float = constants.CONTROL_RATE_HZ
+    episode_seconds: float = 60.0
+    pole_length: float = constants.POLE_LENGTH
+    pole_mass: float = constants.POLE_MASS
+    robot_seed: int = 0
+    mass_error: float = constants.MASS_ERROR
+    torque_noise: float = constants.TORQUE_NOISE
+    vision: str = "fast"
+    vision_delay: float = constants.VISION_DELAY
+    pixel_noise: float = constants.PIXEL_NOISE
+    initial_angle_spread: float = 0.03
+    fail_angle: float = constants.FAIL_ANGLE
+    workspace_radius: float = constants.WORKSPACE_RADIUS
+    render_camera: str = "outside"
+    render_width: int = 640
+    render_height: int = 480
+
+    LIMITS = {"pole_length": "positive", "pole_mass": "positive", "robot_seed": "non-negative",
+              "mass_error": "non-negative", "torque_noise": "non-negative", "vision_delay": "non-negative",
+              "pixel_noise": "non-negative", "initial_angle_spread": "angle-spread", "fail_angle": "positive",
+              "workspace_radius": "positive"}
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        name = type(self).__name__
+        if self.vision not in VISION_PATHS:
+            raise ValueError(f"{name}.vision must be one of {list(VISION_PATHS)}, got {self.vision!r}")
+        if self.mass_error >= 1:
+            raise ValueError(f"{name}.mass_error must be below 1 (a relative error of a link mass), got {self.mass_error!r}")
+        if self.disturbance_std or self.observation_delay != 0:
+            raise ValueError(f"{name}.disturbance_std and observation_delay do not apply to the arm-pole (its "
+                             "delay is vision_delay, its unmeasured noise the servo's torque_noise); leave them unset")
+        if np.size(self.actuator_noise_std) != 1:
+            raise ValueError(f"{name}.actuator_noise_std is one number (m/s², on each commanded acceleration), "
+                             f"got {self.actuator_noise_std!r}")
+
+
+class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
+    model_name = "arm_pole"
+    config_class = ArmPoleConfig
+    # The blobs' positions are what the vision measures (the env replaces the readings by the
+    # delayed measurement; see _observation).
+    observation_channels = (
+        Sensors("blobs", sensors=("blob_low_position", "blob_high_position"),
+                labels=("blob_low_x", "blob_low_y", "blob_low_z", "blob_high_x", "blob_high_y", "blob_high_z"),
+                units=("m",) * 6),
+    )
+    action_names = ("fingertip_acceleration_x", "fingertip_acceleration_y")
+    action_units = ("m/s^2", "m/s^2")
+    state_names = ("x", "x_dot", "theta_x", "theta_x_dot", "y", "y_dot", "theta_y", "theta_y_dot")
+    # The state is Cartesian (ArmPolePhysics computes it), not a pick from [qpos, qvel]: the
+    # base's picks are replaced (_state_values, _qpos_qvel); these indices are not read.
+    state_index = tuple(range(8))
+
+    def __init__(self, render_mode: str | None = None, config: ArmPoleConfig | None = None, **overrides: Any):
+        super().__init__(render_mode, config, **overrides)
+        cfg, model = self.config, self._physics.model
+        _resize_pole(model, cfg.pole_length, cfg.pole_mass)
+        self.servo = FingertipServo(model, cfg.robot_seed, mass_error=cfg.mass_error, torque_noise=cfg.torque_noise)
+        # The command path: the action is the fingertip's acceleration, not the actuators' torques.
+        limit = constants.MAX_ACCELERATION
+        self.action_space = gym.spaces.Box(-limit, limit, shape=(2,), dtype=np.float64)
+        self._action_shape = (2,)
+        self._advance = self._servo_step
+        self._commanded = np.zeros(2)
+        self._acceleration = np.zeros(2)
+        self.delay_frames = round(cfg.vision_delay * cfg.control_rate_hz)
+        self._vision_line: deque[np.ndarray] = deque()
+        self._projections: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_seen = np.full(6, np.nan)
+        self.vision_lost = 0  # steps this episode at which a blob was out of view
+        self._blob_sites = [model.site(b).id for b in vision.BLOBS]
+        self._eyes = tuple(Camera(eye, *constants.EYE_FRAME) for eye in constants.EYES)
+        self._command_noise = float(np.ravel(cfg.actuator_noise_std)[0])
+        self._blob_noise = np.repeat([cfg.sensor_noise_std.get(f"{b}_position", 0.0) for b in vision.BLOBS], 3)
+
+    # ------------------------------------------------------------- the task
+    def initial_state(self, rng: np.random.Generator) -> np.ndarray:
+        """At home, at rest, each tilt U(-spread, spread)."""
+        spread = self.config.initial_angle_spread
+        tilts = rng.uniform(-spread, spread, size=2) if spread > 0 else np.zeros(2)
+        return np.array([0.0, 0.0, tilts[0], 0.0, 0.0, 0.0, tilts[1], 0.0])
+
+    def reward(self, state: np.ndarray, action: np.ndarray) -> float:
+        return self.dt
+
+    def failed(self, state: np.ndarray) -> bool:
+        return bool(max(abs(state[2]), abs(state[6])) > self.config.fail_angle
+                    or math.hypot(state[0], state[4]) > self.config.workspace_radius)
+
+    def linearize(self, state, action):
+        raise NotImplementedError("the arm-pole's state is Cartesian; linearise the pole's model "
+                                  "(lab.domains.arm_pole.dynamics) instead")
+
+    # ---------------------------------------------------------------- state
+    def _state_values(self) -> list[float]:
+        p, v = self.fingertip_position(), self.fingertip_velocity()
+        (tx, ty), (rx, ry) = self.pole_tilts()
+        return [float(p[0]), float(v[0]), float(tx), float(rx), float(p[1]), float(v[1]), float(ty), float(ry)]
+
+    def _qpos_qvel(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The joint positions and velocities of task state ``state``: the arm by inverse
+        kinematics (fingertip at home height, hand at its home orientation), the pole's
+        joints from its tilts."""
+        state = np.asarray(state, dtype=np.float64)
+        if state.shape != (8,):
+            raise ValueError(f"state must have shape (8,) {self.state_names}, got {state.shape}")
+        if not np.all(np.isfinite(state)):
+            raise ValueError(f"state must be finite, got {state}")
+        if math.hypot(state[0], state[4]) > self.config.workspace_radius:
+            raise ValueError(f"state puts the fingertip {math.hypot(state[0], state[4]):.3f} m from home, outside "
+                             f"the workspace ({self.config.workspace_radius} m)")
+        model = self._physics.model
+        qpos, qvel = _inverse_kinematics(model, self.servo, state[0], state[4], state[1], state[5])
+        a, b = _pole_joint_angles(state[2], state[6])
+        da, db = _pole_joint_rates(a, b, state[3], state[7])
+        qpos[7:9], qvel[7:9] = (a, b), (da, db)
+        return qpos, qvel
+
+    # --------------------------------------------------------- command path
+    def _servo_step(self, action: np.ndarray) -> None:
+        """One control step: the servo at every physics step, then the cameras' frame."""
+        physics = self._physics
+        model, data = physics.model, physics.data
+        command = np.clip(action, self.action_space.low, self.action_space.high)
+        if self._command_noise:
+            command = command + self._command_noise * self.np_random.standard_normal(2)
+        noise = self.servo.torque_noise_std * self.np_random.standard_normal((physics.n_substeps, model.nu))
+        velocity_before = self.fingertip_velocity()[:2]
+        for k in range(physics.n_substeps):
+            data.ctrl[:] = self.servo.torques(data.qpos, data.qvel, command) + noise[k]
+            mechanics.physics_step(model, data)
+        mechanics.forward(model, data)
+        physics.check_divergence()
+        self._commanded = command
+        self._acceleration = (self.fingertip_velocity()[:2] - velocity_before) / self.dt
+        self._vision_line.append(self._see())
+        self._vision_line.popleft()
+
+    # ---------------------------------------------------------------- vision
+    def _see(self) -> np.ndarray:
+        """This frame's measurement of both blobs' centres (6), or the last one if a blob is out of view."""
+        data = self._physics.data
+        if self._projections is None:  # the eyes are fixed: their projections once
+            width, height = constants.EYE_FRAME
+            self._projections = tuple(mechanics.camera_projection(self._physics.model, data, eye, width, height)
+                                      for eye in constants.EYES)
+        P_left, P_right = self._projections
+        if self.config.vision == "fast":
+            width, height = constants.EYE_FRAME
+            points = data.site_xpos[self._blob_sites]
+            pixels = []
+            for P in self._projections:
+                px = vision.rounded_noisy_pixels(vision.project(P, points), self.np_random, self.config.pixel_noise)
+                px[~vision.in_frame(px, width, height)] = np.nan
+                pixels.append(px)
+        else:
+            pixels = [vision.track_blobs(self._render_camera(eye)) for eye in self._eyes]
+        blobs = vision.triangulate(P_left, P_right, *pixels).reshape(6)
+        if self._blob_noise.any():
+            blobs = blobs + self._blob_noise * self.np_random.standard_normal(6)
+        if not np.all(np.isfinite(blobs)):
+            self.vision_lost += 1
+            return self._last_seen.copy()
+        self._last_seen = blobs
+        return blobs
+
+    def _observation(self) -> np.ndarray:
+        if not self._vision_line:  # after a reset: the world existed before t = 0
+            seen = self._see()
+            self._vision_line.extend(seen.copy() for _ in range(self.delay_frames + 1))
+        return self._vision_line[0].copy()
+
+    # ----------------------------------------------------------------- gym
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        self._vision_line.clear()
+        self._last_seen = np.full(6, np.nan)
+        self.vision_lost = 0
+        self._commanded = np.zeros(2)
+        self._acceleration = np.zeros(2)
+        observation, info = super().reset(seed=seed, options=options)
+        # The arm was held before t = 0: its actuators start at the servo's holding torques.
+        data = self._physics.data
+        low, high = self._physics.model.actuator_ctrlrange.T
+        data.act[:] = np.clip(self.servo.torques(data.qpos, data.qvel, np.zeros(2)), low, high)
+        return observation, info
+
+    def _info(self, state=None):
+        info = super()._info(state)
+        info["joint_torques"] = info["executed_action"]
+        info["executed_action"] = self._commanded.copy()
+        info["fingertip_acceleration"] = self._acceleration.copy()
+        info["vision_lost"] = self.vision_lost
+        return info
+
+
+def _resize_pole(model, length: float, mass: float) -> None:
+    """Make the model's pole a uniform rod of ``length`` and ``mass``, its blobs at their fractions."""
+    radius = constants.POLE_RADIUS
+    body = model.body("pole").id
+    model.body_mass[body] = mass
+    model.body_ipos[body] = (0.0, 0.0, length / 2)
+    transverse = mass * length**2 / 12 + mass * radius**2 / 4
+    model.body_inertia[body] = (transverse, transverse, mass * radius**2 / 2)
+    pole = model.geom("pole").id
+    model.geom_pos[pole] = (0.0, 0.0, length / 2)
+    model.geom_size[pole, 1] = length / 2
+    model.geom_rbound[pole] = length / 2 + radius
+    for blob, fraction in zip(vision.BLOBS, constants.BLOB_FRACTIONS):
+        model.geom_pos[model.geom(blob).id] = (0.0, 0.0, fraction * length)
+        model.site_pos[model.site(blob).id] = (0.0, 0.0, fraction * length)
+    model.site_pos[model.site("pole_top").id] = (0.0, 0.0, length)
+    mechanics.update_constants(model)
+
+
+def _inverse_kinematics(model, servo: FingertipServo, x: float, y: float, vx: float, vy: float):
+    """Arm joint positions putting the fingertip at (x, y) from home at home height with the
+    hand at home orientation (Newton steps from the home posture), and joint velocities giving
+    the fingertip velocity (vx, vy, 0) without turning the hand (the least-norm solution)."""
+    data = mechanics.new_data(model)
+    qpos = np.array(model.key("home").qpos)
+    target = np.asarray(constants.FINGERTIP_HOME) + (x, y, 0.0)
+    site = model.site("fingertip").id
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    arm = len(constants.ARM_JOINTS)
+    for _ in range(100):
+        data.qpos[:] = qpos
+        mechanics.forward_dynamics_terms(model, data)
+        R = data.site_xmat[site].reshape(3, 3)
+        error = np.concatenate([target - data.site_xpos[site],
+                                0.5 * sum(np.cross(R[:, i], servo.home_orientation[:, i]) for i in range(3))])
+        mechanics.site_jacobian(model, data, site, jacp, jacr)
+        J = np.vstack([jacp[:, :arm], jacr[:, :arm]])
+        if np.abs(error).max() < 1e-10:
+            break
+        qpos[:arm] += np.linalg.pinv(J) @ error
+    else:
+        raise ValueError(f"no arm posture puts the fingertip at ({x:.3f}, {y:.3f}) m from home")
+    qvel = np.zeros(model.nv)
+    qvel[:arm] = np.linalg.pinv(J) @ np.array([vx, vy, 0.0, 0.0, 0.0, 0.0])
+    return qpos, qvel
+
+
+def _pole_joint_angles(theta_x: float, theta_y: float) -> tuple[float, float]:
+    """The pole joints' angles (about y, then about the turned -x) giving tilts (theta_x,
+    theta_y): the axis is (cos b sin a, sin b, cos b cos a), so a = theta_x and
+    tan b = tan(theta_y) cos a."""
+    return theta_x, math.atan(math.tan(theta_y) * math.cos(theta_x))
+
+
+def _pole_joint_rates(a: float, b: float, rate_x: float, rate_y: float) -> tuple[float, float]:
+    """Joint rates giving tilt rates (rate_x, rate_y) at joint angles (a, b): theta_x = a,
+    theta_y = atan2(sin b, cos b cos a), inverted through its partial derivatives."""
+    denominator = math.sin(b) ** 2 + (math.cos(b) * math.cos(a)) ** 2
+    d_da = math.sin(b) * math.cos(b) * math.sin(a) / denominator
+    d_db = math.cos(a) / denominator
+    return rate_x, (rate_y - d_da * rate_x) / d_db

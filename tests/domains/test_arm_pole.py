@@ -1,0 +1,160 @@
+"""The arm-held pole (001 §2.3): the model carries the constants, the servo executes commanded
+fingertip accelerations inexactly but within its documented error, vision sees the blobs 7
+frames late, the rendered and fast vision paths agree, and an LQR on the true state balances."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lab
+from lab.domains.arm_pole import constants as c
+from lab.domains.arm_pole.dynamics import discrete_upright_model, effective_length
+from lab.domains.arm_pole.vision import pole_coordinates
+from lab.experts.lqr import lqr
+from lab.sim import load_model
+
+
+def test_arm_pole_model_matches_constants():
+    model = load_model("arm_pole")
+    assert [model.joint(i).name for i in range(7)] == list(c.ARM_JOINTS)
+    for body, link in (("shoulder", "upper_arm"), ("forearm", "forearm"), ("hand", "hand")):
+        assert model.body(body).mass[0] == pytest.approx(c.LINK_MASSES[link])
+    assert tuple(model.actuator_ctrlrange[:, 1]) == pytest.approx(c.TORQUE_LIMITS)
+    assert model.actuator_dynprm[:, 0] == pytest.approx([c.ACTUATOR_TIME_CONSTANT] * 7)
+    assert model.dof_damping[:7] == pytest.approx([c.JOINT_DAMPING] * 7)
+    assert tuple(model.key("home").qpos[:7]) == pytest.approx(c.HOME_POSTURE)
+    assert 1.0 / model.opt.timestep == pytest.approx(10 * c.CONTROL_RATE_HZ)
+    assert model.body("pole").mass[0] == pytest.approx(c.POLE_MASS)
+    assert model.body("shoulder").pos == pytest.approx(c.SHOULDER_POSITION)
+
+
+def test_home_posture_puts_the_finger_up_at_home():
+    env = lab.make("lab/ArmPole-v0").unwrapped
+    env.reset(seed=0, options={"state": np.zeros(8)})
+    assert env.fingertip_position() == pytest.approx(np.zeros(3), abs=1e-5)
+    assert env.pole_axis() == pytest.approx([0, 0, 1], abs=1e-6)
+
+
+def test_the_pole_is_resized_to_the_config():
+    env = lab.make("lab/ArmPole-v0", pole_length=1.25, pole_mass=0.25).unwrapped
+    model = env._physics.model
+    assert model.body("pole").mass[0] == pytest.approx(0.25)
+    assert model.body("pole").ipos[2] == pytest.approx(0.625)
+    assert model.body("pole").inertia[0] == pytest.approx(0.25 * 1.25**2 / 12, rel=1e-3)
+    env.reset(seed=0, options={"state": np.zeros(8)})
+    low, high = env._physics.data.site_xpos[env._blob_sites]
+    assert high[2] - low[2] == pytest.approx((c.BLOB_FRACTIONS[1] - c.BLOB_FRACTIONS[0]) * 1.25)
+
+
+def test_reset_from_a_state_places_the_fingertip_and_the_pole():
+    env = lab.make("lab/ArmPole-v0").unwrapped
+    state = np.array([0.1, -0.2, 0.05, 0.3, -0.08, 0.1, -0.04, -0.2])
+    _, info = env.reset(seed=0, options={"state": state})
+    np.testing.assert_allclose(info["state"], state, atol=1e-8)
+    with pytest.raises(ValueError, match="outside the workspace"):
+        env.reset(options={"state": [0.3, 0, 0, 0, 0.3, 0, 0, 0]})
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"vision": "x-ray"}, "vision must be one of"),
+    ({"mass_error": 1.0}, "mass_error must be below 1"),
+    ({"observation_delay": 0.1}, "vision_delay"),
+    ({"disturbance_std": {"elbow": 0.1}}, "do not apply"),
+    ({"pole_length": -1.0}, "pole_length must be a finite positive"),
+])
+def test_bad_config_is_refused_by_name(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        lab.make("lab/ArmPole-v0", **overrides)
+
+
+def _balance(env, seconds: float, *, excitation: float = 0.0, seed: int = 0):
+    """Balance on the true state with the analytic LQR (an oracle: no delay, no vision); the
+    rows (commanded, realised acceleration, true state) of each step and whether it dropped."""
+    length = env.unwrapped.config.pole_length
+    A, B = discrete_upright_model(length, env.unwrapped.dt)
+    K = lqr(A, B, np.diag([10.0, 1.0, 10.0, 1.0]), 0.01, discrete=True).K
+    _, info = env.reset(seed=seed)
+    rng, rows = np.random.default_rng(seed), []
+    for _ in range(int(seconds * 60)):
+        s = info["state"]
+        u = -np.array([K @ s[:4], K @ s[4:]]).ravel() + excitation * rng.standard_normal(2)
+        _, _, terminated, _, info = env.step(u)
+        rows.append(np.concatenate([info["executed_action"], info["fingertip_acceleration"], info["state"]]))
+        if terminated:
+            return np.array(rows), True
+    return np.array(rows), False
+
+
+def test_an_lqr_on_the_true_state_balances_every_pole():
+    for name, (length, mass) in c.POLES.items():
+        _, dropped = _balance(lab.make("lab/ArmPole-v0", pole_length=length, pole_mass=mass), 10.0)
+        assert not dropped, name
+
+
+def test_servo_executes_commands_within_its_documented_error():
+    """The servo's documented error (``servo`` docstring): per axis, the realised acceleration
+    over a step is the command scaled by 0.4-1.1 (the actuators' lag), offset by under 1.5
+    m/s² (unmodelled pole and link masses), and scattered by under 1 m/s² rms."""
+    env = lab.make("lab/ArmPole-v0")
+    rows, dropped = _balance(env, 10.0, excitation=1.5)
+    assert not dropped
+    commanded, realised = rows[:, :2], rows[:, 2:4]
+    for axis in range(2):
+        slope, offset = np.polyfit(commanded[:, axis], realised[:, axis], 1)
+        scatter = realised[:, axis] - (slope * commanded[:, axis] + offset)
+        assert 0.4 < slope < 1.1 and abs(offset) < 1.5 and scatter.std() < 1.0, (axis, slope, offset, scatter.std())
+    # Inexact, as 001's robot: the command is not what happens.
+    assert np.abs(realised - commanded).mean() > 0.1
+    # The height is held.
+    assert abs(env.unwrapped.fingertip_position()[2]) < 0.01
+
+
+def test_vision_sees_the_blobs_seven_frames_late():
+    env = lab.make("lab/ArmPole-v0", pixel_noise=0.0)
+    assert env.unwrapped.delay_frames == 7
+    obs, info = env.reset(seed=0)
+    truths, seen = [], []
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        truths.append(info["state"][[0, 4, 2, 6]])
+        obs, _, _, _, info = env.step(rng.normal(0, 3, 2))
+        seen.append(pole_coordinates(obs, env.unwrapped.config.pole_length))
+    truths, seen = np.array(truths), np.array(seen)
+    # The measurement at step k matches the truth of the step 7 frames earlier, best of all lags.
+    errors = {lag: np.abs(seen[lag:] - truths[1 : len(truths) - lag + 1]).mean() for lag in range(3, 12)}
+    assert min(errors, key=errors.get) == 7
+    assert errors[7] < 0.2 * errors[3]
+
+
+def test_rendered_and_fast_vision_agree():
+    """While balancing, both paths measure the fingertip within 3 mm and the tilts within
+    0.005 rad rms of the truth (rendered: the blobs' image moments; fast: projected centres
+    with 0.15 px noise, quantised to 0.1 px)."""
+    for path in ("fast", "rendered"):
+        env = lab.make("lab/ArmPole-v0", vision=path, vision_delay=0.0, initial_angle_spread=0.1)
+        length = env.unwrapped.config.pole_length
+        A, B = discrete_upright_model(length, env.unwrapped.dt)
+        K = lqr(A, B, np.diag([10.0, 1.0, 10.0, 1.0]), 0.01, discrete=True).K
+        obs, info = env.reset(seed=3)
+        errors = []
+        for k in range(60):
+            s = info["state"]
+            obs, _, _, _, info = env.step(-np.array([K @ s[:4], K @ s[4:]]).ravel())
+            errors.append(pole_coordinates(obs, length) - info["state"][[0, 4, 2, 6]])
+        rms = np.sqrt(np.mean(np.square(errors), axis=0))
+        assert rms[:2].max() < 0.003 and rms[2:].max() < 0.005, (path, rms)
+        assert info["vision_lost"] == 0
+
+
+def test_same_seed_same_trial_different_robot_different_servo():
+    a, _ = _balance(lab.make("lab/ArmPole-v0"), 1.0, excitation=1.0)
+    b, _ = _balance(lab.make("lab/ArmPole-v0"), 1.0, excitation=1.0)
+    other, _ = _balance(lab.make("lab/ArmPole-v0", robot_seed=1), 1.0, excitation=1.0)
+    assert a.tobytes() == b.tobytes()
+    assert not np.array_equal(a, other)
+
+
+def test_effective_length_of_a_uniform_rod():
+    # A rod pivoted at its end: I = m L^2 / 3 about the pivot, COM at L / 2: l = I / (m L / 2).
+    assert effective_length(1.5) == pytest.approx(1.0)

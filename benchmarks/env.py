@@ -84,10 +84,17 @@ def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config:
     rng = np.random.default_rng(0)
     low, high = base.action_space.low, base.action_space.high
     actions = rng.uniform(low, high, size=(episodes, steps, *base.action_space.shape)) * 0.2
-    starts = []
-    for ep in range(episodes):  # each episode's initial state, for the bare loop
+    starts, controls = [], []
+    for ep in range(episodes):  # each episode's initial state and actuator commands, for the bare loop
         env.reset(seed=ep)
         starts.append((physics.data.qpos.copy(), physics.data.qvel.copy()))
+        # What the actuators held at the end of each step: the action itself, unless the task
+        # has a command path of its own (the arm-pole's servo turns accelerations into torques).
+        held = []
+        for a in actions[ep]:
+            env.step(a)
+            held.append(physics.data.ctrl.copy())
+        controls.append(np.array(held))
     home = model.key("home").id
 
     def through(e):
@@ -113,7 +120,7 @@ def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config:
             total = 0.0
             for ep in range(episodes):
                 start(ep)
-                acts = actions[ep]
+                acts = controls[ep]
                 ctrl = data.ctrl
                 t0 = time.perf_counter()
                 for a in acts:

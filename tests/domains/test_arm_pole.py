@@ -12,6 +12,7 @@ from lab.domains.arm_pole import constants as c
 from lab.domains.arm_pole.dynamics import discrete_upright_model, effective_length
 from lab.domains.arm_pole.vision import pole_coordinates
 from lab.experts.lqr import lqr
+from lab.rollout import rollout
 from lab.sim import load_model
 
 
@@ -158,3 +159,33 @@ def test_same_seed_same_trial_different_robot_different_servo():
 def test_effective_length_of_a_uniform_rod():
     # A rod pivoted at its end: I = m L^2 / 3 about the pivot, COM at L / 2: l = I / (m L / 2).
     assert effective_length(1.5) == pytest.approx(1.0)
+
+
+def test_modelled_people_balance_sixty_seconds_in_most_trials():
+    """Three people on three poles; 10 of 10 balanced 60 s when the parameters were set."""
+    from lab.domains.arm_pole import person
+
+    balanced = 0
+    for seed, pole in zip(range(3), ("short", "heavy", "light")):
+        length, mass = c.POLES[pole]
+        env = lab.make("lab/ArmPole-v0", pole_length=length, pole_mass=mass, robot_seed=seed)
+        demonstrator = person(env, seed=seed)
+        trajectory = rollout(env, demonstrator, steps=3600, seed=seed)
+        balanced += len(trajectory.t) == 3600 and not trajectory.info["terminated"]
+    assert balanced >= 2
+
+
+def test_a_person_has_internal_state():
+    """The same measurement after different pasts gives different commands (the filter, the
+    remembered commands, the integral), and the same past the same command."""
+    from lab.domains.arm_pole import person
+
+    env = lab.make("lab/ArmPole-v0")
+    obs, _ = env.reset(seed=0)
+    a, b = person(env, seed=0), person(env, seed=0)
+    for p in (a, b):
+        p.reset()
+    a.act(obs); a.observe(np.array([2.0, 0.0]))
+    b.act(obs); b.observe(np.array([-2.0, 0.0]))
+    assert not np.allclose(a.act(obs), b.act(obs))
+    assert np.array_equal(person(env, seed=0).act(obs), person(env, seed=0).act(obs))

@@ -1,0 +1,301 @@
+"""Pole balancing on an anthropomorphic arm (001 §2.3, Figures 5-6).
+
+The 7-DoF arm balances a pole on its fingertip, seeing it through 60 Hz stereo vision 117 ms
+late (``lab/ArmPole-v0``); commands are fingertip accelerations, executed inexactly by the
+arm's servo. A modelled person (``lab.domains.arm_pole.experts``) gives a 30 s demonstration,
+recorded as the robot sees it. 001's recipe (``lab.learners.lqr.predictive.PredictiveLQR``):
+the pole's model learned incrementally with RFWR from the demonstration, with u = x_dd observed
+from vision; the policy from the Riccati solution of the learned model (Eq. 6); a Kalman
+predictor across the delay. A learning run is ``trials`` trials of up to ``trial_seconds``
+(001: "aborted after successful balancing of 60 seconds"); the model keeps learning from every
+trial. Each run has its own pole (the five of ``constants.POLES`` in turn), person and robot.
+
+Conditions:
+
+- ``scratch``: no demonstration; the learner explores until its model is usable.
+- ``demo``: 001's recipe after the demonstration. Its run 0 then balances for
+  ``hour_seconds`` more (001: "for over an hour").
+- ``demo_policy_regression``: a linear policy regressed from the demonstration, the time
+  alignment of measurement and past commands chosen by validation (001 §2.3), run unchanged.
+- ``demo_no_predictor``: the recipe acting on the filtered delayed estimate as if current.
+- ``demo_augmented_state``: the state augmented with the last 7 commands (001's other option).
+- ``demo_commanded_u``: the model learned with the commanded u instead of u = x_dd observed.
+
+Choices where 001 is silent (also in the constants below): the cost Q = diag(10, 0, 50, 0) per
+axis and R = 0.01 (the modelled people's middle weights); scratch explores with Gaussian
+commands of 1 m/s^2 until a model is usable, then acts on it; a person's demonstration that
+drops the pole is given again (001 recorded a successful 30 s one); the fast vision path.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+import lab
+from lab.domains.arm_pole import constants, person
+from lab.domains.arm_pole.vision import pole_coordinates
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.plots import learning_curves
+from lab.learners.lqr.lagged_policy import LaggedLinearPolicy
+from lab.learners.lqr.predictive import PredictiveLQR
+
+DEMO_SECONDS = 30.0  # 001: "a 30 second long demonstration"
+BALANCED_SECONDS = 60.0  # 001: trials "aborted after successful balancing of 60 seconds"
+Q_AXIS = (10.0, 0.0, 50.0, 0.0)  # the learner's cost on (x, x_dot, theta, theta_dot), ours
+R_COMMAND = 0.01  # on the commanded acceleration, ours
+EXPLORATION = 1.0  # m/s^2 while no model is usable, ours
+MAX_DEMO_ATTEMPTS = 5
+ONE_TRIAL_FRACTION = 0.9  # issue 17: ">= 90 % of learning runs"
+SCRATCH_MIN_TRIALS = 5  # issue 17: "the median run needs >= 5 trials"
+SMOOTHING = 3  # trials in the figure's moving average (001: "smoothed average")
+
+CONDITIONS = (
+    Condition("scratch", {"demo": False, "learner": "model", "delay_handling": "predict", "command_source": "observed"}),
+    Condition("demo", {"demo": True, "learner": "model", "delay_handling": "predict", "command_source": "observed"}),
+    Condition("demo_policy_regression", {"demo": True, "learner": "regression"}),
+    Condition("demo_no_predictor", {"demo": True, "learner": "model", "delay_handling": "ignore",
+                                    "command_source": "observed"}),
+    Condition("demo_augmented_state", {"demo": True, "learner": "model", "delay_handling": "augment",
+                                       "command_source": "observed"}),
+    Condition("demo_commanded_u", {"demo": True, "learner": "model", "delay_handling": "predict",
+                                   "command_source": "commanded"}),
+)
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence(list(parts)).generate_state(1)[0])
+
+
+def run_setup(seed: int) -> dict:
+    """Run ``seed``'s pole, robot and person."""
+    names = list(constants.POLES)
+    pole = names[seed % len(names)]
+    length, mass = constants.POLES[pole]
+    return {"pole": pole, "pole_length": length, "pole_mass": mass, "robot_seed": seed, "person_seed": _seed(seed, 7)}
+
+
+def make_env(setup: dict, seconds: float, **config):
+    return lab.make("lab/ArmPole-v0", pole_length=setup["pole_length"], pole_mass=setup["pole_mass"],
+                    robot_seed=setup["robot_seed"], episode_seconds=seconds, **config)
+
+
+def measured(observation: np.ndarray, pole_length: float) -> np.ndarray:
+    """The learners' view of a measurement: (x, theta_x, y, theta_y), per axis."""
+    x, y, theta_x, theta_y = pole_coordinates(observation, pole_length)
+    return np.array([x, theta_x, y, theta_y])
+
+
+def trial(env, policy, seed: int, pole_length: float, on_step=None) -> tuple[float, bool]:
+    """One trial of ``policy`` (acting on ``measured``); seconds balanced and whether it dropped."""
+    observation, info = env.reset(seed=seed)
+    policy.reset()
+    steps, dropped = 0, False
+    for _ in range(env.unwrapped.config.max_episode_steps):
+        action = policy.act(measured(observation, pole_length))
+        observation, _, terminated, truncated, info = env.step(action)
+        policy.observe(info["executed_action"])
+        steps += 1
+        if on_step is not None:
+            on_step(env, info)
+        if terminated:
+            dropped = True
+            break
+        if truncated:
+            break
+    return steps * env.unwrapped.dt, dropped
+
+
+def demonstration(setup: dict, seed: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """A person's 30 s demonstration as the robot records it: (measurements, commands, attempts)."""
+    env = make_env(setup, DEMO_SECONDS)
+    for attempt in range(1, MAX_DEMO_ATTEMPTS + 1):
+        demonstrator = person(env, seed=setup["person_seed"] + attempt - 1)
+        rows, commands = [], []
+        # The person sees the blobs; the recording holds the learners' view of the same frames.
+        observation, info = env.reset(seed=_seed(seed, 100 + attempt))
+        demonstrator.reset()
+        dropped = False
+        for _ in range(env.unwrapped.config.max_episode_steps):
+            rows.append(measured(observation, setup["pole_length"]))
+            action = demonstrator.act(observation)
+            observation, _, terminated, truncated, info = env.step(action)
+            commands.append(info["executed_action"])
+            demonstrator.observe(info["executed_action"])
+            if terminated:
+                dropped = True
+                break
+            if truncated:
+                break
+        if not dropped:
+            env.close()
+            return np.array(rows), np.array(commands), attempt
+    raise RuntimeError(f"run {seed}: the person dropped the pole in {MAX_DEMO_ATTEMPTS} demonstrations")
+
+
+def make_learner(condition: Condition, env, seed: int):
+    base = env.unwrapped
+    if condition.learner == "regression":
+        return LaggedLinearPolicy(dt=base.dt, action_limit=float(base.action_space.high[0]))
+    return PredictiveLQR(n_axes=2, dt=base.dt, delay=base.delay_frames, Q=np.diag(Q_AXIS), R=R_COMMAND,
+                         command_source=condition.command_source, delay_handling=condition.delay_handling,
+                         exploration_std=EXPLORATION, action_limit=float(base.action_space.high[0]),
+                         seed=_seed(seed, 3))
+
+
+def run(condition: Condition, seed: int, scale: Scale) -> dict:
+    setup = run_setup(seed)
+    env = make_env(setup, float(scale.trial_seconds))
+    learner = make_learner(condition, env, seed)
+    metrics: dict[str, float] = {"pole_length": setup["pole_length"], "pole_mass": setup["pole_mass"]}
+    if condition.demo:
+        demo_measured, demo_commands, attempts = demonstration(setup, seed)
+        metrics["demo_attempts"] = float(attempts)
+        if condition.learner == "regression":
+            learner.fit(demo_measured, demo_commands)
+            metrics.update(regression_lag=float(learner.lag_), regression_past_commands=float(learner.past_commands_),
+                           regression_condition_number=learner.condition_number_)
+        else:
+            learner.learn_demonstration(demo_measured, demo_commands)
+    balance = []
+    for t in range(int(scale.trials)):
+        seconds, _ = trial(env, learner, _seed(seed, 1000 + t), setup["pole_length"])
+        balance.append(seconds)
+    target = float(scale.trial_seconds)
+    successes = [t + 1 for t, s in enumerate(balance) if s >= target - 1e-9]
+    metrics.update(
+        first_trial_balance_s=balance[0],
+        first_trial_balanced=float(balance[0] >= target - 1e-9),
+        trials_to_balance=float(successes[0]) if successes else float("nan"),
+        balanced_trials=float(len(successes)),
+    )
+    if condition.learner == "model":
+        for axis, name in enumerate("xy"):
+            slopes = learner.linearised_axis(axis)
+            metrics[f"learned_theta_gain_{name}"] = metrics[f"learned_u_gain_{name}"] = float("nan")
+            if slopes is not None:
+                _, J, _ = learner.models[axis].predict_with_jacobian(np.zeros(3))
+                metrics[f"learned_theta_gain_{name}"] = float(J[1, 0])  # g / l of the learned model
+                metrics[f"learned_u_gain_{name}"] = float(J[1, 2])  # -1 / l
+        metrics["true_theta_gain"] = constants.GRAVITY / (2 * setup["pole_length"] / 3)
+    if condition.name == "demo":  # run 0 balances on for an hour; the others record none
+        metrics.update(hour_balanced_s=float("nan"), hour_dropped=float("nan"))
+        if seed == 0:
+            hour_env = make_env(setup, float(scale.hour_seconds))
+            seconds, dropped = trial(hour_env, learner, _seed(seed, 9999), setup["pole_length"])
+            metrics.update(hour_balanced_s=seconds, hour_dropped=float(dropped))
+            hour_env.close()
+    env.close()
+    return {"curves": {"balance_s": balance}, "metrics": metrics}
+
+
+# ---------------------------------------------------------------------------------- claims
+def _fraction_first(records: Records, condition: str) -> float:
+    return float(np.mean(records.metric(condition, "first_trial_balanced")))
+
+
+def _runs_balanced(records: Records, condition: str) -> int:
+    """Runs that balanced a whole trial in any of their trials."""
+    return int(np.sum(records.metric(condition, "balanced_trials") > 0))
+
+
+@claim("arm_demo_one_trial", "With a 30 s demonstration the robot learns to balance in one single trial (001 §2.3).",
+       expected=f">= {ONE_TRIAL_FRACTION:.0%} of learning runs balance the whole first trial")
+def demo_one_trial(records: Records):
+    fraction = _fraction_first(records, "demo")
+    return fraction >= ONE_TRIAL_FRACTION, {"fraction": fraction, "runs": len(records.of("demo"))}
+
+
+@claim("arm_scratch_many_trials", "Without a demonstration it takes about 10-20 trials to balance reliably (001 §2.3).",
+       expected=f"the median run needs >= {SCRATCH_MIN_TRIALS} trials to first balance a whole trial")
+def scratch_many_trials(records: Records):
+    trials = records.metric("scratch", "trials_to_balance")
+    n_trials = len(records.curve("scratch", "balance_s")[0])
+    censored = np.where(np.isfinite(trials), trials, n_trials + 1)  # never: beyond the last trial
+    median = float(np.median(censored))
+    return median >= SCRATCH_MIN_TRIALS, {"median": median, "min": float(censored.min()), "max": float(censored.max()),
+                                          "never": int(np.sum(~np.isfinite(trials))), "trials": n_trials}
+
+
+@claim("arm_hour_long", "The learned controller balanced for over an hour without a drop (001 Fig. 6 caption).",
+       expected="run 0 of `demo` balances hour_seconds (3600 s at full scale) without a drop")
+def hour_long(records: Records):
+    seconds = records.metric("demo", "hour_balanced_s")
+    dropped = records.metric("demo", "hour_dropped")
+    finite = np.isfinite(seconds)
+    if not finite.any():
+        return False, "no hour-long run recorded"
+    return bool(dropped[finite][0] == 0), {"balanced_s": float(seconds[finite][0])}
+
+
+@claim("arm_delay_needs_prediction", "Delayed vision needs a state-predictive controller (001 §2.3).",
+       expected="without the Kalman predictor the same recipe balances clearly less: mean balance time's 95 % CIs apart")
+def delay_needs_prediction(records: Records):
+    with_ = mean_ci(records.curve("demo", "balance_s").mean(axis=1))
+    without = mean_ci(records.curve("demo_no_predictor", "balance_s").mean(axis=1))
+    holds = bool(without["ci_high"] < with_["ci_low"])
+    return holds, {"predict_mean_s": with_["mean"], "no_predictor_mean_s": without["mean"],
+                   "predict_ci": [with_["ci_low"], with_["ci_high"]], "no_predictor_ci": [without["ci_low"], without["ci_high"]]}
+
+
+@claim("arm_policy_regression_unreliable",
+       "A policy regressed from a teacher with internal state is easily non-stabilising (001 §2.3).",
+       expected="fewer runs of `demo_policy_regression` than of `demo` ever balance a whole trial")
+def policy_regression_unreliable(records: Records):
+    regression, recipe = _runs_balanced(records, "demo_policy_regression"), _runs_balanced(records, "demo")
+    return regression < recipe, {"regression_runs": regression, "recipe_runs": recipe,
+                                 "runs": len(records.of("demo"))}
+
+
+@claim("arm_observed_command_needed",
+       "A model learned with the commanded u could not be learned reliably; u = x_dd observed from vision remedied it (001 §2.3).",
+       expected="fewer runs of `demo_commanded_u` than of `demo` balance the whole first trial")
+def observed_command_needed(records: Records):
+    commanded = int(np.sum(records.metric("demo_commanded_u", "first_trial_balanced")))
+    observed = int(np.sum(records.metric("demo", "first_trial_balanced")))
+    return commanded < observed, {"commanded_u_runs": commanded, "observed_u_runs": observed,
+                                  "runs": len(records.of("demo"))}
+
+
+def aggregates(records: Records) -> dict:
+    return {"runs_balancing_first_trial": {c: int(np.sum(records.metric(c, "first_trial_balanced")))
+                                           for c in records.conditions},
+            "runs_ever_balancing": {c: _runs_balanced(records, c) for c in records.conditions}}
+
+
+def figure_balance(records: Records, out_dir):
+    return [learning_curves(records, "balance_s", out_dir / "fig6_balance_time.png", smoothing=SMOOTHING,
+                            title=f"Pole balancing on the arm (001 Fig. 6): smoothed over {SMOOTHING} trials",
+                            ylabel="balance time per trial (s)", hline=None)]
+
+
+EXPERIMENT = Experiment(
+    name="arm-pole",
+    figure="001 Fig. 6",
+    description=(
+        "A 7-DoF arm balances a pole on its fingertip through 117 ms-delayed stereo vision, its commands (fingertip "
+        "accelerations) executed inexactly. 001's recipe learns the pole's model with RFWR from a modelled person's "
+        "30 s demonstration (u = x_dd observed from vision), takes the Riccati policy of the learned model and "
+        "bridges the delay with a Kalman predictor; against learning from scratch, a policy regressed from the "
+        "demonstration, no predictor, a delay-augmented state and a model learned with the commanded u."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=2, params={"trials": 3, "trial_seconds": 10.0, "hour_seconds": 30.0}),
+        "full": Scale("full", seeds=10, params={"trials": 15, "trial_seconds": BALANCED_SECONDS, "hour_seconds": 3600.0}),
+    },
+    run=run,
+    figures=(figure_balance,),
+    claims=(demo_one_trial, scratch_many_trials, hour_long, delay_needs_prediction, policy_regression_unreliable,
+            observed_command_needed),
+    aggregates=aggregates,
+    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation, vision noise and learning; only float "
+                                                     "summation order may differ"),
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

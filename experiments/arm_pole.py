@@ -270,6 +270,60 @@ def figure_balance(records: Records, out_dir):
                             ylabel="balance time per trial (s)", hline=None)]
 
 
+VIDEO_SECONDS = 12.0
+
+
+def video(records: Records, out_dir):
+    """Run 0 of ``demo`` learned again (its demonstration and model are deterministic), then
+    ``VIDEO_SECONDS`` of a trial: both eyes' frames with the tracked blobs and their recent
+    tracks (what the rendered vision path finds), and an outside view (MP4, real time)."""
+    import cv2
+
+    from lab.domains.arm_pole.vision import track_blobs
+    from lab.sim import Renderer, VideoWriter
+
+    record = records.of("demo")[0]
+    seed = int(record["seed"])
+    setup = run_setup(seed)
+    condition = EXPERIMENT.condition("demo")
+    env = make_env(setup, VIDEO_SECONDS)
+    learner = make_learner(condition, env, seed)
+    learner.learn_demonstration(*demonstration(setup, seed)[:2])
+    physics = env.unwrapped.sim.unwrapped
+    eye_size, outside_size = (240, 180), (360, 360)
+    eyes = Renderer(physics.model, *constants.EYE_FRAME)
+    outside = Renderer(physics.model, *outside_size)
+    tracks = {eye: [] for eye in constants.EYES}
+    path = out_dir / "videos" / "demo_trial.mp4"
+    colours = ((60, 220, 60), (230, 60, 230))
+
+    with VideoWriter(path, fps=constants.CONTROL_RATE_HZ) as writer:
+        def frame(env_, info):
+            panels = []
+            for eye in constants.EYES:
+                image = eyes.render(physics.data, eye)
+                found = track_blobs(image)
+                tracks[eye] = (tracks[eye] + [found])[-30:]
+                image = np.ascontiguousarray(image)
+                for b, colour in enumerate(colours):
+                    points = [p[b] for p in tracks[eye] if np.all(np.isfinite(p[b]))]
+                    for (u0, v0), (u1, v1) in zip(points, points[1:]):
+                        cv2.line(image, (int(u0), int(v0)), (int(u1), int(v1)), colour, 2)
+                    if np.all(np.isfinite(found[b])):
+                        cv2.circle(image, (int(found[b][0]), int(found[b][1])), 14, (255, 255, 0), 2)
+                cv2.putText(image, eye.replace("_", " "), (12, 32), cv2.FONT_HERSHEY_SIMPLEX, 1.0, (255, 255, 255), 2)
+                panels.append(cv2.resize(image, eye_size, interpolation=cv2.INTER_AREA))
+            view = outside.render(physics.data, "outside")
+            cv2.putText(view, f"t = {info['time']:5.2f} s", (12, 32), cv2.FONT_HERSHEY_SIMPLEX, 0.9, (255, 255, 255), 2)
+            writer.write(np.concatenate([np.vstack(panels), view], axis=1))
+
+        trial(env, learner, _seed(seed, 1000), setup["pole_length"], on_step=frame)
+    eyes.close()
+    outside.close()
+    env.close()
+    return [path]
+
+
 EXPERIMENT = Experiment(
     name="arm-pole",
     figure="001 Fig. 6",
@@ -282,11 +336,11 @@ EXPERIMENT = Experiment(
     ),
     conditions=CONDITIONS,
     scales={
-        "quick": Scale("quick", seeds=2, params={"trials": 3, "trial_seconds": 10.0, "hour_seconds": 30.0}),
+        "quick": Scale("quick", seeds=2, params={"trials": 2, "trial_seconds": 5.0, "hour_seconds": 10.0}),
         "full": Scale("full", seeds=10, params={"trials": 15, "trial_seconds": BALANCED_SECONDS, "hour_seconds": 3600.0}),
     },
     run=run,
-    figures=(figure_balance,),
+    figures=(figure_balance, video),
     claims=(demo_one_trial, scratch_many_trials, hour_long, delay_needs_prediction, policy_regression_unreliable,
             observed_command_needed),
     aggregates=aggregates,

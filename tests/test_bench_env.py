@@ -52,3 +52,9 @@ def test_moth_view_benchmark_returns_its_headline_ratio_over_identical_frames():
     result = _run("moth-view")
     _check_headline(result["headline"], ["moth_view_ratio_raw"])
     assert result["detail"]["frames_identical"]  # hiding the fogged-out trunks changes no pixel
+
+
+def test_arm_pole_hour_benchmark_returns_its_headline_ratios():
+    result = _run("arm-pole-hour")
+    _check_headline(result["headline"], ["arm_pole_real_time_factor", "arm_pole_controller_share"])
+    assert result["detail"]["hour_wall_s"] > 0

@@ -20,6 +20,9 @@ Conditions:
 - ``demo_no_predictor``: the recipe acting on the filtered delayed estimate as if current.
 - ``demo_augmented_state``: the state augmented with the last 7 commands (001's other option).
 - ``demo_commanded_u``: the model learned with the commanded u instead of u = x_dd observed.
+- ``demo_full_state_model`` (an investigation): the model's inputs are 001's listed mapping
+  (x, x_dot, theta, theta_dot, u) instead of Eq. (7)'s structure (theta, theta_dot, u), which
+  the other conditions use (the pole's motion does not depend on where the fingertip is).
 
 Choices where 001 is silent (also in the constants below): the cost Q = diag(10, 0, 50, 0) per
 axis and R = 0.01 (the modelled people's middle weights); scratch explores with Gaussian
@@ -61,6 +64,10 @@ CONDITIONS = (
                                        "command_source": "observed"}),
     Condition("demo_commanded_u", {"demo": True, "learner": "model", "delay_handling": "predict",
                                    "command_source": "commanded"}),
+    # Investigation: 001's listed mapping (x, x_dot, theta, theta_dot, u) -> (x_dd, theta_dd)
+    # instead of Eq. (7)'s structure (theta, theta_dot, u).
+    Condition("demo_full_state_model", {"demo": True, "learner": "model", "delay_handling": "predict",
+                                        "command_source": "observed", "model_inputs": "full"}),
 )
 
 
@@ -139,7 +146,8 @@ def make_learner(condition: Condition, env, seed: int):
     if condition.learner == "regression":
         return LaggedLinearPolicy(dt=base.dt, action_limit=float(base.action_space.high[0]))
     return PredictiveLQR(n_axes=2, dt=base.dt, delay=base.delay_frames, Q=np.diag(Q_AXIS), R=R_COMMAND,
-                         command_source=condition.command_source, delay_handling=condition.delay_handling,
+                         command_source=condition.command_source, model_inputs=condition.params.get("model_inputs", "pole"),
+                         delay_handling=condition.delay_handling,
                          exploration_std=EXPLORATION, action_limit=float(base.action_space.high[0]),
                          seed=_seed(seed, 3))
 
@@ -172,12 +180,10 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     )
     if condition.learner == "model":
         for axis, name in enumerate("xy"):
-            slopes = learner.linearised_axis(axis)
-            metrics[f"learned_theta_gain_{name}"] = metrics[f"learned_u_gain_{name}"] = float("nan")
-            if slopes is not None:
-                _, J, _ = learner.models[axis].predict_with_jacobian(np.zeros(3))
-                metrics[f"learned_theta_gain_{name}"] = float(J[1, 0])  # g / l of the learned model
-                metrics[f"learned_u_gain_{name}"] = float(J[1, 2])  # -1 / l
+            J = learner.slopes(axis)
+            metrics[f"learned_theta_gain_{name}"] = float(J[1, 2]) if J is not None else float("nan")  # g / l
+            metrics[f"learned_u_gain_{name}"] = float(J[1, 4]) if J is not None else float("nan")  # -1 / l
+            metrics[f"learned_x_gain_{name}"] = float(J[1, 0]) if J is not None else float("nan")  # 0 in Eq. (7)
         metrics["true_theta_gain"] = constants.GRAVITY / (2 * setup["pole_length"] / 3)
     if condition.name == "demo":  # run 0 balances on for an hour; the others record none
         metrics.update(hour_balanced_s=float("nan"), hour_dropped=float("nan"))

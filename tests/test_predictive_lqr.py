@@ -60,18 +60,20 @@ def _learner(**kw):
                          action_limit=20.0, **kw)
 
 
-def test_learns_the_axis_model_from_a_demonstration():
-    learner = _learner()
+@pytest.mark.parametrize("inputs", ["pole", "full"])
+def test_learns_the_axis_model_from_a_demonstration(inputs):
+    learner = _learner(model_inputs=inputs)
     _, measured, commands = _run(learner, 1800, seed=0, controller=_demonstrator)
     learner.learn_demonstration(measured, commands)
     for axis in range(2):
-        _, J, active = learner.models[axis].predict_with_jacobian(np.zeros(3))
-        assert active
+        J = learner.slopes(axis)  # d(x_dd, theta_dd) / d(x, x_dot, theta, theta_dot, u)
+        assert J is not None
         # Within 20 %: noise in the smoothed regressors biases the slopes toward zero (errors in
         # the variables; 15 % low here), the price of learning from measured positions alone.
-        assert J[1, 0] == pytest.approx(G_OVER_L, rel=0.2)  # theta_dd / theta = g / l
-        assert J[1, 2] == pytest.approx(-1 / L, rel=0.2)  # theta_dd / u = -1 / l
-        assert J[0, 2] == pytest.approx(1.0, rel=0.02)  # x_dd / u = 1: u is observed as x_dd
+        assert J[1, 2] == pytest.approx(G_OVER_L, rel=0.2)  # theta_dd / theta = g / l
+        assert J[1, 4] == pytest.approx(-1 / L, rel=0.2)  # theta_dd / u = -1 / l
+        assert J[0, 4] == pytest.approx(1.0, rel=0.02)  # x_dd / u = 1: u is observed as x_dd
+        assert abs(J[1, 0]) < 0.1 * G_OVER_L  # the pole does not care where the fingertip is
 
 
 @pytest.mark.parametrize("handling", ["predict", "augment"])
@@ -110,5 +112,7 @@ def test_bad_settings_are_refused():
         _learner(command_source="guessed")
     with pytest.raises(ValueError, match="delay_handling"):
         _learner(delay_handling="wish")
+    with pytest.raises(ValueError, match="model_inputs"):
+        _learner(model_inputs="everything")
     with pytest.raises(ValueError, match="window"):
         _learner(window=4)

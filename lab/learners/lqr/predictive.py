@@ -12,13 +12,15 @@ x_1, theta_1, x_2, theta_2, ...) and acts. Per axis it
 1. differentiates the measured stream (a Savitzky-Golay fit centred on each sample, so a
    sample is learned ``window // 2`` steps after it was measured) into x_dot, x_dd, theta_dot,
    theta_dd;
-2. learns, incrementally with RFWR, the map (theta, theta_dot, u) -> (x_dd, theta_dd), where u
-   is either *observed*, u = x_dd from the measurements (001: "This could be remedied by
+2. learns, incrementally with RFWR, the map from ``model_inputs`` to (x_dd, theta_dd):
+   ``"pole"``, (theta, theta_dot, u), the structure of 001 Eq. (7) (the pole's motion does not
+   depend on where the fingertip is), or ``"full"``, 001's listed mapping (x, x_dot, theta,
+   theta_dot, u); u is either *observed*, u = x_dd from the measurements (001: "This could be remedied by
    'observing' the command u, i.e., by extracting u = x_dd from visual feedback"), or the
    *commanded* value, smoothed as the measurements are (001: "we could not learn such a model
    reliably");
-3. every ``replan_every`` steps linearises the model upright (RFWR's local slopes at theta =
-   theta_dot = u = 0), discretises it and computes the gain of 001 Eq. (6) from the Riccati
+3. every ``replan_every`` steps linearises the model upright at the origin (RFWR's local slopes
+   at zero inputs), discretises it and computes the gain of 001 Eq. (6) from the Riccati
    solution of the learned model;
 4. bridges the delay by one of ``delay_handling``:
    ``"predict"``: a Kalman filter on the delayed measurement rolled forward through the
@@ -52,6 +54,9 @@ from lab.policy import Policy
 
 DELAY_HANDLING = ("predict", "augment", "ignore")
 COMMAND_SOURCES = ("observed", "commanded")
+# The model's inputs, as indices into (x, x_dot, theta, theta_dot, u), and their typical magnitudes.
+MODEL_INPUTS = {"pole": (2, 3, 4), "full": (0, 1, 2, 3, 4)}
+_INPUT_SCALES = np.array([0.05, 0.2, 0.05, 0.5, 5.0])
 
 
 class _StreamDerivatives:
@@ -91,24 +96,29 @@ class PredictiveLQR(Policy):
         Q, R: the per-axis cost on (x, x_dot, theta, theta_dot) and on u (the learner is told
             the cost, 001 §2).
         command_source: ``"observed"`` or ``"commanded"`` u in the model (see module docstring).
+        model_inputs: ``"pole"`` or ``"full"`` (see module docstring).
         delay_handling: ``"predict"``, ``"augment"`` or ``"ignore"``.
         window: Savitzky-Golay window (odd, steps) for the derivatives.
         replan_every: steps between re-linearisations of the model.
         exploration_std: the commands' Gaussian exploration while no model is usable.
         process_noise, measurement_noise: the filter's trust, per axis (accelerations of x and
             theta; measurement noise of x and theta).
-        rfwr: keyword arguments of each axis' RFWR model (defaults below).
+        rfwr: keyword arguments of each axis' RFWR model (defaults in ``__init__``: inputs
+            normalised by typical magnitudes of (x, x_dot, theta, theta_dot, u), wide initial
+            fields, init_D = 1, for a map that is nearly linear where the pole balances).
         seed: seeds the exploration.
     """
 
     def __init__(self, *, n_axes: int, dt: float, delay: int, Q, R: float, command_source: str = "observed",
-                 delay_handling: str = "predict", window: int = 15, replan_every: int = 60,
+                 model_inputs: str = "pole", delay_handling: str = "predict", window: int = 15, replan_every: int = 60,
                  exploration_std: float = 1.0, process_noise=(1.0, 3.0), measurement_noise=(0.003, 0.004),
                  action_limit: float = np.inf, rfwr: dict | None = None, seed: int = 0):
         if command_source not in COMMAND_SOURCES:
             raise ValueError(f"command_source must be one of {list(COMMAND_SOURCES)}, got {command_source!r}")
         if delay_handling not in DELAY_HANDLING:
             raise ValueError(f"delay_handling must be one of {list(DELAY_HANDLING)}, got {delay_handling!r}")
+        if model_inputs not in MODEL_INPUTS:
+            raise ValueError(f"model_inputs must be one of {list(MODEL_INPUTS)}, got {model_inputs!r}")
         if window < 5 or window % 2 == 0:
             raise ValueError(f"window must be an odd number of steps >= 5, got {window!r}")
         self.n_axes, self.dt, self.delay = n_axes, dt, delay
@@ -118,8 +128,9 @@ class PredictiveLQR(Policy):
         self.window, self.replan_every = window, replan_every
         self.exploration_std, self.action_limit = exploration_std, action_limit
         self.process_noise, self.measurement_noise = process_noise, measurement_noise
-        settings = {"norm_in": (0.05, 0.5, 5.0), "init_D": 1.0, "w_gen": 0.2, **(rfwr or {})}
-        self.models = [RFWR(3, 2, **settings) for _ in range(n_axes)]
+        self.model_inputs, self._inputs = model_inputs, np.array(MODEL_INPUTS[model_inputs])
+        settings = {"norm_in": tuple(_INPUT_SCALES[self._inputs]), "init_D": 1.0, "w_gen": 0.2, **(rfwr or {})}
+        self.models = [RFWR(len(self._inputs), 2, **settings) for _ in range(n_axes)]
         self._rng = np.random.default_rng(seed)
         self._smoothing = scipy.signal.savgol_coeffs(window, 2, deriv=0, use="dot")
         self.samples_learned = 0
@@ -182,7 +193,8 @@ class PredictiveLQR(Policy):
                 u = self._command_at(centre, axis)
                 if u is None:
                     continue
-            self.models[axis].update(np.array([theta[0], theta[1], u]), np.array([x[2], theta[2]]))
+            inputs = np.array([x[0], x[1], theta[0], theta[1], u])[self._inputs]
+            self.models[axis].update(inputs, np.array([x[2], theta[2]]))
             self.samples_learned += 1
 
     def _command_at(self, step: int, axis: int) -> float | None:
@@ -200,16 +212,26 @@ class PredictiveLQR(Policy):
         return float(self._smoothing @ midpoints)
 
     # ---------------------------------------------------------------- planning
+    def slopes(self, axis: int) -> np.ndarray | None:
+        """The learned model's slopes upright: d(x_dd, theta_dd) / d(x, x_dot, theta,
+        theta_dot, u), 2 x 5 (0 for inputs not modelled), or None where no field is active."""
+        _, J_inputs, active = self.models[axis].predict_with_jacobian(np.zeros(len(self._inputs)))
+        if not active or not np.all(np.isfinite(J_inputs)):
+            return None
+        J = np.zeros((2, 5))
+        J[:, self._inputs] = J_inputs
+        return J
+
     def linearised_axis(self, axis: int) -> tuple[np.ndarray, np.ndarray] | None:
         """The learned model of ``axis`` upright, discretised: (A, B) on (x, x_dot, theta,
         theta_dot), or None where no trustworthy field is active."""
-        _, J, active = self.models[axis].predict_with_jacobian(np.zeros(3))
-        if not active or not np.all(np.isfinite(J)):
+        J = self.slopes(axis)
+        if J is None:
             return None
         A_c = np.zeros((4, 4))
         A_c[0, 1] = A_c[2, 3] = 1.0
-        A_c[1, 2:], A_c[3, 2:] = J[0, :2], J[1, :2]
-        B_c = np.array([[0.0], [J[0, 2]], [0.0], [J[1, 2]]])
+        A_c[1], A_c[3] = J[0, :4], J[1, :4]
+        B_c = np.array([[0.0], [J[0, 4]], [0.0], [J[1, 4]]])
         return discretise(A_c, B_c, self.dt)
 
     def _replan(self) -> None:

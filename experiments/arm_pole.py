@@ -27,7 +27,8 @@ Conditions:
 Choices where 001 is silent (also in the constants below): the cost Q = diag(10, 0, 50, 0) per
 axis and R = 0.01 (the modelled people's middle weights); scratch explores with Gaussian
 commands of 1 m/s^2 until a model is usable, then acts on it; a person's demonstration that
-drops the pole is given again (001 recorded a successful 30 s one); the fast vision path.
+drops the pole is given again (001 recorded a successful 30 s one); the fast vision path
+(``lab run arm-pole --set vision=rendered`` renders and tracks both eyes instead: ~25x slower).
 """
 
 from __future__ import annotations
@@ -114,9 +115,9 @@ def trial(env, policy, seed: int, pole_length: float, on_step=None) -> tuple[flo
     return steps * env.unwrapped.dt, dropped
 
 
-def demonstration(setup: dict, seed: int) -> tuple[np.ndarray, np.ndarray, int]:
+def demonstration(setup: dict, seed: int, vision: str = "fast") -> tuple[np.ndarray, np.ndarray, int]:
     """A person's 30 s demonstration as the robot records it: (measurements, commands, attempts)."""
-    env = make_env(setup, DEMO_SECONDS)
+    env = make_env(setup, DEMO_SECONDS, vision=vision)
     for attempt in range(1, MAX_DEMO_ATTEMPTS + 1):
         demonstrator = person(env, seed=setup["person_seed"] + attempt - 1)
         rows, commands = [], []
@@ -154,11 +155,11 @@ def make_learner(condition: Condition, env, seed: int):
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     setup = run_setup(seed)
-    env = make_env(setup, float(scale.trial_seconds))
+    env = make_env(setup, float(scale.trial_seconds), vision=scale.vision)
     learner = make_learner(condition, env, seed)
     metrics: dict[str, float] = {"pole_length": setup["pole_length"], "pole_mass": setup["pole_mass"]}
     if condition.demo:
-        demo_measured, demo_commands, attempts = demonstration(setup, seed)
+        demo_measured, demo_commands, attempts = demonstration(setup, seed, scale.vision)
         metrics["demo_attempts"] = float(attempts)
         if condition.learner == "regression":
             learner.fit(demo_measured, demo_commands)
@@ -188,7 +189,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     if condition.name == "demo":  # run 0 balances on for an hour; the others record none
         metrics.update(hour_balanced_s=float("nan"), hour_dropped=float("nan"))
         if seed == 0:
-            hour_env = make_env(setup, float(scale.hour_seconds))
+            hour_env = make_env(setup, float(scale.hour_seconds), vision=scale.vision)
             seconds, dropped = trial(hour_env, learner, _seed(seed, 9999), setup["pole_length"])
             metrics.update(hour_balanced_s=seconds, hour_dropped=float(dropped))
             hour_env.close()
@@ -347,6 +348,7 @@ EXPERIMENT = Experiment(
     },
     run=run,
     figures=(figure_balance, video),
+    settings={"vision": "fast"},  # --set vision=rendered: both eyes rendered and tracked at every step
     claims=(demo_one_trial, scratch_many_trials, hour_long, delay_needs_prediction, policy_regression_unreliable,
             observed_command_needed),
     aggregates=aggregates,

@@ -98,7 +98,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 
     print("experiments:")
     for exp in list_experiments():
-        print(f"  {exp.name:<20} {exp.figure}")
+        settings = "  settings: " + ", ".join(f"{k}={v}" for k, v in exp.settings.items()) if exp.settings else ""
+        print(f"  {exp.name:<20} {exp.figure}{settings}")
     print("benchmarks:")
     for bench in list_benchmarks():
         print(f"  {bench.name:<20} {bench.description}")

@@ -596,3 +596,16 @@ def test_spot_check_recomputes_stored_records_and_names_a_one_ulp_difference(tmp
     after = {p: p.read_bytes() for p in store.runs.rglob("*.json")}
     assert set(after) == set(before)  # nothing written: only the tampered record differs, by our hand
     assert [p for p in before if before[p] != after[p]] == [store.path("up", 1)]
+
+
+def test_an_experiments_settings_join_every_scale_and_unknown_ones_are_refused():
+    from lab.harness import Condition, Experiment, Scale
+
+    experiment = Experiment(name="with-settings", figure="", description="", conditions=(Condition("a", {}),),
+                            scales={"quick": Scale("quick", 1, {"n": 1}), "full": Scale("full", 2, {"n": 5})},
+                            run=lambda c, s, sc: {}, settings={"vision": "fast"})
+    default, changed = experiment.scale("full"), experiment.scale("full", settings={"vision": "rendered"})
+    assert default.vision == "fast" and default.n == 5 and default.seeds == 2
+    assert changed.vision == "rendered" and changed.fingerprint() != default.fingerprint()
+    with pytest.raises(ValueError, match="no setting 'colour'"):
+        experiment.scale("quick", settings={"colour": "red"})

@@ -125,6 +125,9 @@ class Experiment:
         claims: ``Claim`` objects.
         aggregates: optional ``records -> dict`` of extra named numbers for metrics.json.
         golden: tolerance of the golden-curve regression test.
+        settings: the experiment's options a user may change at any scale (``lab run NAME
+            --set KEY=VALUE``), with their defaults; every scale's parameters include them, so
+            records made with other settings are other-scale records, never mixed in.
     """
 
     name: str
@@ -137,6 +140,7 @@ class Experiment:
     claims: Sequence[Claim] = ()
     aggregates: Callable[[Any], dict[str, Any]] | None = None
     golden: GoldenTolerance = GoldenTolerance()
+    settings: Mapping[str, Any] = field(default_factory=dict)
     source_file: str = ""
 
     def __post_init__(self):
@@ -156,12 +160,19 @@ class Experiment:
                 return c
         raise KeyError(f"experiment {self.name!r} has no condition {name!r}; conditions: {[c.name for c in self.conditions]}")
 
-    def scale(self, name: str, seeds: int | None = None) -> Scale:
+    def scale(self, name: str, seeds: int | None = None, settings: Mapping[str, Any] | None = None) -> Scale:
+        """Scale ``name`` with ``seeds`` (default: its own) and the experiment's ``settings``
+        (its defaults, changed by ``settings``; an unknown key is refused by name)."""
         if name not in self.scales:
             raise KeyError(f"experiment {self.name!r} has no scale {name!r}; scales: {sorted(self.scales)}")
         base = self.scales[name]
-        if seeds is None:
-            return base
-        if seeds < 1:
+        unknown = sorted(set(settings or {}) - set(self.settings))
+        if unknown:
+            raise ValueError(f"experiment {self.name!r} has no setting {unknown[0]!r}; settings: "
+                             f"{dict(self.settings) or 'none'}")
+        if seeds is not None and seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {seeds}")
-        return Scale(name=base.name, seeds=seeds, params=base.params)
+        if seeds is None and not self.settings:
+            return base
+        return Scale(name=base.name, seeds=base.seeds if seeds is None else seeds,
+                     params={**base.params, **self.settings, **(settings or {})})

@@ -28,11 +28,12 @@ def run_experiment(
     scheduler: str | None = None,
     force: bool = False,
     progress: bool = True,
+    settings: dict[str, Any] | None = None,
 ) -> tuple[dict[str, Any], SweepResult]:
     """Sweep every job not yet recorded, then write curves.csv, figures and metrics.json."""
     if isinstance(experiment, str):
         experiment = get_experiment(experiment)
-    scale = experiment.scale("quick" if quick else "full", seeds)
+    scale = experiment.scale("quick" if quick else "full", seeds, settings)
     with folder_lock(Path(out_dir) / experiment.name):  # the sweep and the outputs it writes: one run at a time
         result = run_sweep(experiment, scale, out_dir, jobs=jobs, scheduler=scheduler, force=force, progress=progress)
         metrics = write_outputs(experiment, scale, result.records, out_dir, wall_time_s=result.wall_time_s,
@@ -74,11 +75,25 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: results)")
     parser.add_argument("--force", action="store_true", help="recompute jobs that are already recorded")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+                        help="change one of the experiment's settings (lab list shows them), e.g. --set vision=rendered")
 
 
 def cli_run(name: str, args: argparse.Namespace) -> int:
-    metrics, result = run_experiment(name, quick=args.quick, seeds=args.seeds, out_dir=args.out, jobs=args.jobs,
-                                     scheduler=args.scheduler, force=args.force, progress=not args.no_progress)
+    settings = {}
+    for pair in args.settings:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"lab run: --set expects KEY=VALUE, got {pair!r}")
+        settings[key] = value
+    try:
+        metrics, result = run_experiment(name, quick=args.quick, seeds=args.seeds, out_dir=args.out, jobs=args.jobs,
+                                         scheduler=args.scheduler, force=args.force, progress=not args.no_progress,
+                                         settings=settings)
+    except ValueError as error:
+        if "has no setting" in str(error):
+            raise SystemExit(f"lab run: {error}") from None
+        raise
     print(summary_line(metrics, result, args.out))
     for claim in metrics["claims"]:
         print(f"  {'✓' if claim['holds'] else '✗'} {claim['id']}: measured {claim['measured']}")

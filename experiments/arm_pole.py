@@ -282,7 +282,7 @@ VIDEO_SECONDS = 12.0
 
 def video(records: Records, out_dir):
     """Run 0 of ``demo`` learned again (its demonstration and model are deterministic), then
-    ``VIDEO_SECONDS`` of a trial: both eyes' frames with the tracked blobs and their recent
+    ``VIDEO_SECONDS`` of a trial (the scale's ``video_seconds`` if it has one): both eyes' frames with the tracked blobs and their recent
     tracks (what the rendered vision path finds), and an outside view (MP4, real time)."""
     import cv2
 
@@ -293,7 +293,8 @@ def video(records: Records, out_dir):
     seed = int(record["seed"])
     setup = run_setup(seed)
     condition = EXPERIMENT.condition("demo")
-    env = make_env(setup, VIDEO_SECONDS)
+    seconds = float(EXPERIMENT.scales[record["scale"]].params.get("video_seconds", VIDEO_SECONDS))
+    env = make_env(setup, seconds)
     learner = make_learner(condition, env, seed)
     learner.learn_demonstration(*demonstration(setup, seed)[:2])
     physics = env.unwrapped.sim.unwrapped
@@ -343,7 +344,8 @@ EXPERIMENT = Experiment(
     ),
     conditions=CONDITIONS,
     scales={
-        "quick": Scale("quick", seeds=2, params={"trials": 2, "trial_seconds": 5.0, "hour_seconds": 10.0}),
+        "quick": Scale("quick", seeds=1, params={"trials": 2, "trial_seconds": 5.0, "hour_seconds": 10.0,
+                                                 "video_seconds": 1.0}),
         "full": Scale("full", seeds=10, params={"trials": 15, "trial_seconds": BALANCED_SECONDS, "hour_seconds": 3600.0}),
     },
     run=run,

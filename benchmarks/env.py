@@ -55,6 +55,15 @@ def interleaved(candidates: Mapping[str, Callable[[], float]], *, repeats: int, 
     return side_by_side(candidates, repeats=repeats, warmup=warmup, self_timed=True)["times_s"]
 
 
+def timed_steps(env, actions, seed: int = 0) -> float:
+    """Seconds ``env.step`` takes over ``actions`` from ``reset(seed=seed)`` (the reset untimed)."""
+    env.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    return time.perf_counter() - t0
+
+
 def summary(times: dict[str, list[float]], per: float) -> dict[str, dict[str, float]]:
     """Median, min and max of each candidate's times, divided by ``per`` (units of work)."""
     return {name: {"median": statistics.median(t) / per, "min": min(t) / per, "max": max(t) / per}
@@ -199,11 +208,7 @@ def _lab_vs_dm_control(quick: bool) -> dict:
     dm_actions = rng.uniform(-1, 1, size=(n_dm, 1)) * 0.2  # dm_control's action is in [-1, 1]
 
     def run_lab() -> float:
-        env.reset(seed=0)
-        t0 = time.perf_counter()
-        for a in lab_actions:
-            env.step(a)
-        return time.perf_counter() - t0
+        return timed_steps(env, lab_actions)
 
     def run_dm() -> float:
         dm.reset()
@@ -454,11 +459,7 @@ def _eye_at(width: int, height: int, actions, repeats: int) -> dict[str, list[fl
     env = task()
 
     def run() -> float:
-        env.reset(seed=0)
-        t0 = time.perf_counter()
-        for a in actions:
-            env.step(a)
-        return time.perf_counter() - t0
+        return timed_steps(env, actions)
 
     times = interleaved({"lab": run}, repeats=repeats)
     env.close()

@@ -1,0 +1,419 @@
+"""Beyond both papers: the pole-balancing demonstrator identified as a dynamic policy (000's answer
+on 001's problem), in closed loop, with DAgger and growing demonstrations.
+
+001 found that a person balancing a pole uses internal state, so a policy regressed from the
+demonstration is often not stabilising, and fell back on learning a model (``arm-pole``). 000's
+answer to internal state is to identify a *dynamic* policy. This experiment tries 000's answer
+on 001's task: the arm-held pole (``lab/ArmPole-v0``), a modelled person per run
+(``lab.domains.arm_pole.experts``), 117 ms-late stereo vision.
+
+What the learners get is what a robot watching the person would record, never the simulator's
+state (``vision_view``):
+
+- observations: the env's observation, the two blobs' triangulated positions, 7 frames late;
+- actions: the fingertip's acceleration observed from vision (001's "u = x_dd observed"), a
+  Savitzky-Golay second derivative (window 15, quadratic, centred) of the measured fingertip,
+  shifted back by the delay to the step whose command caused it (the mean of the two instants
+  the command was held between). Rows whose estimate would need frames beyond the recording, or
+  a window cut by its start, are left out.
+
+A learned policy then drives the arm: its output is the fingertip acceleration commanded to the
+arm's servo, and it conditions on (``observe``) that command, the one thing about its own
+actions the robot knows at once. Conditions:
+
+- ``ridge``, ``kernel`` (reactive) and ``n4sid``, ``hsepsr`` (dynamic): 000's learners
+  (``lab.learners.policy_id.registry``, hyperparameters by time-blocked cross-validation) on the
+  vision channel above; the issue's main conditions and every claim's.
+- ``<learner>_commanded`` (an investigation): the same learner with the commands the robot's
+  servo received as the actions (the lab's person moves the robot's own fingertip, so the robot
+  has them; a person demonstrating with their own hand, as in 001, would not).
+- ``recipe``: 001's model-based recipe of ``arm-pole`` (``PredictiveLQR``) learned from the same
+  demonstration, each evaluation trial from the demonstration's model alone.
+- ``demonstrator``: the person themself: the upper reference.
+
+Per run and policy condition: a fit on the first ``demo_seconds`` of one long demonstration
+(``data efficiency``), its held-out RMSE of the expected action on another demonstration of the
+same person (000's score: teacher forcing), and its closed-loop balance time over
+``eval_trials`` trials of up to ``trial_seconds`` (the same trial seeds for every condition),
+while the person labels every state it visits. DAgger (Ross et al. 2011) from the
+``dagger_demo_seconds`` fit, the person labelling: ``dagger_rounds`` rounds of one rollout each,
+the person's action executed with probability ``DAGGER_BETA ** (round + 1)`` (so that a policy
+that drops the pole at once still visits states near the person's), each round's policy
+evaluated as the others.
+
+Choices where neither paper nor the issue says (ours): the demonstrations are nested prefixes of
+one recording, as a longer demonstration is a shorter one continued; the held-out demonstration
+is ``test_seconds`` long; DAgger's labels are the person's commands (a labeller's answer is what
+they would do, not what the servo made of it) for both action channels.
+"""
+
+from __future__ import annotations
+
+import copy
+import sys
+
+import numpy as np
+import scipy.signal
+from scipy.stats import spearmanr
+
+from lab.data import Trajectory
+from lab.domains.arm_pole import person
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.plots import ci_error_bars, save_figure
+from lab.learners import DAgger
+from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse, normalised_rmse
+from lab.learners.policy_id.registry import DYNAMIC, REACTIVE, make_policy_learner
+from lab.rollout import rollout
+from lab_experiments import arm_pole
+
+LEARNERS = REACTIVE + DYNAMIC
+CHANNELS = ("observed", "commanded")
+ACCELERATION_WINDOW = 15  # frames, as PredictiveLQR's derivatives (arm-pole)
+DAGGER_BETA = 0.5  # Ross et al.'s beta_r = p ** (r + 1), here p = 0.5
+MAX_DEMO_ATTEMPTS = 5
+SPEARMAN_MIN = 0.5  # issue 18: "Spearman rho > 0.5"
+
+
+def _condition_name(learner: str, channel: str) -> str:
+    return learner if channel == "observed" else f"{learner}_{channel}"
+
+
+CONDITIONS = tuple(
+    Condition(_condition_name(learner, channel), {"kind": "policy", "learner": learner, "channel": channel})
+    for channel in CHANNELS for learner in LEARNERS
+) + (Condition("recipe", {"kind": "recipe"}), Condition("demonstrator", {"kind": "demonstrator"}))
+
+_seed = arm_pole._seed
+
+
+def vision_view(recording: Trajectory, pole_length: float, dt: float, delay: int, channel: str = "observed") -> Trajectory:
+    """The learners' data from a recording of the robot (``rollout``: its observations are the
+    delayed blob measurements, its actions the commands the servo received): observations
+    unchanged, actions the fingertip acceleration observed from the observations alone
+    (module docstring) or, for ``channel="commanded"``, the recorded commands. Both channels
+    keep the same rows. The recording's states are never read."""
+    if channel not in CHANNELS:
+        raise ValueError(f"channel must be one of {list(CHANNELS)}, got {channel!r}")
+    observations = np.asarray(recording.observations, dtype=np.float64)
+    half = ACCELERATION_WINDOW // 2
+    T = observations.shape[0] - delay - 1  # rows whose command's effect has been seen
+    if T - 2 * half < 1:
+        raise ValueError(f"recording has {observations.shape[0]} rows; the vision channel needs more than "
+                         f"{delay + 1 + 2 * half}")
+    fingertip = np.array([arm_pole.measured(o, pole_length)[[0, 2]] for o in observations])
+    seen = scipy.signal.savgol_filter(fingertip, ACCELERATION_WINDOW, 2, deriv=2, delta=dt, axis=0, mode="interp")
+    # Command k is held over [t_k, t_k+1); the accelerations at those instants are seen delay frames later.
+    observed = 0.5 * (seen[delay:delay + T] + seen[delay + 1:delay + 1 + T])
+    rows = np.arange(half, T - half)  # centred estimates only
+    actions = observed[rows] if channel == "observed" else np.asarray(recording.actions, dtype=np.float64)[rows]
+    return Trajectory(t=np.asarray(recording.t)[rows], observations=observations[rows], actions=actions,
+                      name=recording.name)
+
+
+def _prefix(recording: Trajectory, seconds: float, dt: float) -> Trajectory:
+    n = min(recording.T, int(round(seconds / dt)))
+    return Trajectory(t=recording.t[:n], observations=recording.observations[:n], actions=recording.actions[:n],
+                      name=recording.name)
+
+
+def record_demonstration(setup: dict, seconds: float, seed: int) -> tuple[Trajectory, int]:
+    """The run's person balancing for ``seconds``, recorded by ``rollout`` (again, with another
+    draw of their motor noise and start, if they drop the pole); the recording and the attempts."""
+    env = arm_pole.make_env(setup, seconds)
+    parameters = person(env, seed=setup["person_seed"]).parameters
+    for attempt in range(MAX_DEMO_ATTEMPTS):
+        demonstrator = person(env, seed=_seed(seed, 50, attempt), parameters=parameters)
+        recording = rollout(env, demonstrator, steps=env.unwrapped.config.max_episode_steps, seed=_seed(seed, 60, attempt))
+        if not recording.info["terminated"]:
+            env.close()
+            return recording, attempt + 1
+    raise RuntimeError(f"run {seed}: the person dropped the pole in {MAX_DEMO_ATTEMPTS} demonstrations of {seconds} s")
+
+
+def _labeller(env, setup: dict, seed: int):
+    """The run's person (another draw of their motor noise) as DAgger's and the score's labeller."""
+    parameters = person(env, seed=setup["person_seed"]).parameters
+    return person(env, seed=_seed(seed, 70), parameters=parameters)
+
+
+def _trial_seeds(seed: int, trials: int) -> list[int]:
+    return [_seed(seed, 1000 + e) for e in range(trials)]
+
+
+def _closed_loop(env, policy, labeller, seed: int, scale: Scale) -> tuple[float, float]:
+    """Mean seconds balanced over the evaluation trials, and the command RMSE against the labels."""
+    score = closed_loop_score(env, policy, labeller, steps=env.unwrapped.config.max_episode_steps,
+                              seeds=_trial_seeds(seed, int(scale.eval_trials)), with_expert_returns=False)
+    return float(np.mean(score.steps) * env.unwrapped.dt), score.rmse
+
+
+def run(condition: Condition, seed: int, scale: Scale) -> dict:
+    setup = arm_pole.run_setup(seed)
+    env = arm_pole.make_env(setup, float(scale.trial_seconds))
+    dt, delay = env.unwrapped.dt, env.unwrapped.delay_frames
+    lengths = [float(s) for s in scale.demo_seconds]
+    train, attempts = record_demonstration(setup, max(lengths), _seed(seed, 1))
+    metrics: dict[str, float] = {"pole_length": setup["pole_length"], "demo_attempts": float(attempts)}
+    curves: dict[str, list[float]] = {"balance_s": []}
+
+    if condition.kind == "demonstrator":
+        demonstrator = _labeller(env, setup, seed)
+        seconds = [rollout(env, demonstrator, steps=env.unwrapped.config.max_episode_steps, seed=s).T * dt
+                   for s in _trial_seeds(seed, int(scale.eval_trials))]
+        curves["balance_s"] = [float(np.mean(seconds))] * len(lengths)  # independent of the demonstration
+    elif condition.kind == "recipe":
+        for seconds in lengths:
+            demo = _prefix(train, seconds, dt)
+            learner = arm_pole.make_learner(arm_pole.EXPERIMENT.condition("demo"), env, seed)
+            learner.learn_demonstration(np.array([arm_pole.measured(o, setup["pole_length"]) for o in demo.observations]),
+                                        demo.actions)
+            balanced = [arm_pole.trial(env, copy.deepcopy(learner), s, setup["pole_length"])[0]
+                        for s in _trial_seeds(seed, int(scale.eval_trials))]
+            curves["balance_s"].append(float(np.mean(balanced)))
+    else:
+        test, _ = record_demonstration(setup, float(scale.test_seconds), _seed(seed, 2))
+        test_view = vision_view(test, setup["pole_length"], dt, delay, condition.channel)
+        labeller = _labeller(env, setup, seed)
+        curves.update(rmse=[], nrmse=[], label_rmse=[])
+        fitted = {}
+        for seconds in lengths:
+            demo = vision_view(_prefix(train, seconds, dt), setup["pole_length"], dt, delay, condition.channel)
+            learner = make_policy_learner(condition.learner, seed).fit([demo])
+            fitted[seconds] = (learner, demo)
+            curves["rmse"].append(expected_action_rmse(learner, [test_view]))
+            curves["nrmse"].append(normalised_rmse(learner, [demo], [test_view]))
+            balance, label_rmse = _closed_loop(env, learner, labeller, seed, scale)
+            curves["balance_s"].append(balance)
+            curves["label_rmse"].append(label_rmse)
+        base, demo = fitted[float(scale.dagger_demo_seconds)]
+        dagger = DAgger(make_policy_learner(condition.learner, seed).clone(**base.chosen_params_), labeller, env,
+                        iterations=int(scale.dagger_rounds), steps=env.unwrapped.config.max_episode_steps, rollouts=1,
+                        beta=DAGGER_BETA, seed=_seed(seed, 80)).fit([demo])
+        rounds = [_closed_loop(env, policy, labeller, seed, scale) for policy in dagger.policies_]
+        curves["dagger_balance_s"] = [b for b, _ in rounds]
+        curves["dagger_label_rmse"] = [r for _, r in rounds]
+        metrics["dagger_samples"] = float(dagger.history_[-1]["samples"])
+    env.close()
+    trial_seconds = float(scale.trial_seconds)
+    main = lengths.index(float(scale.dagger_demo_seconds))
+    metrics["balance_s"] = curves["balance_s"][main]
+    metrics["balanced_fraction"] = float(np.mean(np.asarray(curves["balance_s"]) >= trial_seconds - 1e-9))
+    return {"curves": curves, "metrics": metrics}
+
+
+# ---------------------------------------------------------------------------------- claims
+def _policy_conditions(channel: str = "observed", learners=LEARNERS) -> list[str]:
+    return [_condition_name(learner, channel) for learner in learners]
+
+
+def _main_balance(records: Records, condition: str) -> dict:
+    return mean_ci(records.metric(condition, "balance_s"))
+
+
+def _best(records: Records, conditions: list[str]) -> tuple[str, dict]:
+    stats = {c: _main_balance(records, c) for c in conditions}
+    name = max(stats, key=lambda c: stats[c]["mean"])
+    return name, stats[name]
+
+
+@claim("dual_dynamic_beats_reactive_closed_loop",
+       "A dynamic policy (000) identifies the internal state 001's person uses, so it balances where a reactive one cannot.",
+       expected="the best dynamic policy's mean closed-loop balance time (after the dagger_demo_seconds demonstration) "
+                "is above the best reactive one's, 95 % CIs apart")
+def dynamic_beats_reactive(records: Records):
+    dynamic, d = _best(records, _policy_conditions(learners=DYNAMIC))
+    reactive, r = _best(records, _policy_conditions(learners=REACTIVE))
+    return bool(d["ci_low"] > r["ci_high"]), {"best_dynamic": dynamic, "dynamic_mean_s": d["mean"],
+                                              "dynamic_ci": [d["ci_low"], d["ci_high"]], "best_reactive": reactive,
+                                              "reactive_mean_s": r["mean"], "reactive_ci": [r["ci_low"], r["ci_high"]]}
+
+
+def _dagger_gain(records: Records, condition: str) -> dict:
+    curve = records.curve(condition, "dagger_balance_s")  # (runs, rounds)
+    return mean_ci(curve[:, -1] - curve[:, 0])
+
+
+@claim("dual_dagger_improves", "DAgger (Ross et al. 2011) corrects a reactive policy's compounding errors in closed loop.",
+       expected="for each reactive learner the last DAgger round balances longer than round 0: the paired difference's "
+                "95 % CI above 0")
+def dagger_improves(records: Records):
+    gains = {c: _dagger_gain(records, c) for c in _policy_conditions(learners=REACTIVE)}
+    return all(g["ci_low"] > 0 for g in gains.values()), {
+        c: {"mean_gain_s": g["mean"], "ci": [g["ci_low"], g["ci_high"]]} for c, g in gains.items()}
+
+
+def rmse_vs_closed_loop(records: Records, channel: str = "observed") -> dict:
+    """Spearman's rho over learners x demonstration lengths between minus the mean held-out RMSE
+    and the mean closed-loop balance time (a positive rho: a lower RMSE, a longer balance)."""
+    rmse, balance, points = [], [], []
+    for condition in _policy_conditions(channel):
+        for k, (r, b) in enumerate(zip(records.curve(condition, "rmse").mean(axis=0),
+                                       records.curve(condition, "balance_s").mean(axis=0))):
+            rmse.append(float(r))
+            balance.append(float(b))
+            points.append(f"{condition}@{k}")
+    rho = float(spearmanr(-np.asarray(rmse), balance).statistic) if np.ptp(rmse) > 0 and np.ptp(balance) > 0 else float("nan")
+    return {"rho": rho, "points": len(points), "rmse": dict(zip(points, rmse)), "balance_s": dict(zip(points, balance))}
+
+
+@claim("dual_rmse_predicts_closed_loop",
+       "000's one-step score ranks the policies as closed-loop control does (000 scores policies by held-out RMSE).",
+       expected=f"Spearman rho between minus the held-out RMSE and the closed-loop balance time over learners x "
+                f"demonstration lengths > {SPEARMAN_MIN}")
+def rmse_predicts_closed_loop(records: Records):
+    result = rmse_vs_closed_loop(records)
+    return bool(np.isfinite(result["rho"]) and result["rho"] > SPEARMAN_MIN), result
+
+
+def aggregates(records: Records) -> dict:
+    """Per condition: balance time after the main demonstration, the fraction of demonstration
+    lengths whose policy balanced every trial; per policy condition the held-out RMSE per length
+    and DAgger's gain; the RMSE-vs-closed-loop ranking for both channels."""
+    out: dict = {"by_condition": {}}
+    for condition in records.conditions:
+        block = {"balance_s": _main_balance(records, condition),
+                 "balance_s_by_length": records.curve(condition, "balance_s").mean(axis=0).tolist()}
+        if condition not in ("recipe", "demonstrator"):
+            block["rmse_by_length"] = records.curve(condition, "rmse").mean(axis=0).tolist()
+            block["dagger_balance_s"] = records.curve(condition, "dagger_balance_s").mean(axis=0).tolist()
+            block["dagger_gain_s"] = _dagger_gain(records, condition)
+        out["by_condition"][condition] = block
+    out["rmse_vs_closed_loop"] = {channel: rmse_vs_closed_loop(records, channel)["rho"] for channel in CHANNELS}
+    return out
+
+
+# --------------------------------------------------------------------------------- figures
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _lengths(records: Records) -> list[float]:
+    scale = records.of(records.conditions[0])[0]["scale"]
+    return [float(s) for s in EXPERIMENT.scales[scale].params["demo_seconds"]]
+
+
+def _main_length(records: Records) -> float:
+    scale = records.of(records.conditions[0])[0]["scale"]
+    return float(EXPERIMENT.scales[scale].params["dagger_demo_seconds"])
+
+
+def figure_bars(records: Records, out_dir):
+    """Held-out RMSE (over the mean baseline's) and closed-loop balance time after the main
+    demonstration: one bar per learner and action channel (mean and 95 % CI over runs), the
+    recipe and the person beside them."""
+    plt = _plt()
+    main = _lengths(records).index(_main_length(records))
+    fig, (ax_rmse, ax_balance) = plt.subplots(1, 2, figsize=(12.0, 4.2), dpi=120)
+    x = np.arange(len(LEARNERS))
+    for offset, channel, colour in ((-0.2, "observed", "tab:blue"), (0.2, "commanded", "tab:gray")):
+        names = _policy_conditions(channel)
+        label = "actions observed from vision" if channel == "observed" else "commanded actions (investigation)"
+        for ax, curve in ((ax_rmse, "nrmse"), (ax_balance, "balance_s")):
+            means, err = ci_error_bars([mean_ci(records.curve(c, curve)[:, main]) for c in names])
+            ax.bar(x + offset, means, width=0.4, yerr=err, capsize=3, color=colour, alpha=0.85, label=label)
+    for k, (name, colour) in enumerate((("recipe", "tab:green"), ("demonstrator", "tab:orange"))):
+        means, err = ci_error_bars([mean_ci(records.curve(name, "balance_s")[:, main])])
+        ax_balance.bar([len(LEARNERS) + k], means, width=0.4, yerr=err, capsize=3, color=colour, alpha=0.85,
+                       label="001's recipe" if name == "recipe" else "the person")
+    ax_rmse.set_xticks(x, LEARNERS)
+    ax_balance.set_xticks(np.arange(len(LEARNERS) + 2), list(LEARNERS) + ["recipe", "person"])
+    ax_rmse.axhline(1.0, color="k", lw=0.8, ls=":")
+    ax_rmse.set(title="held-out RMSE of the expected action", ylabel="RMSE / mean baseline's")
+    ax_balance.set(title=f"closed loop after a {_main_length(records):g} s demonstration", ylabel="balance time per trial (s)")
+    for ax in (ax_rmse, ax_balance):
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return [save_figure(fig, out_dir / "rmse_and_balance.png")]
+
+
+def _curve_panel(ax, records: Records, names, curve: str, xs, styles):
+    for name, (colour, ls) in zip(names, styles):
+        data = records.curve(name, curve)
+        stats = [mean_ci(data[:, j]) for j in range(data.shape[1])]
+        mean = np.array([s["mean"] for s in stats])
+        low = np.array([s["ci_low"] if np.isfinite(s["ci_low"]) else s["mean"] for s in stats])
+        high = np.array([s["ci_high"] if np.isfinite(s["ci_high"]) else s["mean"] for s in stats])
+        ax.plot(xs, mean, color=colour, ls=ls, marker="o", label=name)
+        ax.fill_between(xs, low, high, color=colour, alpha=0.15)
+
+
+_COLOURS = {"ridge": "tab:blue", "kernel": "tab:cyan", "n4sid": "tab:red", "hsepsr": "tab:purple"}
+
+
+def _styles(names):
+    return [(_COLOURS[n.split("_")[0]], "-" if n in LEARNERS else "--") for n in names]
+
+
+def figure_dagger(records: Records, out_dir):
+    """Closed-loop balance time per DAgger round (0: the demonstration alone), per learner."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+    names = _policy_conditions("observed") + _policy_conditions("commanded")
+    rounds = records.curve(names[0], "dagger_balance_s").shape[1]
+    _curve_panel(ax, records, names, "dagger_balance_s", np.arange(rounds), _styles(names))
+    ax.set(title="DAgger with the person labelling (dashed: commanded actions)", xlabel="DAgger round",
+           ylabel="balance time per trial (s)")
+    ax.set_xticks(np.arange(rounds))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return [save_figure(fig, out_dir / "dagger.png")]
+
+
+def figure_data_efficiency(records: Records, out_dir):
+    """Closed-loop balance time and held-out RMSE as the demonstration grows."""
+    plt = _plt()
+    lengths = _lengths(records)
+    fig, (ax_balance, ax_rmse) = plt.subplots(1, 2, figsize=(12.0, 4.2), dpi=120)
+    names = _policy_conditions("observed") + _policy_conditions("commanded")
+    _curve_panel(ax_balance, records, names + ["recipe", "demonstrator"], "balance_s", lengths,
+                 _styles(names) + [("tab:green", "-"), ("tab:orange", ":")])
+    _curve_panel(ax_rmse, records, names, "nrmse", lengths, _styles(names))
+    ax_balance.set(title="closed loop", xlabel="demonstration (s)", ylabel="balance time per trial (s)", xscale="log")
+    ax_rmse.set(title="held-out RMSE of the expected action", xlabel="demonstration (s)",
+                ylabel="RMSE / mean baseline's", xscale="log")
+    for ax in (ax_balance, ax_rmse):
+        ax.set_xticks(lengths, [f"{s:g}" for s in lengths])
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return [save_figure(fig, out_dir / "data_efficiency.png")]
+
+
+EXPERIMENT = Experiment(
+    name="arm-pole-dual",
+    figure="beyond 000 and 001",
+    description=(
+        "000's policy learners on 001's arm-held pole: reactive (ridge, kernel) and dynamic (N4SID, HSE-PSR) policies "
+        "identified from a modelled person's demonstration as the robot's delayed vision records it (actions: the "
+        "fingertip's acceleration observed from vision), scored by held-out RMSE and by driving the arm in closed "
+        "loop, with DAgger and growing demonstrations; 001's model-based recipe and the person as references."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=1, params={"demo_seconds": [3.0, 6.0], "dagger_demo_seconds": 3.0,
+                                                 "test_seconds": 3.0, "trial_seconds": 2.0, "eval_trials": 1,
+                                                 "dagger_rounds": 1}),
+        "full": Scale("full", seeds=10, params={"demo_seconds": [10.0, 30.0, 60.0, 120.0], "dagger_demo_seconds": 30.0,
+                                                "test_seconds": 60.0, "trial_seconds": arm_pole.BALANCED_SECONDS,
+                                                "eval_trials": 2, "dagger_rounds": 3}),
+    },
+    run=run,
+    figures=(figure_bars, figure_dagger, figure_data_efficiency),
+    claims=(dynamic_beats_reactive, dagger_improves, rmse_predicts_closed_loop),
+    aggregates=aggregates,
+    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation, vision noise, people and learners; only "
+                                                     "float summation order may differ"),
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

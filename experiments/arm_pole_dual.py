@@ -33,7 +33,8 @@ actions the robot knows at once. Conditions:
 
 Per run and policy condition: a fit on the first ``demo_seconds`` of one long demonstration
 (``data efficiency``), its held-out RMSE of the expected action on another demonstration of the
-same person (000's score: teacher forcing), and its closed-loop balance time over
+same person (000's score: teacher forcing; beside it the same error with the policy conditioned
+on its own outputs, ``free_run_rmse``), and its closed-loop balance time over
 ``eval_trials`` trials of up to ``trial_seconds`` (the same trial seeds for every condition),
 while the person labels every state it visits. DAgger (Ross et al. 2011) from the
 ``dagger_demo_seconds`` fit, the person labelling: ``dagger_rounds`` rounds of one rollout each,
@@ -110,6 +111,20 @@ def vision_view(recording: Trajectory, pole_length: float, dt: float, delay: int
                       name=recording.name)
 
 
+def free_run_rmse(policy, trajectory: Trajectory) -> float:
+    """RMSE against ``trajectory``'s actions of ``policy`` conditioned on its own outputs (its
+    expected action executed, as in closed loop) instead of the recorded actions (teacher
+    forcing: ``expected_action_rmse``). A policy that predicts well only by copying the
+    previous recorded action scores well there and badly here."""
+    policy.reset()
+    errors = []
+    for observation, action in zip(trajectory.observations, trajectory.actions):
+        expected = np.asarray(policy.act(observation), dtype=np.float64)
+        policy.observe(expected)
+        errors.append(expected - action)
+    return float(np.sqrt(np.mean(np.square(errors))))
+
+
 def _prefix(recording: Trajectory, seconds: float, dt: float) -> Trajectory:
     n = min(recording.T, int(round(seconds / dt)))
     return Trajectory(t=recording.t[:n], observations=recording.observations[:n], actions=recording.actions[:n],
@@ -174,7 +189,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         test, _ = record_demonstration(setup, float(scale.test_seconds), _seed(seed, 2))
         test_view = vision_view(test, setup["pole_length"], dt, delay, condition.channel)
         labeller = _labeller(env, setup, seed)
-        curves.update(rmse=[], nrmse=[], label_rmse=[])
+        curves.update(rmse=[], nrmse=[], free_run_rmse=[], label_rmse=[])
         fitted = {}
         for seconds in lengths:
             demo = vision_view(_prefix(train, seconds, dt), setup["pole_length"], dt, delay, condition.channel)
@@ -182,6 +197,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
             fitted[seconds] = (learner, demo)
             curves["rmse"].append(expected_action_rmse(learner, [test_view]))
             curves["nrmse"].append(normalised_rmse(learner, [demo], [test_view]))
+            curves["free_run_rmse"].append(free_run_rmse(learner, test_view))
             balance, label_rmse = _closed_loop(env, learner, labeller, seed, scale)
             curves["balance_s"].append(balance)
             curves["label_rmse"].append(label_rmse)
@@ -242,17 +258,20 @@ def dagger_improves(records: Records):
         c: {"mean_gain_s": g["mean"], "ci": [g["ci_low"], g["ci_high"]]} for c, g in gains.items()}
 
 
-def rmse_vs_closed_loop(records: Records, channel: str = "observed") -> dict:
-    """Spearman's rho over learners x demonstration lengths between minus the mean held-out RMSE
-    and the mean closed-loop balance time (a positive rho: a lower RMSE, a longer balance)."""
+def rmse_vs_closed_loop(records: Records, channel: str = "observed", score: str = "rmse") -> dict:
+    """Spearman's rho over learners x demonstration lengths between minus the held-out RMSE
+    (the median over runs: a policy whose filter diverged has an infinite RMSE) and the mean
+    closed-loop balance time (a positive rho: a lower RMSE, a longer balance). ``score``: 000's
+    ``"rmse"`` (teacher forcing) or ``"free_run_rmse"``."""
     rmse, balance, points = [], [], []
     for condition in _policy_conditions(channel):
-        for k, (r, b) in enumerate(zip(records.curve(condition, "rmse").mean(axis=0),
+        for k, (r, b) in enumerate(zip(np.median(records.curve(condition, score), axis=0),
                                        records.curve(condition, "balance_s").mean(axis=0))):
             rmse.append(float(r))
             balance.append(float(b))
             points.append(f"{condition}@{k}")
-    rho = float(spearmanr(-np.asarray(rmse), balance).statistic) if np.ptp(rmse) > 0 and np.ptp(balance) > 0 else float("nan")
+    varied = len(set(rmse)) > 1 and len(set(balance)) > 1
+    rho = float(spearmanr(-np.asarray(rmse), balance).statistic) if varied else float("nan")
     return {"rho": rho, "points": len(points), "rmse": dict(zip(points, rmse)), "balance_s": dict(zip(points, balance))}
 
 
@@ -274,11 +293,13 @@ def aggregates(records: Records) -> dict:
         block = {"balance_s": _main_balance(records, condition),
                  "balance_s_by_length": records.curve(condition, "balance_s").mean(axis=0).tolist()}
         if condition not in ("recipe", "demonstrator"):
-            block["rmse_by_length"] = records.curve(condition, "rmse").mean(axis=0).tolist()
+            for score in ("rmse", "free_run_rmse"):
+                block[f"median_{score}_by_length"] = np.median(records.curve(condition, score), axis=0).tolist()
             block["dagger_balance_s"] = records.curve(condition, "dagger_balance_s").mean(axis=0).tolist()
             block["dagger_gain_s"] = _dagger_gain(records, condition)
         out["by_condition"][condition] = block
-    out["rmse_vs_closed_loop"] = {channel: rmse_vs_closed_loop(records, channel)["rho"] for channel in CHANNELS}
+    out["spearman_vs_closed_loop"] = {f"{score}_{channel}": rmse_vs_closed_loop(records, channel, score)["rho"]
+                                      for score in ("rmse", "free_run_rmse") for channel in CHANNELS}
     return out
 
 

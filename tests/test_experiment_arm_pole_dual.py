@@ -97,7 +97,7 @@ def test_bad_input_is_refused_with_its_reason():
 def _record(condition, seed, balance, rmse=None, dagger=None):
     curves = {"balance_s": list(balance)}
     if rmse is not None:
-        curves.update(rmse=list(rmse), nrmse=list(rmse), dagger_balance_s=list(dagger))
+        curves.update(rmse=list(rmse), nrmse=list(rmse), free_run_rmse=list(rmse), dagger_balance_s=list(dagger))
     return {"status": "ok", "condition": condition, "seed": seed, "curves": curves,
             "metrics": {"balance_s": balance[1]}}
 

@@ -60,6 +60,7 @@ from scipy.stats import spearmanr
 from lab.data import Trajectory
 from lab.domains.arm_pole import person
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.aggregate import median_ci
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse, normalised_rmse
@@ -323,45 +324,77 @@ def _main_length(records: Records) -> float:
     return float(EXPERIMENT.scales[scale].params["dagger_demo_seconds"])
 
 
+RMSE_AXIS_CAP = 100.0  # RMSE over the mean baseline's: above it a filter has diverged
+
+
+def _median_bars(values_per_bar) -> tuple[np.ndarray, np.ndarray]:
+    """Medians over runs and their (2, n) error bars to the order-statistic 95 % CI's ends."""
+    stats = [median_ci(v) for v in values_per_bar]
+    medians = np.array([s["median"] for s in stats])
+    err = np.array([[m - s["median_ci_low"], s["median_ci_high"] - m] for m, s in zip(medians, stats)]).T
+    return medians, np.where(np.isfinite(err), err, 0.0)
+
+
 def figure_bars(records: Records, out_dir):
-    """Held-out RMSE (over the mean baseline's) and closed-loop balance time after the main
-    demonstration: one bar per learner and action channel (mean and 95 % CI over runs), the
-    recipe and the person beside them."""
+    """After the main demonstration, per learner and action channel: the held-out RMSE over the
+    mean baseline's, teacher-forced (000's score) and free-running (the policy on its own
+    outputs), medians over runs (a diverged filter's error is unbounded) on a log axis; and the
+    closed-loop balance time (mean and 95 % CI over runs), the recipe and the person beside."""
     plt = _plt()
     main = _lengths(records).index(_main_length(records))
-    fig, (ax_rmse, ax_balance) = plt.subplots(1, 2, figsize=(12.0, 4.2), dpi=120)
+    fig, (ax_rmse, ax_balance) = plt.subplots(1, 2, figsize=(13.0, 4.4), dpi=120)
     x = np.arange(len(LEARNERS))
-    for offset, channel, colour in ((-0.2, "observed", "tab:blue"), (0.2, "commanded", "tab:gray")):
+    bars = (("observed", "rmse", "tab:blue", "observed actions, teacher-forced"),
+            ("observed", "free_run_rmse", "lightsteelblue", "observed actions, free-running"),
+            ("commanded", "rmse", "dimgray", "commanded actions, teacher-forced"),
+            ("commanded", "free_run_rmse", "silver", "commanded actions, free-running"))
+    for k, (channel, score, colour, label) in enumerate(bars):
         names = _policy_conditions(channel)
+        baseline = [records.curve(c, "rmse")[:, main] / records.curve(c, "nrmse")[:, main] for c in names]
+        medians, err = _median_bars([records.curve(c, score)[:, main] / b for c, b in zip(names, baseline)])
+        above = medians > RMSE_AXIS_CAP  # a diverged filter: drawn at the cap, marked
+        ax_rmse.bar(x + (k - 1.5) * 0.2, np.minimum(medians, RMSE_AXIS_CAP), width=0.2,
+                    yerr=np.where(above, 0.0, err), capsize=2, color=colour, label=label)
+        for xi in (x + (k - 1.5) * 0.2)[above]:
+            ax_rmse.text(xi, RMSE_AXIS_CAP, "diverged", rotation=90, ha="center", va="top", fontsize=6)
+    for offset, channel, colour in ((-0.2, "observed", "tab:blue"), (0.2, "commanded", "dimgray")):
+        names = _policy_conditions(channel)
+        means, err = ci_error_bars([mean_ci(records.curve(c, "balance_s")[:, main]) for c in names])
         label = "actions observed from vision" if channel == "observed" else "commanded actions (investigation)"
-        for ax, curve in ((ax_rmse, "nrmse"), (ax_balance, "balance_s")):
-            means, err = ci_error_bars([mean_ci(records.curve(c, curve)[:, main]) for c in names])
-            ax.bar(x + offset, means, width=0.4, yerr=err, capsize=3, color=colour, alpha=0.85, label=label)
+        ax_balance.bar(x + offset, means, width=0.4, yerr=err, capsize=3, color=colour, alpha=0.85, label=label)
     for k, (name, colour) in enumerate((("recipe", "tab:green"), ("demonstrator", "tab:orange"))):
         means, err = ci_error_bars([mean_ci(records.curve(name, "balance_s")[:, main])])
         ax_balance.bar([len(LEARNERS) + k], means, width=0.4, yerr=err, capsize=3, color=colour, alpha=0.85,
                        label="001's recipe" if name == "recipe" else "the person")
     ax_rmse.set_xticks(x, LEARNERS)
+    ax_rmse.set_yscale("log")
+    ax_rmse.set_ylim(top=RMSE_AXIS_CAP * 1.5)
     ax_balance.set_xticks(np.arange(len(LEARNERS) + 2), list(LEARNERS) + ["recipe", "person"])
     ax_rmse.axhline(1.0, color="k", lw=0.8, ls=":")
-    ax_rmse.set(title="held-out RMSE of the expected action", ylabel="RMSE / mean baseline's")
+    ax_rmse.set(title="held-out RMSE of the expected action (median over runs)", ylabel="RMSE / mean baseline's")
     ax_balance.set(title=f"closed loop after a {_main_length(records):g} s demonstration", ylabel="balance time per trial (s)")
     for ax in (ax_rmse, ax_balance):
         ax.grid(alpha=0.3, axis="y")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     return [save_figure(fig, out_dir / "rmse_and_balance.png")]
 
 
-def _curve_panel(ax, records: Records, names, curve: str, xs, styles):
+def _curve_panel(ax, records: Records, names, curve: str, xs, styles, median: bool = False):
+    """Mean and 95 % CI over runs per x (or the median and its order-statistic CI)."""
     for name, (colour, ls) in zip(names, styles):
         data = records.curve(name, curve)
-        stats = [mean_ci(data[:, j]) for j in range(data.shape[1])]
-        mean = np.array([s["mean"] for s in stats])
-        low = np.array([s["ci_low"] if np.isfinite(s["ci_low"]) else s["mean"] for s in stats])
-        high = np.array([s["ci_high"] if np.isfinite(s["ci_high"]) else s["mean"] for s in stats])
-        ax.plot(xs, mean, color=colour, ls=ls, marker="o", label=name)
-        ax.fill_between(xs, low, high, color=colour, alpha=0.15)
+        if median:
+            stats = [median_ci(data[:, j]) for j in range(data.shape[1])]
+            centre = np.array([s["median"] for s in stats])
+            low, high = (np.array([s[key] for s in stats]) for key in ("median_ci_low", "median_ci_high"))
+        else:
+            stats = [mean_ci(data[:, j]) for j in range(data.shape[1])]
+            centre = np.array([s["mean"] for s in stats])
+            low = np.array([s["ci_low"] if np.isfinite(s["ci_low"]) else s["mean"] for s in stats])
+            high = np.array([s["ci_high"] if np.isfinite(s["ci_high"]) else s["mean"] for s in stats])
+        ax.plot(xs, centre, color=colour, ls=ls, marker="o", label=name)
+        ax.fill_between(xs, low, np.where(np.isfinite(high), high, centre), color=colour, alpha=0.12)
 
 
 _COLOURS = {"ridge": "tab:blue", "kernel": "tab:cyan", "n4sid": "tab:red", "hsepsr": "tab:purple"}
@@ -378,7 +411,7 @@ def figure_dagger(records: Records, out_dir):
     names = _policy_conditions("observed") + _policy_conditions("commanded")
     rounds = records.curve(names[0], "dagger_balance_s").shape[1]
     _curve_panel(ax, records, names, "dagger_balance_s", np.arange(rounds), _styles(names))
-    ax.set(title="DAgger with the person labelling (dashed: commanded actions)", xlabel="DAgger round",
+    ax.set(title="DAgger, the person labelling (dashed: commanded actions)", xlabel="DAgger round",
            ylabel="balance time per trial (s)")
     ax.set_xticks(np.arange(rounds))
     ax.grid(alpha=0.3)
@@ -388,19 +421,23 @@ def figure_dagger(records: Records, out_dir):
 
 
 def figure_data_efficiency(records: Records, out_dir):
-    """Closed-loop balance time and held-out RMSE as the demonstration grows."""
+    """Closed-loop balance time (mean, 95 % CI) and held-out RMSE (median, order-statistic CI)
+    as the demonstration grows."""
+    from matplotlib.ticker import NullFormatter
+
     plt = _plt()
     lengths = _lengths(records)
-    fig, (ax_balance, ax_rmse) = plt.subplots(1, 2, figsize=(12.0, 4.2), dpi=120)
+    fig, (ax_balance, ax_rmse) = plt.subplots(1, 2, figsize=(12.0, 4.4), dpi=120)
     names = _policy_conditions("observed") + _policy_conditions("commanded")
     _curve_panel(ax_balance, records, names + ["recipe", "demonstrator"], "balance_s", lengths,
                  _styles(names) + [("tab:green", "-"), ("tab:orange", ":")])
-    _curve_panel(ax_rmse, records, names, "nrmse", lengths, _styles(names))
+    _curve_panel(ax_rmse, records, names, "nrmse", lengths, _styles(names), median=True)
     ax_balance.set(title="closed loop", xlabel="demonstration (s)", ylabel="balance time per trial (s)", xscale="log")
-    ax_rmse.set(title="held-out RMSE of the expected action", xlabel="demonstration (s)",
-                ylabel="RMSE / mean baseline's", xscale="log")
+    ax_rmse.set(title="held-out RMSE of the expected action, teacher-forced", xlabel="demonstration (s)",
+                ylabel="RMSE / mean baseline's (median over runs)", xscale="log", yscale="log")
     for ax in (ax_balance, ax_rmse):
         ax.set_xticks(lengths, [f"{s:g}" for s in lengths])
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()

@@ -80,10 +80,17 @@ def _condition_name(learner: str, channel: str) -> str:
     return learner if channel == "observed" else f"{learner}_{channel}"
 
 
-CONDITIONS = tuple(
-    Condition(_condition_name(learner, channel), {"kind": "policy", "learner": learner, "channel": channel})
+_POLICY_CONDITIONS = {
+    _condition_name(learner, channel): Condition(_condition_name(learner, channel),
+                                                 {"kind": "policy", "learner": learner, "channel": channel})
     for channel in CHANNELS for learner in LEARNERS
-) + (Condition("recipe", {"kind": "recipe"}), Condition("demonstrator", {"kind": "demonstrator"}))
+}
+# The sweep runs the conditions in this order: the slowest (N4SID on the observed actions, whose
+# prediction-error refinement takes minutes per fit) last, so that a sweep cut short has the rest.
+CONDITIONS = tuple(_POLICY_CONDITIONS[name] for name in
+                   ("ridge", "kernel", "hsepsr", "ridge_commanded", "kernel_commanded", "hsepsr_commanded")) + (
+    Condition("recipe", {"kind": "recipe"}), Condition("demonstrator", {"kind": "demonstrator"}),
+    _POLICY_CONDITIONS["n4sid_commanded"], _POLICY_CONDITIONS["n4sid"])
 
 _seed = arm_pole._seed
 

@@ -129,3 +129,16 @@ def test_claims_are_computed_from_the_records():
     assert not results["dual_dynamic_beats_reactive_closed_loop"]["holds"]
     assert not results["dual_dagger_improves"]["holds"]
     assert not results["dual_rmse_predicts_closed_loop"]["holds"]
+
+
+def test_the_observed_channel_is_smooth_enough_to_reward_copying_the_previous_action():
+    """Why 000's teacher-forced score flatters a reactive policy on this channel: the observed
+    acceleration is a smoothed signal (its estimate spans 15 frames), so the previous action
+    alone predicts the next closely, where the person's commands (mostly 5-20 Hz) it does not."""
+    setup = dual.arm_pole.run_setup(0)
+    recording, _ = dual.record_demonstration(setup, 10.0, 3)
+    ratios = {}
+    for channel in dual.CHANNELS:
+        actions = dual.vision_view(recording, setup["pole_length"], DT, DELAY, channel).actions
+        ratios[channel] = np.sqrt(np.mean((actions[1:] - actions[:-1]) ** 2)) / actions.std()
+    assert ratios["observed"] < 0.4 < 0.8 < ratios["commanded"], ratios

@@ -27,6 +27,10 @@ actions the robot knows at once. Conditions:
 - ``<learner>_commanded`` (an investigation): the same learner with the commands the robot's
   servo received as the actions (the lab's person moves the robot's own fingertip, so the robot
   has them; a person demonstrating with their own hand, as in 001, would not).
+- ``<learner>_ideal_servo`` (an investigation): the observed actions again, but demonstrated on
+  and executed by an arm whose servo does what it is told (``IDEAL_SERVO``), after the main
+  demonstration only: is it the servo's errors, which the person compensated and a copy of what
+  their hand did does not, or the channel itself that a learned policy lacks?
 - ``recipe``: 001's model-based recipe of ``arm-pole`` (``PredictiveLQR``) learned from the same
   demonstration, each evaluation trial from the demonstration's model alone.
 - ``demonstrator``: the person themself: the upper reference.
@@ -74,6 +78,7 @@ ACCELERATION_WINDOW = 15  # frames, as PredictiveLQR's derivatives (arm-pole)
 DAGGER_BETA = 0.5  # Ross et al.'s beta_r = p ** (r + 1), here p = 0.5
 MAX_DEMO_ATTEMPTS = 5
 SPEARMAN_MIN = 0.5  # issue 18: "Spearman rho > 0.5"
+IDEAL_SERVO = {"mass_error": 0.0, "torque_noise": 0.0}  # the investigation's arm: it executes what it is told
 
 
 def _condition_name(learner: str, channel: str) -> str:
@@ -87,10 +92,18 @@ _POLICY_CONDITIONS = {
 }
 # The sweep runs the conditions in this order: the slowest (N4SID on the observed actions, whose
 # prediction-error refinement takes minutes per fit) last, so that a sweep cut short has the rest.
+# Investigation: the observed actions, demonstrated on and executed by an arm whose servo does
+# what it is told (no mass or torque error), after the main demonstration only (no DAgger).
+_IDEAL_SERVO_CONDITIONS = {
+    f"{learner}_ideal_servo": Condition(f"{learner}_ideal_servo", {"kind": "policy", "learner": learner, "channel": "observed",
+                                                                   "robot": "ideal", "protocol": "main"})
+    for learner in LEARNERS
+}
 CONDITIONS = tuple(_POLICY_CONDITIONS[name] for name in
                    ("ridge", "kernel", "hsepsr", "ridge_commanded", "kernel_commanded", "hsepsr_commanded")) + (
     Condition("recipe", {"kind": "recipe"}), Condition("demonstrator", {"kind": "demonstrator"}),
-    _POLICY_CONDITIONS["n4sid_commanded"], _POLICY_CONDITIONS["n4sid"])
+    *(_IDEAL_SERVO_CONDITIONS[f"{name}_ideal_servo"] for name in ("ridge", "kernel", "hsepsr")),
+    _POLICY_CONDITIONS["n4sid_commanded"], _IDEAL_SERVO_CONDITIONS["n4sid_ideal_servo"], _POLICY_CONDITIONS["n4sid"])
 
 _seed = arm_pole._seed
 
@@ -139,10 +152,11 @@ def _prefix(recording: Trajectory, seconds: float, dt: float) -> Trajectory:
                       name=recording.name)
 
 
-def record_demonstration(setup: dict, seconds: float, seed: int) -> tuple[Trajectory, int]:
+def record_demonstration(setup: dict, seconds: float, seed: int, **robot) -> tuple[Trajectory, int]:
     """The run's person balancing for ``seconds``, recorded by ``rollout`` (again, with another
-    draw of their motor noise and start, if they drop the pole); the recording and the attempts."""
-    env = arm_pole.make_env(setup, seconds)
+    draw of their motor noise and start, if they drop the pole); the recording and the attempts.
+    ``robot``: settings of the arm (``IDEAL_SERVO``)."""
+    env = arm_pole.make_env(setup, seconds, **robot)
     parameters = person(env, seed=setup["person_seed"]).parameters
     for attempt in range(MAX_DEMO_ATTEMPTS):
         demonstrator = person(env, seed=_seed(seed, 50, attempt), parameters=parameters)
@@ -172,12 +186,17 @@ def _closed_loop(env, policy, labeller, seed: int, scale: Scale) -> tuple[float,
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     setup = arm_pole.run_setup(seed)
-    env = arm_pole.make_env(setup, float(scale.trial_seconds))
+    robot = IDEAL_SERVO if condition.params.get("robot") == "ideal" else {}
+    env = arm_pole.make_env(setup, float(scale.trial_seconds), **robot)
     dt, delay = env.unwrapped.dt, env.unwrapped.delay_frames
-    lengths = [float(s) for s in scale.demo_seconds]
-    train, attempts = record_demonstration(setup, max(lengths), _seed(seed, 1))
-    metrics: dict[str, float] = {"pole_length": setup["pole_length"], "demo_attempts": float(attempts)}
+    main_length = float(scale.dagger_demo_seconds)
+    full = condition.params.get("protocol", "full") == "full"
+    lengths = [float(s) for s in scale.demo_seconds] if full else [main_length]
+    metrics: dict[str, float] = {"pole_length": setup["pole_length"]}
     curves: dict[str, list[float]] = {"balance_s": []}
+    if condition.kind != "demonstrator":
+        train, attempts = record_demonstration(setup, max(lengths), _seed(seed, 1), **robot)
+        metrics["demo_attempts"] = float(attempts)
 
     if condition.kind == "demonstrator":
         demonstrator = _labeller(env, setup, seed)
@@ -194,7 +213,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
                         for s in _trial_seeds(seed, int(scale.eval_trials))]
             curves["balance_s"].append(float(np.mean(balanced)))
     else:
-        test, _ = record_demonstration(setup, float(scale.test_seconds), _seed(seed, 2))
+        test, _ = record_demonstration(setup, float(scale.test_seconds), _seed(seed, 2), **robot)
         test_view = vision_view(test, setup["pole_length"], dt, delay, condition.channel)
         labeller = _labeller(env, setup, seed)
         curves.update(rmse=[], nrmse=[], free_run_rmse=[], label_rmse=[])
@@ -209,7 +228,8 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
             balance, label_rmse = _closed_loop(env, learner, labeller, seed, scale)
             curves["balance_s"].append(balance)
             curves["label_rmse"].append(label_rmse)
-        base, demo = fitted[float(scale.dagger_demo_seconds)]
+    if condition.kind == "policy" and full:
+        base, demo = fitted[main_length]
         dagger = DAgger(make_policy_learner(condition.learner, seed).clone(**base.chosen_params_), labeller, env,
                         iterations=int(scale.dagger_rounds), steps=env.unwrapped.config.max_episode_steps, rollouts=1,
                         beta=DAGGER_BETA, seed=_seed(seed, 80)).fit([demo])
@@ -219,8 +239,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         metrics["dagger_samples"] = float(dagger.history_[-1]["samples"])
     env.close()
     trial_seconds = float(scale.trial_seconds)
-    main = lengths.index(float(scale.dagger_demo_seconds))
-    metrics["balance_s"] = curves["balance_s"][main]
+    metrics["balance_s"] = curves["balance_s"][lengths.index(main_length)]
     metrics["balanced_fraction"] = float(np.mean(np.asarray(curves["balance_s"]) >= trial_seconds - 1e-9))
     return {"curves": curves, "metrics": metrics}
 
@@ -300,7 +319,7 @@ def aggregates(records: Records) -> dict:
     for condition in records.conditions:
         block = {"balance_s": _main_balance(records, condition),
                  "balance_s_by_length": records.curve(condition, "balance_s").mean(axis=0).tolist()}
-        if condition not in ("recipe", "demonstrator"):
+        if condition in _POLICY_CONDITIONS:
             for score in ("rmse", "free_run_rmse"):
                 block[f"median_{score}_by_length"] = np.median(records.curve(condition, score), axis=0).tolist()
             block["dagger_balance_s"] = records.curve(condition, "dagger_balance_s").mean(axis=0).tolist()
@@ -364,11 +383,12 @@ def figure_bars(records: Records, out_dir):
                     yerr=np.where(above, 0.0, err), capsize=2, color=colour, label=label)
         for xi in (x + (k - 1.5) * 0.2)[above]:
             ax_rmse.text(xi, RMSE_AXIS_CAP, "diverged", rotation=90, ha="center", va="top", fontsize=6)
-    for offset, channel, colour in ((-0.2, "observed", "tab:blue"), (0.2, "commanded", "dimgray")):
-        names = _policy_conditions(channel)
-        means, err = ci_error_bars([mean_ci(records.curve(c, "balance_s")[:, main]) for c in names])
-        label = "actions observed from vision" if channel == "observed" else "commanded actions (investigation)"
-        ax_balance.bar(x + offset, means, width=0.4, yerr=err, capsize=3, color=colour, alpha=0.85, label=label)
+    groups = ((-0.27, _policy_conditions("observed"), main, "tab:blue", "actions observed from vision"),
+              (0.0, [f"{n}_ideal_servo" for n in LEARNERS], 0, "tab:olive", "observed, ideal servo (investigation)"),
+              (0.27, _policy_conditions("commanded"), main, "dimgray", "commanded actions (investigation)"))
+    for offset, names, column, colour, label in groups:
+        means, err = ci_error_bars([mean_ci(records.curve(c, "balance_s")[:, column]) for c in names])
+        ax_balance.bar(x + offset, means, width=0.27, yerr=err, capsize=3, color=colour, alpha=0.85, label=label)
     for k, (name, colour) in enumerate((("recipe", "tab:green"), ("demonstrator", "tab:orange"))):
         means, err = ci_error_bars([mean_ci(records.curve(name, "balance_s")[:, main])])
         ax_balance.bar([len(LEARNERS) + k], means, width=0.4, yerr=err, capsize=3, color=colour, alpha=0.85,

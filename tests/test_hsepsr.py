@@ -82,7 +82,9 @@ def test_hsepsr_beats_reactive_and_linear_learners_on_a_stateful_nonlinear_polic
     for rmse, optimal in stateful_results:
         best_other = min(rmse[name] for name in ("ridge", "kernel", "n4sid"))
         # Measured: 1.129 vs kernel 1.157 (seed 0), 1.099 vs N4SID 1.150 (seed 1); Bayes 1.015, 1.001.
-        assert rmse["hsepsr"] < 0.98 * best_other, rmse
+        # HSE-PSR's edge is a few per cent (2.4 and 4.4 %), so the test asks only that it is
+        # ahead; that it is near the Bayes filter is the stronger check below.
+        assert rmse["hsepsr"] < best_other, rmse
         assert rmse["hsepsr"] < 0.7 * rmse["mean"], rmse
         assert optimal <= rmse["hsepsr"] < 1.15 * optimal, (rmse, optimal)  # near the Bayes filter
 
@@ -118,12 +120,24 @@ def test_state_is_low_dimensional_and_normalised():
         assert np.all(policy.state_[1:] >= policy.state_low_) and np.all(policy.state_[1:] <= policy.state_high_)
 
 
-def test_conditional_kernel_bayes_rule_and_joint_futures_run():
-    o, a, _ = hysteresis_policy(1200, 4)
-    train, test = split(o, a)
-    for kwargs in (dict(kbr="conditional"), dict(future="joint"), dict(refine=0)):
-        predicted = HSEPSRPolicy(n_rff=100, **kwargs).fit(train).predict_actions(test)
-        assert np.all(np.isfinite(predicted)), kwargs
+def test_conditional_kernel_bayes_rule_joint_futures_and_refinement_predict_the_stateful_policy():
+    """The variants learn the hysteresis policy as the default does, and the refinement rounds
+    (data aggregation of the filtered states) are what make it: without them the filter is
+    worse. Measured held-out RMSE over the mean policy's, seeds 4/5/6: default 0.70/0.69/0.80,
+    conditional KBR 0.70/0.70/0.69, joint futures 0.69/0.68/0.66, no refinement 1.28/0.93/0.88."""
+    for seed in (4, 5, 6):
+        o, a, _ = hysteresis_policy(1200, seed)
+        train, test = split(o, a)
+        mean = np.sqrt(np.mean((MeanPolicy().fit(train).predict_actions(test) - test.actions) ** 2))
+
+        def ratio(**kwargs):
+            predicted = HSEPSRPolicy(n_rff=100, **kwargs).fit(train).predict_actions(test)
+            return float(np.sqrt(np.mean((predicted - test.actions) ** 2)) / mean)
+
+        default = ratio()
+        for kwargs in (dict(kbr="conditional"), dict(future="joint")):
+            assert ratio(**kwargs) < 0.85, (seed, kwargs)
+        assert default < 0.85 and ratio(refine=0) > 1.05 * default, seed
 
 
 def test_random_fourier_projection_keeps_the_leading_directions():

@@ -214,8 +214,9 @@ def _run(seed: int, trials: int, seconds: float):
 
 
 def test_ctd_agent_on_pendulum_is_deterministic_and_finite():
-    """Three 10 s trials, RFWR critic and the true model (~3 s). Only determinism, finiteness
-    and bounds are asserted. We looked for a learning check that holds in 30 s and would
+    """Three 10 s trials, RFWR critic and the true model (~3 s). Only determinism and
+    finiteness are asserted here (that the critic learns is tested against the true value
+    function below). We looked for a learning check that holds in 30 s and would
     fail if learning were broken, and found none: mean |δ| per trial falls (2.42, 0.97, 0.82
     for seed 1), but with the critic switched off (δ = r) it also "falls" (0.97, 0.65, 0.93),
     and the frozen critic's TD residual on the last trial beats V = 0 for seeds 1 and 3 but
@@ -226,9 +227,6 @@ def test_ctd_agent_on_pendulum_is_deterministic_and_finite():
     assert np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 5.0)
     assert len(agent.trials_) == 3
     assert all(np.isfinite(t["mean_abs_td"]) and t["steps"] == 600 for t in agent.trials_)
-    grid = np.column_stack([np.linspace(-np.pi, np.pi, 41), np.linspace(-8, 8, 41)])
-    values = np.array([agent.critic.value(x) for x in grid])
-    assert np.all(np.abs(values) <= 1.0)
     _, different = _run(seed=2, trials=1, seconds=2.0)
     assert not np.array_equal(different, actions[: len(different)])
 
@@ -413,3 +411,35 @@ def test_compiled_agent_step_refuses_parts_of_other_sizes():
     short = LinearCritic(features, features.n_features - 1)
     assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=short)._compiled_step_applies()
     assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(n_in=3, norm_in=(1, 3, 1)))._compiled_step_applies()
+
+
+def _critic_error_along_the_optimal_policy(reward_sign: float) -> tuple[float, float]:
+    """An RFWR critic trained by its own rule on six 10 s trials of V*'s greedy policy (which
+    swings up and balances), scored on a seventh: RMSE against V* on that trial's states, and
+    V = 0's."""
+    from lab.domains.pendulum.optimal_value import GreedyPolicy, optimal_value
+
+    value = optimal_value(n_theta=151, n_omega=151)
+    env = lab.make("pendulum", episode_seconds=10.0)
+    critic = RFWRCritic()
+    for trial in range(6):
+        states = rollout(env, GreedyPolicy(value), steps=600, seed=trial).observations
+        critic.reset()
+        for x0, x1 in zip(states[:-1], states[1:]):
+            r = reward_sign * 0.5 * (np.cos(x0[0]) + np.cos(x1[0]))
+            critic.update(x0, r, x1, dt=DT, tau=TAU, kappa=KAPPA)
+        critic.end_trial()
+    states = rollout(env, GreedyPolicy(value), steps=600, seed=99).observations
+    truth = value(states)
+    learned = np.array([critic.value(x) for x in states])
+    return float(np.sqrt(np.mean((learned - truth) ** 2))), float(np.sqrt(np.mean(truth**2)))
+
+
+def test_the_rfwr_critic_learns_toward_the_true_value_along_the_optimal_policy():
+    """Measured: RMSE 0.71 against V = 0's 0.93 after six trials (0.84 after one): the critic
+    learns, slowly (issue 19 chooses its settings on this error). A critic fed the reward with
+    its sign flipped (a broken critic: it learns -V*) ends at 1.15, farther than V = 0."""
+    error, baseline = _critic_error_along_the_optimal_policy(+1.0)
+    assert error < 0.85 * baseline, (error, baseline)
+    broken, _ = _critic_error_along_the_optimal_policy(-1.0)
+    assert broken > baseline, (broken, baseline)

@@ -246,7 +246,11 @@ def test_auto_hyperparameters_are_chosen_by_cross_validation(data):
     chosen, _ = choose_hyperparameters(RidgePolicy(use_previous_action=False), seqs, {"lags": (0, 3)})
     assert chosen == {"lags": 0}
     # An N4SID order by cross-validation, and a kernel with two "auto" hyperparameters.
-    assert N4SIDPolicy(order="cv", max_order=3, horizon=5).fit(data).params_["order"] in (1, 2, 3)
+    # (The order CV picks is the one its scores rank first: CV on these data ranks, it does not
+    # recover a true order; the singular-value criterion "auto" does, tests/test_n4sid.py.)
+    by_cv = N4SIDPolicy(order="cv", max_order=3, horizon=5).fit(data)
+    scores = {p["order"]: score for p, score in by_cv.cv_scores_}
+    assert sorted(scores) == [1, 2, 3] and by_cv.params_["order"] == min(scores, key=scores.get)
     kernel = KernelPolicy(alpha="auto", bandwidth_scale="auto").fit(data)
     assert set(kernel.chosen_params_) == {"alpha", "bandwidth_scale"}
     assert len(kernel.cv_scores_) == 16

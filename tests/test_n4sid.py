@@ -125,8 +125,8 @@ def test_prediction_error_approaches_the_kalman_optimum(lqg_results):
 def test_plain_n4sid_breaks_in_closed_loop_and_pbsid_does_not():
     # The action noise drives the loop (small plant noise), so the observations correlate with
     # past action noise: N4SID's open-loop assumption fails, the predictor-based one holds.
-    # N4SID is mostly close but now and then identifies a spurious (unstable) mode; over the
-    # same 8 data sets PBSID stays within 1 % of the optimal error every time.
+    # N4SID is biased on nearly every data set and now and then identifies a spurious
+    # (unstable) mode; over the same 8 data sets PBSID stays within 1 % of the optimal error.
     W, V, nu = 0.01 * np.eye(4), 0.01 * np.eye(2), 1.0
     excess: dict[str, list[float]] = {"pbsid": [], "n4sid": []}
     for seed in range(2):
@@ -143,8 +143,11 @@ def test_plain_n4sid_breaks_in_closed_loop_and_pbsid_does_not():
                 mse = np.mean((policy.predict_actions(trajectory(o_test, a_test)) - a_test) ** 2)
                 excess[method].append(mse / optimal - 1.0)
     assert max(excess["pbsid"]) < 0.01, excess
+    # N4SID's bias shows on (nearly) every data set, not only where it finds a spurious mode
+    # (2 of 8): measured worse than PBSID on 8 of 8, by a median factor of 3.0 in excess error.
+    pbsid, n4sid_ = (np.maximum(np.array(excess[m]), 1e-5) for m in ("pbsid", "n4sid"))  # 1e-5: below both's noise
+    assert np.sum(n4sid_ > pbsid) >= 7 and np.median(n4sid_ / pbsid) > 1.5, excess
     assert max(excess["n4sid"]) > 0.3, excess
-    assert np.mean(excess["n4sid"]) > 10 * np.mean(excess["pbsid"]), excess
 
 
 # --------------------------------------------------------------------------- open loop

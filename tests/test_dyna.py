@@ -107,16 +107,19 @@ def test_swingup_agent_swaps_components_and_refuses_unknown_ones():
 
 
 def test_primed_actor_knows_right_away_how_to_swing_up_and_scratch_does_not():
-    """001 §2.1.1: 'The system knew right away how to pump up the pendulum'. One 60 s trial each,
-    same seed: the actor primed on the five teacher demonstrations swings up in its first trial
-    (measured T_up 57.7 s, seed 0), the unprimed one does not (0.3 s)."""
+    """001 §2.1.1: 'The system knew right away how to pump up the pendulum'. The first 60 s trial
+    of ten runs each (seeds 0-9, as the full-scale swingup-ctd runs; a trial costs ~0.2 s after
+    the teacher's demonstrations are made once): measured, the primed actor swings up (T_up >
+    45 s) in 6 of 10, scratch in 0 of 10; median T_up 56.9 s against 13.8 s. One seed alone
+    would decide nothing: the primed actor fails its first trial in 4 of the 10."""
     env = lab.make("pendulum", max_episode_steps=3600)
-    result = {}
-    for primed in (False, True):
-        agent = swingup_agent(seed=0, prime_actor=primed)
-        result[primed] = learning_run(env, agent, trials=1, steps=3600, trial_measures=trial_measures(env),
-                                      seed=0)["time_up"][0]
-    assert result[True] > 45.0 > 5.0 > result[False], result
+    first = {primed: np.array([learning_run(env, swingup_agent(seed=seed, prime_actor=primed), trials=1, steps=3600,
+                                            trial_measures=trial_measures(env), seed=seed)["time_up"][0]
+                               for seed in range(10)])
+             for primed in (False, True)}
+    swung_up = {primed: int(np.sum(t > 45.0)) for primed, t in first.items()}
+    assert swung_up[True] >= 4 and swung_up[False] <= 1, first
+    assert np.median(first[True]) > 2 * np.median(first[False]), first
 
 
 def test_primed_model_predicts_the_pendulum_on_the_demonstrated_states():

@@ -482,8 +482,9 @@ EXPERIMENT = Experiment(
     ),
     conditions=CONDITIONS,
     scales={
-        "quick": Scale("quick", seeds=1, params={"demo_seconds": [3.0, 6.0], "dagger_demo_seconds": 3.0,
-                                                 "test_seconds": 3.0, "trial_seconds": 2.0, "eval_trials": 1,
+        # One demonstration length: the quick check's cost is mostly HSE-PSR's cross-validated fits.
+        "quick": Scale("quick", seeds=1, params={"demo_seconds": [3.0], "dagger_demo_seconds": 3.0,
+                                                 "test_seconds": 2.0, "trial_seconds": 2.0, "eval_trials": 1,
                                                  "dagger_rounds": 1}),
         "full": Scale("full", seeds=10, params={"demo_seconds": [10.0, 30.0, 60.0, 120.0], "dagger_demo_seconds": 30.0,
                                                 "test_seconds": 60.0, "trial_seconds": arm_pole.BALANCED_SECONDS,

@@ -14,7 +14,7 @@ The grid (ours): one setting moved at a time from the defaults of ``RFWRCritic``
 (init_D 25, penalty 1e-7, forgetting lambda 0.999 -> 0.9999, init_alpha 250, w_gen 0.2), each to
 a value below and above within the ranges Schaal & Atkeson (1998) report using. The score is the
 mean over the last ``SCORE_TRIALS`` trials of ``critic_error_grid``; ``aggregates`` rank the
-settings by it.
+settings by it, beside the grid error of V = 0 and of the best constant value.
 """
 
 from __future__ import annotations
@@ -68,7 +68,11 @@ def aggregates(records: Records) -> dict:
     """The settings ranked by the final grid error against V* (mean and CI over runs)."""
     table = {c: mean_ci(records.metric(c, "critic_error_grid_final")) for c in records.conditions}
     ranking = sorted(table, key=lambda c: table[c]["mean"])
+    truth = true_value()(diagnostic_grid())
     return {"ranking_by_critic_error_grid": ranking, "critic_error_grid_final": table,
+            # References on the same grid: a critic that learned nothing (V = 0) and the best
+            # constant value (V*'s mean there).
+            "grid_error_of_v_zero": float(np.sqrt(np.mean(truth**2))), "grid_error_of_best_constant": float(truth.std()),
             "v_star": {"hanging_at_rest": float(true_value()(np.array([np.pi, 0.0]))),
                        "upright_at_rest": float(true_value()(np.array([0.0, 0.0]))),
                        "grid": list(true_value().values.shape), "sweeps": true_value().sweeps}}

@@ -98,9 +98,11 @@ def figure_v_star(records: Records, out_dir):
 
 
 def figure_errors(records: Records, out_dir):
+    truth = true_value()(diagnostic_grid())
+    references = {"V = 0": float(np.sqrt(np.mean(truth**2))), "best constant V": float(truth.std())}
     return [learning_curves(records, "critic_error_grid", out_dir / "critic_error_grid.png", smoothing=1,
                             title="RFWR critic settings: error against V* on the task's region",
-                            ylabel="RMSE of V against V*", hline=None),
+                            ylabel="RMSE of V against V*", hline=references),
             learning_curves(records, "critic_coverage", out_dir / "critic_coverage.png", smoothing=1,
                             title="RFWR critic settings: visited states covered by a trusted field",
                             ylabel="fraction covered", hline=None)]

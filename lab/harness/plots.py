@@ -4,7 +4,7 @@ and bar charts of errors with CIs. Matplotlib's Agg backend: no display needed."
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -65,11 +65,12 @@ def learning_curves(
     xlabel: str = "trial",
     conditions: Sequence[str] | None = None,
     x: np.ndarray | None = None,
-    hline: float | None = None,
+    hline: float | Mapping[str, float] | None = None,
     smoothing: int = 1,
     logy: bool = False,
 ) -> Path:
-    """One line per condition: mean over seeds with a shaded 95 % CI band (see ``_band``)."""
+    """One line per condition: mean over seeds with a shaded 95 % CI band (see ``_band``).
+    ``hline``: a reference level drawn dashed, or ``{label: level}`` for several, labelled."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     for condition in conditions or records.conditions:
         curves = records.curve(condition, metric)
@@ -79,8 +80,9 @@ def learning_curves(
         xs = np.arange(1, len(mean) + 1) if x is None else x[: len(mean)]  # trial 1 is the first, as in trials_to_*
         ax.plot(xs, mean, label=f"{condition} (n={curves.shape[0]})")
         ax.fill_between(xs, low, high, alpha=0.25)
-    if hline is not None:
-        ax.axhline(hline, color="k", linestyle="--", linewidth=0.8)
+    references = hline if isinstance(hline, Mapping) else ({} if hline is None else {None: hline})
+    for (label, level), style in zip(references.items(), ("--", ":", "-.")):
+        ax.axhline(level, color="k", linestyle=style, linewidth=0.8, label=label)
     if logy:
         ax.set_yscale("log")
     ax.set(title=title, xlabel=xlabel, ylabel=ylabel)

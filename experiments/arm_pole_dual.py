@@ -67,7 +67,7 @@ from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, 
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.learners import DAgger
-from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse, normalised_rmse
+from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse, free_run_rmse, normalised_rmse
 from lab.learners.policy_id.registry import DYNAMIC, REACTIVE, make_policy_learner
 from lab.rollout import rollout
 from lab_experiments import arm_pole
@@ -132,32 +132,24 @@ def vision_view(recording: Trajectory, pole_length: float, dt: float, delay: int
                       name=recording.name)
 
 
-def free_run_rmse(policy, trajectory: Trajectory) -> float:
-    """RMSE against ``trajectory``'s actions of ``policy`` conditioned on its own outputs (its
-    expected action executed, as in closed loop) instead of the recorded actions (teacher
-    forcing: ``expected_action_rmse``). A policy that predicts well only by copying the
-    previous recorded action scores well there and badly here."""
-    policy.reset()
-    errors = []
-    for observation, action in zip(trajectory.observations, trajectory.actions):
-        expected = np.asarray(policy.act(observation), dtype=np.float64)
-        policy.observe(expected)
-        errors.append(expected - action)
-    return float(np.sqrt(np.mean(np.square(errors))))
-
-
 def _prefix(recording: Trajectory, seconds: float, dt: float) -> Trajectory:
     n = min(recording.T, int(round(seconds / dt)))
     return Trajectory(t=recording.t[:n], observations=recording.observations[:n], actions=recording.actions[:n],
                       name=recording.name)
 
 
-def record_demonstration(setup: dict, seconds: float, seed: int, **robot) -> tuple[Trajectory, int]:
-    """The run's person balancing for ``seconds``, recorded by ``rollout`` (again, with another
-    draw of their motor noise and start, if they drop the pole); the recording and the attempts.
-    ``robot``: settings of the arm (``IDEAL_SERVO``)."""
+def person_parameters(env, setup: dict):
+    """The run's person: the parameters every draw of their motor noise shares."""
+    return person(env, seed=setup["person_seed"]).parameters
+
+
+def record_demonstration(setup: dict, seconds: float, seed: int, parameters=None, **robot) -> tuple[Trajectory, int]:
+    """The run's person (``parameters``, by default ``person_parameters``) balancing for
+    ``seconds``, recorded by ``rollout`` (again, with another draw of their motor noise and start,
+    if they drop the pole); the recording and the attempts. ``robot``: settings of the arm
+    (``IDEAL_SERVO``)."""
     env = arm_pole.make_env(setup, seconds, **robot)
-    parameters = person(env, seed=setup["person_seed"]).parameters
+    parameters = person_parameters(env, setup) if parameters is None else parameters
     for attempt in range(MAX_DEMO_ATTEMPTS):
         demonstrator = person(env, seed=_seed(seed, 50, attempt), parameters=parameters)
         recording = rollout(env, demonstrator, steps=env.unwrapped.config.max_episode_steps, seed=_seed(seed, 60, attempt))
@@ -167,9 +159,8 @@ def record_demonstration(setup: dict, seconds: float, seed: int, **robot) -> tup
     raise RuntimeError(f"run {seed}: the person dropped the pole in {MAX_DEMO_ATTEMPTS} demonstrations of {seconds} s")
 
 
-def _labeller(env, setup: dict, seed: int):
+def _labeller(env, parameters, seed: int):
     """The run's person (another draw of their motor noise) as DAgger's and the score's labeller."""
-    parameters = person(env, seed=setup["person_seed"]).parameters
     return person(env, seed=_seed(seed, 70), parameters=parameters)
 
 
@@ -194,12 +185,13 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     lengths = [float(s) for s in scale.demo_seconds] if full else [main_length]
     metrics: dict[str, float] = {"pole_length": setup["pole_length"]}
     curves: dict[str, list[float]] = {"balance_s": []}
+    parameters = person_parameters(env, setup)
     if condition.kind != "demonstrator":
-        train, attempts = record_demonstration(setup, max(lengths), _seed(seed, 1), **robot)
+        train, attempts = record_demonstration(setup, max(lengths), _seed(seed, 1), parameters, **robot)
         metrics["demo_attempts"] = float(attempts)
 
     if condition.kind == "demonstrator":
-        demonstrator = _labeller(env, setup, seed)
+        demonstrator = _labeller(env, parameters, seed)
         seconds = [rollout(env, demonstrator, steps=env.unwrapped.config.max_episode_steps, seed=s).T * dt
                    for s in _trial_seeds(seed, int(scale.eval_trials))]
         curves["balance_s"] = [float(np.mean(seconds))] * len(lengths)  # independent of the demonstration
@@ -213,9 +205,9 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
                         for s in _trial_seeds(seed, int(scale.eval_trials))]
             curves["balance_s"].append(float(np.mean(balanced)))
     else:
-        test, _ = record_demonstration(setup, float(scale.test_seconds), _seed(seed, 2), **robot)
+        test, _ = record_demonstration(setup, float(scale.test_seconds), _seed(seed, 2), parameters, **robot)
         test_view = vision_view(test, setup["pole_length"], dt, delay, condition.channel)
-        labeller = _labeller(env, setup, seed)
+        labeller = _labeller(env, parameters, seed)
         curves.update(rmse=[], nrmse=[], free_run_rmse=[], label_rmse=[])
         fitted = {}
         for seconds in lengths:
@@ -224,7 +216,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
             fitted[seconds] = (learner, demo)
             curves["rmse"].append(expected_action_rmse(learner, [test_view]))
             curves["nrmse"].append(normalised_rmse(learner, [demo], [test_view]))
-            curves["free_run_rmse"].append(free_run_rmse(learner, test_view))
+            curves["free_run_rmse"].append(free_run_rmse(learner, [test_view]))
             balance, label_rmse = _closed_loop(env, learner, labeller, seed, scale)
             curves["balance_s"].append(balance)
             curves["label_rmse"].append(label_rmse)

@@ -343,3 +343,39 @@ def test_prediction_error_refinement_predicts_held_out_data_better(random_system
         assert mse(refined, train) <= mse(start, train)
         ratios.append(mse(refined, test) / mse(start, test))
     assert np.median(ratios) < 1.0 and np.mean(np.array(ratios) < 1.0) >= 0.7, np.round(ratios, 4)
+
+
+def slow_inputs(rng: np.random.Generator, T: int, m: int, scale: float, phi: float = 0.9) -> np.ndarray:
+    """Stationary AR(1) inputs of standard deviation ``scale``: slow and strong, as a policy's
+    observations are, so a predictor started from ``z = 0`` has a large start-up transient."""
+    u = np.zeros((T, m))
+    x = rng.standard_normal(m)
+    for t in range(T):
+        u[t] = scale * x
+        x = phi * x + np.sqrt(1.0 - phi**2) * rng.standard_normal(m)
+    return u
+
+
+def test_default_policy_reaches_the_innovation_floor_under_strong_slow_inputs():
+    """Open loop, one policy output, inputs 20-50x the innovation's scale: the default policy
+    (PBSID + prediction-error refinement) predicts held-out actions within 3 % (median) and 8 %
+    (worst of 8) of the innovation's standard deviation, the Kalman-optimal error (the true
+    predictor scores 0.98-1.01 here; 23 parameters on 2500 samples cost ~0.5 %). Refining on the
+    errors of the predictor's start-up from ``z = 0`` as well trades the steady state for the
+    transient: worst 1.19 without ``skip=horizon``. With inputs 200x the innovation the
+    refinement stops short of the floor even so (worst 1.23 of 8): left open."""
+    noise, T, ratios = 0.1, 2500, []
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        while True:  # a stable true predictor, else the innovation is not the floor
+            system, _ = random_system(rng, 3, m=2, l=1)
+            A, _, C, _, K = system
+            if np.max(np.abs(np.linalg.eigvals(A - K @ C))) < 0.9:
+                break
+        u = slow_inputs(rng, 2 * T + 200, 2, scale=(2.0, 5.0)[seed % 2])
+        y = simulate(system, u, rng, noise=noise)
+        u, y = u[200:], y[200:]  # stationary from the first training sample
+        policy = N4SIDPolicy().fit(trajectory(u[:T], y[:T]))
+        error = policy.predict_actions(trajectory(u[T:], y[T:])) - y[T:]
+        ratios.append(float(np.sqrt(np.mean(error[50:] ** 2)) / noise))  # the test's own start-up left out
+    assert np.median(ratios) < 1.03 and max(ratios) < 1.08, np.round(ratios, 3)

@@ -14,7 +14,7 @@ import pytest
 
 from lab.data import Demonstrations, Trajectory
 from lab.learners.policy_id.crossval import choose_hyperparameters, cross_val_score, time_blocked_folds
-from lab.learners.policy_id.evaluation import compare_learners, expected_action_rmse, normalised_rmse
+from lab.learners.policy_id.evaluation import compare_learners, expected_action_rmse, free_run_rmse, normalised_rmse
 from lab.learners.policy_id.hsepsr import HSEPSRPolicy
 from lab.learners.policy_id.n4sid import N4SIDPolicy
 from lab.learners.policy_id.policies import NotFittedError, as_sequences
@@ -268,3 +268,27 @@ def test_evaluation_helpers(data):
     assert table["mean"]["normalised_rmse"] == pytest.approx(1.0)
     assert table["ridge"]["normalised_rmse"] < 0.8
     assert table["ridge"]["rmse"] == pytest.approx(rmse)
+
+
+def test_free_running_error_exposes_copying_the_previous_action():
+    """Actions a slow AR(1) process the observations do not drive: the reactive ridge policy
+    copies the previous action, so teacher forcing scores it near the innovation (0.1) and
+    free-running, where it sees its own outputs, near the actions' own spread (1). With
+    actions a function of the current observation only, the two scores agree."""
+    rng = np.random.default_rng(3)
+    T, phi = 4000, 0.99
+    slow = np.zeros((T, 1))
+    for t in range(1, T):
+        slow[t] = phi * slow[t - 1] + np.sqrt(1 - phi**2) * rng.standard_normal(1)
+    observations = rng.standard_normal((T, 2))
+
+    def split(actions):
+        return [Trajectory(t=np.arange(T // 2) * 0.01, observations=observations[part], actions=actions[part])
+                for part in (slice(0, T // 2), slice(T // 2, T))]
+
+    train, test = split(slow)
+    copier = RidgePolicy().fit([train])
+    assert expected_action_rmse(copier, [test]) < 0.2 < 0.6 < free_run_rmse(copier, [test])
+    train, test = split(observations @ np.array([[1.0], [-0.5]]) + 0.05 * rng.standard_normal((T, 1)))
+    reactive = RidgePolicy().fit([train])
+    assert free_run_rmse(reactive, [test]) == pytest.approx(expected_action_rmse(reactive, [test]), rel=0.05)

@@ -4,6 +4,8 @@
   filters each test trajectory with teacher forcing (``predict_actions``: reactive policies
   see the previous action and the current observation, dynamic ones the whole history) and
   its expected actions are compared with the demonstrator's.
+- ``free_run_rmse``: the same with the policy conditioned on its own expected actions instead
+  of the recorded ones (as in closed loop, without the environment's response).
 - ``normalised_rmse``: the same divided by the error of ``MeanPolicy`` fitted on the training
   data (000's "Mean" baseline; below 1 means better than predicting the average action).
 - ``compare_learners``: fit several learners on one training set, score them on one test set.
@@ -35,6 +37,7 @@ __all__ = [
     "closed_loop_score",
     "compare_learners",
     "expected_action_rmse",
+    "free_run_rmse",
     "normalised_rmse",
 ]
 
@@ -49,6 +52,22 @@ def expected_action_rmse(policy: PolicyLearner, demos: Any, *, per_channel: bool
     err = np.concatenate(errors, axis=0)
     per = np.sqrt(np.mean(err**2, axis=0))
     return per if per_channel else float(np.sqrt(np.mean(err**2)))
+
+
+def free_run_rmse(policy: PolicyLearner, demos: Any) -> float:
+    """RMSE against the recorded actions of ``policy`` conditioned on its own outputs (its
+    expected action executed, as in closed loop) instead of the recorded actions (teacher
+    forcing: ``expected_action_rmse``), pooled over every sample of ``demos``. A policy that
+    predicts well only by copying the previous recorded action scores well there and badly
+    here; a dynamic policy whose filter diverges without its innovations scores infinite or NaN."""
+    errors = []
+    for seq in as_sequences(demos):
+        policy.reset()
+        for observation, action in zip(seq.observations, seq.actions):
+            expected = np.asarray(policy.act(observation), dtype=np.float64)
+            policy.observe(expected)
+            errors.append(expected - action)
+    return float(np.sqrt(np.mean(np.square(errors))))
 
 
 def normalised_rmse(policy: PolicyLearner, train: Any, test: Any) -> float:

@@ -140,7 +140,11 @@ class N4SIDPolicy(PolicyLearner):
             model = pbsid(us, ys, int(params["horizon"]), order, feedthrough=params["feedthrough"],
                           max_order=int(params["max_order"]), targets=targets)
         if params["refine"] and not labelled:
-            model = refine_prediction_error(model, us, ys, feedthrough=params["feedthrough"])
+            # The predictor starts each sequence from z = 0, whose errors over the first
+            # `horizon` steps are the start-up, not the model: left out, they stop the refinement
+            # trading the steady state for the transient (tests/test_n4sid.py, open loop).
+            model = refine_prediction_error(model, us, ys, feedthrough=params["feedthrough"],
+                                            skip=int(params["horizon"]))
         # Back to data units: o = so * u + mo, a = sa * y + ma.
         so, sa = self.observation_scaler_.scale, self.action_scaler_.scale
         self.A_ = model.A

@@ -14,59 +14,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import scipy.linalg
 from scipy.optimize import linear_sum_assignment
 
 import control
 from lab.data import Trajectory
+from lab.learners.policy_id.known_systems import (closed_loop, lqg_controller, random_innovation_policy,
+                                                  random_plant, simulate_policy, slow_observations)
 from lab.learners.policy_id.n4sid import N4SIDPolicy
 from lab.learners.policy_id.subspace import (markov_parameters, n4sid, pbsid, prediction_errors,
                                              refine_prediction_error, svc_order)
 
-# --------------------------------------------------------------------------- LQG set-up
-
-
-def random_plant(rng: np.random.Generator, n: int = 4, p: int = 2, m: int = 1):
-    """A controllable, observable, stable random plant (spectral radius 0.8-0.97)."""
-    while True:
-        A = rng.standard_normal((n, n))
-        A *= rng.uniform(0.8, 0.97) / np.max(np.abs(np.linalg.eigvals(A)))
-        B, C = rng.standard_normal((n, m)), rng.standard_normal((p, n))
-        if np.linalg.matrix_rank(control.ctrb(A, B)) == n and np.linalg.matrix_rank(control.obsv(A, C)) == n:
-            return A, B, C
-
-
-def lqg_controller(A, B, C, W, V):
-    """The LQG controller as a policy in innovation form (observations in, actions out).
-
-    Plant ``x' = A x + B a + w``, ``o = C x + v``; LQR gain L (Q = I, R = I) from
-    python-control, steady-state Kalman filter gain M; ``a_t = -L xhat_{t|t} + nu_t``. With
-    ``z_t = xhat_{t|t-1}``: ``a = Cc z + Dc o + nu``, ``z' = Ac z + Bc o + Kc nu``.
-    """
-    n = A.shape[0]
-    L, _, _ = control.dlqr(A, B, np.eye(n), np.eye(B.shape[1]))
-    P = scipy.linalg.solve_discrete_are(A.T, C.T, W, V)
-    M = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
-    Cc, Dc = -L @ (np.eye(n) - M @ C), -L @ M
-    Ac, Bc = A @ (np.eye(n) - M @ C) + B @ Cc, A @ M + B @ Dc
-    return Ac, Bc, Cc, Dc, B
-
-
-def closed_loop(plant, controller, W, V, nu, T, rng):
-    """Observations, executed actions and the controller's expected actions."""
-    A, B, C = plant
-    Ac, Bc, Cc, Dc, Kc = controller
-    Wc, Vc = np.linalg.cholesky(W), np.linalg.cholesky(V)
-    x, z = np.zeros(A.shape[0]), np.zeros(A.shape[0])
-    obs, act, mean = np.zeros((T, C.shape[0])), np.zeros((T, B.shape[1])), np.zeros((T, B.shape[1]))
-    for t in range(T):
-        o = C @ x + Vc @ rng.standard_normal(C.shape[0])
-        expected = Cc @ z + Dc @ o
-        a = expected + nu * rng.standard_normal(B.shape[1])
-        obs[t], act[t], mean[t] = o, a, expected
-        z = Ac @ z + Bc @ o + Kc @ (a - expected)
-        x = A @ x + B @ a + Wc @ rng.standard_normal(A.shape[0])
-    return obs, act, mean
+# --------------------------------------------------------------------------- closed loop (LQG)
 
 
 def trajectory(o, a) -> Trajectory:
@@ -345,37 +303,21 @@ def test_prediction_error_refinement_predicts_held_out_data_better(random_system
     assert np.median(ratios) < 1.0 and np.mean(np.array(ratios) < 1.0) >= 0.7, np.round(ratios, 4)
 
 
-def slow_inputs(rng: np.random.Generator, T: int, m: int, scale: float, phi: float = 0.9) -> np.ndarray:
-    """Stationary AR(1) inputs of standard deviation ``scale``: slow and strong, as a policy's
-    observations are, so a predictor started from ``z = 0`` has a large start-up transient."""
-    u = np.zeros((T, m))
-    x = rng.standard_normal(m)
-    for t in range(T):
-        u[t] = scale * x
-        x = phi * x + np.sqrt(1.0 - phi**2) * rng.standard_normal(m)
-    return u
-
-
 def test_default_policy_reaches_the_innovation_floor_under_strong_slow_inputs():
-    """Open loop, one policy output, inputs 20-50x the innovation's scale: the default policy
-    (PBSID + prediction-error refinement) predicts held-out actions within 3 % (median) and 8 %
-    (worst of 8) of the innovation's standard deviation, the Kalman-optimal error (the true
-    predictor scores 0.98-1.01 here; 23 parameters on 2500 samples cost ~0.5 %). Refining on the
-    errors of the predictor's start-up from ``z = 0`` as well trades the steady state for the
-    transient: worst 1.19 without ``skip=horizon``. With inputs 200x the innovation the
-    refinement stops short of the floor even so (worst 1.23 of 8): left open."""
+    """Open loop, one policy output, observations 20-50x the innovation's scale: the default
+    policy (PBSID + prediction-error refinement) predicts held-out actions within 3 % (median) and
+    8 % (worst of 8) of the innovation's standard deviation, the Kalman-optimal error (23
+    parameters on 2500 samples cost ~0.5 %). Refining on the errors of the predictor's start-up
+    from ``z = 0`` as well trades the steady state for the transient: median 1.05, worst 1.17 on
+    these systems without ``skip=horizon``. experiments/n4sid_optimum.py has the wider table."""
     noise, T, ratios = 0.1, 2500, []
     for seed in range(8):
         rng = np.random.default_rng(seed)
-        while True:  # a stable true predictor, else the innovation is not the floor
-            system, _ = random_system(rng, 3, m=2, l=1)
-            A, _, C, _, K = system
-            if np.max(np.abs(np.linalg.eigvals(A - K @ C))) < 0.9:
-                break
-        u = slow_inputs(rng, 2 * T + 200, 2, scale=(2.0, 5.0)[seed % 2])
-        y = simulate(system, u, rng, noise=noise)
-        u, y = u[200:], y[200:]  # stationary from the first training sample
-        policy = N4SIDPolicy().fit(trajectory(u[:T], y[:T]))
-        error = policy.predict_actions(trajectory(u[T:], y[T:])) - y[T:]
+        system = random_innovation_policy(rng)
+        o = slow_observations(rng, 2 * T + 200, 2, scale=(2.0, 5.0)[seed % 2])
+        a = simulate_policy(system, o, rng, noise)
+        o, a = o[200:], a[200:]  # stationary from the first training sample
+        policy = N4SIDPolicy().fit(trajectory(o[:T], a[:T]))
+        error = policy.predict_actions(trajectory(o[T:], a[T:])) - a[T:]
         ratios.append(float(np.sqrt(np.mean(error[50:] ** 2)) / noise))  # the test's own start-up left out
     assert np.median(ratios) < 1.03 and max(ratios) < 1.08, np.round(ratios, 3)

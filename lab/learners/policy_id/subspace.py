@@ -58,7 +58,8 @@ from numba import njit
 
 from lab.learners.policy_id.policies import AUTO
 
-__all__ = ["StateSpaceModel", "IdentificationWarning", "markov_parameters", "n4sid", "pbsid", "prediction_errors",
+__all__ = ["StateSpaceModel", "IdentificationWarning", "kalman_predictor_gain", "markov_parameters", "n4sid", "pbsid",
+           "prediction_errors",
            "refine_prediction_error", "svc_order"]
 
 
@@ -152,7 +153,7 @@ def _hankel(x: np.ndarray, rows: int, cols: int) -> np.ndarray:
     return windows.reshape(cols, rows * x.shape[1]).T
 
 
-def _kalman_gain(A, C, Q, R, S) -> tuple[np.ndarray, np.ndarray]:
+def kalman_predictor_gain(A, C, Q, R, S) -> tuple[np.ndarray, np.ndarray]:
     """Steady-state predictor gain ``K = (A P C^T + S)(C P C^T + R)^{-1}`` from the DARE
     ``P = A P A^T + Q - (A P C^T + S)(C P C^T + R)^{-1}(A P C^T + S)^T``, and the innovation
     covariance ``C P C^T + R``."""
@@ -241,7 +242,7 @@ def n4sid(us: list[np.ndarray], ys: list[np.ndarray], horizon: int, order: int |
     rho_w = Xi_plus - AB @ regress
     rho_v = Yi - CD @ regress
     Q, S, R = rho_w @ rho_w.T, rho_w @ rho_v.T, rho_v @ rho_v.T
-    K, Re = _kalman_gain(A, C, Q, R, S)
+    K, Re = kalman_predictor_gain(A, C, Q, R, S)
     return StateSpaceModel(A, B, C, D, K, Re, s, correlations, n)
 
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+import scipy.linalg
 
 import lab
 from lab.experts import LQRPolicy, lqr
@@ -39,6 +40,7 @@ from lab.learners.lqr.lqr_q import QLearningLQR
 from lab.learners.lqr.lqr_v import ModelBasedVLearningLQR, offline_policy_iteration
 from lab.domains.cartpole.constants import CONTROL_RATE_HZ
 from lab.rollout import rollout
+from lab_experiments.cartpole_noise import NOMINAL_STD
 
 DEMO_SECONDS = 30.0  # 001 §2.2: "a 30 second demonstration"
 PROCESS_NOISE_N = 0.2  # std of the unmeasured force on the cart (N), ours
@@ -64,6 +66,28 @@ CONDITIONS = (
 
 def _seed(*parts: int) -> int:
     return int(np.random.SeedSequence(list(parts)).generate_state(1)[0])
+
+
+# The trial's noise (the demonstration's is fixed: the process noise and the demonstrator's
+# imprecision above). Conditions may set any of these; sensor noise is in units of
+# cartpole-noise's nominal encoder levels.
+TRIAL_NOISE = {"process_noise": PROCESS_NOISE_N, "actuator_noise": 0.0, "sensor_noise_scale": 0.0}
+
+
+def _trial_env(condition: Condition, steps: int):
+    noise = {key: float(condition.params.get(key, default)) for key, default in TRIAL_NOISE.items()}
+    return lab.make("cartpole", disturbance_std={"slider": noise["process_noise"]},
+                    actuator_noise_std=noise["actuator_noise"],
+                    sensor_noise_std={name: std * noise["sensor_noise_scale"] for name, std in NOMINAL_STD.items()},
+                    max_episode_steps=steps)
+
+
+def exact_improvement(A, B, Q, R, K):
+    """The greedy gain of the exact (undiscounted) Q-function of ``u = -K x`` on the linear
+    model ``(A, B)``: ``(R + B' P B)^-1 B' P A`` with ``P`` the policy's cost-to-go."""
+    closed = A - B @ K
+    P = scipy.linalg.solve_discrete_lyapunov(closed.T, Q + K.T @ R @ K)
+    return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
 
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
@@ -93,7 +117,9 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     if condition.learner == "q":
         K0 = K_demo if condition.start == "demo" else K_demo * np.array([-1.0, -1.0, 1.0, 1.0])
         metrics["initial_closed_loop_radius"] = float(np.max(np.abs(np.linalg.eigvals(A - B @ K0))))
-        learner = QLearningLQR(Q, R, K0, estimator=condition.estimator, exploration_std=EXPLORATION_Q, **common)
+        learner = QLearningLQR(Q, R, K0, estimator=condition.estimator,
+                               exploration_std=condition.params.get("exploration_std", EXPLORATION_Q),
+                               learn_from_executed=condition.params.get("learn_from_executed", True), **common)
     else:
         if condition.start == "none":
             K_off, _, offline_gains = offline_policy_iteration(A_demo, B_demo, Q, R, gamma=GAMMA)
@@ -103,9 +129,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         learner = ModelBasedVLearningLQR(Q, R, K_demo if condition.start == "demo" else None, A_demo, B_demo,
                                          model_gram=model_fit.gram, planner=condition.planner,
                                          exploration_std=0.0, **common)
-    trial_env = env
-    if "process_noise" in condition.params:  # the demonstration stays noisy; only the trial changes
-        trial_env = lab.make("cartpole", disturbance_std={"slider": condition.process_noise}, max_episode_steps=steps)
+    trial_env = _trial_env(condition, steps)
     trial = rollout(trial_env, learner, steps=steps, seed=_seed(seed, 2))
 
     dt = base.dt
@@ -120,6 +144,12 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     cost = np.einsum("ij,j,ij->i", trial.states, np.diag(Q), trial.states) + R[0, 0] * trial.actions[:, 0] ** 2
     per_second = int(round(1 / dt))
     n_seconds = len(cost) // per_second
+    if condition.learner == "q" and condition.start == "demo" and len(learner.history_) > 1:
+        # The first evaluation's bias, directly: its greedy gain against the exact improvement of
+        # K0 on the linearisation (a biased Q estimate shows here before any feedback compounds it).
+        K1 = learner.history_[1].K if learner.history_[1].accepted else np.full_like(K0, np.nan)
+        K1_exact = exact_improvement(A, B, Q, R, K0)
+        metrics["first_improvement_error"] = float(np.linalg.norm(K1 - K1_exact) / np.linalg.norm(K1_exact))
     reached = [k for k, e in enumerate(errors) if e < GAIN_TOLERANCE]
     first = reached[0] if reached else None
     metrics.update(
@@ -143,12 +173,19 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     }
 
 
+def one_shot_runs(records: Records, condition: str) -> np.ndarray:
+    """Per run: learned in one trial, i.e. got within 5 % of the optimal gain and is still there
+    at the end of the trial, without a failure."""
+    steps = records.metric(condition, "pi_steps_to_5pct")
+    final = records.metric(condition, "final_gain_error")
+    return (records.metric(condition, "dropped") == 0) & np.isfinite(steps) & (final < GAIN_TOLERANCE)
+
+
 def _one_shot(records: Records, condition: str):
     dropped = records.metric(condition, "dropped")
     steps = records.metric(condition, "pi_steps_to_5pct")
     final = records.metric(condition, "final_gain_error")
-    # Learned = got within 5 % and is still there at the end of the trial, without a failure.
-    ok = (dropped == 0) & np.isfinite(steps) & (final < GAIN_TOLERANCE)
+    ok = one_shot_runs(records, condition)
     seconds = records.metric(condition, "seconds_to_5pct")
     return bool(np.mean(ok) >= SUCCESS_FRACTION), {
         "seeds_one_shot": f"{int(ok.sum())}/{ok.size}",

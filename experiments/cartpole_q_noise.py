@@ -1,0 +1,215 @@
+"""Where Q-learning for the cart-pole LQR is one-shot, by kind and level of noise (issue 19,
+item 7; 001 §2.2, Fig. 4): a lab investigation.
+
+001 learns the cart-pole's LQR gain by Q-learning in one trial on a "noisy simulation" it does
+not specify. In ``cartpole-lqr`` Bradtke's RLS Q-learning fails under our 0.2 N process noise
+and holds without it. The errors-in-variables reading: RLS regresses the cost on
+``psi(z) - psi(z')`` and the regressor carries the noise of ``x'``, so its estimate is biased
+by any noise the learner does not measure; LSTD-Q uses ``psi(z)`` as an instrument, which is
+uncorrelated with noise entering after ``z`` (process noise), so it is not, but it shares noise
+in the measurement of ``x`` itself (sensor noise), so there it is biased too. The same force
+error, measured (the executed force recorded), is only more exploration and biases neither.
+
+Each condition is ``cartpole-lqr``'s Q-learning from K_demo (the same job function, the same
+30 s noisy demonstration) with one kind of noise in the trial, at one level, the others off:
+
+- ``exploration``: no noise; exploration 0.5-4 N (001's exploration is not given; ours is 2 N);
+- ``process``: the unmeasured random force on the cart, 0.02-0.4 N (cartpole-lqr: 0.2 N);
+- ``actuator``: an execution error of 0.02-0.4 N that the learner measures (it learns from the
+  executed force). On this cart-pole the unmeasured version is the process noise itself: the
+  motor's force and the disturbance act on the same joint;
+- ``sensor``: encoder noise on every state sensor, 0.1-3x cartpole-noise's nominal levels
+  (5 mm, 2 cm/s, 5 mrad, 20 mrad/s; the expert balances up to 4x there). A quick run of 1x-8x
+  found both estimators' first improvement lost (error ~0.99) already at 1x, so the range
+  reaches below it.
+
+The bias is tested directly by ``first_improvement_error``: the gain of the first policy
+evaluation against the exact improvement of K0 on the linearisation, before feedback compounds
+it. One-shot is ``cartpole-lqr``'s criterion (no failure, within 5 % of the optimal gain and
+still there at the end of the 150 s trial).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim
+from lab.harness.aggregate import median_ci
+from lab.harness.plots import save_figure
+from lab_experiments import cartpole_lqr
+
+ESTIMATORS = ("rls", "lstd")
+LEVELS = {  # kind: (levels, the condition parameters of one level)
+    "exploration": ((0.5, 1.0, 2.0, 4.0), lambda v: {"exploration_std": v, "process_noise": 0.0}),
+    "process": ((0.02, 0.05, 0.1, 0.2, 0.4), lambda v: {"process_noise": v}),
+    "actuator": ((0.02, 0.05, 0.1, 0.2, 0.4), lambda v: {"actuator_noise": v, "process_noise": 0.0}),
+    "sensor": ((0.1, 0.3, 1.0, 3.0), lambda v: {"sensor_noise_scale": v, "process_noise": 0.0}),
+}
+UNITS = {"exploration": "N", "process": "N", "actuator": "N", "sensor": "x nominal"}
+REFERENCE = "exploration", 2.0  # the noise-free reference: cartpole-lqr's exploration, no noise
+
+
+def condition_name(estimator: str, kind: str, level: float) -> str:
+    return f"{estimator}_{kind}_{level:g}"
+
+
+CONDITIONS = tuple(
+    Condition(condition_name(estimator, kind, level),
+              {"learner": "q", "estimator": estimator, "start": "demo", "kind": kind, "level": level, **params(level)})
+    for estimator in ESTIMATORS for kind, (levels, params) in LEVELS.items() for level in levels
+)
+
+run = cartpole_lqr.run
+
+
+def _first_error(records: Records, estimator: str, kind: str, level: float) -> np.ndarray:
+    return records.metric(condition_name(estimator, kind, level), "first_improvement_error")
+
+
+def _one_shot_fraction(records: Records, condition: str) -> float:
+    return float(np.mean(cartpole_lqr.one_shot_runs(records, condition)))
+
+
+def _apart(high: dict, low: dict) -> bool:
+    return bool(high["median_ci_low"] > low["median_ci_high"])
+
+
+@claim("q_rls_biased_by_unmeasured_noise",
+       "RLS Q-learning's policy evaluation is biased by noise it does not measure (errors in variables), so its "
+       "failure under process noise is the estimator's",
+       expected="RLS's first-improvement error at the highest process-noise level above its noise-free "
+                "reference (exploration 2 N, no noise): median 95 % CIs apart")
+def rls_biased(records: Records):
+    reference = median_ci(_first_error(records, "rls", *REFERENCE))
+    high = median_ci(_first_error(records, "rls", "process", LEVELS["process"][0][-1]))
+    return _apart(high, reference), {"reference": reference, "process": high}
+
+
+@claim("q_measured_noise_does_not_bias_rls",
+       "The same force error, measured, does not bias RLS: the bias comes from what the learner does not see",
+       expected="at the highest level, the paired per-run difference of RLS's first-improvement error, process noise "
+                "(unmeasured) minus actuator noise (measured), has its median 95 % CI above 0")
+def measured_noise_unbiased(records: Records):
+    level = LEVELS["process"][0][-1]
+    gap = median_ci(_first_error(records, "rls", "process", level) - _first_error(records, "rls", "actuator", level))
+    return bool(gap["median_ci_low"] > 0), {"process_minus_actuator": gap}
+
+
+@claim("q_lstd_unbiased_where_rls_is_not",
+       "LSTD-Q's instrument removes that bias: under process noise its first improvement is closer to the exact "
+       "one than RLS's",
+       expected="at the highest process-noise level, the paired per-run difference RLS - LSTD of the "
+                "first-improvement error has its median 95 % CI above 0")
+def lstd_unbiased(records: Records):
+    level = LEVELS["process"][0][-1]
+    gap = median_ci(_first_error(records, "rls", "process", level) - _first_error(records, "lstd", "process", level))
+    return bool(gap["median_ci_low"] > 0), {"rls_minus_lstd": gap}
+
+
+@claim("q_sensor_noise_biases_lstd_too",
+       "Sensor noise enters the instrument as well as the regressor, so LSTD-Q is biased by it too",
+       expected="LSTD-Q's first-improvement error at the highest sensor level above its noise-free reference: "
+                "median 95 % CIs apart")
+def sensor_biases_lstd(records: Records):
+    reference = median_ci(_first_error(records, "lstd", *REFERENCE))
+    high = median_ci(_first_error(records, "lstd", "sensor", LEVELS["sensor"][0][-1]))
+    return _apart(high, reference), {"reference": reference, "sensor": high}
+
+
+def aggregates(records: Records) -> dict:
+    """The map: per estimator, kind and level, the fraction of runs one-shot and the median
+    first-improvement and final gain errors."""
+    table: dict = {}
+    for estimator in ESTIMATORS:
+        for kind, (levels, _) in LEVELS.items():
+            for level in levels:
+                name = condition_name(estimator, kind, level)
+                table.setdefault(estimator, {}).setdefault(kind, {})[f"{level:g}"] = {
+                    "one_shot_fraction": _one_shot_fraction(records, name),
+                    "dropped_fraction": float(np.mean(records.metric(name, "dropped"))),
+                    "first_improvement_error": median_ci(records.metric(name, "first_improvement_error")),
+                    "final_gain_error_median": float(np.median(records.metric(name, "final_gain_error")))}
+    return {"map": table}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def figure_map(records: Records, out_dir):
+    """The fraction of runs one-shot per kind (rows) and level (columns), one panel per estimator."""
+    plt = _plt()
+    kinds = list(LEVELS)
+    fig, axes = plt.subplots(1, len(ESTIMATORS), figsize=(10.0, 3.8), dpi=120, sharey=True)
+    for ax, estimator in zip(axes, ESTIMATORS):
+        width = max(len(levels) for levels, _ in LEVELS.values())
+        grid = np.full((len(kinds), width), np.nan)
+        for i, k in enumerate(kinds):
+            for j, v in enumerate(LEVELS[k][0]):
+                grid[i, j] = _one_shot_fraction(records, condition_name(estimator, k, v))
+        ax.imshow(np.ma.masked_invalid(grid), vmin=0, vmax=1, cmap="viridis", aspect="auto")
+        for (i, j), value in np.ndenumerate(grid):
+            if np.isfinite(value):
+                ax.text(j, i, f"{value:.1f}", ha="center", va="center", color="w" if value < 0.6 else "k")
+        ax.set_xticks(range(width), [f"level {j + 1}" for j in range(width)])
+        ax.set_yticks(range(len(kinds)),
+                      [f"{k} ({', '.join(f'{v:g}' for v in LEVELS[k][0])} {UNITS[k]})" for k in kinds])
+        ax.set_title({"rls": "Bradtke's RLS Q-learning", "lstd": "LSTD-Q"}[estimator])
+    fig.suptitle("Cart-pole Q-learning from K_demo: fraction of runs one-shot (learned in one trial)")
+    fig.tight_layout()
+    return [save_figure(fig, out_dir / "one_shot_map.png")]
+
+
+def figure_bias(records: Records, out_dir):
+    """Median first-improvement error (95 % CI) against the level of each kind of noise."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(LEVELS), figsize=(13.0, 3.6), dpi=120, sharey=True)
+    for ax, (kind, (levels, _)) in zip(axes, LEVELS.items()):
+        for estimator, colour in zip(ESTIMATORS, ("tab:red", "tab:blue")):
+            stats = [median_ci(_first_error(records, estimator, kind, v)) for v in levels]
+            mid = np.array([s["median"] for s in stats])
+            err = np.array([[s["median"] - s["median_ci_low"] for s in stats],
+                            [s["median_ci_high"] - s["median"] for s in stats]])
+            ax.errorbar(levels, mid, yerr=np.clip(err, 0, None), color=colour, marker="o", capsize=3, label=estimator)
+        ax.set(xscale="log", yscale="log", title=kind, xlabel=f"level ({UNITS[kind]})")
+        ax.set_xticks(levels, [f"{v:g}" for v in levels])
+        ax.minorticks_off()
+    axes[0].set_ylabel("first improvement: ||K1 - K1_exact|| / ||K1_exact||")
+    axes[0].legend()
+    fig.suptitle("The first policy evaluation's bias by kind and level of noise (median over runs, 95 % CI)")
+    fig.tight_layout()
+    return [save_figure(fig, out_dir / "first_improvement_error.png")]
+
+
+EXPERIMENT = Experiment(
+    name="cartpole-q-noise",
+    figure="lab investigation (issue 19; 001 Fig. 4's 'noisy simulation')",
+    description=(
+        "cartpole-lqr's Q-learning from K_demo (Bradtke's RLS and LSTD-Q) with one kind of noise in the trial at a "
+        "time (exploration only, unmeasured process force, measured actuator error, sensor noise), each over four "
+        "levels: where each estimator is one-shot, and the first policy evaluation's bias."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=1, params={"trial_seconds": 30.0}),
+        "full": Scale("full", seeds=10, params={"trial_seconds": 150.0}),
+    },
+    run=run,
+    figures=(figure_map, figure_bias),
+    claims=(rls_biased, measured_noise_unbiased, lstd_unbiased, sensor_biases_lstd),
+    aggregates=aggregates,
+    golden=cartpole_lqr.EXPERIMENT.golden,
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

@@ -1,0 +1,64 @@
+"""The cartpole-q-noise experiment (experiments/cartpole_q_noise.py) and the exact policy
+improvement it measures the first evaluation against (experiments/cartpole_lqr.py): the
+improvement is policy iteration's (it converges to the Riccati gain), and the claims are
+computed from the records and fail where they should. The quick scale is checked against
+golden curves (test_golden.py)."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+
+from lab.experts import lqr
+from lab.harness import Records, get_experiment
+
+EXPERIMENT = get_experiment("cartpole-q-noise")
+noise = importlib.import_module("lab_experiments.cartpole_q_noise")
+cartpole_lqr = importlib.import_module("lab_experiments.cartpole_lqr")
+
+
+def test_exact_improvement_is_policy_iteration():
+    # Scalar case by hand: P = (Q + K^2 R) / (1 - (A - B K)^2), K1 = B P A / (R + B^2 P).
+    A, B, Q, R, K = (np.array([[v]]) for v in (1.1, 1.0, 1.0, 1.0, 0.5))
+    P = 1.25 / (1 - 0.6**2)
+    assert np.isclose(cartpole_lqr.exact_improvement(A, B, Q, R, K)[0, 0], P * 1.1 / (1 + P))
+    # Iterated from a stabilising gain on a random 4-state system, it reaches the Riccati gain.
+    rng = np.random.default_rng(0)
+    A = np.eye(4) + 0.1 * rng.standard_normal((4, 4))
+    B = rng.standard_normal((4, 1))
+    Q, R = np.eye(4), np.eye(1)
+    optimal = lqr(A, B, Q, R, discrete=True).K
+    K = lqr(A, B, 10 * Q, R, discrete=True).K  # stabilising, not optimal
+    assert np.linalg.norm(K - optimal) > 0.1 * np.linalg.norm(optimal)
+    for _ in range(10):
+        K = cartpole_lqr.exact_improvement(A, B, Q, R, K)
+    assert np.allclose(K, optimal, rtol=1e-8, atol=1e-10)
+
+
+def _rows(rls_process_error: float, lstd_sensor_error: float):
+    rows = []
+    for condition in EXPERIMENT.conditions:
+        for seed in range(6):
+            error = 0.01 + 0.001 * seed
+            if condition.kind == "process" and condition.estimator == "rls":
+                error = rls_process_error + 0.001 * seed
+            if condition.kind == "sensor" and condition.estimator == "lstd":
+                error = lstd_sensor_error + 0.001 * seed
+            rows.append({"status": "ok", "condition": condition.name, "seed": seed, "curves": {"gain_error": [0.7, 0.1]},
+                         "metrics": {"first_improvement_error": error, "dropped": 0.0, "pi_steps_to_5pct": 1.0,
+                                     "final_gain_error": 0.01}})
+    return rows
+
+
+def test_claims_are_computed_from_the_records_and_can_fail():
+    def holds(rls_process_error, lstd_sensor_error):
+        records = Records(EXPERIMENT, _rows(rls_process_error, lstd_sensor_error))
+        return {c.id: c.evaluate(records)["holds"] for c in EXPERIMENT.claims}
+
+    assert all(holds(0.5, 0.5).values())
+    unbiased = holds(0.01, 0.01)  # noise that biases nothing: every bias claim fails
+    assert not any(unbiased.values()), unbiased
+    records = Records(EXPERIMENT, _rows(0.5, 0.5))
+    cell = EXPERIMENT.aggregates(records)["map"]["rls"]["process"]["0.4"]
+    assert cell["one_shot_fraction"] == 1.0 and np.isclose(cell["first_improvement_error"]["median"], 0.5025)

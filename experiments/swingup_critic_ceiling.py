@@ -1,0 +1,246 @@
+"""Where the swing-up critic's error against V* comes from (issue 19, item 2): a lab
+investigation.
+
+``swingup-critic-settings`` found 001's learner's RFWR critic further from the optimal value V*
+after 30 trials (grid RMSE ~0.45) than the best constant (0.34), whatever single setting moved.
+Three things could limit it: RFWR's representation, the states the learner visits (its
+coverage), and its targets (the λ-returns of the policy the learner acts by, whose value V^π is
+below V* for as long as that policy is poor). Each condition here removes one, on the critic's
+default settings (``RFWRCritic()``), on seeds disjoint from Figures 2-3's and the settings
+sweep's (``SEED_OFFSET`` + run):
+
+- ``learner``: 001's learner from scratch (``swingup_agent``), as in the settings sweep; beside
+  its critic a *shadow* RFWR critic is fitted, after each trial, to V* itself at the states that
+  trial visited (``shadow_error_*``): what the learner's exploration would allow with perfect
+  targets. Its own critic minus its shadow is the cost of the targets.
+- ``supervised_region``: an RFWR critic fitted to V* at as many states per trial as a trial has,
+  drawn uniformly over the diagnostic region: the representation's ceiling.
+- ``optimal_behaviour``: an RFWR critic learning from its own λ-return targets (the learner's
+  update, ``RFWRCritic.record`` and ``end_trial``) on trials acted by V*'s greedy policy with the
+  learner's exploration noise: the targets when behaviour is (near) optimal.
+
+Measures per trial (``_critic_diagnostics``): the error against V* on the diagnostic grid and on
+the trial's states, the coverage and the number of fields.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import types
+
+import numpy as np
+
+import lab
+from lab.domains.pendulum.constants import CONTROL_RATE_HZ, MAX_TORQUE, TRIAL_SECONDS
+from lab.domains.pendulum.optimal_value import GreedyPolicy
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.plots import learning_curves, save_figure
+from lab.learners.ctd.actor import LowPassNoise
+from lab.learners.ctd.agent import DEFAULT_KAPPA, DEFAULT_TAU
+from lab.learners.ctd.critics import RFWRCritic
+from lab.learners.ctd.dyna import learning_run
+from lab.learners.ctd.state import wrap_state
+from lab.policy import Policy
+from lab.rollout import rollout
+from lab_experiments._critic_diagnostics import critic_measures, diagnostic_grid, true_value
+from lab_experiments._swingup import swingup_agent, trial_measures
+
+SEED_OFFSET = 2000  # runs 0.. use seeds 2000..: disjoint from Figures 2-3's 0..9 and the settings sweep's 1000..
+SCORE_TRIALS = 3  # the final error: the mean over the last trials, as in swingup-critic-settings
+NOISE_SIGMA, NOISE_TAU = 0.5, 0.1  # the learner's exploration (CTDAgent's defaults)
+
+CONDITIONS = (
+    Condition("learner", {"source": "learner"}),
+    Condition("supervised_region", {"source": "supervised_region"}),
+    Condition("optimal_behaviour", {"source": "optimal_behaviour"}),
+)
+
+
+def _measures_of(critic) -> dict:
+    """``critic_measures`` of a bare critic (it reads the critic off an agent)."""
+    return critic_measures(types.SimpleNamespace(critic=critic))
+
+
+def _fit_to_v_star(critic: RFWRCritic, states: np.ndarray) -> None:
+    """One pass over ``states`` (shuffled by the critic's seeded RFWR) with V* as the target."""
+    X = np.array([wrap_state(x) for x in states])
+    critic.rfwr_.update_batch(X, true_value()(X)[:, None], shuffle=True)
+
+
+class NoisyGreedy(Policy):
+    """V*'s greedy torque with the learner's exploration, put in the way the learner puts it
+    (inside the sigmoid: ``u = u_max tanh(atanh(u*/u_max) + n)``)."""
+
+    def __init__(self, seed: int, dt: float):
+        self.greedy = GreedyPolicy(true_value())
+        self.noise = LowPassNoise(NOISE_SIGMA, NOISE_TAU, dt, np.random.default_rng(seed))
+
+    def reset(self) -> None:
+        self.noise.reset()
+
+    def act(self, observation) -> np.ndarray:
+        base = float(self.greedy.act(observation)[0])
+        z = math.atanh(min(max(base / MAX_TORQUE, -0.995), 0.995)) + self.noise()
+        return np.array([MAX_TORQUE * math.tanh(z)])
+
+    def observe(self, action) -> None:
+        pass
+
+
+def _critic_trials(env, critic: RFWRCritic, learn, trials: int, steps: int, seed: int) -> dict[str, list[float]]:
+    """``trials`` trials of ``NoisyGreedy`` in ``env``; after each, ``learn(critic, trajectory)``,
+    then the critic's measures on the trajectory."""
+    policy, measures = NoisyGreedy(seed, env.unwrapped.dt), _measures_of(critic)
+    curves: dict[str, list[float]] = {name: [] for name in measures}
+    for trial in range(trials):
+        trajectory = rollout(env, policy, steps=steps, seed=int(np.random.SeedSequence([seed, trial]).generate_state(1)[0]))
+        learn(critic, trajectory)
+        for name, measure in measures.items():
+            curves[name].append(float(measure(trajectory)))
+    return curves
+
+
+def run(condition: Condition, seed: int, scale: Scale) -> dict:
+    steps = int(round(float(scale.trial_seconds) * CONTROL_RATE_HZ))
+    trials, run_seed = int(scale.trials), SEED_OFFSET + seed
+    env = lab.make("pendulum", max_episode_steps=steps)
+    dt = env.unwrapped.dt
+    critic_seed = int(np.random.SeedSequence([run_seed, 3]).generate_state(1)[0])
+    rng = np.random.default_rng(np.random.SeedSequence([run_seed, 4]))
+    if condition.source == "learner":
+        agent = swingup_agent(seed=run_seed)
+        shadow = RFWRCritic(seed=critic_seed)
+        shadow_measures = _measures_of(shadow)
+
+        def fit_shadow(trajectory):  # a measure with a side effect: it runs after the agent learned the trial
+            _fit_to_v_star(shadow, trajectory.states)
+            return 0.0
+
+        measures = {**trial_measures(env), **critic_measures(agent), "shadow_fit": fit_shadow,
+                    **{f"shadow_{name[len('critic_'):]}": m for name, m in shadow_measures.items()}}
+        curves = learning_run(env, agent, trials=trials, steps=steps, trial_measures=measures, seed=run_seed)
+        curves.pop("shadow_fit")
+    elif condition.source == "supervised_region":
+        grid = diagnostic_grid()
+        low, high = grid.min(axis=0), grid.max(axis=0) + np.array([2 * np.pi / len(np.unique(grid[:, 0])), 0.0])
+
+        def fit_region(critic, trajectory):
+            _fit_to_v_star(critic, rng.uniform(low, high, size=(len(trajectory.states), 2)))
+
+        curves = _critic_trials(env, RFWRCritic(seed=critic_seed), fit_region, trials, steps, run_seed)
+    else:
+        def own_targets(critic, trajectory):
+            X = np.array([wrap_state(x) for x in trajectory.states])
+            rewards = 0.5 * (np.cos(X[:-1, 0]) + np.cos(X[1:, 0]))  # the learner's trapezoidal reward
+            critic.record(X[:-1], rewards, X[1:], dt=dt, tau=DEFAULT_TAU, kappa=DEFAULT_KAPPA)
+            critic.end_trial()
+
+        curves = _critic_trials(env, RFWRCritic(seed=critic_seed), own_targets, trials, steps, run_seed)
+    final = {f"{name}_final": float(np.mean(values[-SCORE_TRIALS:])) for name, values in curves.items()}
+    return {"curves": {k: list(map(float, v)) for k, v in curves.items()}, "metrics": final}
+
+
+def _final(records: Records, condition: str, name: str) -> dict:
+    return mean_ci(records.metric(condition, f"{name}_final"))
+
+
+@claim("critic_rfwr_represents_v_star",
+       "RFWR's representation is not what keeps the critic from V*: fitted to V* itself it comes far closer",
+       expected="supervised_region's final grid error below the learner critic's: 95 % CIs apart")
+def represents(records: Records):
+    ceiling, learner = _final(records, "supervised_region", "critic_error_grid"), _final(records, "learner",
+                                                                                          "critic_error_grid")
+    return bool(ceiling["ci_high"] < learner["ci_low"]), {"supervised_region": ceiling, "learner": learner}
+
+
+@claim("critic_targets_cost_more_than_coverage",
+       "On the states the learner visits, V* could be learned far better than the learner's critic learns it: its "
+       "targets, not its exploration, keep it from V*",
+       expected="the learner's final error on its visited states above its shadow's (fitted to V* on the same "
+                "states): 95 % CIs apart")
+def targets_cost(records: Records):
+    own, shadow = _final(records, "learner", "critic_error_visited"), _final(records, "learner", "shadow_error_visited")
+    return bool(own["ci_low"] > shadow["ci_high"]), {"learner_critic": own, "shadow": shadow}
+
+
+def aggregates(records: Records) -> dict:
+    """Final (last ``SCORE_TRIALS`` trials) errors against V*, coverage and fields per source,
+    the learner's shadow beside it, and the grid references (V = 0, the best constant)."""
+    table = {}
+    for condition in records.conditions:
+        names = ["critic_error_grid", "critic_error_visited", "critic_coverage", "critic_fields"]
+        if condition == "learner":
+            names += ["shadow_error_grid", "shadow_error_visited", "time_up"]
+        table[condition] = {name: _final(records, condition, name) for name in names}
+    truth = true_value()(diagnostic_grid())
+    return {"final": table, "grid_error_of_v_zero": float(np.sqrt(np.mean(truth**2))),
+            "grid_error_of_best_constant": float(truth.std())}
+
+
+def figure_errors(records: Records, out_dir):
+    """Grid and visited-state error against V* per trial: the three sources and the learner's shadow."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    truth = true_value()(diagnostic_grid())
+    lines = (("learner", "critic_error", "tab:red", "learner's critic"),
+             ("learner", "shadow_error", "tab:orange", "shadow: V* on the learner's states"),
+             ("optimal_behaviour", "critic_error", "tab:green", "own targets, V*'s greedy behaviour"),
+             ("supervised_region", "critic_error", "tab:blue", "V* on the whole region"))
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.0), dpi=120, sharey=True)
+    for ax, where in zip(axes, ("grid", "visited")):
+        for condition, prefix, colour, label in lines:
+            if condition not in records.conditions:
+                continue
+            curve = records.curve(condition, f"{prefix}_{where}")
+            mean = curve.mean(axis=0)
+            trials = np.arange(1, mean.size + 1)
+            ax.plot(trials, mean, color=colour, label=label)
+            if curve.shape[0] > 1:
+                half = 1.96 * curve.std(axis=0, ddof=1) / np.sqrt(curve.shape[0])
+                ax.fill_between(trials, mean - half, mean + half, color=colour, alpha=0.2)
+        if where == "grid":
+            ax.axhline(float(np.sqrt(np.mean(truth**2))), color="grey", ls=":", label="V = 0")
+            ax.axhline(float(truth.std()), color="grey", ls="--", label="best constant V")
+        ax.set(title=f"error against V* on {'the task region grid' if where == 'grid' else 'the trial states'}",
+               xlabel="trial", yscale="log")
+    axes[0].set_ylabel("RMSE of V against V*")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    return [save_figure(fig, out_dir / "critic_error_sources.png")]
+
+
+def figure_time_up(records: Records, out_dir):
+    return [learning_curves(records, "time_up", out_dir / "learner_time_up.png", smoothing=1,
+                            title="swingup-critic-ceiling: the learner's T_up (for reference)", ylabel="T_up (s)")]
+
+
+EXPERIMENT = Experiment(
+    name="swingup-critic-ceiling",
+    figure="lab investigation (issue 19)",
+    description=(
+        "The RFWR critic's error against the swing-up's optimal value V* taken apart: 001's learner with a shadow "
+        "critic fitted to V* on the states it visits (coverage), a critic fitted to V* over the whole region "
+        "(representation), and a critic learning from its own lambda-return targets on V*'s greedy behaviour "
+        "(targets)."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=1, params={"trials": 2, "trial_seconds": 5.0}),
+        "full": Scale("full", seeds=10, params={"trials": 30, "trial_seconds": TRIAL_SECONDS}),
+    },
+    run=run,
+    figures=(figure_errors, figure_time_up),
+    claims=(represents, targets_cost),
+    aggregates=aggregates,
+    golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic; a chaotic learning run amplifies any real change"),
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

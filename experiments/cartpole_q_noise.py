@@ -18,10 +18,10 @@ Each condition is ``cartpole-lqr``'s Q-learning from K_demo (the same job functi
 - ``actuator``: an execution error of 0.02-0.4 N that the learner measures (it learns from the
   executed force). On this cart-pole the unmeasured version is the process noise itself: the
   motor's force and the disturbance act on the same joint;
-- ``sensor``: encoder noise on every state sensor, 0.1-3x cartpole-noise's nominal levels
+- ``sensor``: encoder noise on every state sensor, 0.01-3x cartpole-noise's nominal levels
   (5 mm, 2 cm/s, 5 mrad, 20 mrad/s; the expert balances up to 4x there). A quick run of 1x-8x
-  found both estimators' first improvement lost (error ~0.99) already at 1x, so the range
-  reaches below it.
+  found both estimators' first improvement lost (error ~0.99) already at 1x, and the full run of
+  0.1x-3x no run one-shot at any level, so the range reaches down to 0.01x.
 
 The bias is tested directly by ``first_improvement_error``: the gain of the first policy
 evaluation against the exact improvement of K0 on the linearisation, before feedback compounds
@@ -45,7 +45,7 @@ LEVELS = {  # kind: (levels, the condition parameters of one level)
     "exploration": ((0.5, 1.0, 2.0, 4.0), lambda v: {"exploration_std": v, "process_noise": 0.0}),
     "process": ((0.02, 0.05, 0.1, 0.2, 0.4), lambda v: {"process_noise": v}),
     "actuator": ((0.02, 0.05, 0.1, 0.2, 0.4), lambda v: {"actuator_noise": v, "process_noise": 0.0}),
-    "sensor": ((0.1, 0.3, 1.0, 3.0), lambda v: {"sensor_noise_scale": v, "process_noise": 0.0}),
+    "sensor": ((0.01, 0.03, 0.1, 0.3, 1.0, 3.0), lambda v: {"sensor_noise_scale": v, "process_noise": 0.0}),
 }
 UNITS = {"exploration": "N", "process": "N", "actuator": "N", "sensor": "x nominal"}
 REFERENCE = "exploration", 2.0  # the noise-free reference: cartpole-lqr's exploration, no noise

@@ -8,6 +8,8 @@ After each real trial (once the critic has learned from it):
   (``GRID_THETA`` x ``GRID_OMEGA``: every angle, |θ̇| <= ``GRID_OMEGA_MAX``);
 - ``critic_coverage``: the fraction of visited states where a trusted receptive field is active
   (``critic.covers``; 1 for a critic without fields);
+- ``critic_coverage_grid``: the same over the grid: how much of the task's region the critic
+  represents at all, i.e. how widely the learner has explored;
 - ``critic_fields``: the critic's number of receptive fields (0 for a critic without fields).
 
 V* is computed once per process (``optimal_value()`` at its defaults, a 301 x 301 grid, ~6 s).
@@ -24,7 +26,7 @@ from lab.data import Trajectory
 from lab.domains.pendulum.optimal_value import OptimalValue, optimal_value
 
 GRID_THETA, GRID_OMEGA, GRID_OMEGA_MAX = 48, 25, 6.0  # the region a swing-up from hanging reaches (|θ̇| < 6 rad/s)
-DIAGNOSTICS = ("critic_error_visited", "critic_error_grid", "critic_coverage", "critic_fields")
+DIAGNOSTICS = ("critic_error_visited", "critic_error_grid", "critic_coverage", "critic_coverage_grid", "critic_fields")
 
 
 @functools.cache
@@ -38,20 +40,20 @@ def diagnostic_grid() -> np.ndarray:
     return np.stack([theta.ravel(), omega.ravel()], axis=1)
 
 
-def critic_measures(agent) -> dict[str, Callable[[Trajectory], float]]:
-    """``learning_run`` trial measures of ``agent``'s critic against V* (module docstring)."""
+def critic_measures(critic) -> dict[str, Callable[[Trajectory], float]]:
+    """Per-trial measures (``learning_run``'s ``trial_measures``) of ``critic`` against V*
+    (module docstring), named ``DIAGNOSTICS``."""
     value = true_value()
     grid = diagnostic_grid()
     grid_truth = value(grid)
-    critic = agent.critic
 
     def rmse(states: np.ndarray, truth: np.ndarray) -> float:
         return float(np.sqrt(np.mean((np.array([critic.value(x) for x in states]) - truth) ** 2)))
 
-    def covered(trajectory: Trajectory) -> float:
+    def covered(states: np.ndarray) -> float:
         if not hasattr(critic, "covers"):
             return 1.0
-        return float(np.mean([critic.covers(x) for x in trajectory.states]))
+        return float(np.mean([critic.covers(x) for x in states]))
 
     def fields(trajectory: Trajectory) -> float:
         return float(critic.rfwr_.n_fields) if hasattr(critic, "rfwr_") else 0.0
@@ -59,6 +61,7 @@ def critic_measures(agent) -> dict[str, Callable[[Trajectory], float]]:
     return {
         "critic_error_visited": lambda trajectory: rmse(trajectory.states, value(trajectory.states)),
         "critic_error_grid": lambda trajectory: rmse(grid, grid_truth),
-        "critic_coverage": covered,
+        "critic_coverage": lambda trajectory: covered(trajectory.states),
+        "critic_coverage_grid": lambda trajectory: covered(grid),
         "critic_fields": fields,
     }

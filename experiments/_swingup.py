@@ -1,7 +1,8 @@
 """What the swing-up experiments share (001 §2.1): 001's protocol numbers, the learner of
 001 §2.1.1 built from ``lab.learners.ctd`` on the MJCF pendulum (its parts swappable), the
 teacher's demonstrations, T_up and the trials to good performance, one learning run as a
-record, the run builder, the T_up learning-curve figure and the golden tolerance.
+record (with the critic's diagnostics against V*, ``_critic_diagnostics``), the run builder, the
+T_up and critic-diagnostic figures and the golden tolerance.
 
 The learner knows no pendulum; this module tells it the pendulum's control period and torque
 limit, where the mental trials start (the env's start distribution) and how a trial is
@@ -26,9 +27,10 @@ from lab.harness.plots import learning_curves
 from lab.learners.ctd.agent import CTDAgent
 from lab.learners.ctd.critics import LinearCritic, PeriodicRBF, RFWRCritic
 from lab.learners.ctd.dyna import learning_run
+from lab_experiments._critic_diagnostics import DIAGNOSTICS, critic_measures, diagnostic_grid, true_value
 
 __all__ = [
-    "DT", "EARLY_TRIALS", "FINAL_TRIALS", "GOLDEN", "GOOD_TIME_UP", "LEARNING_RUNS", "MENTAL_TRIALS",
+    "DT", "EARLY_TRIALS", "FINAL_TRIALS", "critic_figure", "GOLDEN", "GOOD_TIME_UP", "LEARNING_RUNS", "MENTAL_TRIALS",
     "N_DEMONSTRATIONS", "RBF_CRITIC_ETA", "SMOOTHING", "TRIAL_SECONDS", "make_run", "mental_start", "plot_time_up",
     "swingup_agent", "swingup_record", "teacher_demonstrations", "time_up", "time_up_figure", "trial_measures",
     "trials_to_reach",
@@ -155,23 +157,27 @@ def swingup_record(seed: int, *, trials: int, trial_seconds: float, mental_trial
     curves per real trial (``time_up``, ``mean_reward``, ``mean_abs_td``) and the metrics
     ``trials_to_45s`` (first trial from which 3 consecutive trials average T_up > 45 s, ``inf``
     if none: :func:`trials_to_reach`), ``early_time_up`` (mean
-    T_up of the first ``EARLY_TRIALS``) and ``final_time_up`` (of the last ``FINAL_TRIALS``).
+    T_up of the first ``EARLY_TRIALS``) and ``final_time_up`` (of the last ``FINAL_TRIALS``);
+    the critic's diagnostics against V* per trial (``_critic_diagnostics.DIAGNOSTICS``) and each
+    one's ``<name>_early`` and ``<name>_final`` means over the same trials.
     ``agent_options`` (``critic``, ``model``, ``control``, ``critic_options``, ``c`` ...) go to
     :func:`swingup_agent`."""
     steps = int(round(trial_seconds * CONTROL_RATE_HZ))
     env = lab.make("pendulum", max_episode_steps=steps)
     agent = swingup_agent(seed=seed, prime_actor=prime_actor, prime_model=prime_model, **agent_options)
     curves = learning_run(env, agent, trials=trials, steps=steps, mental_trials=mental_trials,
-                          mental_start=mental_start(env), trial_measures=trial_measures(env), seed=seed)
+                          mental_start=mental_start(env),
+                          trial_measures={**trial_measures(env), **critic_measures(agent.critic)}, seed=seed)
     t_up = curves["time_up"]
-    return {
-        "curves": curves,
-        "metrics": {
-            "trials_to_45s": trials_to_reach(t_up, GOOD_TIME_UP),
-            "early_time_up": float(np.mean(t_up[:EARLY_TRIALS])),
-            "final_time_up": float(np.mean(t_up[-FINAL_TRIALS:])),
-        },
+    metrics = {
+        "trials_to_45s": trials_to_reach(t_up, GOOD_TIME_UP),
+        "early_time_up": float(np.mean(t_up[:EARLY_TRIALS])),
+        "final_time_up": float(np.mean(t_up[-FINAL_TRIALS:])),
     }
+    for name in DIAGNOSTICS:
+        metrics[f"{name}_early"] = float(np.mean(curves[name][:EARLY_TRIALS]))
+        metrics[f"{name}_final"] = float(np.mean(curves[name][-FINAL_TRIALS:]))
+    return {"curves": curves, "metrics": metrics}
 
 
 def make_run(**fixed) -> Callable[[Condition, int, Scale], dict]:
@@ -197,6 +203,19 @@ def plot_time_up(records: Records, path: Path, *, title: str, xlabel: str = "tri
     dashed."""
     return learning_curves(records, "time_up", path, conditions=conditions, hline=GOOD_TIME_UP, smoothing=SMOOTHING,
                            title=title, xlabel=xlabel, ylabel=f"T_up (s), trailing mean of {SMOOTHING}")
+
+
+def critic_figure(records: Records, out_dir: Path) -> list[Path]:
+    """The critic's error against V* on the task's grid (V = 0 and the best constant value
+    dashed) and the fraction of the grid its trusted fields cover, per condition and trial."""
+    truth = true_value()(diagnostic_grid())
+    references = {"V = 0": float(np.sqrt(np.mean(truth**2))), "best constant V": float(truth.std())}
+    return [learning_curves(records, "critic_error_grid", out_dir / "critic_error_grid.png", smoothing=1,
+                            hline=references, title="The critic against V*: RMSE on the task's region",
+                            ylabel="RMSE of V against V*"),
+            learning_curves(records, "critic_coverage_grid", out_dir / "critic_coverage_grid.png", smoothing=1,
+                            hline=None, title="The critic's extent: fraction of the task's region a trusted field covers",
+                            ylabel="fraction of the grid covered")]
 
 
 def time_up_figure(filename: str, title: str, *, xlabel: str = "trial") -> Callable[[Records, Path], list[Path]]:

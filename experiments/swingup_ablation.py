@@ -38,7 +38,7 @@ import sys
 
 from lab.harness import Condition, Experiment, Records, Scale
 from lab.harness.plots import learning_curves
-from lab_experiments._swingup import GOLDEN, SMOOTHING, TRIAL_SECONDS, make_run, plot_time_up
+from lab_experiments._swingup import GOLDEN, SMOOTHING, TRIAL_SECONDS, critic_figure, make_run, plot_time_up
 
 run = make_run()
 
@@ -108,7 +108,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=3, params={"trials": 30, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
-    figures=tuple(_group_figures(group) for group in FIGURE_GROUPS),
+    figures=(*(_group_figures(group) for group in FIGURE_GROUPS), critic_figure),
     golden=GOLDEN,
 )
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 import sys
-import types
 
 import numpy as np
 
@@ -43,7 +42,7 @@ from lab.learners.ctd.dyna import learning_run
 from lab.learners.ctd.state import wrap_state
 from lab.policy import Policy
 from lab.rollout import rollout
-from lab_experiments._critic_diagnostics import critic_measures, diagnostic_grid, true_value
+from lab_experiments._critic_diagnostics import DIAGNOSTICS, critic_measures, diagnostic_grid, true_value
 from lab_experiments._swingup import swingup_agent, trial_measures
 
 SEED_OFFSET = 2000  # runs 0.. use seeds 2000..: disjoint from Figures 2-3's 0..9 and the settings sweep's 1000..
@@ -55,11 +54,6 @@ CONDITIONS = (
     Condition("supervised_region", {"source": "supervised_region"}),
     Condition("optimal_behaviour", {"source": "optimal_behaviour"}),
 )
-
-
-def _measures_of(critic) -> dict:
-    """``critic_measures`` of a bare critic (it reads the critic off an agent)."""
-    return critic_measures(types.SimpleNamespace(critic=critic))
 
 
 def _fit_to_v_star(critic: RFWRCritic, states: np.ndarray) -> None:
@@ -91,7 +85,7 @@ class NoisyGreedy(Policy):
 def _critic_trials(env, critic: RFWRCritic, learn, trials: int, steps: int, seed: int) -> dict[str, list[float]]:
     """``trials`` trials of ``NoisyGreedy`` in ``env``; after each, ``learn(critic, trajectory)``,
     then the critic's measures on the trajectory."""
-    policy, measures = NoisyGreedy(seed, env.unwrapped.dt), _measures_of(critic)
+    policy, measures = NoisyGreedy(seed, env.unwrapped.dt), critic_measures(critic)
     curves: dict[str, list[float]] = {name: [] for name in measures}
     for trial in range(trials):
         trajectory = rollout(env, policy, steps=steps, seed=int(np.random.SeedSequence([seed, trial]).generate_state(1)[0]))
@@ -111,13 +105,13 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     if condition.source == "learner":
         agent = swingup_agent(seed=run_seed)
         shadow = RFWRCritic(seed=critic_seed)
-        shadow_measures = _measures_of(shadow)
+        shadow_measures = critic_measures(shadow)
 
         def fit_shadow(trajectory):  # a measure with a side effect: it runs after the agent learned the trial
             _fit_to_v_star(shadow, trajectory.states)
             return 0.0
 
-        measures = {**trial_measures(env), **critic_measures(agent), "shadow_fit": fit_shadow,
+        measures = {**trial_measures(env), **critic_measures(agent.critic), "shadow_fit": fit_shadow,
                     **{f"shadow_{name[len('critic_'):]}": m for name, m in shadow_measures.items()}}
         curves = learning_run(env, agent, trials=trials, steps=steps, trial_measures=measures, seed=run_seed)
         curves.pop("shadow_fit")
@@ -169,7 +163,7 @@ def aggregates(records: Records) -> dict:
     the learner's shadow beside it, and the grid references (V = 0, the best constant)."""
     table = {}
     for condition in records.conditions:
-        names = ["critic_error_grid", "critic_error_visited", "critic_coverage", "critic_fields"]
+        names = list(DIAGNOSTICS)
         if condition == "learner":
             names += ["shadow_error_grid", "shadow_error_visited", "time_up"]
         table[condition] = {name: _final(records, condition, name) for name in names}

@@ -12,7 +12,8 @@ T_up, which is recorded beside the score but never ranks a setting.
 
 The grid (ours): one setting moved at a time from the defaults of ``RFWRCritic`` / ``RFWR``
 (init_D 25, penalty 1e-7, forgetting lambda 0.999 -> 0.9999, init_alpha 250, w_gen 0.2), each to
-a value below and above within the ranges Schaal & Atkeson (1998) report using. The score is the
+a value below and above within the ranges Schaal & Atkeson (1998) report using; then the
+critic's target (``TARGET_SETTINGS``: the λ-return's κ) and one combination. The score is the
 mean over the last ``SCORE_TRIALS`` trials of ``critic_error_grid``; ``aggregates`` rank the
 settings by it, beside the grid error of V = 0 and of the best constant value.
 """
@@ -47,15 +48,25 @@ SETTINGS = {
     "w_gen_0.1": {"w_gen": 0.1},
     "w_gen_0.4": {"w_gen": 0.4},
 }
-CONDITIONS = tuple(Condition(name, {"critic_options": options}) for name, options in SETTINGS.items())
+# The critic's target: its lambda-return's trace time constant kappa, an agent setting (Doya's
+# 0.1 s; at kappa = tau = 1 s the target is the trial's Monte Carlo return, bootstrapped only at
+# its end). Fitted once per trial, the lambda-return at kappa = 0.1 s weighs the critic's own
+# previous values by gamma (1 - lambda) / (1 - gamma lambda) ~ 0.9, so V moves ~10 % of the way
+# to the policy's value per trial; a longer kappa should let it track the policy faster.
+TARGET_SETTINGS = {"kappa_0.3": {"kappa": 0.3}, "kappa_1": {"kappa": 1.0}}
+CONDITIONS = (tuple(Condition(name, {"critic_options": options}) for name, options in SETTINGS.items())
+              + tuple(Condition(name, {"critic_options": {}, "agent": options}) for name, options in TARGET_SETTINGS.items())
+              + (Condition("kappa_1+short_memory", {"critic_options": SETTINGS["short_memory"], "agent": {"kappa": 1.0}}),))
 
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     steps = int(round(float(scale.trial_seconds) * CONTROL_RATE_HZ))
     env = lab.make("pendulum", max_episode_steps=steps)
-    agent = swingup_agent(seed=SEED_OFFSET + seed, critic_options=dict(condition.critic_options))
+    agent = swingup_agent(seed=SEED_OFFSET + seed, critic_options=dict(condition.critic_options),
+                          **condition.params.get("agent", {}))
     curves = learning_run(env, agent, trials=int(scale.trials), steps=steps,
-                          trial_measures={**trial_measures(env), **critic_measures(agent)}, seed=SEED_OFFSET + seed)
+                          trial_measures={**trial_measures(env), **critic_measures(agent.critic)},
+                          seed=SEED_OFFSET + seed)
     score = curves["critic_error_grid"][-SCORE_TRIALS:]
     return {"curves": {k: list(v) for k, v in curves.items()},
             "metrics": {"critic_error_grid_final": float(np.mean(score)),

@@ -30,7 +30,7 @@ from scipy import stats
 from lab.harness import Condition, Experiment, Records, Scale, claim
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import learning_curves
-from lab_experiments._swingup import EARLY_TRIALS, GOLDEN, make_run, time_up_figure
+from lab_experiments._swingup import EARLY_TRIALS, GOLDEN, critic_figure, make_run, time_up_figure
 
 run = make_run()
 
@@ -110,7 +110,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=10, params={"trials": 70, "trial_seconds": 60.0}),
     },
     run=run,
-    figures=(figure_time_up, figure_td_error),
+    figures=(figure_time_up, figure_td_error, critic_figure),
     claims=(primed_model_no_speedup, primed_actor_early_boost, primed_actor_same_finish),
     golden=GOLDEN,
 )

@@ -19,7 +19,8 @@ import sys
 
 from lab.harness import Condition, Experiment, Records, Scale, claim
 from lab.harness.aggregate import median_ci
-from lab_experiments._swingup import GOLDEN, LEARNING_RUNS, MENTAL_TRIALS, TRIAL_SECONDS, make_run, time_up_figure
+from lab_experiments._swingup import (GOLDEN, LEARNING_RUNS, MENTAL_TRIALS, TRIAL_SECONDS, critic_figure, make_run,
+                                      time_up_figure)
 
 run = make_run()
 
@@ -70,7 +71,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=LEARNING_RUNS, params={"trials": 10, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
-    figures=(figure_time_up,),
+    figures=(figure_time_up, critic_figure),
     claims=(primed_model_2_3_trials, scratch_faster),
     golden=GOLDEN,
 )

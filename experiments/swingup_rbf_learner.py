@@ -20,7 +20,7 @@ from __future__ import annotations
 import sys
 
 from lab.harness import Condition, Experiment, Scale
-from lab_experiments._swingup import GOLDEN, MENTAL_TRIALS, TRIAL_SECONDS, make_run, time_up_figure
+from lab_experiments._swingup import GOLDEN, MENTAL_TRIALS, TRIAL_SECONDS, critic_figure, make_run, time_up_figure
 
 LEARNER = {"critic": "rbf", "model": "rfwr", "control": "value_gradient"}  # swingup-ablation's rbf_value_gradient
 
@@ -55,7 +55,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=5, params={"trials": 12, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
-    figures=(figure_time_up,),
+    figures=(figure_time_up, critic_figure),
     golden=GOLDEN,
 )
 

@@ -11,8 +11,8 @@ them from the cache in about a second.
 It runs one short learning run of each kind the experiments run, on the MJCF pendulum: the
 RFWR critic, model and actor, primed, with a DYNA mental trial (the RFWR kernels, the agent's
 compiled step, its native trial with MuJoCo's stepping and its mental trial, the critic's
-end-of-trial fit), and Doya's RBF critic with the true model and the value-gradient policy;
-and N4SID's prediction-error recursion.
+end-of-trial fit, its evaluation at read-only states), and Doya's RBF critic with the true
+model and the value-gradient policy; and N4SID's prediction-error recursion.
 """
 
 from __future__ import annotations
@@ -49,6 +49,12 @@ def compile_kernels() -> float:
         learning_run(env, agent, trials=2, steps=steps, mental_trials=1 if agent is learned else 0,
                      mental_start=(np.pi, 0.05), seed=0)
     env.close()
+    # The critic diagnostics (experiments/_critic_diagnostics.py) evaluate the critic at single
+    # states, a grid's rows and a trajectory's read-only rows: two more signatures.
+    frozen = states[2:4].copy()  # other states than the writable ones: the critic caches by value
+    frozen.flags.writeable = False
+    for x in (*states[:2], *frozen):
+        learned.critic.value(x)
     u, y = rng.standard_normal((40, 2)), rng.standard_normal((40, 1))  # N4SID's prediction-error refinement
     prediction_errors(np.eye(2) * 0.5, np.ones((2, 2)), np.ones((1, 2)), np.zeros((1, 2)), np.zeros((2, 1)), [u], [y])
     return time.perf_counter() - start

@@ -198,7 +198,7 @@ EXPERIMENT = Experiment(
     ),
     conditions=CONDITIONS,
     scales={
-        "quick": Scale("quick", seeds=1, params={"trial_seconds": 30.0}),
+        "quick": Scale("quick", seeds=1, params={"trial_seconds": 12.0}),  # one evaluation phase: the first improvement
         "full": Scale("full", seeds=10, params={"trial_seconds": 150.0}),
     },
     run=run,

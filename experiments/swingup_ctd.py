@@ -27,7 +27,7 @@ import sys
 import numpy as np
 from scipy import stats
 
-from lab.harness import Condition, Experiment, Records, Scale, claim
+from lab.harness import Condition, Experiment, Records, Scale, claim, mean_ci
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import learning_curves
 from lab_experiments._swingup import EARLY_TRIALS, GOLDEN, critic_figure, make_run, time_up_figure
@@ -83,6 +83,27 @@ def primed_actor_same_finish(records: Records):
     return decided and intervals_overlap(scratch, primed), {"scratch": scratch, "primed_actor": primed}
 
 
+def aggregates(records: Records) -> dict:
+    """The critic against V* per condition (``_critic_diagnostics``): the fraction of the task's
+    region its trusted fields cover and its error there, over the first ``EARLY_TRIALS`` and the
+    last trials, with 95 % t intervals over runs; and, for the hypothesis that priming lowers the
+    finish by narrowing exploration, each primed condition's mean coverage minus scratch's (Welch
+    95 % interval)."""
+    names = ("critic_coverage_grid", "critic_error_grid", "critic_error_visited")
+    table = {c: {f"{n}_{when}": mean_ci(records.metric(c, f"{n}_{when}")) for n in names for when in ("early", "final")}
+             for c in records.conditions}
+    narrowing = {}
+    for c in records.conditions:
+        if c == "scratch" or len(records.metric(c, "critic_coverage_grid_early")) < 2:
+            continue
+        for when in ("early", "final"):
+            primed, scratch = (records.metric(k, f"critic_coverage_grid_{when}") for k in (c, "scratch"))
+            interval = stats.ttest_ind(primed, scratch, equal_var=False).confidence_interval()
+            narrowing.setdefault(c, {})[when] = {"difference": float(np.mean(primed) - np.mean(scratch)),
+                                                 "ci_low": float(interval.low), "ci_high": float(interval.high)}
+    return {"critic": table, "coverage_grid_minus_scratch": narrowing}
+
+
 figure_time_up = time_up_figure("fig2_time_up.png", "001 Fig. 2: CTD swing-up, T_up per 60 s trial")
 
 
@@ -112,6 +133,7 @@ EXPERIMENT = Experiment(
     run=run,
     figures=(figure_time_up, figure_td_error, critic_figure),
     claims=(primed_model_no_speedup, primed_actor_early_boost, primed_actor_same_finish),
+    aggregates=aggregates,
     golden=GOLDEN,
 )
 

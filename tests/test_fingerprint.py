@@ -309,10 +309,9 @@ def test_a_change_to_a_learner_module_makes_records_stale_and_lab_run_recomputes
     with pytest.warns(UserWarning) as caught:
         result = run_sweep(experiment, experiment.scale("quick"), out, progress=False)
     assert (result.ran, result.skipped) == (6, 0)
-    messages = sorted(str(w.message) for w in caught)  # one per stale record, naming its file and the change
-    assert len(messages) == 4 and all("computed by other code or condition parameters (changed: "
-                                      "lab_experiments._toy_learner); recomputing it" in m for m in messages)
-    assert str(out / "toy-stale" / "runs" / "flat" / "0.json") in messages[0]
+    messages = [str(w.message) for w in caught]  # one per change, naming it and the jobs it stales
+    assert messages == [f"{out / 'toy-stale' / 'runs'}: 4 record(s) computed by other code or condition parameters "
+                        "(changed: lab_experiments._toy_learner); recomputing flat/0-1, up/0-1"]
     assert _counts(status(experiment, quick=True, out_dir=out))["all"] == {"fresh": 6, "stale": 0, "missing": 0,
                                                                            "failed": 0}
 

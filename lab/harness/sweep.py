@@ -285,8 +285,8 @@ def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) 
 
     Records of another scale are never overwritten silently (a quick run must not destroy a
     full one): that raises ``ScaleMismatchError`` unless ``force``. Records computed by other
-    code or condition parameters are stale and recomputed, with a warning naming the file and,
-    when the record says, what changed.
+    code or condition parameters are stale and recomputed, with one warning per change naming
+    what changed (when the records say) and the jobs it stales.
     """
     states = job_states(experiment, scale, store)
     other = next((s for s in states if s.state == OTHER_SCALE), None)
@@ -296,19 +296,41 @@ def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) 
             f"with other parameters; this run is {scale.name!r}. Use another --out, or --force to overwrite."
         )
     todo, kept, notes = [], [], []
+    stale_by_change: dict[tuple[str, ...] | None, list[JobState]] = {}
     for s in states:
         if s.state == UNREADABLE:
             notes.append(f"{s.detail}; recomputing it")
             warnings.warn(notes[-1], stacklevel=2)
         elif s.state == STALE and not force:
-            what = "" if s.changed is None else f" (changed: {', '.join(s.changed)})"
-            notes.append(f"{s.path}: computed by other code or condition parameters{what}; recomputing it")
-            warnings.warn(notes[-1], stacklevel=2)
+            stale_by_change.setdefault(s.changed, []).append(s)
         if s.state == FRESH and not force:
             kept.append(s.record)
         else:
             todo.append(Job(experiment.name, experiment.source_file, s.condition, s.seed, scale))
+    for changed, group in stale_by_change.items():  # one warning per change, not one per file
+        what = "" if changed is None else f" (changed: {', '.join(changed)})"
+        notes.append(f"{store.root / 'runs'}: {len(group)} record(s) computed by other code or condition "
+                     f"parameters{what}; recomputing {_job_list(group)}")
+        warnings.warn(notes[-1], stacklevel=2)
     return todo, kept, notes
+
+
+def _job_list(states: list[JobState]) -> str:
+    """The jobs of ``states`` as ``condition/seeds``, seeds in runs: ``ridge/0-9, kernel/3``."""
+    seeds: dict[str, list[int]] = {}
+    for s in states:
+        seeds.setdefault(s.condition, []).append(s.seed)
+    parts = []
+    for condition, numbers in seeds.items():
+        runs, start = [], None
+        numbers = sorted(numbers)
+        for i, n in enumerate(numbers):
+            start = n if start is None else start
+            if i + 1 == len(numbers) or numbers[i + 1] != n + 1:
+                runs.append(str(n) if n == start else f"{start}-{n}")
+                start = None
+        parts.append(f"{condition}/{','.join(runs)}")
+    return ", ".join(parts)
 
 
 def run_sweep(

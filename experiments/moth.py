@@ -34,7 +34,7 @@ import lab
 from lab.data import Trajectory
 from lab.domains.moth import constants as moth_constants
 from lab.domains.moth.experts import hawkmoth
-from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci, proportion_ci
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.learners.features import PCA, ColumnLuminance, Concat, FeaturePolicy, HorizontalMotion, Pipeline, Standardize
 from lab.learners.policy_id.evaluation import expected_action_rmse
@@ -194,12 +194,16 @@ def harder_than_slotcar(records: Records):
 
 def aggregates(records: Records) -> dict:
     """Per learner: test RMSE and its ratio to the mean baseline; closed-loop time flown,
-    collisions and path divergence (mean and CI over runs); the moth's own collision rate."""
+    collisions and path divergence (mean and CI over runs); the moth's own collision rate (pooled
+    over every run's attempts, with a Wilson interval)."""
     out = {}
     for name in LEARNERS:
-        out[name] = {key: mean_ci(records.metric(CONDITION, f"{key}_{name}"))
-                     for key in ("rmse", "nrmse", "closed_flown_s", "closed_collided", "closed_divergence_m")}
-    out["moth_collision_rate"] = mean_ci(records.metric(CONDITION, "collision_rate"))
+        collided = records.metric(CONDITION, f"closed_collided_{name}")  # 1 for a run whose flight collided
+        out[name] = {key: mean_ci(records.metric(CONDITION, f"{key}_{name}")) for key in ("rmse", "nrmse", "closed_flown_s")}
+        out[name]["closed_collided"] = proportion_ci(int(collided.sum()), collided.size)
+        out[name]["closed_divergence_m"] = mean_ci(records.metric(CONDITION, f"closed_divergence_m_{name}"))
+    attempts = records.metric(CONDITION, "attempts")  # each run's flights, TRIALS of them without a collision
+    out["moth_collision_rate"] = proportion_ci(int(attempts.sum() - TRIALS * attempts.size), int(attempts.sum()))
     out["moth_reach_m"] = mean_ci(records.metric(CONDITION, "reach_m"))
     out["pca_explained_variance"] = mean_ci(records.metric(CONDITION, "pca_explained_variance"))
     out["error_by_phase"] = error_by_phase(records)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from lab.harness import Records, get_experiment, run_sweep
-from lab.harness.aggregate import mean_ci, median_ci
+from lab.harness.aggregate import mean_ci, median_ci, proportion_ci
 from lab.harness.bench import side_by_side
 from lab.harness.fingerprint import code_text
 from lab.harness.golden import compare
@@ -490,6 +490,23 @@ def test_mean_ci_is_a_student_t_interval():
     ci = mean_ci([1.0, 2.0, 3.0])
     assert ci["mean"] == 2.0 and ci["ci_high"] - 2.0 == pytest.approx(4.302653 / np.sqrt(3), rel=1e-6)
     assert np.isnan(mean_ci([1.0])["ci_low"])
+
+
+@pytest.mark.parametrize("successes", [0, 1, 5, 9, 10])
+def test_proportion_ci_inverts_the_score_test_and_stays_inside_zero_one(successes):
+    """The Wilson bounds are where the score statistic (p_hat - p)^2 / (p (1 - p) / n) equals
+    z^2 (an independent characterisation); a t interval of 0/1 values would cross 0 at 1 of 10
+    and have zero width at 0 of 10."""
+    n, z = 10, 1.959963985
+    ci = proportion_ci(successes, n)
+    assert ci["mean"] == successes / n and (ci["successes"], ci["trials"]) == (successes, n)
+    assert 0.0 <= ci["ci_low"] <= ci["mean"] <= ci["ci_high"] <= 1.0 and ci["ci_high"] - ci["ci_low"] > 0.1
+    for bound in (ci["ci_low"], ci["ci_high"]):
+        if 0.0 < bound < 1.0:
+            assert (successes / n - bound) ** 2 == pytest.approx(z * z * bound * (1 - bound) / n, rel=1e-6)
+    assert (ci["ci_low"] == 0.0) == (successes == 0) and (ci["ci_high"] == 1.0) == (successes == n)
+    with pytest.raises(ValueError, match="11 of 10"):
+        proportion_ci(11, 10)
 
 
 def test_median_ci_is_an_order_statistic_interval_that_counts_not_reached_as_largest():

@@ -2,7 +2,7 @@
 store, aggregation with confidence intervals, claims, figures, report, golden curves and
 benchmarks. Nothing below this package knows about files, seed lists or plots."""
 
-from lab.harness.aggregate import Records, mean_ci, write_outputs
+from lab.harness.aggregate import Records, mean_ci, proportion_ci, write_outputs
 from lab.harness.experiment import Claim, Condition, Experiment, GoldenTolerance, Scale, claim
 from lab.harness.registry import get_experiment, list_experiments
 from lab.harness.sweep import SweepResult, run_sweep
@@ -19,6 +19,7 @@ __all__ = [
     "get_experiment",
     "list_experiments",
     "mean_ci",
+    "proportion_ci",
     "run_sweep",
     "write_outputs",
 ]

@@ -2,7 +2,7 @@
 
 ``Records`` is what figures and claims read: per condition, the metrics and curves of the
 successful seeds, as numpy arrays. Confidence intervals are 95 % Student-t intervals of the
-mean over seeds.
+mean over seeds; rates of counted events use Wilson score intervals (``proportion_ci``).
 """
 
 from __future__ import annotations
@@ -40,6 +40,26 @@ def mean_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
         return {"mean": mean, "ci_low": float("nan"), "ci_high": float("nan"), "n": n}
     half = float(stats.t.ppf(0.5 + level / 2, n - 1) * np.std(x, ddof=1) / np.sqrt(n))
     return {"mean": mean, "ci_low": mean - half, "ci_high": mean + half, "n": n}
+
+
+def proportion_ci(successes: int, trials: int, level: float = 0.95) -> dict[str, float]:
+    """A rate ``successes / trials`` with its Wilson score interval, which stays inside [0, 1]
+    and is not degenerate at 0 or ``trials`` successes (a Student-t interval of 0/1 values is
+    both: it crosses 0 and has zero width when every run agrees). Keys as ``mean_ci``'s, so a
+    rate reads like any other mean; ``successes`` and ``trials`` are the counts."""
+    if trials < 0 or not 0 <= successes <= trials:
+        raise ValueError(f"proportion_ci needs 0 <= successes <= trials, got {successes} of {trials}")
+    if trials == 0:
+        return {"mean": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "n": 0,
+                "successes": 0, "trials": 0}
+    z = float(stats.norm.ppf(0.5 + level / 2))
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z / (1 + z * z / trials) * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
+    low = 0.0 if successes == 0 else float(max(0.0, centre - half))  # exact there; rounding is not
+    high = 1.0 if successes == trials else float(min(1.0, centre + half))
+    return {"mean": p, "ci_low": low, "ci_high": high,
+            "n": int(trials), "successes": int(successes), "trials": int(trials)}
 
 
 def median_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:

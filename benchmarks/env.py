@@ -171,7 +171,7 @@ def noisy(env_id: str) -> dict:
 @benchmark("env-step", "lab envs through the Gymnasium API vs the same number of bare mujoco.mj_step calls, "
                        "and lab/CartPole-v0 vs dm_control cartpole balance per simulated second")
 def env_step(quick: bool) -> dict:
-    episodes, steps, repeats = (2, 30, 5) if quick else (5, 200, 15)
+    episodes, steps, repeats = (1, 10, 3) if quick else (5, 200, 15)  # quick: the code path, not a number
     headline, detail = {}, {}
     for env_id in lab.list_envs():
         result = _env_vs_raw(env_id, episodes=episodes, steps=steps, repeats=repeats)

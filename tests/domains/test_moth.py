@@ -31,8 +31,8 @@ def test_forests_are_seeded_and_keep_their_gaps_inside_the_ring():
     assert np.all(centre - a.radius >= c.FOREST_INNER_RADIUS) and np.all(centre + a.radius <= c.FOREST_OUTER_RADIUS)
     gaps = np.hypot(*(a.xy[:, None] - a.xy[None]).transpose(2, 0, 1)) - a.radius[:, None] - a.radius[None]
     assert gaps[~np.eye(len(a), dtype=bool)].min() >= c.TREE_MIN_GAP
-    with pytest.raises(ValueError, match="only .* of 5000 trunks fit"):
-        plant(0, count=5000)
+    with pytest.raises(ValueError, match="only .* of 40 trunks fit in the ring 0.0-2.0 m"):
+        plant(0, count=40, inner=0.0, outer=2.0)  # a small ring: the darts run out in 0.2 s, not 40
 
 
 def test_the_task_plants_its_forest_in_the_model():

@@ -15,7 +15,8 @@ from lab.cli import main
 from lab.harness import Condition, Experiment, Scale, registry, run_sweep
 from lab.harness.fingerprint import code_fingerprint, import_closure
 from lab.harness.runner import run_experiment
-from lab.harness.status import status
+from lab.harness.status import _job_time_line, status
+from lab.harness.sweep import FAILED, FRESH, MISSING, STALE, JobState
 
 FIXTURES = Path(__file__).parent / "fixtures" / "experiments"
 
@@ -472,3 +473,18 @@ def test_a_job_reaches_the_domain_it_names_and_its_models_and_no_other(tmp_path,
     assert shared != before
     (tmp_path / "models/alpha/alpha.xml").write_text("<mujoco><option timestep='0.01'/></mujoco>")
     assert fingerprint() != shared
+
+
+def test_lab_status_judges_the_job_time_to_come_from_the_recorded_wall_times(tmp_path):
+    """A stale or failed job counts its own record's wall time, a missing one its condition's
+    median, a fresh one nothing; a condition with no record at all is named, not guessed."""
+    def state(condition, seed, kind, wall=None):
+        record = None if wall is None else {"status": "ok", "wall_time_s": wall}
+        return JobState(condition, seed, kind, tmp_path / f"{condition}{seed}.json", record)
+
+    states = [state("a", 0, FRESH, 30.0), state("a", 1, STALE, 60.0), state("a", 2, FAILED, 120.0),
+              state("a", 3, MISSING), state("b", 0, MISSING), state("b", 1, MISSING)]
+    line = _job_time_line(states)  # 60 + 120 + median(30, 60, 120) = 240 s
+    assert line == ("job time, from the recorded wall times: 4.0 min (1 job(s) without a record of their own "
+                    "counted at their condition's median), and no record to judge 2 job(s) of b by")
+    assert _job_time_line([state("a", 0, STALE, 7200.0)]) == "job time, from the recorded wall times: 2.0 h"

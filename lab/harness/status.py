@@ -8,6 +8,7 @@ fresh records and computes the rest.
 from __future__ import annotations
 
 import argparse
+import statistics
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
@@ -26,7 +27,9 @@ it), stale (an ok record computed by other code or condition parameters: lab run
 missing (no record, or a file that is not a usable record: lab run computes it) and failed (a
 record of a job that raised: lab run retries it). Records of another scale are counted apart
 (lab run refuses to overwrite them without --force). The code is the job function and the lab
-modules it imports (see full_results/README.md). Runs nothing, writes nothing; exit code 0."""
+modules it imports (see full_results/README.md). Ends with the job time the jobs to compute should
+take, judged from recorded wall times (divide by --jobs for the wall time). Runs nothing, writes
+nothing; exit code 0."""
 
 
 def add_status_arguments(parser: argparse.ArgumentParser) -> None:
@@ -88,7 +91,41 @@ def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: S
     else:
         todo = sum(total.values()) - total[FRESH]
         lines.append(f"`{command}` would compute {todo} job(s) and keep {total[FRESH]}")
+        if todo:
+            lines.append(_job_time_line(states))
     return "\n".join(lines)
+
+
+def _job_time_line(states: Sequence[JobState]) -> str:
+    """The job time the jobs to compute will take, judged from recorded wall times: a stale or
+    failed job's own record, else the median of its condition's records of this scale (the
+    code may have changed since, so it is a guide, not a promise)."""
+    times: dict[str, list[float]] = {}
+    for s in states:
+        if s.record is not None and s.state != OTHER_SCALE and isinstance(s.record.get("wall_time_s"), (int, float)):
+            times.setdefault(s.condition, []).append(float(s.record["wall_time_s"]))
+    seconds, borrowed, unknown = 0.0, 0, Counter()
+    for s in states:
+        if s.state == FRESH:
+            continue
+        own = None if s.record is None else s.record.get("wall_time_s")
+        if isinstance(own, (int, float)) and s.state != OTHER_SCALE:
+            seconds += float(own)
+        elif s.condition in times:
+            seconds += statistics.median(times[s.condition])
+            borrowed += 1
+        else:
+            unknown[s.condition] += 1
+    line = f"job time, from the recorded wall times: {_hours(seconds)}"
+    if borrowed:
+        line += f" ({borrowed} job(s) without a record of their own counted at their condition's median)"
+    if unknown:
+        line += ", and no record to judge " + ", ".join(f"{n} job(s) of {c}" for c, n in unknown.items()) + " by"
+    return line
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
 
 
 def status(experiment: Experiment | str, *, quick: bool = False, seeds: int | None = None,

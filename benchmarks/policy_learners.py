@@ -43,7 +43,10 @@ def _eig_error(true, est) -> float:
 
 def _steady_state_gain(A, C, Q, R, S) -> np.ndarray:
     """The predictor-form steady-state Kalman gain of ``x' = A x + w``, ``y = C x + v`` with
-    ``E[w w'] = Q``, ``E[v v'] = R``, ``E[w v'] = S`` (the filter DARE)."""
+    ``E[w w'] = Q``, ``E[v v'] = R``, ``E[w v'] = S`` (the filter DARE). Not the lab's
+    ``subspace.kalman_predictor_gain`` on purpose: the bench turns both fits (ours and
+    nfoursid's) into predictors with one bare DARE, free of the lab's regularisation and
+    fallback, so that the judge of the comparison is neither side's code."""
     from scipy.linalg import solve_discrete_are
 
     P = solve_discrete_are(A.T, C.T, Q, R, s=S)

@@ -254,7 +254,8 @@ def figure_gain_window(records: Records, out_dir):
                    title="The vision channel (median over runs, 95 % CI)", ylim=(0, 1.1))
     for a in (ax, ax_channel):
         a.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.set_ylim(top=1.45 * float(EXPERIMENT.scales[scale].params["trial_seconds"]))  # room for the legend
+    ax.legend(fontsize=7, loc="upper left", ncol=2)
     fig.tight_layout()
     return [save_figure(fig, out_dir / "gain_window.png")]
 

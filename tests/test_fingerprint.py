@@ -488,3 +488,4 @@ def test_lab_status_judges_the_job_time_to_come_from_the_recorded_wall_times(tmp
     assert line == ("job time, from the recorded wall times: 4.0 min (1 job(s) without a record of their own "
                     "counted at their condition's median), and no record to judge 2 job(s) of b by")
     assert _job_time_line([state("a", 0, STALE, 7200.0)]) == "job time, from the recorded wall times: 2.0 h"
+    assert _job_time_line([state("b", 0, MISSING)]) == "job time, from the recorded wall times: no record to judge 1 job(s) of b by"

@@ -116,11 +116,15 @@ def _job_time_line(states: Sequence[JobState]) -> str:
             borrowed += 1
         else:
             unknown[s.condition] += 1
-    line = f"job time, from the recorded wall times: {_hours(seconds)}"
-    if borrowed:
-        line += f" ({borrowed} job(s) without a record of their own counted at their condition's median)"
+    judged = sum(1 for s in states if s.state != FRESH) - sum(unknown.values())
+    line = "job time, from the recorded wall times: "
+    if judged:
+        line += _hours(seconds)
+        if borrowed:
+            line += f" ({borrowed} job(s) without a record of their own counted at their condition's median)"
     if unknown:
-        line += ", and no record to judge " + ", ".join(f"{n} job(s) of {c}" for c, n in unknown.items()) + " by"
+        line += (", and " if judged else "") + "no record to judge " + ", ".join(
+            f"{n} job(s) of {c}" for c, n in unknown.items()) + " by"
     return line
 
 

@@ -399,8 +399,9 @@ def figure_bars(records: Records, out_dir):
     return [save_figure(fig, out_dir / "rmse_and_balance.png")]
 
 
-def _curve_panel(ax, records: Records, names, curve: str, xs, styles, median: bool = False):
-    """Mean and 95 % CI over runs per x (or the median and its order-statistic CI)."""
+def _curve_panel(ax, records: Records, names, curve: str, xs, styles, median: bool = False, cap: float = np.inf):
+    """Mean and 95 % CI over runs per x (or the median and its order-statistic CI); values
+    above ``cap`` (a diverged filter's) drawn at it with an open marker."""
     for name, (colour, ls) in zip(names, styles):
         data = records.curve(name, curve)
         if median:
@@ -412,7 +413,11 @@ def _curve_panel(ax, records: Records, names, curve: str, xs, styles, median: bo
             centre = np.array([s["mean"] for s in stats])
             low = np.array([s["ci_low"] if np.isfinite(s["ci_low"]) else s["mean"] for s in stats])
             high = np.array([s["ci_high"] if np.isfinite(s["ci_high"]) else s["mean"] for s in stats])
+        above = centre > cap
+        centre, low, high = np.minimum(centre, cap), np.minimum(low, cap), np.minimum(high, cap)
         ax.plot(xs, centre, color=colour, ls=ls, marker="o", label=name)
+        if above.any():
+            ax.plot(np.asarray(xs)[above], centre[above], ls="none", marker="o", mfc="white", color=colour)
         ax.fill_between(xs, low, np.where(np.isfinite(high), high, centre), color=colour, alpha=0.12)
 
 
@@ -450,10 +455,11 @@ def figure_data_efficiency(records: Records, out_dir):
     names = _policy_conditions("observed") + _policy_conditions("commanded")
     _curve_panel(ax_balance, records, names + ["recipe", "demonstrator"], "balance_s", lengths,
                  _styles(names) + [("tab:green", "-"), ("tab:orange", ":")])
-    _curve_panel(ax_rmse, records, names, "nrmse", lengths, _styles(names), median=True)
+    _curve_panel(ax_rmse, records, names, "nrmse", lengths, _styles(names), median=True, cap=RMSE_AXIS_CAP)
     ax_balance.set(title="closed loop", xlabel="demonstration (s)", ylabel="balance time per trial (s)", xscale="log")
-    ax_rmse.set(title="held-out RMSE of the expected action, teacher-forced", xlabel="demonstration (s)",
-                ylabel="RMSE / mean baseline's (median over runs)", xscale="log", yscale="log")
+    ax_rmse.set(title="held-out RMSE, teacher-forced (open marker: diverged)",
+                xlabel="demonstration (s)", ylabel="RMSE / mean baseline's (median over runs)", xscale="log",
+                yscale="log", ylim=(None, RMSE_AXIS_CAP * 1.5))
     for ax in (ax_balance, ax_rmse):
         ax.set_xticks(lengths, [f"{s:g}" for s in lengths])
         ax.xaxis.set_minor_formatter(NullFormatter())

@@ -96,27 +96,33 @@ def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: S
     return "\n".join(lines)
 
 
+def _recorded_wall_time(s: JobState) -> float | None:
+    """The wall time ``s``'s own record of this scale gives, if it gives one."""
+    own = None if s.record is None or s.state == OTHER_SCALE else s.record.get("wall_time_s")
+    return float(own) if isinstance(own, (int, float)) else None
+
+
 def _job_time_line(states: Sequence[JobState]) -> str:
     """The job time the jobs to compute will take, judged from recorded wall times: a stale or
     failed job's own record, else the median of its condition's records of this scale (the
     code may have changed since, so it is a guide, not a promise)."""
     times: dict[str, list[float]] = {}
     for s in states:
-        if s.record is not None and s.state != OTHER_SCALE and isinstance(s.record.get("wall_time_s"), (int, float)):
-            times.setdefault(s.condition, []).append(float(s.record["wall_time_s"]))
-    seconds, borrowed, unknown = 0.0, 0, Counter()
+        if (own := _recorded_wall_time(s)) is not None:
+            times.setdefault(s.condition, []).append(own)
+    seconds, judged, borrowed, unknown = 0.0, 0, 0, Counter()
     for s in states:
         if s.state == FRESH:
             continue
-        own = None if s.record is None else s.record.get("wall_time_s")
-        if isinstance(own, (int, float)) and s.state != OTHER_SCALE:
-            seconds += float(own)
+        if (own := _recorded_wall_time(s)) is not None:
+            seconds += own
         elif s.condition in times:
             seconds += statistics.median(times[s.condition])
             borrowed += 1
         else:
             unknown[s.condition] += 1
-    judged = sum(1 for s in states if s.state != FRESH) - sum(unknown.values())
+            continue
+        judged += 1
     line = "job time, from the recorded wall times: "
     if judged:
         line += _hours(seconds)

@@ -6,7 +6,7 @@
     lab render slotcar --policy hsepsr --demo demo.npz --observe gyro_z --seconds 60 --out video.mp4
     lab run NAME [--quick] [--seeds N] [--jobs N] [--scheduler ADDR] [--out DIR] [--force]
     lab status NAME [--quick] [--seeds N] [--out DIR]
-    lab verify NAME [--seed S ...] [--condition C ...] [--out DIR] [--jobs N]
+    lab verify NAME [--seed S ...] [--condition C ...] [--out DIR] [--jobs N] [--restamp]
     lab reproduce [NAME ...] [--quick] [--jobs N] [--scheduler ADDR] [--out DIR]
     lab golden update|check NAME
     lab bench [--quick] [--out DIR] [NAME ...]
@@ -217,19 +217,38 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 def cmd_verify(args: argparse.Namespace) -> int:
     from lab.harness.registry import get_experiment
-    from lab.harness.verify import spot_check
+    from lab.harness.verify import restamp, spot_check
 
     experiment = get_experiment(args.name)
-    checks = spot_check(experiment, args.out, seeds=args.seed or [0], jobs=args.jobs, conditions=args.condition or None)
+    runs = args.out / experiment.name / "runs"
+    if args.restamp and (args.seed or args.condition):
+        raise SystemExit("lab verify: --restamp recomputes its own sample (every condition, at least 10 % of the "
+                         "records); it takes no --seed or --condition")
+    if args.restamp:
+        result = restamp(experiment, args.out, jobs=args.jobs)
+        checks = result.checks
+    else:
+        checks = spot_check(experiment, args.out, seeds=args.seed or None, jobs=args.jobs,
+                            conditions=args.condition or None)
     for check in checks:
         verdict = "identical" if check.identical else f"DIFFERS in {len(check.differences)} value(s)"
         print(f"  {check.condition:<28} seed {check.seed:<3} {verdict}")
         for line in check.differences[:10]:
             print(f"      {line}")
     same = sum(c.identical for c in checks)
-    print(f"{experiment.name}: {same} of {len(checks)} recomputed record(s) identical to {args.out / experiment.name}/runs "
-          "(curves, metrics, arrays; nothing written)")
-    return 0 if same == len(checks) else 1
+    print(f"{experiment.name}: {same} of {len(checks)} recomputed record(s) identical to {runs} "
+          "(curves, metrics, arrays)" + ("" if args.restamp else "; nothing written"))
+    if not args.restamp:
+        return 0 if same == len(checks) else 1
+    if not result.ok:
+        print(f"refused to re-stamp, nothing written: {result.refused}")
+        return 1
+    if not result.restamped and not result.rewritten:
+        print("no stale record: nothing to re-stamp")
+    else:
+        print(f"wrote the {len(result.rewritten)} recomputed record(s) and re-stamped {len(result.restamped)} "
+              "stale record(s) with the current code fingerprint (each keeps a 'restamped' mark)")
+    return 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -374,15 +393,21 @@ def build_parser() -> argparse.ArgumentParser:
     add_status_arguments(p)
     p.set_defaults(func=cmd_status)
 
-    p = sub.add_parser("verify", help="recompute stored records and compare them bit for bit (writes nothing)",
-                       description="Spot check: recompute the records of the given seeds (default 0) of every "
-                                   "condition (or those named) at the scale they were stored at, and compare their "
-                                   "curves, metrics and arrays exactly with the stored ones. Exit 1 if any differs.")
+    p = sub.add_parser("verify", help="recompute a sample of stored records, compare them bit for bit; --restamp re-stamps the rest",
+                       description="Spot check: recompute stored records at the scale they were stored at and "
+                                   "compare their curves, metrics and arrays exactly with the stored ones; exit 1 if "
+                                   "any differs. By default the verification sample: from the stale records if any, "
+                                   "else the fresh ones, one of every condition (and of every code that stamped it), "
+                                   "then the cheapest conditions' next seeds until at least 10 % of the records. "
+                                   "--seed/--condition check those instead. --restamp: see below.")
     p.add_argument("name", help="experiment name (see lab list)")
     p.add_argument("--seed", type=int, action="append", default=[], help="a seed to recompute (repeatable; default 0)")
     p.add_argument("--condition", action="append", default=[], help="a condition to check (repeatable; default all)")
     p.add_argument("--out", type=Path, default=Path("results"), help="the folder holding NAME/runs (default results)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes")
+    p.add_argument("--restamp", action="store_true",
+                   help="recompute the sample; if every record is identical, write those and re-stamp the other "
+                        "stale records with the current code fingerprint (marked 'restamped'); else write nothing")
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("reproduce", help="run every experiment (or those named) and write REPORT.md")

@@ -5,6 +5,8 @@ says how many jobs are fresh, stale or missing, and writes nothing."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 import textwrap
 from pathlib import Path
@@ -489,3 +491,122 @@ def test_lab_status_judges_the_job_time_to_come_from_the_recorded_wall_times(tmp
                     "counted at their condition's median), and no record to judge 2 job(s) of b by")
     assert _job_time_line([state("a", 0, STALE, 7200.0)]) == "job time, from the recorded wall times: 2.0 h"
     assert _job_time_line([state("b", 0, MISSING)]) == "job time, from the recorded wall times: no record to judge 1 job(s) of b by"
+
+
+# --- verify, then re-stamp --------------------------------------------------------------------
+
+
+def _lab_cli(*args: str, folder: Path) -> subprocess.CompletedProcess:
+    """The lab's command in a fresh process: it loads the experiment files as they are now (this
+    process has them loaded as they were)."""
+    env = {**os.environ, "LAB_EXPERIMENTS_PATH": f"{folder}:{FIXTURES}"}
+    return subprocess.run([sys.executable, "-m", "lab.cli", *args], capture_output=True, text=True, env=env)
+
+
+def _records(out: Path) -> dict[str, dict]:
+    return {f"{p.parent.name}/{p.stem}": json.loads(p.read_text()) for p in sorted((out / "toy-stale" / "runs").rglob("*.json"))}
+
+
+def test_a_neutral_refactor_is_verified_and_re_stamped_and_the_marks_survive_until_a_recompute(tmp_path, toy_folder):
+    out = tmp_path / "out"
+    experiment = registry.load_file(toy_folder / "toy_stale.py")
+    run_sweep(experiment, experiment.scale("quick"), out, progress=False)  # 2 conditions x 3 seeds
+    computed = _records(out)
+    _edit(toy_folder / "toy_stale.py", "OFFSET = 1.0", "OFFSET = 0.5 + 0.5")  # the same number, other code
+    assert _counts(status(experiment, quick=True, out_dir=out))["all"]["stale"] == 6
+
+    done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", folder=toy_folder)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "2 of 2 recomputed record(s) identical" in done.stdout  # one per condition (>= 10 % of 6)
+    after = _records(out)
+    verified = ["flat/0", "up/0"]
+    for key, record in after.items():
+        old = computed[key]
+        assert record["curves"] == old["curves"] and record["metrics"] == old["metrics"]
+        assert record["code_fingerprint"] != old["code_fingerprint"]  # the current code's now
+        if key in verified:  # recomputed by the current code: no mark
+            assert "restamped" not in record
+        else:
+            assert record["restamped"]["from_fingerprint"] == old["code_fingerprint"]
+            assert record["restamped"]["computed_fingerprint"] == old["code_fingerprint"]
+            assert record["restamped"]["verified"] == verified
+            assert record["wall_time_s"] == old["wall_time_s"]  # nothing else of the record moves
+    text = status(experiment, quick=True, out_dir=out)
+    assert _counts(text)["all"] == {"fresh": 2, "restamped": 4, "stale": 0, "missing": 0, "failed": 0}
+    assert "would compute 0 job(s) and keep 6" in text and "4 fresh record(s) were re-stamped" in text
+
+    # A second neutral change: re-stamped again, still naming the code that computed the numbers.
+    _edit(toy_folder / "toy_stale.py", "OFFSET = 0.5 + 0.5", "OFFSET = 2.0 / 2.0")
+    done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", folder=toy_folder)
+    assert done.returncode == 0, done.stdout + done.stderr
+    again = _records(out)
+    assert again["up/2"]["restamped"]["computed_fingerprint"] == computed["up/2"]["code_fingerprint"]
+    assert again["up/2"]["restamped"]["from_fingerprint"] == after["up/2"]["code_fingerprint"]
+
+    # The marks survive a load (lab run keeps every record and counts them apart) ...
+    registry._CACHE.pop((toy_folder / "toy_stale.py").resolve(), None)
+    sys.modules.pop("lab_experiments.toy_stale", None)
+    experiment = registry.load_file(toy_folder / "toy_stale.py")
+    metrics, result = run_experiment(experiment, quick=True, out_dir=out, progress=False)
+    assert (result.ran, result.skipped) == (0, 6)
+    assert metrics["provenance"] == {"computed": 2, "restamped": 4}
+    from lab.harness.report import render_report
+    assert "| 2 / 4 |" in render_report([metrics], out) and "4 re-stamped with its fingerprint" in render_report([metrics], out)
+    # ... and a recompute clears them.
+    metrics, result = run_experiment(experiment, quick=True, out_dir=out, progress=False, force=True)
+    assert result.ran == 6 and metrics["provenance"] == {"computed": 6, "restamped": 0}
+    assert not any("restamped" in r for r in _records(out).values())
+
+
+def test_a_one_ulp_change_in_a_job_refuses_the_re_stamp_and_writes_nothing(tmp_path, toy_folder):
+    out = tmp_path / "out"
+    experiment = registry.load_file(toy_folder / "toy_stale.py")
+    run_sweep(experiment, experiment.scale("quick"), out, progress=False)
+    _edit(toy_folder / "toy_stale.py", "OFFSET = 1.0", "OFFSET = 1.0000000000000002")  # the next float up
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", folder=toy_folder)
+    assert done.returncode == 1
+    runs = out / "toy-stale" / "runs"
+    assert f"refused to re-stamp, nothing written: {runs / 'flat' / '0.json'}: curves.value[0]: 1.0 stored, " \
+           "1.0000000000000002 now" in done.stdout
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before  # only the run lock came and went
+    assert _counts(status(experiment, quick=True, out_dir=out))["all"]["stale"] == 6
+
+
+def test_restamp_takes_its_own_sample(tmp_path, toy_folder):
+    out = tmp_path / "out"
+    experiment = registry.load_file(toy_folder / "toy_stale.py")
+    run_sweep(experiment, experiment.scale("quick"), out, progress=False)
+    done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", "--seed", "1", folder=toy_folder)
+    assert done.returncode != 0 and "takes no --seed or --condition" in done.stderr
+    done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", folder=toy_folder)  # nothing stale
+    assert done.returncode == 0 and "no stale record: nothing to re-stamp" in done.stdout
+    done = _lab_cli("verify", "toy-stale", "--out", str(tmp_path / "empty"), folder=toy_folder)
+    assert done.returncode == 2 and "no finished record to check against" in done.stderr
+
+
+def _state(condition: str, seed: int, state: str = STALE, *, wall: float = 1.0, fingerprint: str = "old") -> JobState:
+    return JobState(condition, seed, state, Path(f"{condition}/{seed}.json"),
+                    {"code_fingerprint": fingerprint, "wall_time_s": wall, "status": "ok"})
+
+
+def test_the_verification_sample_covers_every_condition_and_code_then_a_tenth_of_the_records_cheapest_first():
+    from lab.harness.verify import verification_sample
+
+    def picked(states):
+        return [f"{s.condition}/{s.seed}" for s in verification_sample(states)]
+
+    # 3 conditions x 10 seeds: one of each, the slowest included, is already 10 %.
+    states = [_state(c, s, wall=w) for c, w in (("slow", 900.0), ("mid", 60.0), ("cheap", 2.0)) for s in range(10)]
+    assert picked(states) == ["slow/0", "mid/0", "cheap/0"]
+    # 2 conditions x 40 seeds: 8 records, the extra ones from the cheaper condition first, in turn.
+    states = [_state(c, s, wall=w) for c, w in (("slow", 900.0), ("cheap", 2.0)) for s in range(40)]
+    assert picked(states) == ["slow/0", "slow/1", "slow/2", "slow/3", "cheap/0", "cheap/1", "cheap/2", "cheap/3"]
+    # Two codes stamped one condition's records: both are vouched for.
+    states = [_state("a", s, fingerprint="x" if s < 5 else "y") for s in range(10)]
+    assert picked(states) == ["a/0", "a/5"]
+    # The stale records are the pool when there are any; else the fresh ones.
+    states = [_state("a", 0, FRESH), _state("a", 1), _state("b", 0, FRESH), _state("b", 1, MISSING)]
+    assert picked(states) == ["a/1"]
+    assert picked([_state("a", 0, FRESH), _state("b", 3, FRESH), _state("b", 1, FAILED)]) == ["a/0", "b/3"]
+    assert picked([_state("a", 0, MISSING)]) == []

@@ -23,7 +23,7 @@ from scipy import stats
 
 from lab.harness.experiment import Experiment, Scale
 from lab.atomic_io import write_text_atomic
-from lab.harness.store import write_json_atomic
+from lab.harness.store import is_restamped, write_json_atomic
 
 CURVE_COLUMNS = ("condition", "seed", "trial", "metric", "value")
 
@@ -282,6 +282,10 @@ def write_outputs(
         "scale": {"name": scale.name, "seeds": scale.seeds, **dict(scale.params)},
         "runs": runs_block(experiment, scale, records),
         "jobs": {"total": len(records.all), "ok": len(records.ok), "failed": len(records.failed)},
+        # how the ok records came by the current code fingerprint: computed by it, or re-stamped after
+        # lab verify --restamp recomputed a sample identically
+        "provenance": {"computed": sum(not is_restamped(r) for r in records.ok),
+                       "restamped": sum(is_restamped(r) for r in records.ok)},
         "failed_jobs": [
             {"condition": r["condition"], "seed": r["seed"], "error": r.get("error", "")} for r in records.failed
         ],

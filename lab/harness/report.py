@@ -53,6 +53,15 @@ def runs_cell(r: dict[str, Any]) -> str:
     return f"**{cell}, --seeds {runs['seeds']}**" if runs["reduced"] else cell
 
 
+def provenance_cell(r: dict[str, Any]) -> str:
+    """How many ok records the current code computed and how many were re-stamped after
+    verification (``lab verify --restamp``); "—" for metrics written before this was kept."""
+    provenance = r.get("provenance")
+    if not provenance:
+        return "—"
+    return f"{provenance['computed']} / {provenance['restamped']}"
+
+
 def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: str = "lfd-lab report") -> str:
     lines = [f"# {title}", ""]
     if results:
@@ -66,9 +75,9 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
     # job time, not this run's wall time: a resumed sweep (or one with nothing left to run) keeps its records,
     # and the sum of their jobs' times is what the experiment costs
     # The reproduce wall time is that of the last sweep that ran every job (a reproduction from scratch).
-    lines += ["| experiment | reproduces | claims holding | failed jobs | runs per condition | job time (sum) "
-              "| reproduce wall time | peak RSS per worker |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += ["| experiment | reproduces | claims holding | failed jobs | runs per condition | records computed "
+              "/ re-stamped | job time (sum) | reproduce wall time | peak RSS per worker |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         held = sum(c["holds"] for c in r["claims"])
         reproduce_wall = r.get("reproduce_wall_s")
@@ -77,7 +86,8 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
         peak = f"{r['peak_rss_mb']:.0f} MB" if r.get("peak_rss_mb") else "-"
         lines.append(
             f"| [{r['experiment']}](#{r['experiment']}) | {_cell(r['figure'])} | {held}/{len(r['claims'])} "
-            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {runs_cell(r)} | {duration(r['job_time_s'])} "
+            f"| {r['jobs']['failed']}/{r['jobs']['total']} | {runs_cell(r)} | {provenance_cell(r)} "
+            f"| {duration(r['job_time_s'])} "
             f"| {wall} | {peak} |"
         )
     lines.append("")
@@ -86,6 +96,11 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
         lines += [f"## {name}", "", f"Reproduces: {r['figure']}.", ""]
         if r.get("runs"):
             lines += [f"Runs: {r['runs']['statement']}.", ""]
+        if r.get("provenance", {}).get("restamped"):
+            p = r["provenance"]
+            lines += [f"Records: {p['computed']} computed by the current code, {p['restamped']} re-stamped with its "
+                      "fingerprint after `lab verify --restamp` recomputed a sample of them bit for bit (each "
+                      "re-stamped record's `restamped` names the sample).", ""]
         if r.get("description"):
             lines += [r["description"], ""]
         if r["claims"]:

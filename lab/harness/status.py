@@ -17,13 +17,16 @@ from lab.harness.experiment import Experiment, Scale
 from lab.harness.registry import get_experiment
 from lab.harness.report import rerun_command
 from lab.harness.runner import DEFAULT_OUT
-from lab.harness.store import RunStore
+from lab.harness.store import RunStore, is_restamped
 from lab.harness.sweep import FAILED, FRESH, MISSING, OTHER_SCALE, STALE, UNREADABLE, JobState, job_states
+
+RESTAMPED = "restamped"  # a column of the table: fresh by verification (lab verify --restamp), not computed
 
 DESCRIPTION = """\
 Count, per condition, the jobs of an experiment by the state of their records in DIR/NAME/runs:
 fresh (an ok record computed by the current code, condition parameters and scale: lab run keeps
-it), stale (an ok record computed by other code or condition parameters: lab run recomputes it),
+it), restamped (shown when there are any: fresh too, but stamped with the current code by lab
+verify --restamp after a sample of records recomputed identically, not computed by it), stale (an ok record computed by other code or condition parameters: lab run recomputes it),
 missing (no record, or a file that is not a usable record: lab run computes it) and failed (a
 record of a job that raised: lab run retries it). Records of another scale are counted apart
 (lab run refuses to overwrite them without --force). The code is the job function and the lab
@@ -52,12 +55,15 @@ def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: S
                   *, extra: int = 0) -> str:
     """The table and the notes ``lab status`` prints."""
     default = experiment.scales[scale.name].seeds
-    columns = [FRESH, STALE, MISSING, FAILED]
+    restamped = [s for s in states if s.state == FRESH and is_restamped(s.record)]
+    columns = [FRESH, RESTAMPED] if restamped else [FRESH]
+    columns += [STALE, MISSING, FAILED]
     if any(s.state == OTHER_SCALE for s in states):
         columns.append(OTHER_SCALE)
     counts = {c.name: Counter() for c in experiment.conditions}
     for s in states:
-        counts[s.condition][MISSING if s.state == UNREADABLE else s.state] += 1  # unusable is as good as absent
+        state = MISSING if s.state == UNREADABLE else s.state  # unusable is as good as absent
+        counts[s.condition][RESTAMPED if state == FRESH and is_restamped(s.record) else state] += 1
     total = sum(counts.values(), Counter())
     width = max(len("condition"), *(len(name) for name in counts))
     reduced = "" if scale.seeds == default else f", --seeds {scale.seeds}"
@@ -76,6 +82,9 @@ def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: S
         if unknown:
             lines.append(f"{unknown} stale record(s) carry no code parts (stamped by an older fingerprint rule): "
                          "what changed is not known")
+    if restamped:
+        lines.append(f"{len(restamped)} fresh record(s) were re-stamped after verification, not computed by this code "
+                     "(lab verify --restamp; each record's 'restamped' names the records recomputed to vouch for it)")
     for s in states:
         if s.state == UNREADABLE:
             lines.append(f"counted as missing: {s.detail}")
@@ -89,8 +98,9 @@ def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: S
         lines.append(f"`{command}` would refuse to run: {other} record(s) were computed at another scale "
                      "(use another --out, or --force to overwrite them)")
     else:
-        todo = sum(total.values()) - total[FRESH]
-        lines.append(f"`{command}` would compute {todo} job(s) and keep {total[FRESH]}")
+        kept = total[FRESH] + total[RESTAMPED]
+        todo = sum(total.values()) - kept
+        lines.append(f"`{command}` would compute {todo} job(s) and keep {kept}")
         if todo:
             lines.append(_job_time_line(states))
     return "\n".join(lines)

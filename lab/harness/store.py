@@ -136,6 +136,15 @@ class RunStore:
         return record
 
 
+RESTAMP_KEY = "restamped"  # a record's mark: {from_fingerprint, computed_fingerprint, verified, at}
+
+
+def is_restamped(record: dict[str, Any] | None) -> bool:
+    """Whether ``record`` holds its code fingerprint by verification (``lab verify --restamp``:
+    a sample of its experiment's records recomputed identically) rather than by computation."""
+    return isinstance(record, dict) and isinstance(record.get(RESTAMP_KEY), dict)
+
+
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 

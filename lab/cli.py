@@ -221,11 +221,11 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
     experiment = get_experiment(args.name)
     runs = args.out / experiment.name / "runs"
-    if args.restamp and (args.seed or args.condition):
+    if args.restamp and args.seed:
         raise SystemExit("lab verify: --restamp recomputes its own sample (every condition, at least 10 % of the "
-                         "records); it takes no --seed or --condition")
+                         "records); it takes no --seed")
     if args.restamp:
-        result = restamp(experiment, args.out, jobs=args.jobs)
+        result = restamp(experiment, args.out, jobs=args.jobs, conditions=args.condition or None)
         checks = result.checks
     else:
         checks = spot_check(experiment, args.out, seeds=args.seed or None, jobs=args.jobs,
@@ -399,7 +399,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "any differs. By default the verification sample: from the stale records if any, "
                                    "else the fresh ones, one of every condition (and of every code that stamped it), "
                                    "then the cheapest conditions' next seeds until at least 10 % of the records. "
-                                   "--seed/--condition check those instead. --restamp: see below.")
+                                   "--seed checks those seeds instead; --condition limits either to those conditions "
+                                   "(with --restamp, the sample and the re-stamp: a change that moves one condition's "
+                                   "numbers leaves the others to re-stamp). --restamp: see below.")
     p.add_argument("name", help="experiment name (see lab list)")
     p.add_argument("--seed", type=int, action="append", default=[], help="a seed to recompute (repeatable; default 0)")
     p.add_argument("--condition", action="append", default=[], help="a condition to check (repeatable; default all)")

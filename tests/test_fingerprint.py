@@ -578,7 +578,7 @@ def test_restamp_takes_its_own_sample(tmp_path, toy_folder):
     experiment = registry.load_file(toy_folder / "toy_stale.py")
     run_sweep(experiment, experiment.scale("quick"), out, progress=False)
     done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", "--seed", "1", folder=toy_folder)
-    assert done.returncode != 0 and "takes no --seed or --condition" in done.stderr
+    assert done.returncode != 0 and "takes no --seed" in done.stderr
     done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", folder=toy_folder)  # nothing stale
     assert done.returncode == 0 and "no stale record: nothing to re-stamp" in done.stdout
     done = _lab_cli("verify", "toy-stale", "--out", str(tmp_path / "empty"), folder=toy_folder)
@@ -610,3 +610,21 @@ def test_the_verification_sample_covers_every_condition_and_code_then_a_tenth_of
     assert picked(states) == ["a/1"]
     assert picked([_state("a", 0, FRESH), _state("b", 3, FRESH), _state("b", 1, FAILED)]) == ["a/0", "b/3"]
     assert picked([_state("a", 0, MISSING)]) == []
+
+
+def test_a_change_that_moves_one_condition_re_stamps_the_others_by_condition(tmp_path, toy_folder):
+    out = tmp_path / "out"
+    experiment = registry.load_file(toy_folder / "toy_stale.py")
+    run_sweep(experiment, experiment.scale("quick"), out, progress=False)
+    job = toy_folder / "toy_stale.py"
+    job.write_text(job.read_text().replace("condition.drift + OFFSET", "1.5 * condition.drift + OFFSET"))
+    done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", folder=toy_folder)
+    assert done.returncode == 1 and f"{out / 'toy-stale' / 'runs' / 'up' / '0.json'}: curves.value[0]" in done.stdout
+    done = _lab_cli("verify", "toy-stale", "--out", str(out), "--restamp", "--condition", "flat", folder=toy_folder)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "1 of 1 recomputed record(s) identical" in done.stdout  # flat/0 alone: >= 10 % of flat's 3
+    assert _counts(status(experiment, quick=True, out_dir=out)) == {
+        "flat": {"fresh": 1, "restamped": 2, "stale": 0, "missing": 0, "failed": 0},
+        "up": {"fresh": 0, "restamped": 0, "stale": 3, "missing": 0, "failed": 0},
+        "all": {"fresh": 1, "restamped": 2, "stale": 3, "missing": 0, "failed": 0},
+    }

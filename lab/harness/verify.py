@@ -162,15 +162,15 @@ def spot_check(experiment: Experiment, out_dir: Path, *, seeds: Sequence[int] | 
                conditions: Sequence[str] | None = None) -> list[SpotCheck]:
     """Recompute stored records of ``experiment`` under ``out_dir/NAME`` at the scale they were
     stored at and compare; writes nothing. With ``seeds``, those seeds of every condition (or of
-    ``conditions``); without, the ``verification_sample``."""
+    ``conditions``); without, the ``verification_sample`` of those conditions' records."""
     store = RunStore(Path(out_dir) / experiment.name)
-    if seeds is None and conditions is None:
-        return _recompute(experiment, _sample_jobs(experiment, store)[1], jobs)
+    if seeds is None:
+        return _recompute(experiment, _sample_jobs(experiment, store, conditions)[1], jobs)
     names = list(conditions) if conditions else [c.name for c in experiment.conditions]
     todo: list[tuple[Job, dict]] = []
     for name in names:
         experiment.condition(name)  # KeyError naming the known conditions
-        for seed in (0,) if seeds is None else seeds:
+        for seed in seeds:
             record = store.read(name, seed)
             if record is None or record.get("status") != "ok":
                 raise ValueError(f"{store.path(name, seed)}: no finished record to check against")
@@ -179,10 +179,15 @@ def spot_check(experiment: Experiment, out_dir: Path, *, seeds: Sequence[int] | 
     return _recompute(experiment, todo, jobs)
 
 
-def _sample_jobs(experiment: Experiment, store: RunStore) -> tuple[list[JobState], list[tuple[Job, dict]]]:
-    """The job states at the records' scale and the jobs of their verification sample."""
+def _sample_jobs(experiment: Experiment, store: RunStore,
+                 conditions: Sequence[str] | None = None) -> tuple[list[JobState], list[tuple[Job, dict]]]:
+    """The job states at the records' scale (of ``conditions``, default all) and the jobs of
+    their verification sample."""
+    for name in conditions or ():
+        experiment.condition(name)  # KeyError naming the known conditions
     scale = _records_scale(experiment, store)
-    states = job_states(experiment, scale, store, job_code(experiment))
+    states = [s for s in job_states(experiment, scale, store, job_code(experiment))
+              if not conditions or s.condition in conditions]
     sample = verification_sample(states)
     if not sample:
         raise ValueError(f"{store.runs}: no fresh or stale record of the {scale.name!r} scale's parameters to "
@@ -191,13 +196,16 @@ def _sample_jobs(experiment: Experiment, store: RunStore) -> tuple[list[JobState
                     for s in sample]
 
 
-def restamp(experiment: Experiment, out_dir: Path, *, jobs: int = 1, now: datetime | None = None) -> Restamp:
-    """Recompute the verification sample of ``experiment``'s records under ``out_dir/NAME``;
-    if every one is identical, write the recomputed ones and re-stamp the other stale records
-    with the current code fingerprint (module docstring); else write nothing and say why."""
+def restamp(experiment: Experiment, out_dir: Path, *, jobs: int = 1, conditions: Sequence[str] | None = None,
+            now: datetime | None = None) -> Restamp:
+    """Recompute the verification sample of ``experiment``'s records under ``out_dir/NAME``
+    (of ``conditions`` only, when given: a change that moves one condition's numbers leaves the
+    others to re-stamp); if every one is identical, write the recomputed ones and re-stamp the
+    other stale records with the current code fingerprint (module docstring); else write
+    nothing and say why."""
     store = RunStore(Path(out_dir) / experiment.name)
     with folder_lock(store.root):  # no lab run may write records while they are judged and re-stamped
-        states, todo = _sample_jobs(experiment, store)
+        states, todo = _sample_jobs(experiment, store, conditions)
         stale = [s for s in states if s.state == STALE]
         checks = _recompute(experiment, todo, jobs)
         result = Restamp(checks)

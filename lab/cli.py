@@ -8,7 +8,7 @@
     lab status NAME [--quick] [--seeds N] [--out DIR]
     lab verify NAME [--seed S ...] [--condition C ...] [--out DIR] [--jobs N] [--restamp]
     lab reproduce [NAME ...] [--quick] [--jobs N] [--scheduler ADDR] [--out DIR]
-    lab golden update|check NAME
+    lab golden update|check NAME [--exact]
     lab bench [--quick] [--out DIR] [NAME ...]
     lab bench --readme [README] [--out DIR]
 """
@@ -269,7 +269,7 @@ def cmd_golden(args: argparse.Namespace) -> int:
     if args.action == "update":
         print(f"wrote {golden.update(experiment)} (review the diff before committing)")
         return 0
-    problems = golden.check(experiment)
+    problems = golden.check(experiment, exact=args.exact)
     for line in problems:
         print(line)
     print(f"{experiment.name}: {'matches' if not problems else f'{len(problems)} value(s) moved'} "
@@ -420,6 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("golden", help="golden learning curves for the regression tests")
     p.add_argument("action", choices=["update", "check"])
     p.add_argument("name")
+    p.add_argument("--exact", action="store_true",
+                   help="check: compare at rtol 0 instead of the experiment's tolerance (a change meant to be neutral)")
     p.set_defaults(func=cmd_golden)
 
     p = sub.add_parser("compile", help="compile the numba kernels into their on-disk cache (make install runs it)",

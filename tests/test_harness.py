@@ -486,6 +486,18 @@ def test_golden_compare_names_what_moved(tmp_path):
     assert compare(tmp_path / "g.csv", tmp_path / "g.csv", GoldenTolerance()) == []
 
 
+def test_golden_check_exact_refuses_a_one_ulp_move_that_the_tolerance_lets_pass(tmp_path):
+    from lab.harness.experiment import GoldenTolerance
+    from lab.harness.golden import EXACT
+
+    header = "condition,seed,trial,metric,value\n"
+    (tmp_path / "g.csv").write_text(header + "a,0,0,m,1.0\n")
+    (tmp_path / "n.csv").write_text(header + f"a,0,0,m,{float(np.nextafter(1.0, 2.0))!r}\n")
+    assert compare(tmp_path / "n.csv", tmp_path / "g.csv", GoldenTolerance(rtol=1e-9, why="test")) == []
+    assert [p.split(":")[0] for p in compare(tmp_path / "n.csv", tmp_path / "g.csv", EXACT)] == [
+        "condition=a, seed=0, trial=0, metric=m"]
+
+
 def test_mean_ci_is_a_student_t_interval():
     ci = mean_ci([1.0, 2.0, 3.0])
     assert ci["mean"] == 2.0 and ci["ci_high"] - 2.0 == pytest.approx(4.302653 / np.sqrt(3), rel=1e-6)

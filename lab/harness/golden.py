@@ -73,10 +73,15 @@ def update(experiment: Experiment) -> Path:
     return target
 
 
-def check(experiment: Experiment) -> list[str]:
-    """Recompute the quick curves and compare them with the golden file."""
+EXACT = GoldenTolerance(0.0, 0.0, "exact: a change meant to move no number moves none, to the last bit")
+
+
+def check(experiment: Experiment, *, exact: bool = False) -> list[str]:
+    """Recompute the quick curves and compare them with the golden file, within the
+    experiment's tolerance or, with ``exact``, bit for bit (how a neutral change is shown to be
+    one before ``lab verify --restamp``)."""
     target = golden_path(experiment.name)
     if not target.is_file():
         return [f"no golden file {target}; create it with `lab golden update {experiment.name}`"]
     with tempfile.TemporaryDirectory() as tmp:
-        return compare(run_quick(experiment, Path(tmp)), target, experiment.golden)
+        return compare(run_quick(experiment, Path(tmp)), target, EXACT if exact else experiment.golden)

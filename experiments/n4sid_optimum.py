@@ -219,8 +219,9 @@ EXPERIMENT = Experiment(
     figures=(figure_ratios,),
     claims=(open_loop_near_optimum, closed_loop_near_optimum, not_worse_than_nfoursid),
     aggregates=aggregates,
-    golden=GoldenTolerance(atol=0.0, rtol=1e-6, why="deterministic; the refinement stops at relative tolerance 1e-10, "
-                                                    "so a last-bit BLAS difference moves a ratio far less than 1e-6"),
+    golden=GoldenTolerance(atol=0.0, rtol=1e-6, why="deterministic; the refinement stops at relative tolerance 1e-10 "
+                                                    "or after 30 iterations, a fixed path: a last-bit BLAS difference "
+                                                    "moves a ratio far less than 1e-6"),
 )
 
 

@@ -423,7 +423,7 @@ def refine_prediction_error(model: StateSpaceModel, us: list[np.ndarray], ys: li
     ``(A, B, C, D, K)`` (``D`` fixed at 0 without ``feedthrough``) that minimise the sum of
     squared :func:`prediction_errors` on the (centred) sequences, by scipy's trust-region
     reflective least squares (``least_squares(method="trf")``, finite-difference Jacobian, at
-    most ``max_iterations`` Jacobians' worth of evaluations, relative tolerance 1e-10) from
+    most ``max_iterations`` iterations, so at most as many Jacobians, relative tolerance 1e-10) from
     ``model``, the first ``skip`` errors of each sequence (the predictor's start-up from
     ``z = 0``) left out. The refined model is returned
     only if it predicts the training data better, its predictor ``A - K C`` is stable and
@@ -458,8 +458,12 @@ def refine_prediction_error(model: StateSpaceModel, us: list[np.ndarray], ys: li
     before = residuals(start)
     if not np.all(np.isfinite(before)) or np.max(np.abs(np.linalg.eigvals(A - K @ C))) >= 1.0:
         return model  # an unstable predictor's errors grow without bound: no criterion to descend
+    # trf's max_nfev counts the evaluations at trial points, one per iteration, and not the
+    # Jacobian's finite differences: it caps the iterations. (It was once max_iterations * (size
+    # + 1), meant as that many Jacobians' worth of evaluations, but allowing that many iterations:
+    # a 156-parameter refinement on the arm-held pole ran its 4665 Jacobians, 3 min, unconverged.)
     with np.errstate(over="ignore", invalid="ignore"):
-        fit = scipy.optimize.least_squares(residuals, start, method="trf", max_nfev=max_iterations * (start.size + 1),
+        fit = scipy.optimize.least_squares(residuals, start, method="trf", max_nfev=max_iterations,
                                            ftol=_PEM_TOLERANCE, xtol=_PEM_TOLERANCE, gtol=_PEM_TOLERANCE)
     if not (np.all(np.isfinite(fit.x)) and np.all(np.isfinite(fit.fun)) and fit.fun @ fit.fun < before @ before):
         return model

@@ -152,3 +152,29 @@ def test_random_fourier_projection_keeps_the_leading_directions():
     np.testing.assert_allclose(variances, features.variances_, rtol=1e-6)
     # The first direction is a smooth function of the dominant input coordinate.
     assert abs(np.corrcoef(Z[:, 1], X[:, 0])[0, 1]) > 0.8 or abs(np.corrcoef(Z[:, 1], X[:, 0] ** 2)[0, 1]) > 0.8
+
+
+def test_cross_validation_shares_the_features_within_a_fold_and_fits_the_same_model(monkeypatch):
+    """The random-feature maps and features do not depend on the penalties: the candidates of
+    one fold share them (once per fold, not once per candidate), bit for bit as if each had
+    computed its own."""
+    o, a, _ = hysteresis_policy(1200, 3)
+    train, test = split(o, a)
+    calls = []
+    features = HSEPSRPolicy._features
+    monkeypatch.setattr(HSEPSRPolicy, "_features", lambda self, *args: calls.append(1) or features(self, *args))
+    shared = HSEPSRPolicy(ridge="auto", kbr_reg="auto", n_rff=100, seed=2).fit(train)
+    assert len(calls) == 5 + 1  # one per fold of the 9 candidates, and the final fit
+    fit = HSEPSRPolicy._fit
+
+    def without_cache(self, sequences, params):
+        if hasattr(self, "_cv_cache"):
+            self._cv_cache = None  # what the fit sees outside cross-validation
+        return fit(self, sequences, params)
+
+    monkeypatch.setattr(HSEPSRPolicy, "_fit", without_cache)
+    calls.clear()
+    alone = HSEPSRPolicy(ridge="auto", kbr_reg="auto", n_rff=100, seed=2).fit(train)
+    assert len(calls) == 5 * 9 + 1
+    assert alone.chosen_params_ == shared.chosen_params_
+    assert np.array_equal(alone.predict_actions(test), shared.predict_actions(test))

@@ -228,9 +228,10 @@ class HSEPSRPolicy(PolicyLearner):
         coords = (future - self.future_mean_) @ self.state_basis_
         return np.hstack([np.ones((coords.shape[0], 1)), coords])
 
-    def _fit(self, sequences: list[Segment], params: dict[str, Any]) -> None:
+    def _features(self, sequences: list[Segment], params: dict[str, Any]) -> dict[str, Any]:
+        """The scalers, the four random-feature maps and the training rows' features; sets the
+        scalers and maps on ``self`` (``_gamma`` and ``_standardised`` read them)."""
         k = int(params["window"])
-        ridge, kbr_reg = float(params["ridge"]), float(params["kbr_reg"])
         self.observation_scaler_ = Standardizer(np.concatenate([s.observations for s in sequences]))
         self.action_scaler_ = Standardizer(np.concatenate([s.actions for s in sequences]))
         # Training rows t = k .. T-k-1: a full history before t and a full future after t+1.
@@ -259,9 +260,30 @@ class HSEPSRPolicy(PolicyLearner):
         self.input_features_ = RFFProjection(self.n_rff, self.input_dim, scale, generator(self.seed, 2)).fit(O)
         self.output_features_ = RFFProjection(self.n_rff, self.output_dim, scale, generator(self.seed, 3),
                                               whiten=True).fit(A)
-        eta = self.history_features_(H)
-        psi, psi_next = self.future_features_(F)[:, 1:], self.future_features_(F1)[:, 1:]
-        phi, gamma = self.input_features_(O), self._gamma(A)
+        maps = (self.observation_scaler_, self.action_scaler_, self.history_features_, self.future_features_,
+                self.input_features_, self.output_features_)
+        return {"maps": maps, "eta": self.history_features_(H), "psi": self.future_features_(F)[:, 1:],
+                "psi_next": self.future_features_(F1)[:, 1:], "phi": self.input_features_(O), "gamma": self._gamma(A),
+                "Y": Y}
+
+    # What the features depend on (not the penalties, the state's size or the refinement): the
+    # candidates of one cross-validation fold that differ only in those share them.
+    _FEATURE_PARAMS = ("window", "future", "bandwidth_scale", "n_rff", "future_dim", "input_dim", "output_dim", "seed")
+
+    def _fit(self, sequences: list[Segment], params: dict[str, Any]) -> None:
+        k = int(params["window"])
+        ridge, kbr_reg = float(params["ridge"]), float(params["kbr_reg"])
+        cache = getattr(self, "_cv_cache", None)
+        key = ("features", *(params[name] for name in self._FEATURE_PARAMS))
+        if cache is not None and key in cache:
+            features = cache[key]
+        else:
+            features = self._features(sequences, params)
+            if cache is not None:
+                cache[key] = features
+        (self.observation_scaler_, self.action_scaler_, self.history_features_, self.future_features_,
+         self.input_features_, self.output_features_) = features["maps"]
+        eta, psi, psi_next, phi, gamma, Y = (features[name] for name in ("eta", "psi", "psi_next", "phi", "gamma", "Y"))
 
         # Stage 1 and the state space (the principal subspace of the predicted future).
         self.future_mean_ = psi.mean(axis=0)

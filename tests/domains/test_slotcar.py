@@ -52,6 +52,15 @@ def test_projection_onto_the_track_inverts_offsetting():
         assert np.max(np.abs(off - lateral)) < 1e-9
 
 
+def test_the_track_remembers_recent_projections_and_gives_the_same_floats():
+    rng = np.random.default_rng(0)
+    points = c.TRACK.offset_points(rng.uniform(0.0, c.TRACK.length, 30), 0.01) + rng.normal(0, 0.005, (30, 2))
+    fresh = [c.TRACK._nearest(float(x), float(y)) for x, y in points]
+    for _ in range(2):  # computed, then (for the last few) remembered
+        assert [c.TRACK.nearest(float(x), float(y)) for x, y in points] == fresh
+        assert [c.TRACK.nearest(float(x), float(y)) for x, y in points[::-1]] == fresh[::-1]
+
+
 def test_the_expert_laps_for_two_minutes_without_deslotting():
     env = lab.make("slotcar", max_episode_steps=1200)
     expert = make_expert("slotcar", env)

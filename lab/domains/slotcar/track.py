@@ -69,6 +69,7 @@ class Track:
         self._starts = np.array(starts)
         self._offsets = np.concatenate([[0.0], np.cumsum([s.length for s in self.segments])])
         self.length = float(self._offsets[-1])
+        self._nearest_memo: dict[tuple[float, float], tuple[float, float]] = {}
 
     # ------------------------------------------------------------------ by arc length
     def _locate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -120,6 +121,17 @@ class Track:
 
     def nearest(self, x: float, y: float) -> tuple[float, float]:
         """``project`` of one position, as Python floats: ``(s, lateral)``."""
+        # A race asks for the guide's place several times per control step (reward, deslotted,
+        # info): the last few answers are kept, keyed by the exact position.
+        key = (x, y)
+        found = self._nearest_memo.get(key)
+        if found is None:
+            if len(self._nearest_memo) >= 8:
+                self._nearest_memo.clear()
+            found = self._nearest_memo[key] = self._nearest(x, y)
+        return found
+
+    def _nearest(self, x: float, y: float) -> tuple[float, float]:
         # Per segment in Python floats (a car's position at every control step: numpy's call
         # overhead on a dozen segments would cost more than the arithmetic).
         best = (math.inf, 0.0, 0.0)

@@ -60,23 +60,21 @@ def moth_env(forest: int, trial_seconds: float):
     return lab.make("lab/MothFlight-v0", forest_seed=forest, episode_seconds=trial_seconds)
 
 
-def fly_trials(forest: int, trial_seconds: float) -> tuple[list[Trajectory], list[float]]:
-    """The moth's first ``TRIALS`` full-length flights in ``forest`` (images kept), and the
-    seconds flown in every attempt they took. Attempt ``k`` starts with env seed and moth seed
-    ``1000 * forest + k`` (the start heading and the motor noise)."""
-    env = moth_env(forest, trial_seconds)
+def fly_trials(env, forest: int) -> tuple[list[Trajectory], list[float]]:
+    """The moth's first ``TRIALS`` full-length flights in ``forest``'s ``env`` (images kept),
+    and the seconds flown in every attempt they took. Attempt ``k`` starts with env seed and
+    moth seed ``1000 * forest + k`` (the start heading and the motor noise)."""
     steps = env.unwrapped.config.max_episode_steps
     flights, flown = [], []
     while len(flights) < TRIALS:
         if len(flown) == MAX_ATTEMPTS:
-            raise RuntimeError(f"forest {forest}: the moth flew {len(flights)} full trials of {trial_seconds:g} s "
-                               f"in {MAX_ATTEMPTS} attempts")
+            raise RuntimeError(f"forest {forest}: the moth flew {len(flights)} full trials of "
+                               f"{steps * env.unwrapped.dt:g} s in {MAX_ATTEMPTS} attempts")
         seed = 1000 * forest + len(flown)
         trial = rollout(env, hawkmoth(env, seed=seed), steps=steps, seed=seed, name=f"forest{forest}-attempt{seed}")
         flown.append(trial.T * env.unwrapped.dt)
         if trial.T == steps and not trial.info["terminated"]:
             flights.append(trial)
-    env.close()
     return flights, flown
 
 
@@ -91,14 +89,11 @@ def _feature_trajectory(pipeline: Pipeline, trial: Trajectory, name: str) -> Tra
                       states=trial.states, name=name)
 
 
-def fly_policy(policy, forest: int, trial_seconds: float, start_state: np.ndarray, seed: int) -> Trajectory:
-    """``policy`` (on frames) flies from ``start_state`` for the trial's length or until it hits a trunk."""
-    env = moth_env(forest, trial_seconds)
-    try:
-        return rollout(env, policy, steps=env.unwrapped.config.max_episode_steps, seed=seed,
-                       options={"state": start_state}, name="closed-loop")
-    finally:
-        env.close()
+def fly_policy(env, policy, start_state: np.ndarray, seed: int) -> Trajectory:
+    """``policy`` (on frames) flies in ``env`` from ``start_state`` for the trial's length or
+    until it hits a trunk."""
+    return rollout(env, policy, steps=env.unwrapped.config.max_episode_steps, seed=seed,
+                   options={"state": start_state}, name="closed-loop")
 
 
 def path_divergence(a: np.ndarray, b: np.ndarray) -> float:
@@ -108,8 +103,17 @@ def path_divergence(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
-    trial_seconds = float(scale.trial_seconds)
-    flights, flown = fly_trials(seed, trial_seconds)
+    # One env (one compiled forest, one GL context) for every flight of the run: each flight
+    # starts with a seeded reset, so it flies as in an env of its own.
+    env = moth_env(seed, float(scale.trial_seconds))
+    try:
+        return _run(env, seed)
+    finally:
+        env.close()
+
+
+def _run(env, seed: int) -> dict:
+    flights, flown = fly_trials(env, seed)
     train_flights, test_flight = flights[:2], flights[2]
     dt = 1.0 / moth_constants.CONTROL_RATE_HZ
     metrics: dict[str, float] = {"attempts": float(len(flown)), "collision_rate": (len(flown) - TRIALS) / len(flown)}
@@ -141,8 +145,8 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
 
     # Beyond the paper: each learned policy flies from the test trial's start.
     for name in LEARNERS:
-        flown = fly_policy(FeaturePolicy(pipeline, fitted[name], camera=EYE), seed, trial_seconds,
-                           test_flight.states[0], int(test_flight.info["seed"]))
+        flown = fly_policy(env, FeaturePolicy(pipeline, fitted[name], camera=EYE), test_flight.states[0],
+                           int(test_flight.info["seed"]))
         metrics[f"closed_flown_s_{name}"] = flown.T * dt
         metrics[f"closed_collided_{name}"] = float(bool(flown.info.get("terminated", False)))
         metrics[f"closed_divergence_m_{name}"] = path_divergence(flown.states, test_flight.states)
@@ -349,7 +353,11 @@ def _check_as_recorded(record: dict, trial: int, states: np.ndarray) -> None:
 def _fly_again(forest: int, trial_seconds: float) -> list[Trajectory]:
     """A run's three trials flown again (the same code and seeds fly the same trials), frames
     included, for the outputs that need what the records do not keep."""
-    return fly_trials(forest, trial_seconds)[0]
+    env = moth_env(forest, trial_seconds)
+    try:
+        return fly_trials(env, forest)[0]
+    finally:
+        env.close()
 
 
 def _first_run_flights(records: Records) -> tuple[dict, list[Trajectory]]:

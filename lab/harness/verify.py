@@ -117,7 +117,7 @@ def verification_sample(states: Sequence[JobState], *, fraction: float = SAMPLE_
     return sorted(chosen.values(), key=lambda s: rank[(s.condition, s.seed)])
 
 
-def _stored_scale(experiment: Experiment, store: RunStore, record: dict[str, Any], where: Path) -> Scale:
+def _stored_scale(experiment: Experiment, record: dict[str, Any], where: Path) -> Scale:
     scale = experiment.scale(record.get("scale"))
     if record.get("scale_fingerprint") != scale.fingerprint():
         raise ValueError(f"{where}: stored at other {record.get('scale')!r} scale parameters than "
@@ -174,7 +174,7 @@ def spot_check(experiment: Experiment, out_dir: Path, *, seeds: Sequence[int] | 
             record = store.read(name, seed)
             if record is None or record.get("status") != "ok":
                 raise ValueError(f"{store.path(name, seed)}: no finished record to check against")
-            scale = _stored_scale(experiment, store, record, store.path(name, seed))
+            scale = _stored_scale(experiment, record, store.path(name, seed))
             todo.append((Job(experiment.name, experiment.source_file, name, seed, scale), record))
     return _recompute(experiment, todo, jobs)
 

@@ -638,3 +638,25 @@ def test_an_experiments_settings_join_every_scale_and_unknown_ones_are_refused()
     assert changed.vision == "rendered" and changed.fingerprint() != default.fingerprint()
     with pytest.raises(ValueError, match="no setting 'colour'"):
         experiment.scale("quick", settings={"colour": "red"})
+
+
+def test_records_are_the_same_whatever_the_blas_threads_and_jobs(tmp_path):
+    """The lab pins one BLAS thread in every process that computes a job (lab/harness/blas.py):
+    without it, the slotcar's HSE-PSR and DAgger numbers moved with OPENBLAS_NUM_THREADS and
+    between --jobs 1 and the joblib workers."""
+    records = {}
+    for threads, jobs in (("unset", 1), ("1", 1), ("2", 1), ("unset", 2)):
+        env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+        if threads != "unset":
+            env.update(OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads)
+        out = tmp_path / f"{threads}-{jobs}"
+        done = subprocess.run([sys.executable, "-m", "lab.cli", "run", "slotcar", "--quick", "--seeds", "1",
+                               "--jobs", str(jobs), "--out", str(out), "--no-progress"],
+                              capture_output=True, text=True, env=env)
+        assert done.returncode == 0, done.stderr[-2000:]
+        record = json.loads((out / "slotcar" / "runs" / "demonstration" / "0.json").read_text())
+        records[(threads, jobs)] = {key: record[key] for key in ("curves", "metrics", "arrays")}
+    reference = records[("1", 1)]
+    assert len(reference["metrics"]) > 20
+    for key, record in records.items():
+        assert record == reference, f"OPENBLAS_NUM_THREADS={key[0]}, --jobs {key[1]}"

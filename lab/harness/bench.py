@@ -43,6 +43,7 @@ from typing import Any
 
 from lab.atomic_io import write_text_atomic
 from lab.harness.aggregate import environment_info
+from lab.harness.blas import one_blas_thread
 from lab.harness.store import write_json_atomic
 from lab.resources import resource_dir
 
@@ -285,7 +286,8 @@ def run_benchmarks(out_dir: Path, *, quick: bool, names: list[str] | None = None
         entry: dict[str, Any] = {"description": available[name].description}
         previous, _FULL_RUN = _FULL_RUN, not quick
         try:
-            measurements = dict(available[name].run(quick))
+            with one_blas_thread():  # as every job runs: the peers and the lab are timed alike
+                measurements = dict(available[name].run(quick))
             checked = validate_headline(name, measurements.pop("headline", {}))
             clash = sorted(set(checked) & set(headline))
             if clash:

@@ -29,6 +29,7 @@ from typing import Any
 from tqdm import tqdm
 
 from lab.harness.aggregate import environment_info
+from lab.harness.blas import one_blas_thread
 from lab.harness.experiment import Experiment, Scale
 from lab.harness.fingerprint import JobCode, changed_parts, job_code
 from lab.harness.registry import get_experiment, load_file
@@ -82,6 +83,22 @@ def _load(job: Job) -> Experiment:
     return get_experiment(job.experiment)
 
 
+def _compute(job: Job, record: dict[str, Any]) -> dict[str, Any]:
+    """The job's result; stamps ``record`` with the code that computes it first."""
+    experiment = _load(job)
+    code, params = job_code(experiment), experiment.condition(job.condition).params
+    record["code_fingerprint"] = code.fingerprint(params)
+    record["code_parts"] = code.parts(params)  # so that a stale record can say what changed
+    record["versions"] = environment_info()["versions"]  # third-party code is not fingerprinted: say which ran
+    result = experiment.run(experiment.condition(job.condition), job.seed, job.scale)
+    if not isinstance(result, dict):
+        raise TypeError(f"run() must return a dict record, got {type(result).__name__}")
+    unknown = sorted(set(result) - {"curves", "metrics", "arrays"})
+    if unknown:
+        raise ValueError(f"run() returned unknown record keys {unknown}; use curves, metrics, arrays")
+    return result
+
+
 def execute_job(job: Job) -> dict[str, Any]:
     """Run one job and return its record; never raises (a failure is a record too)."""
     started = time.perf_counter()
@@ -93,17 +110,8 @@ def execute_job(job: Job) -> dict[str, Any]:
         "scale_fingerprint": job.scale.fingerprint(),
     }
     try:
-        experiment = _load(job)
-        code, params = job_code(experiment), experiment.condition(job.condition).params
-        record["code_fingerprint"] = code.fingerprint(params)
-        record["code_parts"] = code.parts(params)  # so that a stale record can say what changed
-        record["versions"] = environment_info()["versions"]  # third-party code is not fingerprinted: say which ran
-        result = experiment.run(experiment.condition(job.condition), job.seed, job.scale)
-        if not isinstance(result, dict):
-            raise TypeError(f"run() must return a dict record, got {type(result).__name__}")
-        unknown = sorted(set(result) - {"curves", "metrics", "arrays"})
-        if unknown:
-            raise ValueError(f"run() returned unknown record keys {unknown}; use curves, metrics, arrays")
+        with one_blas_thread():  # the same numbers whatever the environment's thread settings
+            result = _compute(job, record)
         record.update(status="ok", **jsonable(result))
         # what the store would refuse on reading, refused now: the job fails once, saying why
         check_record(record, f"job {job.condition}/{job.seed}")

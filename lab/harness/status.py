@@ -55,16 +55,15 @@ def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: S
                   *, extra: int = 0) -> str:
     """The table and the notes ``lab status`` prints."""
     default = experiment.scales[scale.name].seeds
-    restamped = [s for s in states if s.state == FRESH and is_restamped(s.record)]
-    columns = [FRESH, RESTAMPED] if restamped else [FRESH]
-    columns += [STALE, MISSING, FAILED]
-    if any(s.state == OTHER_SCALE for s in states):
-        columns.append(OTHER_SCALE)
     counts = {c.name: Counter() for c in experiment.conditions}
     for s in states:
         state = MISSING if s.state == UNREADABLE else s.state  # unusable is as good as absent
         counts[s.condition][RESTAMPED if state == FRESH and is_restamped(s.record) else state] += 1
     total = sum(counts.values(), Counter())
+    columns = [FRESH, RESTAMPED] if total[RESTAMPED] else [FRESH]
+    columns += [STALE, MISSING, FAILED]
+    if total[OTHER_SCALE]:
+        columns.append(OTHER_SCALE)
     width = max(len("condition"), *(len(name) for name in counts))
     reduced = "" if scale.seeds == default else f", --seeds {scale.seeds}"
     lines = [f"{experiment.name} at scale {scale.name}: {scale.seeds} seed(s) per condition "
@@ -82,8 +81,8 @@ def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: S
         if unknown:
             lines.append(f"{unknown} stale record(s) carry no code parts (stamped by an older fingerprint rule): "
                          "what changed is not known")
-    if restamped:
-        lines.append(f"{len(restamped)} fresh record(s) were re-stamped after verification, not computed by this code "
+    if total[RESTAMPED]:
+        lines.append(f"{total[RESTAMPED]} fresh record(s) were re-stamped after verification, not computed by this code "
                      "(lab verify --restamp; each record's 'restamped' names the records recomputed to vouch for it)")
     for s in states:
         if s.state == UNREADABLE:

@@ -92,13 +92,14 @@ def verification_sample(states: Sequence[JobState], *, fraction: float = SAMPLE_
     pool = [s for s in states if s.state == STALE] or [s for s in states if s.state == FRESH]
     if not pool:
         return []
+    pool = sorted(pool, key=lambda s: s.seed)
     groups: dict[tuple[str, str], list[JobState]] = {}
-    for s in sorted(pool, key=lambda s: s.seed):
+    for s in pool:
         groups.setdefault((s.condition, str(s.record.get("code_fingerprint"))), []).append(s)
     chosen = {id(g[0]): g[0] for g in groups.values()}
     wanted = min(len(pool), max(len(chosen), math.ceil(fraction * len(states))))
     by_condition: dict[str, list[JobState]] = {}
-    for s in sorted(pool, key=lambda s: s.seed):
+    for s in pool:
         if id(s) not in chosen:
             by_condition.setdefault(s.condition, []).append(s)
 

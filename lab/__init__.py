@@ -53,7 +53,8 @@ if _platform.machine().lower() in ("x86_64", "amd64") and _has_avx2_fma():
 # still run the old RFWR kernels. So the cache lives in a folder named by a hash of every
 # module with compiled kernels (tests/test_packaging.py keeps this list complete); set
 # NUMBA_CACHE_DIR yourself to override.
-KERNEL_MODULES = ("learners/rfwr/compiled.py", "learners/ctd/compiled.py", "learners/policy_id/subspace.py", "sim/native.py")
+KERNEL_MODULES = ("learners/rfwr/compiled.py", "learners/ctd/compiled.py", "learners/policy_id/subspace.py", "sim/native.py",
+                  "domains/arm_pole/servo.py")
 
 
 def _kernel_cache_dir() -> str:

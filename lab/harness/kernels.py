@@ -12,7 +12,8 @@ It runs one short learning run of each kind the experiments run, on the MJCF pen
 RFWR critic, model and actor, primed, with a DYNA mental trial (the RFWR kernels, the agent's
 compiled step, its native trial with MuJoCo's stepping and its mental trial, the critic's
 end-of-trial fit, its evaluation at read-only states), and Doya's RBF critic with the true
-model and the value-gradient policy; and N4SID's prediction-error recursion.
+model and the value-gradient policy; N4SID's prediction-error recursion; and the arm's
+operational-space servo (a few control steps of the arm-held pole).
 """
 
 from __future__ import annotations
@@ -57,4 +58,9 @@ def compile_kernels() -> float:
         learned.critic.value(x)
     u, y = rng.standard_normal((40, 2)), rng.standard_normal((40, 1))  # N4SID's prediction-error refinement
     prediction_errors(np.eye(2) * 0.5, np.ones((2, 2)), np.ones((1, 2)), np.zeros((1, 2)), np.zeros((2, 1)), [u], [y])
+    arm = lab.make("lab/ArmPole-v0")
+    arm.reset(seed=0)
+    for _ in range(3):
+        arm.step(np.zeros(2))
+    arm.close()
     return time.perf_counter() - start

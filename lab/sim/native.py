@@ -21,6 +21,8 @@ env on the Python path (``MujocoEnv.native_plant`` decides).
 
 MuJoCo's functions are bound by name (numba ``ExternalFunction``) from the library the
 ``mujoco`` package loads, so the compiled code is cached on disk like the lab's other kernels.
+Other compiled code calls them through this module too (the arm's servo,
+``lab.domains.arm_pole.servo``), with :func:`pointer` to reach the structs and buffers.
 """
 
 from __future__ import annotations
@@ -55,6 +57,16 @@ mj_step = types.ExternalFunction("mj_step", _STEP_SIGNATURE)
 mj_forward = types.ExternalFunction("mj_forward", _STEP_SIGNATURE)
 mj_step1 = types.ExternalFunction("mj_step1", _STEP_SIGNATURE)
 mj_step2 = types.ExternalFunction("mj_step2", _STEP_SIGNATURE)
+# What other compiled code calls (the arm's operational-space servo): the position and
+# velocity stages of mj_forward, the dense mass matrix, a site's Jacobian and its derivative.
+mj_fwdPosition = types.ExternalFunction("mj_fwdPosition", _STEP_SIGNATURE)
+mj_fwdVelocity = types.ExternalFunction("mj_fwdVelocity", _STEP_SIGNATURE)
+mj_fullM = types.ExternalFunction("mj_fullM", types.void(types.voidptr, types.voidptr, types.voidptr))
+mj_jacSite = types.ExternalFunction("mj_jacSite", types.void(types.voidptr, types.voidptr, types.voidptr, types.voidptr,
+                                                             types.int32))
+# (m, d, jacp, jacr, point[3], body)
+mj_jacDot = types.ExternalFunction("mj_jacDot", types.void(types.voidptr, types.voidptr, types.voidptr, types.voidptr,
+                                                           types.voidptr, types.int32))
 
 # The C signature of a plant step: (plant, command, executed, observation) -> status. A
 # compiled policy declares its argument as this type and calls whatever step it is given.
@@ -71,8 +83,9 @@ _FLOAT_HEADER = 2
 
 
 @intrinsic
-def _pointer(typingctx, address):
-    """The ``void*`` at an integer address."""
+def pointer(typingctx, address):
+    """The ``void*`` at an integer address (an ``MjModel``'s or ``MjData``'s ``_address``, an
+    array's ``ctypes.data``): how compiled code reaches MuJoCo's structs and buffers."""
     sig = types.voidptr(types.int64)
 
     def codegen(context, builder, signature, args):
@@ -100,13 +113,13 @@ def plant_step(plant, command, executed, observation):
     start = _HEADER + 2 * n_obs
     state_index, state_wrap = lists[start : start + n_state], lists[start + n_state : start + 2 * n_state]
     warnings_seen = lists[start + 2 * n_state :]
-    floats = carray(_pointer(head[_FLOATS]), (_FLOAT_HEADER + 2 * nu,), dtype=np.float64)
+    floats = carray(pointer(head[_FLOATS]), (_FLOAT_HEADER + 2 * nu,), dtype=np.float64)
     u = carray(command, (nu,), dtype=np.float64)
     u_out = carray(executed, (nu,), dtype=np.float64)
     obs = carray(observation, (n_obs,), dtype=np.float64)
-    ctrl = carray(_pointer(head[_CTRL]), (nu,), dtype=np.float64)
-    qpos = carray(_pointer(head[_QPOS]), (nq,), dtype=np.float64)
-    qvel = carray(_pointer(head[_QVEL]), (nv,), dtype=np.float64)
+    ctrl = carray(pointer(head[_CTRL]), (nu,), dtype=np.float64)
+    qpos = carray(pointer(head[_QPOS]), (nq,), dtype=np.float64)
+    qvel = carray(pointer(head[_QVEL]), (nv,), dtype=np.float64)
     k = head[_STEP]
     if k >= head[_CAPACITY]:
         return FULL
@@ -114,10 +127,10 @@ def plant_step(plant, command, executed, observation):
         if not math.isfinite(u[i]):
             return BAD_COMMAND
     capacity = head[_CAPACITY]
-    times = carray(_pointer(head[_TIMES]), (capacity,), dtype=np.float64)
-    observations = carray(_pointer(head[_OBSERVATIONS]), (capacity, n_obs), dtype=np.float64)
-    actions = carray(_pointer(head[_ACTIONS]), (capacity, nu), dtype=np.float64)
-    states = carray(_pointer(head[_STATES]), (capacity, n_state), dtype=np.float64)
+    times = carray(pointer(head[_TIMES]), (capacity,), dtype=np.float64)
+    observations = carray(pointer(head[_OBSERVATIONS]), (capacity, n_obs), dtype=np.float64)
+    actions = carray(pointer(head[_ACTIONS]), (capacity, nu), dtype=np.float64)
+    states = carray(pointer(head[_STATES]), (capacity, n_state), dtype=np.float64)
     # The row of this step: the time, observation and state it acts from.
     times[k] = floats[_TIME]
     for j in range(n_obs):
@@ -128,7 +141,7 @@ def plant_step(plant, command, executed, observation):
         states[k, j] = _wrap(value) if state_wrap[j] else value
     for i in range(nu):
         ctrl[i] = u[i]
-    model, data = _pointer(head[_MODEL]), _pointer(head[_DATA])
+    model, data = pointer(head[_MODEL]), pointer(head[_DATA])
     t = floats[_TIME]
     if head[_SPLIT]:  # as Simulation.advance, see lab.sim.simulation.split_steps
         mj_step2(model, data)
@@ -147,11 +160,11 @@ def plant_step(plant, command, executed, observation):
     for i in range(nu):
         u_out[i] = min(max(ctrl[i], low[i]), high[i])
         actions[k, i] = u_out[i]
-    sensors = carray(_pointer(head[_SENSORS]), (obs_index.max() + 1,), dtype=np.float64)
+    sensors = carray(pointer(head[_SENSORS]), (obs_index.max() + 1,), dtype=np.float64)
     for j in range(n_obs):
         value = sensors[obs_index[j]]
         obs[j] = _wrap(value) if obs_wrap[j] else value
-    counts = carray(_pointer(head[_WARNINGS]), (head[_N_WARNINGS] * head[_WARNING_STRIDE],), dtype=np.int32)
+    counts = carray(pointer(head[_WARNINGS]), (head[_N_WARNINGS] * head[_WARNING_STRIDE],), dtype=np.int32)
     for i in range(head[_N_WARNINGS]):
         if counts[i * head[_WARNING_STRIDE]] > warnings_seen[i]:  # as check_divergence: a new warning
             return DIVERGED

@@ -111,6 +111,84 @@ def test_servo_executes_commands_within_its_documented_error():
     assert abs(env.unwrapped.fingertip_position()[2]) < 0.01
 
 
+def _numpy_servo_law(servo, qpos, qvel, acceleration):
+    """The servo's law (``servo`` docstring) stated in NumPy on MuJoCo's Python bindings: the
+    reference its compiled form is checked against."""
+    from lab.sim import mechanics
+
+    model, data, n = servo.model, servo.data, len(c.ARM_JOINTS)
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    mechanics.forward_dynamics_terms(model, data)
+    M_full, jacp, jacr, jdp, jdr = np.zeros((model.nv, model.nv)), *(np.zeros((3, model.nv)) for _ in range(4))
+    site = model.site("fingertip").id
+    mechanics.dense_mass_matrix(model, data, M_full)
+    mechanics.site_jacobian(model, data, site, jacp, jacr)
+    mechanics.site_jacobian_dot(model, data, site, jdp, jdr)
+    M, q, qd = M_full[:n, :n], qpos[:n], qvel[:n]
+    J, Jdot = np.vstack([jacp[:, :n], jacr[:, :n]]), np.vstack([jdp[:, :n], jdr[:, :n]])
+    velocity, R, H = J @ qd, data.site_xmat[site].reshape(3, 3), servo.home_orientation
+    error = 0.5 * np.array([R[1] @ H[2] - R[2] @ H[1], R[2] @ H[0] - R[0] @ H[2], R[0] @ H[1] - R[1] @ H[0]])
+    (kp_z, kd_z), (kp_r, kd_r), (kp_n, kd_n) = c.HEIGHT_GAINS, c.ORIENTATION_GAINS, c.POSTURE_GAINS
+    position = data.site_xpos[site]
+    ax, ay = acceleration
+    dx, dy = position[0] - c.FINGERTIP_HOME[0], position[1] - c.FINGERTIP_HOME[1]
+    if np.hypot(dx, dy) > servo.safety_radius:
+        ax, ay = -kp_z * dx - kd_z * velocity[0], -kp_z * dy - kd_z * velocity[1]
+    target = np.concatenate([(ax, ay, kp_z * (servo.home_height - position[2]) - kd_z * velocity[2]),
+                             kp_r * error - kd_r * velocity[3:]])
+    M_inv_Jt = np.linalg.solve(M, J.T)
+    mobility = J @ M_inv_Jt + 1e-4 * np.eye(6)
+    posture = kp_n * (servo.home_posture - q) - kd_n * qd
+    task = np.linalg.solve(mobility, target - Jdot @ qd - J @ posture)
+    return M @ (M_inv_Jt @ task + posture) + data.qfrc_bias[:n]
+
+
+def test_compiled_servo_agrees_with_its_numpy_statement():
+    """The compiled law (Cholesky solves, written-out products) gives the NumPy statement's
+    torques to rounding: within 1e-9 of each joint's torque limit, over states around home,
+    commands across the action space and states past the safety radius (the safety stop).
+    Rounding, not bit for bit: LU with pivoting and BLAS products order their sums otherwise;
+    the mass matrix and the damped mobility are well conditioned, so the two differ by ~1e-12."""
+    env = lab.make("lab/ArmPole-v0").unwrapped
+    env.reset(seed=0)
+    servo, rng = env.servo, np.random.default_rng(0)
+    home_q = env._physics.data.qpos.copy()
+    stopped = 0
+    for k in range(200):
+        qpos = home_q + rng.normal(0.0, 0.05 if k % 2 else 0.5, home_q.shape)
+        qvel = rng.normal(0.0, 1.0, home_q.shape)
+        command = rng.uniform(-c.MAX_ACCELERATION, c.MAX_ACCELERATION, 2)
+        reference = _numpy_servo_law(servo, qpos, qvel, command)
+        stopped += np.hypot(*(servo.data.site_xpos[servo.model.site("fingertip").id][:2] - c.FINGERTIP_HOME[:2])) > \
+            servo.safety_radius
+        np.testing.assert_allclose(servo.torques(qpos, qvel, command), reference, rtol=0, atol=1e-9 * servo.limits.max())
+    assert 10 < stopped < 150  # both branches of the law were checked
+
+
+def test_servo_drive_is_its_torques_then_mujoco_steps():
+    """``drive`` (one compiled call per control step) writes the same controls and reaches the
+    same state, bit for bit, as the servo's torques plus each noise row, stepped from Python."""
+    import mujoco
+
+    env = lab.make("lab/ArmPole-v0").unwrapped
+    env.reset(seed=1)
+    physics, servo, rng = env._physics, env.servo, np.random.default_rng(1)
+    model, data = physics.model, physics.data
+    twin = mujoco.MjData(model)
+    twin.qpos[:], twin.qvel[:], twin.act[:] = data.qpos, data.qvel, data.act
+    mujoco.mj_forward(model, twin)
+    for _ in range(5):
+        command = rng.uniform(-3.0, 3.0, 2)
+        noise = rng.normal(0.0, 1.0, (physics.n_substeps, model.nu))
+        servo.drive(model, data, command, noise)
+        for row in noise:
+            twin.ctrl[:] = servo.torques(twin.qpos, twin.qvel, command) + row
+            mujoco.mj_step(model, twin)
+        mujoco.mj_forward(model, twin)
+        assert data.qpos.tobytes() == twin.qpos.tobytes() and data.qvel.tobytes() == twin.qvel.tobytes()
+        assert data.ctrl.tobytes() == twin.ctrl.tobytes() and data.act.tobytes() == twin.act.tobytes()
+
+
 def test_vision_sees_the_blobs_seven_frames_late():
     env = lab.make("lab/ArmPole-v0", pixel_noise=0.0)
     assert env.unwrapped.delay_frames == 7

@@ -5,6 +5,8 @@ projections on the x-z and y-z planes, as the vision system measures them)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from lab.domains.arm_pole import constants
@@ -38,12 +40,12 @@ class ArmPolePhysics:
 
     def pole_tilts(self) -> tuple[np.ndarray, np.ndarray]:
         """The pole's tilts (theta_x, theta_y) and their rates."""
-        n = self.pole_axis()
-        omega = mechanics.site_velocity(self._physics.model, self._physics.data, self._site_id("pole_top"))[0]
-        n_dot = np.cross(omega, n)
-        angles = np.array([np.arctan2(n[0], n[2]), np.arctan2(n[1], n[2])])
-        rates = np.array([(n_dot[0] * n[2] - n[0] * n_dot[2]) / (n[0] ** 2 + n[2] ** 2),
-                          (n_dot[1] * n[2] - n[1] * n_dot[2]) / (n[1] ** 2 + n[2] ** 2)])
+        nx, ny, nz = self.pole_axis().tolist()
+        wx, wy, wz = mechanics.site_velocity(self._physics.model, self._physics.data, self._site_id("pole_top"))[0].tolist()
+        # The axis' rate n_dot = omega x n, written out (np.cross costs more than the rest of the state).
+        dx, dy, dz = wy * nz - wz * ny, wz * nx - wx * nz, wx * ny - wy * nx
+        angles = np.array([math.atan2(nx, nz), math.atan2(ny, nz)])
+        rates = np.array([(dx * nz - nx * dz) / (nx * nx + nz * nz), (dy * nz - ny * dz) / (ny * ny + nz * nz)])
         return angles, rates
 
     def fingertip_x(self) -> float:

@@ -125,7 +125,7 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
         self._acceleration = np.zeros(2)
         self.delay_frames = round(cfg.vision_delay * cfg.control_rate_hz)
         self._vision_line: deque[np.ndarray] = deque()
-        self._projections: tuple[np.ndarray, np.ndarray] | None = None
+        self._projections: np.ndarray | None = None  # (eye, 3, 4)
         self._last_seen = np.full(6, np.nan)
         self.vision_lost = 0  # steps this episode at which a blob was out of view
         self._blob_sites = [model.site(b).id for b in vision.BLOBS]
@@ -186,10 +186,7 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
             command = command + self._command_noise * self.np_random.standard_normal(2)
         noise = self.servo.torque_noise_std * self.np_random.standard_normal((physics.n_substeps, model.nu))
         velocity_before = self.fingertip_velocity()[:2]
-        for k in range(physics.n_substeps):
-            data.ctrl[:] = self.servo.torques(data.qpos, data.qvel, command) + noise[k]
-            mechanics.physics_step(model, data)
-        mechanics.forward(model, data)
+        self.servo.drive(model, data, command, noise)
         physics.check_divergence()
         self._commanded = command
         self._acceleration = (self.fingertip_velocity()[:2] - velocity_before) / self.dt
@@ -202,17 +199,14 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
         data = self._physics.data
         if self._projections is None:  # the eyes are fixed: their projections once
             width, height = constants.EYE_FRAME
-            self._projections = tuple(mechanics.camera_projection(self._physics.model, data, eye, width, height)
-                                      for eye in constants.EYES)
+            self._projections = np.array([mechanics.camera_projection(self._physics.model, data, eye, width, height)
+                                          for eye in constants.EYES])
         P_left, P_right = self._projections
-        if self.config.vision == "fast":
+        if self.config.vision == "fast":  # both eyes at once: pixels (eye, blob, uv)
             width, height = constants.EYE_FRAME
-            points = data.site_xpos[self._blob_sites]
-            pixels = []
-            for P in self._projections:
-                px = vision.rounded_noisy_pixels(vision.project(P, points), self.np_random, self.config.pixel_noise)
-                px[~vision.in_frame(px, width, height)] = np.nan
-                pixels.append(px)
+            pixels = vision.rounded_noisy_pixels(vision.project(self._projections, data.site_xpos[self._blob_sites]),
+                                                 self.np_random, self.config.pixel_noise)
+            pixels[~vision.in_frame(pixels, width, height)] = np.nan
         else:
             pixels = [vision.track_blobs(self._render_camera(eye)) for eye in self._eyes]
         blobs = vision.triangulate(P_left, P_right, *pixels).reshape(6)

@@ -47,14 +47,18 @@ def track_blobs(frame: np.ndarray) -> np.ndarray:
 
 
 def project(P: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Pixels (n, 2) of world ``points`` (n, 3) through the 3 x 4 projection ``P``."""
-    homogeneous = np.hstack([points, np.ones((len(points), 1))]) @ P.T
-    return homogeneous[:, :2] / homogeneous[:, 2:]
+    """Pixels (..., n, 2) of world ``points`` (n, 3) through the 3 x 4 projection ``P``, or
+    through each of a stack of them (..., 3, 4)."""
+    homogeneous = points @ np.swapaxes(P[..., :3], -1, -2) + P[..., None, :, 3]
+    return homogeneous[..., :2] / homogeneous[..., 2:]
 
 
 def triangulate(P_left: np.ndarray, P_right: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
     """World points (n, 3) seen at pixels ``left`` and ``right`` (n, 2 each); NaN rows where a
     pixel is NaN."""
+    if np.isfinite(left).all() and np.isfinite(right).all():  # the common case, without the masks
+        X = cv2.triangulatePoints(P_left, P_right, left.T, right.T)
+        return (X[:3] / X[3]).T
     out = np.full((len(left), 3), np.nan)
     seen = np.isfinite(left).all(axis=1) & np.isfinite(right).all(axis=1)
     if seen.any():
@@ -87,8 +91,9 @@ def rounded_noisy_pixels(pixels: np.ndarray, rng: np.random.Generator, noise: fl
 
 
 def in_frame(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Which pixel rows fall inside a ``width x height`` frame."""
-    return (pixels[:, 0] >= 0) & (pixels[:, 0] <= width - 1) & (pixels[:, 1] >= 0) & (pixels[:, 1] <= height - 1)
+    """Which pixels (..., 2) fall inside a ``width x height`` frame."""
+    u, v = pixels[..., 0], pixels[..., 1]
+    return (u >= 0) & (u <= width - 1) & (v >= 0) & (v <= height - 1)
 
 
 def pixel_size_at(distance: float, height: int = constants.EYE_FRAME[1], fovy_deg: float = constants.EYE_FOVY) -> float:

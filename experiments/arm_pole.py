@@ -38,7 +38,7 @@ import sys
 import numpy as np
 
 import lab
-from lab.domains.arm_pole import constants, person
+from lab.domains.arm_pole import ArmPoleConfig, constants, person
 from lab.domains.arm_pole.vision import pole_coordinates
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
 from lab.harness.plots import learning_curves
@@ -351,6 +351,7 @@ EXPERIMENT = Experiment(
     run=run,
     figures=(figure_balance, video),
     settings={"vision": "fast"},  # --set vision=rendered: both eyes rendered and tracked at every step
+    check_settings=lambda settings: ArmPoleConfig(vision=settings["vision"]),  # the env refuses a vision it has not
     claims=(demo_one_trial, scratch_many_trials, hour_long, delay_needs_prediction, policy_regression_unreliable,
             observed_command_needed),
     aggregates=aggregates,

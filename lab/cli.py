@@ -59,10 +59,15 @@ def _make_env(name: str, overrides: dict[str, Any], steps: int, *, for_expert: b
 def _steps(seconds: float, name: str, overrides: dict[str, Any]) -> tuple[int, float]:
     import lab.domains as suite
 
-    rate = float(overrides.get("control_rate_hz") or suite.make(name).unwrapped.config.control_rate_hz)
     if not (np.isfinite(seconds) and seconds > 0):
         raise SystemExit(f"lab: --seconds must be positive, got {seconds}")
-    return int(round(seconds * rate)), rate
+    env = suite.make(name, **overrides)  # the --set values checked (by name) before any work
+    rate = float(env.unwrapped.config.control_rate_hz)
+    env.close()
+    steps = int(round(seconds * rate))
+    if steps < 1:
+        raise ValueError(f"--seconds {seconds:g} is under one control step of {name} ({1 / rate:.4g} s at {rate:g} Hz)")
+    return steps, rate
 
 
 def _policy(kind: str, task, env, seed: int):
@@ -320,6 +325,18 @@ def _number(kind: type, low: float, what: str):
     return parse
 
 
+def _can_create_in(folder: Path) -> bool:
+    """Whether a file can be created in ``folder``: tried, as permissions alone do not tell (root
+    passes ``os.access`` on /proc, where no file can be made)."""
+    import tempfile
+
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
 def _output_file(suffix: str):
     """An argparse type: a path to write a ``suffix`` file to, checked before any work is done
     (not a folder; its folder exists or can be made, and is writable)."""
@@ -330,7 +347,7 @@ def _output_file(suffix: str):
         if path.is_dir():
             raise argparse.ArgumentTypeError(f"{text!r} is a folder; give the {suffix} file to write in it")
         folder = next((p for p in (path.parent, *path.parent.parents) if p.exists()), Path("."))
-        if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        if not folder.is_dir() or not _can_create_in(folder):
             raise argparse.ArgumentTypeError(f"cannot write {text!r}: {str(folder)!r} is not a writable folder")
         return path
     return parse

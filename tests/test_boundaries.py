@@ -37,6 +37,27 @@ def test_a_meaningless_env_setting_is_refused_naming_its_field(overrides, field)
     assert f"CartPoleConfig.{field}" in str(refused.value) and "\n" not in str(refused.value)
 
 
+@pytest.mark.parametrize("env_id", ["lab/MothFlight-v0", "lab/Slotcar-v0", "lab/Pendulum-v0"])
+@pytest.mark.parametrize("delay", [1e9, 1e300])
+def test_an_observation_delay_longer_than_the_episode_is_refused_at_make(env_id, delay):
+    """Was: MemoryError (MuJoCo's sensor history of 1e9 s) or OverflowError (1e300) at make."""
+    with pytest.raises(ValueError, match=r"observation_delay must be at most episode_seconds") as refused:
+        lab.make(env_id, observation_delay=delay)
+    assert "\n" not in str(refused.value)
+
+
+@pytest.mark.parametrize(("env_id", "joint", "std"), [("lab/Slotcar-v0", "x", 1e4), ("lab/MothFlight-v0", "yaw", 1e8)])
+def test_a_divergence_names_the_setting_most_likely_to_blame(env_id, joint, std):
+    """Was: ``SimulationError: mjWARN_BADQACC`` at ``step``, no setting named."""
+    from lab.sim import SimulationError
+
+    env = lab.make(env_id, disturbance_std={joint: std}, render_width=32, render_height=32)
+    env.reset(seed=0)
+    with pytest.raises(SimulationError, match=rf"most likely to blame: \w+Config.disturbance_std = {{'{joint}': {std!r}}}"):
+        for _ in range(400):
+            env.step(np.zeros(env.action_space.shape))
+
+
 def test_render_mode_human_is_refused_by_make_not_at_reset():
     with pytest.raises(ValueError, match="render_mode must be one of"):
         lab.make("lab/Pendulum-v0", render_mode="human")
@@ -91,6 +112,24 @@ def test_cli_out_is_checked_before_any_work(tmp_path):
                             capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 2 and "is a folder" in result.stderr
     assert list(tmp_path.iterdir()) == [folder] and not list(folder.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    # was: "[Errno 2] No such file or directory: '/proc/.x.npz.3ys4rzr5.partial'" after the rollout
+    (["--seconds", "1", "--out", "/proc/x.npz"], "cannot write '/proc/x.npz': '/proc' is not a writable folder"),
+    (["--seconds", "0.01", "--out", "{tmp}/x.npz"], "--seconds 0.01 is under one control step of slotcar"),  # was: steps must be >= 1
+    (["--seconds", "1", "--set", "control_rate_hz=NaN", "--out", "{tmp}/x.npz"],  # was: cannot convert float NaN to integer
+     "SlotcarConfig.control_rate_hz must be a finite positive number"),
+])
+def test_lab_demo_refuses_bad_arguments_before_any_work_naming_them(argv, message, tmp_path, capsys):
+    from lab.cli import main
+
+    try:
+        code = main(["demo", "slotcar", *(a.replace("{tmp}", str(tmp_path)) for a in argv)])
+    except SystemExit as exit_:  # argparse's own refusals
+        code = exit_.code
+    assert code == 2 and message in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
 
 
 def test_a_killed_video_writers_temp_file_is_removed_by_the_next_writer(tmp_path):

@@ -3,6 +3,7 @@ corrupt records are caught, claims are computed, the report and golden mechanism
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import signal
@@ -638,6 +639,30 @@ def test_an_experiments_settings_join_every_scale_and_unknown_ones_are_refused()
     assert changed.vision == "rendered" and changed.fingerprint() != default.fingerprint()
     with pytest.raises(ValueError, match="no setting 'colour'"):
         experiment.scale("quick", settings={"colour": "red"})
+
+
+def test_a_setting_the_experiment_cannot_run_with_is_refused_before_any_work(tmp_path, capsys):
+    """Was: ``lab run arm-pole --quick --set vision=bogus`` ran all 7 jobs, each failing, wrote
+    failed records, metrics and a figure, and then refused every other value for that folder."""
+    from lab.harness.runner import add_run_arguments, cli_run
+
+    parser = argparse.ArgumentParser()
+    add_run_arguments(parser)
+    with pytest.raises(SystemExit, match=r"cannot run with vision='bogus': ArmPoleConfig.vision must be one of"):
+        cli_run("arm-pole", parser.parse_args(["--quick", "--set", "vision=bogus", "--out", str(tmp_path / "R")]))
+    assert not (tmp_path / "R").exists()
+
+
+def test_a_scale_mismatch_names_the_differing_setting_and_the_way_forward(tmp_path):
+    from lab.harness import Condition, Experiment, Scale
+
+    experiment = Experiment(name="with-settings", figure="", description="", conditions=(Condition("a", {}),),
+                            scales={"quick": Scale("quick", 1, {"n": 1}), "full": Scale("full", 2, {"n": 5})},
+                            run=lambda c, s, sc: {"curves": {}, "metrics": {"v": 1.0}}, settings={"vision": "fast"})
+    run_sweep(experiment, experiment.scale("quick", settings={"vision": "rendered"}), tmp_path, progress=False)
+    with pytest.raises(ScaleMismatchError, match=r"vision: recorded 'rendered', now 'fast'.*Run with those settings "
+                                                 r"again, use another --out, or --force"):
+        run_sweep(experiment, experiment.scale("quick"), tmp_path, progress=False)
 
 
 def test_records_are_the_same_whatever_the_blas_threads_and_jobs(tmp_path):

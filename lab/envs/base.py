@@ -25,7 +25,7 @@ import numpy as np
 from lab.angles import wrap_float
 from lab.envs.channels import Camera, Sensors
 from lab.sim import ActuatorNoise, ForceDisturbance, Renderer, SensorNoise, Simulation, load_model
-from lab.sim.errors import ModelError
+from lab.sim.errors import ModelError, SimulationError
 
 if TYPE_CHECKING:
     from lab.sim.native import NativePlant
@@ -96,6 +96,10 @@ class EnvConfig:
                                      f", got {value!r}")
                 for entry in (np.ravel(value).tolist() if sequence else (value,)):
                     _check_number(where, entry, kind or "finite")
+        if self.observation_delay > self.episode_seconds:  # MuJoCo would keep a history of it all (~GB)
+            raise ValueError(f"{type(self).__name__}.observation_delay must be at most episode_seconds "
+                             f"({self.episode_seconds:g} s): a longer delay shows nothing of the episode; got "
+                             f"{self.observation_delay!r}")
         steps = self.episode_seconds * self.control_rate_hz
         if not (math.isfinite(steps) and round(steps) >= 1):
             raise ValueError(f"{type(self).__name__}: episode_seconds × control_rate_hz = {steps:g} control steps; "
@@ -383,7 +387,11 @@ class MujocoEnv(gym.Env):
         if not all(map(math.isfinite, action.tolist())):
             bad = np.flatnonzero(~np.isfinite(action))
             raise ValueError(f"action[{bad[0]}] is {action[bad[0]]}; actions must be finite")
-        self._advance(action)
+        try:
+            self._advance(action)
+        except SimulationError as error:
+            suspect = self._divergence_suspect()
+            raise (error.blaming(suspect) if suspect else error) from None
         self._control_steps += 1
         if self.observation_cameras:
             for camera, interval in zip(self.observation_cameras, self._frame_intervals):
@@ -393,11 +401,32 @@ class MujocoEnv(gym.Env):
                     line.popleft()
         executed = self._physics.executed_ctrl()
         self._last_action = executed
-        state = np.array(self._state_values())
+        values = self._state_values()
+        if not all(map(math.isfinite, values)):  # a task's own state map can fail where the physics did not
+            bad = next(name for name, v in zip(self.state_names, values) if not math.isfinite(v))
+            raise SimulationError(f"{type(self).__name__}'s task state became non-finite", time=self._mjdata.time,
+                                  quantity=bad)
+        state = np.array(values)
         info_state = state.copy()  # info's own copy, whatever the task hooks do with state
         reward = float(self.reward(state, executed))
         terminated = bool(self.failed(state))
         return self._observation(), reward, terminated, False, self._info(info_state)
+
+    def _divergence_suspect(self) -> str:
+        """The config setting most likely to blame for a divergence, named with its value: of
+        the settings changed from their defaults, the unmeasured forces first, then the
+        actuator noise, then the task's own (what ``render_*`` and sensor noise set cannot
+        move the physics); empty if every physical setting is the default."""
+        config, default = self.config, type(self.config)()
+        harmless = {"sensor_noise_std", "render_camera", "render_width", "render_height", "episode_seconds"}
+        changed = [f.name for f in dataclasses.fields(config)
+                   if f.name not in harmless and not _same_setting(getattr(config, f.name), getattr(default, f.name))]
+        if not changed:
+            return ""
+        first = {"disturbance_std": 0, "actuator_noise_std": 1}
+        changed.sort(key=lambda name: first.get(name, 2))
+        others = f" (also changed: {', '.join(changed[1:])})" if len(changed) > 1 else ""
+        return f"the setting most likely to blame: {type(config).__name__}.{changed[0]} = {getattr(config, changed[0])!r}{others}"
 
     # ------------------------------------------------------------ native steps
     def native_plant(self, capacity: int) -> NativePlant | None:
@@ -474,6 +503,13 @@ class MujocoEnv(gym.Env):
             renderer.close()
         self._camera_renderers.clear()
         self._frames.clear()
+
+
+def _same_setting(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.all(np.asarray(a) == np.asarray(b))) if not isinstance(a, Mapping) else a == b
+    except (TypeError, ValueError):
+        return a == b
 
 
 def _json_form(value: Any, name: str) -> Any:

@@ -58,6 +58,10 @@ class Scale:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+class SettingError(ValueError):
+    """An experiment setting (``lab run NAME --set KEY=VALUE``) it does not have or cannot run with."""
+
+
 @dataclass(frozen=True)
 class Claim:
     """A statement from a paper, checked against the collected records.
@@ -128,6 +132,8 @@ class Experiment:
         settings: the experiment's options a user may change at any scale (``lab run NAME
             --set KEY=VALUE``), with their defaults; every scale's parameters include them, so
             records made with other settings are other-scale records, never mixed in.
+        check_settings: ``settings -> None``, raising ``ValueError`` naming a value the
+            experiment cannot run with; called on every changed setting before any job runs.
     """
 
     name: str
@@ -141,6 +147,7 @@ class Experiment:
     aggregates: Callable[[Any], dict[str, Any]] | None = None
     golden: GoldenTolerance = GoldenTolerance()
     settings: Mapping[str, Any] = field(default_factory=dict)
+    check_settings: Callable[[Mapping[str, Any]], None] | None = None
     source_file: str = ""
 
     def __post_init__(self):
@@ -168,8 +175,14 @@ class Experiment:
         base = self.scales[name]
         unknown = sorted(set(settings or {}) - set(self.settings))
         if unknown:
-            raise ValueError(f"experiment {self.name!r} has no setting {unknown[0]!r}; settings: "
-                             f"{dict(self.settings) or 'none'}")
+            raise SettingError(f"experiment {self.name!r} has no setting {unknown[0]!r}; settings: "
+                               f"{dict(self.settings) or 'none'}")
+        if settings and self.check_settings is not None:
+            try:
+                self.check_settings({**self.settings, **settings})
+            except ValueError as error:
+                given = ", ".join(f"{k}={v!r}" for k, v in settings.items())
+                raise SettingError(f"experiment {self.name!r} cannot run with {given}: {error}") from None
         if seeds is not None and seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {seeds}")
         if seeds is None and not self.settings:

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from lab.harness.aggregate import write_outputs
-from lab.harness.experiment import Experiment
+from lab.harness.experiment import Experiment, SettingError
 from lab.harness.registry import get_experiment, list_experiments
 from lab.harness.report import write_report
 from lab.harness.store import folder_lock
@@ -90,10 +90,8 @@ def cli_run(name: str, args: argparse.Namespace) -> int:
         metrics, result = run_experiment(name, quick=args.quick, seeds=args.seeds, out_dir=args.out, jobs=args.jobs,
                                          scheduler=args.scheduler, force=args.force, progress=not args.no_progress,
                                          settings=settings)
-    except ValueError as error:
-        if "has no setting" in str(error):
-            raise SystemExit(f"lab run: {error}") from None
-        raise
+    except SettingError as error:  # refused before any job ran
+        raise SystemExit(f"lab run: {error}") from None
     print(summary_line(metrics, result, args.out))
     for claim in metrics["claims"]:
         print(f"  {'✓' if claim['holds'] else '✗'} {claim['id']}: measured {claim['measured']}")

@@ -108,6 +108,7 @@ def execute_job(job: Job) -> dict[str, Any]:
         "seed": job.seed,
         "scale": job.scale.name,
         "scale_fingerprint": job.scale.fingerprint(),
+        "scale_params": jsonable(dict(job.scale.params)),  # what a scale mismatch names
     }
     try:
         with one_blas_thread():  # the same numbers whatever the environment's thread settings
@@ -171,7 +172,8 @@ def _dask(jobs: list[Job], scheduler: str, n_jobs: int) -> Iterator[dict[str, An
                 job = by_key[future.key]
                 yield {
                     "experiment": job.experiment, "condition": job.condition, "seed": job.seed,
-                    "scale": job.scale.name, "scale_fingerprint": job.scale.fingerprint(), "status": "failed",
+                    "scale": job.scale.name, "scale_fingerprint": job.scale.fingerprint(),
+                    "scale_params": jsonable(dict(job.scale.params)), "status": "failed",
                     "error": f"worker lost: {type(exc).__name__}: {exc}", "traceback": traceback.format_exc(),
                     "wall_time_s": float("nan"),
                 }
@@ -288,6 +290,19 @@ def _short_curve(record: dict[str, Any] | None, scale: Scale) -> str | None:
     return None
 
 
+def _parameter_difference(record: dict[str, Any], scale: Scale) -> str:
+    """Which scale parameters (the experiment's settings among them) differ between a record and
+    ``scale``, e.g. ``vision: recorded 'rendered', now 'fast'``."""
+    recorded = record.get("scale_params")
+    if not isinstance(recorded, dict):
+        return "the record predates naming them"
+    now = jsonable(dict(scale.params))
+    keys = sorted(set(recorded) | set(now))
+    differing = [f"{k}: recorded {recorded.get(k, '(none)')!r}, now {now.get(k, '(none)')!r}" for k in keys
+                 if recorded.get(k) != now.get(k)]
+    return "; ".join(differing) or f"scale name: recorded {record.get('scale')!r}, now {scale.name!r}"
+
+
 def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) -> tuple[list[Job], list[dict], list[str]]:
     """Which jobs still need running, and the finished records that can be kept.
 
@@ -300,8 +315,9 @@ def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) 
     other = next((s for s in states if s.state == OTHER_SCALE), None)
     if other is not None and not force:
         raise ScaleMismatchError(
-            f"{other.path} was computed at scale {other.record.get('scale')!r} "
-            f"with other parameters; this run is {scale.name!r}. Use another --out, or --force to overwrite."
+            f"{other.path} was computed at scale {other.record.get('scale')!r} with other parameters "
+            f"({_parameter_difference(other.record, scale)}); this run is {scale.name!r}. Run with those settings "
+            "again, use another --out, or --force to overwrite."
         )
     todo, kept, notes = [], [], []
     stale_by_change: dict[tuple[str, ...] | None, list[JobState]] = {}

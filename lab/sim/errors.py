@@ -17,5 +17,10 @@ class SimulationError(RuntimeError):
 
     def __init__(self, message: str, *, time: float, quantity: str):
         super().__init__(f"{message} (t = {time:.6g} s, quantity: {quantity})")
+        self.reason = message
         self.time = time
         self.quantity = quantity
+
+    def blaming(self, suspect: str) -> SimulationError:
+        """The same error with ``suspect`` (the setting most likely to blame) in its message."""
+        return SimulationError(f"{self.reason}; {suspect}", time=self.time, quantity=self.quantity)

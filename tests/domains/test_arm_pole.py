@@ -55,6 +55,9 @@ def test_reset_from_a_state_places_the_fingertip_and_the_pole():
     np.testing.assert_allclose(info["state"], state, atol=1e-8)
     with pytest.raises(ValueError, match="outside the workspace"):
         env.reset(options={"state": [0.3, 0, 0, 0, 0.3, 0, 0, 0]})
+    # A start past the fail angle has dropped already (at a tilt of pi/2 its joint rates were ~1e10 rad/s).
+    with pytest.raises(ValueError, match="past the fail angle"):
+        env.reset(options={"state": [0, 0, np.pi / 2, 0.1, 0, 0, 0, 0]})
 
 
 @pytest.mark.parametrize("overrides, message", [
@@ -63,10 +66,85 @@ def test_reset_from_a_state_places_the_fingertip_and_the_pole():
     ({"observation_delay": 0.1}, "vision_delay"),
     ({"disturbance_std": {"elbow": 0.1}}, "do not apply"),
     ({"pole_length": -1.0}, "pole_length must be a finite positive"),
+    ({"pole_length": 1e-9}, "pole_length must be from 0.2 to 1.25 m"),  # NaN tilts before the bound
+    ({"pole_length": 2.0}, "pole_length must be from 0.2 to 1.25 m"),
+    ({"pole_mass": 5.0}, "pole_mass must be from 0.01 to 1.0 kg"),
+    ({"fail_angle": 1.5}, "fail_angle must be at most"),
+    ({"initial_angle_spread": 1.5}, "initial_angle_spread must be at most fail_angle"),  # all-NaN resets before
+    ({"vision_delay": 1e6}, "vision_delay must be a whole number of frames"),  # a MemoryError at reset before
+    ({"vision_delay": 0.001}, r"0.06 frames; e.g. 0.0 s is 0"),  # silently 0 frames before
 ])
 def test_bad_config_is_refused_by_name(overrides, message):
     with pytest.raises(ValueError, match=message):
         lab.make("lab/ArmPole-v0", **overrides)
+
+
+@pytest.mark.parametrize("length, mass", [(0.2, 0.01), (0.2, 1.0), (1.25, 0.01), (1.25, 1.0)])
+def test_every_pole_the_config_accepts_gives_finite_observations(length, mass):
+    """At the corners of the accepted poles, with the widest accepted start spread, resets and
+    noisy steps give finite observations inside the observation space, or a failed trial."""
+    env = lab.make("lab/ArmPole-v0", pole_length=length, pole_mass=mass, initial_angle_spread=c.FAIL_ANGLE)
+    rng = np.random.default_rng(0)
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(60):
+            assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+            obs, _, terminated, _, info = env.step(rng.uniform(-c.MAX_ACCELERATION, c.MAX_ACCELERATION, 2))
+            assert np.all(np.isfinite(info["state"]))
+            if terminated:
+                break
+
+
+def test_the_longest_pole_is_in_view_at_every_reachable_start_tilted_in_one_axis():
+    """``POLE_LENGTH_RANGE``'s upper end: at 1.25 m both eyes see both blobs from every start the
+    arm reaches (fingertip up to 0.12 m forward, 0.2 m back, 0.25 m aside, and between) with the
+    pole tilted up to ``FAIL_ANGLE`` toward x or y. The bound is near the edge: tilted to the
+    fail angle in both axes at once at the edge of the reach, a blob leaves a frame, and reset
+    refuses that start, naming it."""
+    reach = ((-0.2, 0.0), (0.0, 0.0), (0.12, 0.0), (0.0, -0.25), (0.0, 0.25), (-0.15, 0.15), (-0.15, -0.15),
+             (0.1, 0.15), (0.1, -0.15))
+    one_axis = [(t, 0.0) for t in (-c.FAIL_ANGLE, c.FAIL_ANGLE)] + [(0.0, t) for t in (-c.FAIL_ANGLE, c.FAIL_ANGLE)]
+    both_axes = [(a, b) for a in (-c.FAIL_ANGLE, c.FAIL_ANGLE) for b in (-c.FAIL_ANGLE, c.FAIL_ANGLE)]
+
+    def in_view(length, tilts):
+        env = lab.make("lab/ArmPole-v0", pole_length=length, pixel_noise=0.0).unwrapped
+        for x, y in reach:
+            for tx, ty in [(0.0, 0.0), *tilts]:
+                try:
+                    env.reset(options={"state": [x, 0, tx, 0, y, 0, ty, 0]})
+                except ValueError as error:
+                    assert "out of an eye's frame" in str(error)
+                    return False
+        return True
+
+    assert in_view(c.POLE_LENGTH_RANGE[1], one_axis)
+    assert not in_view(c.POLE_LENGTH_RANGE[1], both_axes)
+
+
+def test_commanded_noise_is_clipped_into_the_action_space():
+    """The command noise comes before the clip: the executed command never leaves the space."""
+    env = lab.make("lab/ArmPole-v0", actuator_noise_std=5.0)
+    env.reset(seed=0)
+    executed = []
+    for k in range(30):
+        _, _, terminated, _, info = env.step(np.full(2, c.MAX_ACCELERATION * (-1) ** k))
+        executed.append(info["executed_action"])
+        if terminated:
+            env.reset()
+    executed = np.array(executed)
+    assert np.all(np.abs(executed) <= c.MAX_ACCELERATION) and np.isin(np.abs(executed), c.MAX_ACCELERATION).any()
+    assert all(env.action_space.contains(a) for a in executed)
+
+
+def test_a_non_finite_task_state_ends_the_step_with_an_error_naming_it():
+    from lab.sim.errors import SimulationError
+
+    env = lab.make("lab/ArmPole-v0").unwrapped
+    env.reset(seed=0)
+    values = env._state_values()
+    env._state_values = lambda: values[:2] + [float("nan")] + values[3:]  # a state map that fails
+    with pytest.raises(SimulationError, match="task state became non-finite.*theta_x"):
+        env.step(np.zeros(2))
 
 
 def _balance(env, seconds: float, *, excitation: float = 0.0, seed: int = 0):

@@ -96,6 +96,34 @@ def test_a_trunk_ends_the_trial():
     assert step == pytest.approx((0.5 - c.MOTH_RADIUS) * c.CONTROL_RATE_HZ / c.FLIGHT_SPEED, abs=1.5)
 
 
+@pytest.mark.parametrize("speed", [5.0, 20.0, 100.0])
+def test_a_fast_flight_cannot_jump_a_trunk(speed):
+    """Collisions are swept along each frame's straight path: at 20 and 100 m/s one frame is 1
+    and 5 m, longer than a trunk is wide (at 5, 20 and 100 m/s, 2, 14 and 18 of 24 straight
+    flights crossed a trunk without failing when only the frame's end was tested)."""
+    env = lab.make("lab/MothFlight-v0", forest_seed=2, flight_speed=speed)
+    forest = env.unwrapped.forest
+    x, y = forest.xy[0]
+    start = np.array([x - forest.radius[0] - 0.4, y, 0.0, 0.0])  # heading at the trunk's centre, 0.4 m off
+    env.reset(seed=0, options={"state": start})
+    _, _, terminated, _, info = env.step(np.zeros(1))  # one frame flies 0.25, 1 or 5 m
+    frame = speed / c.CONTROL_RATE_HZ
+    assert terminated == (frame > 0.4 - c.MOTH_RADIUS)
+    if speed > 5.0:  # it flew past the trunk's centre: the end of the frame alone would have missed it
+        assert info["position"][0] > x + forest.radius[0] + c.MOTH_RADIUS
+
+
+def test_a_path_that_grazes_a_trunk_between_its_ends_is_a_collision():
+    from lab.domains.moth.forest import Forest
+
+    trunk = Forest(np.array([[3.0, 1.0]]), np.array([0.2]), np.array([0.1]))
+    # Both ends 1 m clear, the middle 0.1 m inside the trunk; 0.3 m aside, 0.1 m clear; a point path.
+    assert trunk.path_clearance([1.8, 1.1], [4.2, 1.1]) == pytest.approx(-0.1)
+    assert trunk.nearest(1.8, 1.1)[1] > 1.0 and trunk.nearest(4.2, 1.1)[1] > 1.0
+    assert trunk.path_clearance([1.8, 1.3], [4.2, 1.3]) == pytest.approx(0.1)
+    assert trunk.path_clearance([1.8, 1.3], [1.8, 1.3]) == pytest.approx(trunk.nearest(1.8, 1.3)[1])
+
+
 def test_the_moth_flies_at_the_fixed_speed_along_its_heading():
     env = lab.make("lab/MothFlight-v0", forest_seed=1)
     env.reset(seed=0, options={"state": np.array([0.0, 0.0, 0.5, 0.0])})

@@ -73,6 +73,22 @@ POLES = {  # name -> (length m, mass kg); the experiment draws from these
     "light": (0.9, 0.1),
 }
 FAIL_ANGLE = float(np.deg2rad(30.0))  # rad: a pole tilted past this in either direction has dropped
+# The poles a config may ask for, from physical sense (ArmPoleConfig refuses others):
+# - at 0.2 m the blobs (BLOB_RADIUS, at BLOB_FRACTIONS of the length) are one blob's diameter
+#   apart and one radius clear of the finger; shorter, they merge into the hand;
+# - at 1.25 m (001's longest pole here, POLES["long"]) both eyes still see both blobs from every
+#   start the arm reaches with the pole tilted up to FAIL_ANGLE toward x or y
+#   (tests/domains/test_arm_pole.py); at 1.3 m a blob left a frame at 0.2 rad when this bound
+#   was chosen. A start out of view is refused at reset; a blob that leaves a frame during a
+#   trial leaves the last measurement standing;
+# - the mass from 0.01 kg (a thin rod) to 1 kg: the arm's links weigh 6.3 kg, and 001's arm is
+#   "much heavier than the pole".
+POLE_LENGTH_RANGE = (0.2, 1.25)  # m
+POLE_MASS_RANGE = (0.01, 1.0)  # kg
+# The largest fail angle: the tilts are the angles of the axis' projections, and the pivot's
+# joint rates for a tilt rate grow as 1/cos(tilt) (ArmPoleBalance._qpos_qvel); past 60 degrees
+# the pole lies nearly flat and a start state's rates are ill-conditioned.
+MAX_FAIL_ANGLE = float(np.deg2rad(60.0))  # rad
 
 # ------------------------------------------------------------------------------ vision
 # Two cameras 1.6 m in front of the workspace, facing the arm, 1.2 m apart (the demonstrator

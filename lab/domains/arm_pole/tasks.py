@@ -46,15 +46,18 @@ VISION_PATHS = ("fast", "rendered")
 class ArmPoleConfig(EnvConfig):
     """Arm-pole settings; the defaults' sources are in ``constants``.
 
-    ``pole_length`` (m) and ``pole_mass`` (kg): the pole, a uniform rod. ``robot_seed``: the
-    servo's model errors (``mass_error``, the largest relative error of a link mass) and
-    ``torque_noise`` (a fraction of each joint's limit). ``vision``: ``"fast"`` or
-    ``"rendered"``; ``vision_delay`` (s, whole frames of the control rate); ``pixel_noise``
-    (px, the fast path's). ``initial_angle_spread``: each tilt starts U(-spread, spread) rad,
-    the rest at rest at home. Of ``EnvConfig``'s generic noise, ``sensor_noise_std`` adds
-    Gaussian noise (m) to a blob's measured centre and ``actuator_noise_std`` (one number,
-    m/s²) to each commanded acceleration; ``disturbance_std`` and ``observation_delay`` do not
-    apply (the vision's delay is ``vision_delay``) and must stay unset.
+    ``pole_length`` (m) and ``pole_mass`` (kg): the pole, a uniform rod, within
+    ``constants.POLE_LENGTH_RANGE`` and ``POLE_MASS_RANGE``. ``robot_seed``: the servo's model
+    errors (``mass_error``, the largest relative error of a link mass) and ``torque_noise`` (a
+    fraction of each joint's limit). ``vision``: ``"fast"`` or ``"rendered"``; ``vision_delay``
+    (s, whole frames of the control rate); ``pixel_noise`` (px, the fast path's).
+    ``initial_angle_spread``: each tilt starts U(-spread, spread) rad, the rest at rest at home;
+    at most ``fail_angle``, itself at most ``MAX_FAIL_ANGLE``. Of ``EnvConfig``'s generic noise,
+    ``sensor_noise_std`` adds Gaussian noise (m) to a blob's measured centre and
+    ``actuator_noise_std`` (one number, m/s²) to each commanded acceleration, before the command
+    is clipped to the action space (so the executed command stays inside it);
+    ``disturbance_std`` and ``observation_delay`` do not apply (the vision's delay is
+    ``vision_delay``) and must stay unset.
     """
 
     control_rate_hz: float = constants.CONTROL_RATE_HZ
@@ -84,6 +87,23 @@ class ArmPoleConfig(EnvConfig):
         name = type(self).__name__
         if self.vision not in VISION_PATHS:
             raise ValueError(f"{name}.vision must be one of {list(VISION_PATHS)}, got {self.vision!r}")
+        for field, (low, high), unit in (("pole_length", constants.POLE_LENGTH_RANGE, "m"),
+                                         ("pole_mass", constants.POLE_MASS_RANGE, "kg")):
+            value = getattr(self, field)
+            if not low <= value <= high:
+                raise ValueError(f"{name}.{field} must be from {low} to {high} {unit} (constants.POLE_LENGTH_RANGE and "
+                                 f"POLE_MASS_RANGE give the reasons), got {value!r}")
+        if self.fail_angle > constants.MAX_FAIL_ANGLE:
+            raise ValueError(f"{name}.fail_angle must be at most {constants.MAX_FAIL_ANGLE:.4f} rad (60 degrees: past "
+                             f"it the pole lies nearly flat), got {self.fail_angle!r}")
+        if self.initial_angle_spread > self.fail_angle:
+            raise ValueError(f"{name}.initial_angle_spread must be at most fail_angle ({self.fail_angle:.4f} rad): a "
+                             f"start tilted past it has dropped already; got {self.initial_angle_spread!r}")
+        frames = self.vision_delay * self.control_rate_hz
+        if self.vision_delay > self.episode_seconds or abs(frames - round(frames)) > 1e-6 * max(1.0, frames):
+            raise ValueError(f"{name}.vision_delay must be a whole number of frames at {self.control_rate_hz:g} Hz and at "
+                             f"most episode_seconds ({self.episode_seconds:g} s); got {self.vision_delay!r} s "
+                             f"({frames:g} frames; e.g. {round(frames) / self.control_rate_hz!r} s is {round(frames)})")
         if self.mass_error >= 1:
             raise ValueError(f"{name}.mass_error must be below 1 (a relative error of a link mass), got {self.mass_error!r}")
         if self.disturbance_std or self.observation_delay != 0:
@@ -166,6 +186,9 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
             raise ValueError(f"state must have shape (8,) {self.state_names}, got {state.shape}")
         if not np.all(np.isfinite(state)):
             raise ValueError(f"state must be finite, got {state}")
+        if max(abs(state[2]), abs(state[6])) > self.config.fail_angle:
+            raise ValueError(f"state tilts the pole {max(abs(state[2]), abs(state[6])):.3f} rad, past the fail angle "
+                             f"({self.config.fail_angle:.3f} rad): it has dropped already")
         if math.hypot(state[0], state[4]) > self.config.workspace_radius:
             raise ValueError(f"state puts the fingertip {math.hypot(state[0], state[4]):.3f} m from home, outside "
                              f"the workspace ({self.config.workspace_radius} m)")
@@ -181,9 +204,10 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
         """One control step: the servo at every physics step, then the cameras' frame."""
         physics = self._physics
         model, data = physics.model, physics.data
-        command = np.clip(action, self.action_space.low, self.action_space.high)
-        if self._command_noise:
+        command = action
+        if self._command_noise:  # the noise, then the clip: the executed command stays in the action space
             command = command + self._command_noise * self.np_random.standard_normal(2)
+        command = np.clip(command, self.action_space.low, self.action_space.high)
         noise = self.servo.torque_noise_std * self.np_random.standard_normal((physics.n_substeps, model.nu))
         velocity_before = self.fingertip_velocity()[:2]
         self.servo.drive(model, data, command, noise)
@@ -221,6 +245,9 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
     def _observation(self) -> np.ndarray:
         if not self._vision_line:  # after a reset: the world existed before t = 0
             seen = self._see()
+            if not np.all(np.isfinite(seen)):
+                raise ValueError(f"at the start state {np.round(self._state_values(), 4).tolist()} a blob is out of an "
+                                 "eye's frame: the vision has nothing to measure (a shorter pole, or a start nearer home)")
             self._vision_line.extend(seen.copy() for _ in range(self.delay_frames + 1))
         return self._vision_line[0].copy()
 

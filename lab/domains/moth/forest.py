@@ -38,6 +38,16 @@ class Forest:
         """Distance (m) from the point to each trunk's surface (negative inside a trunk)."""
         return np.hypot(self.xy[:, 0] - x, self.xy[:, 1] - y) - self.radius
 
+    def path_clearance(self, start: np.ndarray, end: np.ndarray) -> float:
+        """The least distance (m) from the straight path ``start`` -> ``end`` (x, y each) to a
+        trunk's surface: a fast flight cannot step over a trunk unseen."""
+        start, step = np.asarray(start, dtype=np.float64), np.asarray(end, dtype=np.float64) - start
+        offset = self.xy - start
+        length2 = float(step @ step)
+        t = np.clip(offset @ step / length2, 0.0, 1.0) if length2 > 0 else np.zeros(len(self.radius))
+        gap = offset - t[:, None] * step
+        return float(np.min(np.hypot(gap[:, 0], gap[:, 1]) - self.radius))
+
     def nearest(self, x: float, y: float) -> tuple[int, float]:
         """The nearest trunk's index and the distance (m) from the point to its surface."""
         gaps = self.clearance(x, y)

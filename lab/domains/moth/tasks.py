@@ -70,6 +70,7 @@ class MothFlight(MothPhysics, MujocoEnv):
         super().__init__(render_mode, config, **overrides)
         model = self._physics.model
         self.set_forest(plant(self.config.forest_seed))
+        self._step_start: np.ndarray | None = None
         self._eye_id = model.camera(constants.EYE_CAMERA).id
         eye = next(c for c in self.observation_cameras if c.name == constants.EYE_CAMERA)
         half_width = math.atan(math.tan(math.radians(model.cam_fovy[self._eye_id] / 2)) * eye.width / eye.height)
@@ -88,9 +89,11 @@ class MothFlight(MothPhysics, MujocoEnv):
 
     def step(self, action):
         # The frame's translation: the flight speed along the heading the frame starts with.
-        heading, qvel = float(self._physics.data.qpos[2]), self._physics.data.qvel
+        qpos, qvel = self._physics.data.qpos, self._physics.data.qvel
+        heading = float(qpos[2])
         qvel[0] = self.config.flight_speed * math.cos(heading)
         qvel[1] = self.config.flight_speed * math.sin(heading)
+        self._step_start = qpos[:2].copy()  # the frame's straight path starts here (failed() sweeps it)
         return super().step(action)
 
     def _render_camera(self, camera: Camera) -> np.ndarray:
@@ -116,7 +119,10 @@ class MothFlight(MothPhysics, MujocoEnv):
         return self.dt
 
     def failed(self, state: np.ndarray) -> bool:
-        return self.forest.nearest(float(state[0]), float(state[1]))[1] < constants.MOTH_RADIUS
+        """A trunk nearer than ``MOTH_RADIUS`` to the frame's path (a straight line: the
+        translation is fixed within a frame), so a fast flight cannot jump a trunk."""
+        start = self._step_start if self._step_start is not None else state[:2]
+        return self.forest.path_clearance(start, state[:2]) < constants.MOTH_RADIUS
 
     def _info(self, state=None):
         info = super()._info(state)

@@ -153,6 +153,13 @@ def cmd_render(args: argparse.Namespace) -> int:
         overrides["render_camera"] = args.camera
     task, env = _make_env(args.env, overrides, steps, for_expert=args.policy == "expert", render_mode="rgb_array")
     if args.policy in _learner_names():
+        import gymnasium
+
+        if isinstance(env.observation_space, gymnasium.spaces.Dict):  # refused before the fit, not after
+            raise ValueError(f"--policy {args.policy} acts on an observation vector; {task.env_id} observes a Dict "
+                             f"of {sorted(env.observation_space.spaces)} (camera frames among them). Render a task "
+                             "that observes a vector, or the experiment's own video (the camera-fed learners run "
+                             "inside the experiments)")
         policy = _learned_policy(args, task)
     else:
         if args.demo is not None:
@@ -423,7 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, action="append", default=[], help="a seed to recompute (repeatable; default 0)")
     p.add_argument("--condition", action="append", default=[], help="a condition to check (repeatable; default all)")
     p.add_argument("--out", type=Path, default=Path("results"), help="the folder holding NAME/runs (default results)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes")
+    p.add_argument("--jobs", type=_POSITIVE_INT, default=1, help="worker processes")
     p.add_argument("--restamp", action="store_true",
                    help="recompute the sample; if every record is identical, write those and re-stamp the other "
                         "stale records with the current code fingerprint (marked 'restamped'); else write nothing")

@@ -30,6 +30,7 @@ from lab.sim.render import VideoWriter
     ({"control_rate_hz": 7}, "control_rate_hz"),  # does not divide the physics rate
     ({"observation_delay": 1e9}, "observation_delay"),
     ({"actuator_noise_std": [0.1, 0.1, 0.1]}, "actuator_noise_std"),  # one actuator
+    ({"render_camera": "nope"}, "render_camera"),  # was: accepted at make, refused at render()
 ])
 def test_a_meaningless_env_setting_is_refused_naming_its_field(overrides, field):
     with pytest.raises(ValueError) as refused:
@@ -56,6 +57,33 @@ def test_a_divergence_names_the_setting_most_likely_to_blame(env_id, joint, std)
     with pytest.raises(SimulationError, match=rf"most likely to blame: \w+Config.disturbance_std = {{'{joint}': {std!r}}}"):
         for _ in range(400):
             env.step(np.zeros(env.action_space.shape))
+
+
+def test_reset_options_and_actions_of_the_wrong_kind_are_refused_naming_what_was_given():
+    env = lab.make("lab/CartPole-v0")
+    with pytest.raises(ValueError, match=r"reset options must be a dict such as \{'state': s\}, got 'state'"):
+        env.reset(options="state")  # was: unknown reset options ['a', 'e', 's', 't']
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action is None; give an array of shape \(1,\)"):
+        env.step(None)  # was: action[0] is nan
+
+
+@pytest.mark.parametrize("env_id", ["lab/SlotcarSeen-v0", "moth"])
+def test_lab_render_refuses_a_learner_on_camera_observations_before_fitting(env_id, tmp_path, capsys):
+    """Was: the learner fitted, then 'observation cannot be converted to a float vector ... dict'."""
+    from lab.cli import main
+
+    code = main(["render", env_id, "--policy", "ridge", "--demo", str(tmp_path / "none.npz"), "--out",
+                 str(tmp_path / "v.mp4")])
+    assert code == 2 and "acts on an observation vector" in capsys.readouterr().err and not list(tmp_path.iterdir())
+
+
+def test_lab_verify_refuses_zero_jobs_as_lab_run_does(capsys):
+    from lab.cli import main
+
+    with pytest.raises(SystemExit) as refused:
+        main(["verify", "cartpole-lqr", "--jobs", "0"])
+    assert refused.value.code == 2 and "--jobs" in capsys.readouterr().err
 
 
 def test_render_mode_human_is_refused_by_make_not_at_reset():

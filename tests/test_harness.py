@@ -335,6 +335,37 @@ def test_a_job_that_returns_a_record_the_store_would_refuse_fails_once_saying_wh
     assert again.ran == 2  # failed records are retried, not refused as unreadable
 
 
+_KILLS_ITS_WORKER = """
+import os, signal
+from lab.harness import Condition, Experiment, Scale
+
+def run(condition, seed, scale):
+    if condition.name == "killer":
+        os.kill(os.getpid(), signal.SIGTERM)  # as the OOM killer or a user would
+    return {"curves": {"v": [float(seed)]}, "metrics": {"final": float(seed)}}
+
+EXPERIMENT = Experiment(name="toy-kills-its-worker", figure="none (harness test)", description="a worker dies",
+                        conditions=(Condition("killer", {}), Condition("fine", {})),
+                        scales={name: Scale(name, seeds=3, params={"trials": 1}) for name in ("quick", "full")},
+                        run=run)
+"""
+
+
+def test_a_job_that_kills_its_worker_fails_alone_and_the_others_finish(tmp_path, monkeypatch):
+    """Was: one loky worker killed by SIGTERM aborted the whole sweep (TerminatedWorkerError)."""
+    (tmp_path / "exp").mkdir()
+    (tmp_path / "exp" / "toy_kills_its_worker.py").write_text(_KILLS_ITS_WORKER)
+    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(tmp_path / "exp"))
+    experiment = get_experiment("toy-kills-its-worker")
+    result = run_sweep(experiment, experiment.scale("quick"), tmp_path / "out", jobs=2, progress=False)
+    assert sorted((r["condition"], r["seed"]) for r in result.failed) == [("killer", s) for s in range(3)]
+    assert all("worker lost" in r["error"] for r in result.failed)
+    fine = sorted((r["seed"], r["metrics"]["final"]) for r in result.records if r["condition"] == "fine")
+    assert fine == [(0, 0.0), (1, 1.0), (2, 2.0)]
+    store = RunStore(tmp_path / "out" / experiment.name)
+    assert all(store.read("fine", s)["status"] == "ok" for s in range(3))
+
+
 def test_records_of_another_scale_are_never_overwritten_silently(tmp_path, toy_experiments):
     experiment = get_experiment("toy-sweep")
     run_sweep(experiment, experiment.scale("full", seeds=4), tmp_path, progress=False)

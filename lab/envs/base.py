@@ -205,6 +205,10 @@ class MujocoEnv(gym.Env):
             sim = Simulation(model, 1.0 / cfg.control_rate_hz)
         except ValueError as error:  # the rate does not divide the physics rate
             raise ValueError(f"{type(cfg).__name__}.control_rate_hz: {error}") from None
+        cameras = [sim.model.camera(i).name for i in range(sim.model.ncam)]
+        if cfg.render_camera and cfg.render_camera not in cameras:
+            raise ValueError(f"{type(cfg).__name__}.render_camera {cfg.render_camera!r} is not a camera of "
+                             f"{self.model_name}; cameras: {cameras}")
         n_actuators = model.nu
         if np.size(cfg.actuator_noise_std) not in (1, n_actuators):
             raise ValueError(f"{type(cfg).__name__}.actuator_noise_std has {np.size(cfg.actuator_noise_std)} entries; "
@@ -362,6 +366,8 @@ class MujocoEnv(gym.Env):
         """Start an episode; ``options={"state": s}`` starts from task state ``s`` exactly."""
         super().reset(seed=seed)
         options = options or {}
+        if not isinstance(options, Mapping):
+            raise ValueError(f"reset options must be a dict such as {{'state': s}}, got {options!r}")
         unknown = sorted(set(options) - {"state"})
         if unknown:
             raise ValueError(f"unknown reset options {unknown}; supported: ['state']")
@@ -379,6 +385,8 @@ class MujocoEnv(gym.Env):
         return self._observation(), self._info()
 
     def step(self, action):
+        if action is None:  # np.asarray(None, float) is nan: say what was given
+            raise ValueError(f"action is None; give an array of shape {self.action_space.shape}")
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self._action_shape:
             action = action.reshape(-1)  # a scalar or a (1, nu) row is taken as the (nu,) vector

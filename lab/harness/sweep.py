@@ -148,9 +148,47 @@ def _serial(jobs: list[Job]) -> Iterator[dict[str, Any]]:
 
 
 def _joblib(jobs: list[Job], n_jobs: int) -> Iterator[dict[str, Any]]:
-    from joblib import Parallel, delayed
+    """The jobs on joblib's loky process pool. A worker that dies (SIGTERM, SIGKILL, the OOM
+    killer) breaks the pool and loses every job not finished yet, its neighbours' too: the lost
+    jobs go round again on a fresh pool, and those lost a second time one by one, alone, so
+    that a job lost alone is the one that killed its worker. It is recorded as failed (the next
+    run retries it); the others' records are kept."""
+    from concurrent.futures import BrokenExecutor, as_completed
 
-    yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(delayed(_execute_in_worker)(j) for j in jobs)
+    from joblib.externals.loky import get_reusable_executor
+    from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+    lost = (TerminatedWorkerError, BrokenExecutor)
+    rounds = [(list(jobs), n_jobs)]
+    while rounds:
+        todo, workers = rounds.pop(0)
+        again: list[Job] = []
+        for batch in ([todo] if workers > 1 else [[j] for j in todo]):  # alone: one job per fresh pool
+            executor = get_reusable_executor(max_workers=workers)
+            futures = {executor.submit(_execute_in_worker, job): job for job in batch}
+            try:
+                for future in as_completed(futures):
+                    job = futures[future]
+                    try:
+                        yield future.result()
+                    except lost as exc:
+                        if workers > 1:
+                            again.append(job)
+                        else:
+                            yield _lost_record(job, exc)
+            finally:  # interrupted (Ctrl-C, the caller stopped reading): start nothing more
+                for future in futures:
+                    future.cancel()
+        if again:
+            rounds.append((again, n_jobs if todo is jobs else 1))
+
+
+def _lost_record(job: Job, exc: BaseException) -> dict[str, Any]:
+    """The failed record of a job whose worker process died under it."""
+    return {"experiment": job.experiment, "condition": job.condition, "seed": job.seed, "scale": job.scale.name,
+            "scale_fingerprint": job.scale.fingerprint(), "scale_params": jsonable(dict(job.scale.params)),
+            "status": "failed", "error": f"worker lost: {type(exc).__name__}: {exc}",
+            "traceback": "".join(traceback.format_exception(exc)), "wall_time_s": float("nan")}
 
 
 def _dask(jobs: list[Job], scheduler: str, n_jobs: int) -> Iterator[dict[str, Any]]:
@@ -169,14 +207,7 @@ def _dask(jobs: list[Job], scheduler: str, n_jobs: int) -> Iterator[dict[str, An
             try:
                 yield future.result()
             except Exception as exc:  # the worker itself died: record it against its job
-                job = by_key[future.key]
-                yield {
-                    "experiment": job.experiment, "condition": job.condition, "seed": job.seed,
-                    "scale": job.scale.name, "scale_fingerprint": job.scale.fingerprint(),
-                    "scale_params": jsonable(dict(job.scale.params)), "status": "failed",
-                    "error": f"worker lost: {type(exc).__name__}: {exc}", "traceback": traceback.format_exc(),
-                    "wall_time_s": float("nan"),
-                }
+                yield _lost_record(by_key[future.key], exc)
     finally:
         client.close()
         if cluster is not None:

@@ -25,27 +25,36 @@ from lab.learners.rfwr import RFWR
 
 ENV_ID = "lab/CartPole-v0"
 BASE = lab.make(ENV_ID).unwrapped
-SENSORS = list(BASE.observation_sensors)
-JOINTS = ["slider", "hinge"]
 
 numbers = (st.floats(allow_nan=True, allow_infinity=True) | st.integers(-10, 10**6)
            | st.sampled_from([0, 0.0, -0.0, 1e-300, 1e300, -1e-9]))
 junk = st.none() | st.booleans() | st.text(max_size=4) | st.lists(numbers, max_size=3)
+# Fields that must not be negative where a config accepts them (noise, delays, spreads).
+NON_NEGATIVE = ("actuator_noise_std", "observation_delay", "initial_angle_spread", "vision_delay", "pixel_noise",
+                "torque_noise", "mass_error", "start_heading_spread")
 
 
-@st.composite
-def config_overrides(draw):
-    """One or two fields set to a number, a junk value, or (for the noise mappings) a mapping."""
-    fields = {
-        "control_rate_hz": numbers | junk, "episode_seconds": numbers | junk,
-        "actuator_noise_std": numbers | junk, "observation_delay": numbers | junk,
-        "render_width": numbers | junk, "render_height": numbers | junk,
-        "initial_angle_spread": numbers | junk, "fail_angle": numbers | junk,
-        "sensor_noise_std": st.dictionaries(st.sampled_from(SENSORS), numbers | junk, max_size=2) | numbers,
-        "disturbance_std": st.dictionaries(st.sampled_from(JOINTS), numbers | junk, max_size=2) | numbers,
-    }
-    names = draw(st.lists(st.sampled_from(sorted(fields)), min_size=1, max_size=2, unique=True))
-    return {name: draw(fields[name]) for name in names}
+def config_overrides(env_id: str):
+    """One or two of the env's config fields set to a number, a junk value, or (for the noise
+    mappings) a mapping over its own sensors and joints, or a string for its string fields."""
+    import dataclasses
+
+    base = lab.make(env_id).unwrapped
+    joints = list(base._physics.joint_names)
+    fields = {}
+    for f in dataclasses.fields(base.config):
+        if f.name == "sensor_noise_std":
+            sensors = list(base.observation_sensors)  # the moth has none: its names are then any text
+            fields[f.name] = st.dictionaries(st.sampled_from(sensors) if sensors else st.text(min_size=1, max_size=5),
+                                             numbers | junk, max_size=2) | numbers
+        elif f.name == "disturbance_std":
+            fields[f.name] = st.dictionaries(st.sampled_from(joints), numbers | junk, max_size=2) | numbers
+        elif isinstance(getattr(base.config, f.name), str):
+            fields[f.name] = st.text(max_size=6) | st.just(getattr(base.config, f.name)) | numbers
+        else:
+            fields[f.name] = numbers | junk
+    return st.lists(st.sampled_from(sorted(fields)), min_size=1, max_size=2, unique=True).flatmap(
+        lambda names: st.fixed_dictionaries({name: fields[name] for name in names}))
 
 
 def _valid_number(value, *, positive: bool) -> bool:
@@ -53,25 +62,54 @@ def _valid_number(value, *, positive: bool) -> bool:
             and (value > 0 or (not positive and value == 0)))
 
 
-@given(config_overrides())
-def test_env_config_is_refused_naming_the_field_or_builds_an_env_that_steps(overrides):
-    try:
-        env = lab.make(ENV_ID, **overrides)
-    except (ValueError, TypeError) as error:  # the lab's config errors, one line, naming the field
-        message = str(error)
-        assert "\n" not in message
-        assert any(name in message for name in overrides), message
-        return
-    # Accepted: then every given value was a meaningful one (no silent "noise off" for -1 or NaN).
-    for name, value in overrides.items():
-        if name in ("sensor_noise_std", "disturbance_std"):
-            assert all(_valid_number(v, positive=False) for v in value.values()), (name, value)
-        elif name in ("actuator_noise_std", "observation_delay", "initial_angle_spread"):
-            assert _valid_number(value, positive=False), (name, value)
-    env.reset(seed=0)
-    observation, reward, *_ = env.step(np.zeros(env.action_space.shape))
-    assert np.all(np.isfinite(observation)) and math.isfinite(reward)
-    env.close()
+def _finite(observation) -> bool:
+    parts = observation.values() if isinstance(observation, dict) else [observation]
+    return all(np.all(np.isfinite(np.asarray(p, dtype=np.float64))) for p in parts)
+
+
+@pytest.mark.parametrize("env_id", lab.list_envs())
+def test_env_config_is_refused_naming_the_field_or_builds_an_env_that_steps(env_id):
+    """Every registered domain's config (issue 37: only the cart-pole's was fuzzed): refused
+    at make with one line naming the field, or an env whose reset and steps give finite
+    observations inside its space, or a divergence that names the setting to blame."""
+    from hypothesis import settings
+
+    from lab.sim import SimulationError
+
+    @settings(max_examples=40, deadline=None)
+    @given(config_overrides(env_id))
+    def check(overrides):
+        try:
+            env = lab.make(env_id, **overrides)
+        except (ValueError, TypeError) as error:  # the lab's config errors, one line, naming the field
+            message = str(error)
+            assert "\n" not in message
+            assert any(name in message for name in overrides), message
+            return
+        # Accepted: then every given number was a meaningful one (no silent "noise off" for -1 or NaN).
+        for name, value in overrides.items():
+            if name in ("sensor_noise_std", "disturbance_std"):
+                assert all(_valid_number(v, positive=False) for v in value.values()), (name, value)
+            elif name in NON_NEGATIVE:
+                assert _valid_number(value, positive=False), (name, value)
+            elif isinstance(value, float):
+                assert math.isfinite(value), (name, value)
+        try:
+            observation, _ = env.reset(seed=0)
+            assert _finite(observation) and env.observation_space.contains(observation)
+            for _ in range(3):
+                observation, reward, terminated, _, _ = env.step(np.zeros(env.action_space.shape))
+                assert _finite(observation) and env.observation_space.contains(observation) and math.isfinite(reward)
+                if terminated:
+                    break
+        except SimulationError as error:  # a diverging setting is named
+            assert "most likely to blame" in str(error) and any(name in str(error) for name in overrides), error
+        except ValueError as error:  # a start the accepted settings cannot give (e.g. a blob out of view)
+            assert "\n" not in str(error), error
+        finally:
+            env.close()
+
+    check()
 
 
 ENV = lab.make(ENV_ID)

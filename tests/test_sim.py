@@ -261,3 +261,21 @@ def test_collision_detection_is_off_only_where_no_geom_can_collide(name):
     nothing_collides = not can_collide.any() and model.npair == 0
     assert flag_on == nothing_collides, ("flag on" if flag_on else "flag off",
                                          [model.geom(i).name for i in np.flatnonzero(can_collide)], model.npair)
+
+
+def test_rendering_works_when_mujoco_is_imported_before_lab():
+    """Was: ``import mujoco`` first (no MUJOCO_GL) left mujoco on GLFW, and rendering failed on
+    a server; lab.sim now points mujoco's renderer at the backend it chooses."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY",
+                                                            "WAYLAND_DISPLAY")}
+    script = ("import mujoco, lab\n"
+              "env = lab.make('lab/CartPole-v0', render_mode='rgb_array', render_width=64, render_height=48)\n"
+              "env.reset(seed=0); frame = env.render()\n"
+              "print(frame.shape, int(frame.std() > 1))")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split("\n")[-2] == "(48, 64, 3) 1"

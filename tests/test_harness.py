@@ -553,6 +553,24 @@ def test_proportion_ci_inverts_the_score_test_and_stays_inside_zero_one(successe
         proportion_ci(11, 10)
 
 
+def test_an_indicator_metric_is_summarised_as_a_rate_inside_zero_one():
+    """Issue 37: the per-condition summary gave the moth's 'collided' (2 of 10 runs) the t
+    interval [-0.10, 0.50]; a 0/1 metric now gets the Wilson interval, any other the t interval."""
+    from lab.harness import Condition, Experiment, Records, Scale
+    from lab.harness.aggregate import summarise
+
+    experiment = Experiment(name="rates", figure="", description="", conditions=(Condition("a", {}),),
+                            scales={"quick": Scale("quick", 10, {}), "full": Scale("full", 10, {})},
+                            run=lambda c, s, sc: {})
+    records = Records(experiment, [{"condition": "a", "seed": k, "status": "ok", "curves": {},
+                                    "metrics": {"collided": float(k < 2), "time": float(k < 2)+ 0.5}}
+                                   for k in range(10)])
+    block = summarise(records)["a"]
+    assert block["collided"]["mean"] == 0.2 and (block["collided"]["successes"], block["collided"]["trials"]) == (2, 10)
+    assert block["collided"] == {**block["collided"], **proportion_ci(2, 10)} and block["collided"]["ci_low"] > 0
+    assert block["time"]["ci_low"] == mean_ci([1.5] * 2 + [0.5] * 8)["ci_low"]  # not 0/1: the t interval
+
+
 def test_median_ci_is_an_order_statistic_interval_that_counts_not_reached_as_largest():
     ci = median_ci(np.arange(1.0, 11.0))  # n = 10: [x_(2), x_(9)], coverage 1 - 2 P(B <= 1) = 0.979
     assert ci["median"] == 5.5 and (ci["median_ci_low"], ci["median_ci_high"]) == (2.0, 9.0)

@@ -209,7 +209,9 @@ def summarise(records: Records) -> dict[str, Any]:
     order-statistic interval and the mean with its t interval, and how many runs had it NaN
     (``missing``: left out of both). A metric with infinite values
     (a censored "not reached") has no mean: the mean of the runs that got there would hide the
-    others."""
+    others. A metric whose every value is 0 or 1 is an indicator (a run collided, dropped the
+    pole): its mean is a rate, with the Wilson interval, which stays inside [0, 1] (a t interval
+    of 0/1 values crosses 0 at 2 of 10)."""
     summary: dict[str, Any] = {}
     for condition in records.conditions:
         block: dict[str, Any] = {"seeds": len(records.of(condition))}
@@ -217,7 +219,14 @@ def summarise(records: Records) -> dict[str, Any]:
             if all(name in r.get("metrics", {}) for r in records.of(condition)):
                 values = records.metric(condition, name)
                 median = median_ci(values)
-                block[name] = median if median["infinite"] else {**mean_ci(values), **median}
+                finite = np.asarray(values, dtype=np.float64)
+                finite = finite[np.isfinite(finite)]
+                if median["infinite"]:
+                    block[name] = median
+                elif finite.size and np.all((finite == 0) | (finite == 1)):
+                    block[name] = {**proportion_ci(int(finite.sum()), int(finite.size)), **median}
+                else:
+                    block[name] = {**mean_ci(values), **median}
                 # NaN ("not computed") values are left out of both: say how many, not just a smaller n
                 block[name]["missing"] = int(np.count_nonzero(np.isnan(np.asarray(values, dtype=np.float64))))
         summary[condition] = block

@@ -254,3 +254,59 @@ def test_rfwr_update_is_refused_leaving_the_model_unchanged_or_keeps_it_finite(x
         return
     assert np.all(np.isfinite(model._S[: model._K]))
     assert np.all(np.isfinite(model.predict(np.zeros(2))))
+
+
+@st.composite
+def demonstration_data(draw):
+    """Demonstrations a user might hand a policy learner: a seeded random walk (observations a
+    noisy linear function of it, actions a noisy feedback), then one damage or none."""
+    seed, T, d_obs, d_act = draw(st.integers(0, 10**6)), draw(st.integers(0, 150)), draw(st.integers(1, 3)), \
+        draw(st.integers(1, 2))
+    n_traj = draw(st.integers(1, 2))
+    damage = draw(st.sampled_from(["none", "none", "nan", "inf", "huge", "tiny", "constant_actions", "one_step"]))
+    rng = np.random.default_rng(seed)
+    trajectories = []
+    for _ in range(n_traj):
+        n = 1 if damage == "one_step" else T
+        state = np.cumsum(rng.normal(0, 0.1, (n, d_obs)), axis=0)
+        obs = state + rng.normal(0, 0.01, (n, d_obs))
+        act = -0.5 * state[:, :d_act] + rng.normal(0, 0.1, (n, d_act))
+        if n and damage in ("nan", "inf"):
+            obs[rng.integers(n), rng.integers(d_obs)] = np.nan if damage == "nan" else np.inf
+        elif damage == "huge":
+            obs, act = obs * 1e200, act * 1e200
+        elif damage == "tiny":
+            obs, act = obs * 1e-200, act * 1e-200
+        elif damage == "constant_actions":
+            act = np.ones_like(act)
+        trajectories.append((obs, act))
+    return damage, trajectories
+
+
+@pytest.mark.parametrize("name", ["ridge", "kernel", "n4sid", "hsepsr"])
+def test_policy_learner_refuses_bad_demonstrations_naming_them_or_acts_finitely(name):
+    """Issue 37: the fuzzing covered RFWR's inputs; the policy learners' too. Each is refused
+    with one line, or fitted into a policy whose actions on the data's observations are finite."""
+    from hypothesis import HealthCheck, settings
+
+    from lab.data import Trajectory
+    from lab.learners.policy_id.registry import make_policy_learner
+
+    @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(demonstration_data())
+    def check(data):
+        damage, pairs = data
+        try:
+            demos = [Trajectory(t=np.arange(len(o)) / 50.0, observations=o, actions=a, name=f"d{i}")
+                     for i, (o, a) in enumerate(pairs)]
+            learner = make_policy_learner(name, seed=0).fit(demos)
+        except (ValueError, DemonstrationError) as error:
+            assert "\n" not in str(error), error
+            return
+        assert damage not in ("nan", "inf"), f"{name} fitted demonstrations holding {damage}"
+        learner.reset()
+        for observation in pairs[0][0][:20]:
+            action = learner.act(observation)
+            assert action.shape == (pairs[0][1].shape[1],) and np.all(np.isfinite(action)), (damage, action)
+
+    check()

@@ -55,6 +55,11 @@ class Segment:
         return int(self.observations.shape[0])
 
 
+# The largest magnitude a learner takes: its squares and Gram-matrix sums (thousands of products)
+# stay far inside float64's 1.8e308.
+MAX_MAGNITUDE = 1e100
+
+
 def _as_2d(value: Any, what: str) -> np.ndarray:
     try:
         array = np.array(value, dtype=np.float64, copy=True)  # a private copy: never alias
@@ -67,6 +72,10 @@ def _as_2d(value: Any, what: str) -> np.ndarray:
     if bad.any():
         row, col = (int(i) for i in np.argwhere(bad)[0])
         raise ValueError(f"{what}[{row}, {col}] is {array[row, col]}; expected finite numbers")
+    if array.size and np.abs(array).max() > MAX_MAGNITUDE:
+        row, col = (int(i) for i in np.unravel_index(np.argmax(np.abs(array)), array.shape))
+        raise ValueError(f"{what}[{row}, {col}] is {array[row, col]:.3g}; the learners square their data (Gram "
+                         f"matrices, errors), so values must stay within ±{MAX_MAGNITUDE:g}: rescale the channel")
     return array
 
 

@@ -10,6 +10,7 @@ import copy
 import io
 import json
 import math
+import re
 import tempfile
 import zipfile
 from pathlib import Path
@@ -215,7 +216,7 @@ def test_damaged_demonstration_file_is_refused_with_one_line_naming_the_file(mut
         demos = load_npz(path)
     except DemonstrationError as error:
         assert "\n" not in str(error)
-        assert str(path) in str(error) or "trajectory" in str(error), str(error)
+        assert str(path) in str(error), str(error)  # the file, as the docstring promises
         return
     # Loaded: then it holds exactly what the file holds (a float32 or integer array read as
     # float64 is the file's content; nothing dropped, reordered or reinterpreted).
@@ -239,6 +240,17 @@ def _learned_rfwr() -> RFWR:
 
 
 RFWR_MODEL = _learned_rfwr()
+
+
+def _valid_sample(value, size: int) -> bool:
+    """Whether ``value`` is what RFWR.update takes: ``size`` finite numbers within ±SAMPLE_BOUND
+    (a scalar when ``size`` is 1), booleans not among them."""
+    from lab.learners.rfwr.constants import SAMPLE_BOUND
+
+    entries = value if isinstance(value, list) else [value]
+    if len(entries) != size or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in entries):
+        return False
+    return all(math.isfinite(v) and abs(v) <= SAMPLE_BOUND for v in entries)
 samples = st.lists(numbers, min_size=0, max_size=3) | numbers | junk
 
 
@@ -249,9 +261,13 @@ def test_rfwr_update_is_refused_leaving_the_model_unchanged_or_keeps_it_finite(x
     try:
         model.update(x, y)
     except ValueError as error:
-        assert "\n" not in str(error) and ("x" in str(error) or "y" in str(error))
+        # The message names the argument that is wrong, x being checked first: "x must ...",
+        # "x[1] is nan", "y must be numeric".
+        bad = "y" if _valid_sample(x, 2) else "x"
+        assert "\n" not in str(error) and re.match(rf"{bad}( |\[)", str(error)), (bad, str(error))
         np.testing.assert_array_equal(model._S[: model._K], before)  # nothing learned
         return
+    assert _valid_sample(x, 2) and _valid_sample(y, 1), (x, y)  # accepted: then both were valid
     assert np.all(np.isfinite(model._S[: model._K]))
     assert np.all(np.isfinite(model.predict(np.zeros(2))))
 

@@ -61,17 +61,19 @@ def _learner(**kw):
 
 
 @pytest.mark.parametrize("inputs", ["pole", "full"])
-def test_learns_the_axis_model_from_a_demonstration(inputs):
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_learns_the_axis_model_from_a_demonstration(inputs, seed):
     learner = _learner(model_inputs=inputs)
-    _, measured, commands = _run(learner, 1800, seed=0, controller=_demonstrator)
+    _, measured, commands = _run(learner, 1800, seed=seed, controller=_demonstrator)
     learner.learn_demonstration(measured, commands)
     for axis in range(2):
         J = learner.slopes(axis)  # d(x_dd, theta_dd) / d(x, x_dot, theta, theta_dot, u)
         assert J is not None
-        # Within 20 %: noise in the smoothed regressors biases the slopes toward zero (errors in
-        # the variables; 15 % low here), the price of learning from measured positions alone.
-        assert J[1, 2] == pytest.approx(G_OVER_L, rel=0.2)  # theta_dd / theta = g / l
-        assert J[1, 4] == pytest.approx(-1 / L, rel=0.2)  # theta_dd / u = -1 / l
+        # Noise in the smoothed regressors biases the slopes toward zero (errors in the
+        # variables), the price of learning from measured positions alone: below the truth, and
+        # by at most 25 % (theta) and 7 % (u); seeds 0-3 gave 4-20 % and 1.3-4.5 % low.
+        assert 0.75 < J[1, 2] / G_OVER_L < 1.0, J[1, 2] / G_OVER_L  # theta_dd / theta = g / l
+        assert 0.93 < J[1, 4] / (-1 / L) < 1.0, J[1, 4] * -L  # theta_dd / u = -1 / l
         assert J[0, 4] == pytest.approx(1.0, rel=0.02)  # x_dd / u = 1: u is observed as x_dd
         assert abs(J[1, 0]) < 0.1 * G_OVER_L  # the pole does not care where the fingertip is
 
@@ -89,10 +91,20 @@ def test_balances_after_the_demonstration_and_not_without_prediction(handling):
 
 
 def test_explores_until_a_model_is_usable():
+    """Without a model the commands are the exploration noise: zero mean, ``exploration_std``
+    per axis, independent between the axes; once a demonstration gave a model, they are the
+    policy's, and the noise is gone."""
     learner = _learner(exploration_std=1.0)
     assert learner.gain_ is None
-    command = learner.act(np.zeros(4))
-    assert command.shape == (2,) and np.all(command != 0)
+    commands = np.array([learner.act(np.zeros(4)) for _ in range(2000)])
+    assert commands.shape == (2000, 2)
+    assert np.abs(commands.mean(axis=0)).max() < 0.1 and np.abs(commands.std(axis=0) - 1.0).max() < 0.06
+    assert abs(np.corrcoef(commands.T)[0, 1]) < 0.1
+    _, measured, demo_commands = _run(_learner(), 1800, seed=1, controller=_demonstrator)
+    learner.learn_demonstration(measured, demo_commands)
+    assert learner.gain_ is not None
+    learner.reset()
+    assert np.all(learner.act(np.zeros(4)) == 0)  # at the origin the policy commands nothing
 
 
 def test_augmented_model_delays_the_command_by_the_delay():

@@ -318,7 +318,8 @@ def test_effective_length_of_a_uniform_rod():
 
 
 def test_modelled_people_balance_sixty_seconds_in_most_trials():
-    """Three people on three poles; 10 of 10 balanced 60 s when the parameters were set."""
+    """Three people on three poles each balance 60 s (10 of 10 did when the parameters were set,
+    and every one of arm-pole's 10 full-scale demonstrations succeeded at its first attempt)."""
     from lab.domains.arm_pole import person
 
     balanced = 0
@@ -328,7 +329,7 @@ def test_modelled_people_balance_sixty_seconds_in_most_trials():
         demonstrator = person(env, seed=seed)
         trajectory = rollout(env, demonstrator, steps=3600, seed=seed)
         balanced += len(trajectory.t) == 3600 and not trajectory.info["terminated"]
-    assert balanced >= 2
+    assert balanced == 3
 
 
 def test_a_person_has_internal_state():

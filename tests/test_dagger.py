@@ -145,13 +145,31 @@ def test_beta_schedule_and_argument_errors(setting):
         Supervised(RidgePolicy(), expert, env, expert_sees="pixels")
 
 
+def test_dagger_over_seeds_usually_ends_balancing_and_always_passes_through_a_balancing_round(setting):
+    """Seed 0 above is one of eight: over DAgger seeds 0-7 (its rollouts' starts), the
+    demonstrations alone balance in at most one run, the last round balances in at least 6 of
+    8, and some round balances in at least 7 (measured: 0 of 8, 6 of 8 and 7 of 8; balancing is
+    a return above 0.99 of the steps). DAgger is not monotone: its guarantee is for a policy
+    among the rounds. Seed 1's demonstration-only policy nearly balanced (291 of 300) and the
+    aggregated rounds lost it; seed 4 balanced in round 2 and fell back to 190."""
+    env, expert, demos = setting
+    runs = [DAgger(KernelPolicy(alpha=1e-2), expert, env, iterations=4, steps=STEPS, rollouts=2, expert_sees="state",
+                   seed=seed).fit(demos).returns_ for seed in range(8)]
+    balanced = np.array(runs) > 0.99 * STEPS
+    assert balanced[:, 0].sum() <= 1 and balanced[:, -1].sum() >= 6 and balanced.any(axis=1).sum() >= 7, runs
+
+
 def test_closed_loop_score_of_the_expert_and_of_a_learned_policy(setting):
     env, expert, demos = setting
     perfect = closed_loop_score(env, _Privileged(expert, env), expert, steps=60, seeds=[0, 1], expert_sees="state")
     assert perfect.rmse == 0.0 and perfect.returns == perfect.expert_returns
     learned = RidgePolicy().fit(demos)
     score = closed_loop_score(env, learned, expert, steps=60, seeds=[0, 1], expert_sees="state")
-    assert 0.0 < score.rmse < 2.0 and len(score.returns) == 2 and score.steps == (60, 60)
+    assert len(score.returns) == 2 and score.steps == (60, 60)
+    # A learned policy scores above the expert itself (0) and well below commanding nothing,
+    # whose error would be the labels' own RMS (measured: 0.17 against 0.60).
+    labels = np.concatenate(score.labels)
+    assert 0.0 < score.rmse < 0.5 * float(np.sqrt(np.mean(labels ** 2)))
     assert len(score.labels[0]) == score.trajectories[0].T
 
 

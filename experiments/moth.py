@@ -509,6 +509,7 @@ EXPERIMENT = Experiment(
              video, dataset),
     claims=(hsepsr_best, harder_than_slotcar),
     aggregates=aggregates,
+    golden_arrays=("test_rotation", *(f"predicted_{name}" for name in LEARNERS)),  # error_by_phase reads them
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic rendering, simulation and fits; only float "
                                                      "summation order may differ"),
 )

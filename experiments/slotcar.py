@@ -471,6 +471,7 @@ EXPERIMENT = Experiment(
     figures=(figure_track, figure_replay, figure_prediction, figure_comparison, figure_closed_loop, dataset),
     claims=(dynamic_beat_reactive, hsepsr_beats_n4sid, all_beat_mean, replay_drifts),
     aggregates=aggregates,
+    golden_arrays=("replay_correlation",),  # replay_drifts reads it
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation and fits; only float summation "
                                                      "order may differ"),
 )

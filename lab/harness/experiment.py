@@ -128,7 +128,9 @@ class Experiment:
             links the rest.
         claims: ``Claim`` objects.
         aggregates: optional ``records -> dict`` of extra named numbers for metrics.json.
-        golden: tolerance of the golden-curve regression test.
+        golden: tolerance of the golden regression test.
+        golden_arrays: the record arrays the claims or aggregates read, kept in the golden file
+            beside every curve and metric (``lab.harness.golden``).
         settings: the experiment's options a user may change at any scale (``lab run NAME
             --set KEY=VALUE``), with their defaults; every scale's parameters include them, so
             records made with other settings are other-scale records, never mixed in.
@@ -146,6 +148,7 @@ class Experiment:
     claims: Sequence[Claim] = ()
     aggregates: Callable[[Any], dict[str, Any]] | None = None
     golden: GoldenTolerance = GoldenTolerance()
+    golden_arrays: Sequence[str] = ()
     settings: Mapping[str, Any] = field(default_factory=dict)
     check_settings: Callable[[Mapping[str, Any]], None] | None = None
     source_file: str = ""

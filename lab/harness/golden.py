@@ -1,9 +1,14 @@
-"""Golden-curve regression tests.
+"""Golden regression tests: every number the claims read, at the quick scale.
 
-The quick scale of each experiment, with its fixed seeds, produces ``curves.csv``; a copy is
-committed as ``tests/golden/<name>.csv``. ``compare`` lists every (condition, seed, trial,
-metric) that moved beyond the experiment's ``GoldenTolerance``, or appeared, or vanished.
-``lab golden update NAME`` rewrites the file deliberately (review the diff before committing).
+The quick scale of each experiment, with its fixed seeds, gives records; their golden table
+(``golden_table``) is committed as ``tests/golden/<name>.csv``: curves.csv's rows (one per
+trial of a curve), then each record's scalar metrics (trial ``-1``), then the arrays the
+experiment names in ``golden_arrays`` (``arrays/NAME/SHAPE``, trial = flat index). So the
+claims and aggregates can be computed from the golden file alone (``records_from_golden``;
+``tests/test_golden.py`` checks that they are, which is how a number a claim reads cannot be
+left unguarded). ``compare`` lists every (condition, seed, trial, metric) that moved beyond the
+experiment's ``GoldenTolerance``, or appeared, or vanished. ``lab golden update NAME`` rewrites
+the file deliberately (review the diff before committing).
 """
 
 from __future__ import annotations
@@ -12,9 +17,64 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from lab.harness.aggregate import read_curves_csv
+import csv
+import io
+import math
+from typing import Any
+
+import numpy as np
+
+from lab.harness.aggregate import CURVE_COLUMNS, Records, read_curves_csv
 from lab.harness.experiment import Experiment, GoldenTolerance
 from lab.resources import repository_root
+
+METRIC_TRIAL = -1  # the "trial" of a golden row that holds a record's scalar metric
+_ARRAY = "arrays/"  # the prefix of a golden row that holds an array entry: arrays/NAME/SHAPE
+
+
+def golden_table(records: Records) -> str:
+    """The golden rows of ``records`` (module docstring), in condition, seed order."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(CURVE_COLUMNS)
+    for condition in records.conditions:
+        for record in records.of(condition):
+            seed = record["seed"]
+            for metric, values in record.get("curves", {}).items():
+                for trial, value in enumerate(values):
+                    writer.writerow([condition, seed, trial, metric, repr(float(value))])
+            for metric, value in record.get("metrics", {}).items():
+                writer.writerow([condition, seed, METRIC_TRIAL, metric, repr(math.nan if value is None else float(value))])
+            for name in records.experiment.golden_arrays:
+                array = np.asarray(record.get("arrays", {})[name], dtype=np.float64)
+                shape = "x".join(map(str, array.shape))
+                for index, value in enumerate(array.ravel().tolist()):
+                    writer.writerow([condition, seed, index, f"{_ARRAY}{name}/{shape}", repr(value)])
+    return buffer.getvalue()
+
+
+def records_from_golden(experiment: Experiment, path: Path) -> Records:
+    """The records a golden table holds: curves, metrics and the named arrays of each
+    (condition, seed), as ``Records`` (without the arrays it does not name)."""
+    rows: dict[tuple[str, int], dict[str, Any]] = {}
+    arrays: dict[tuple[str, int, str], tuple[tuple[int, ...], dict[int, float]]] = {}
+    for (condition, seed, trial, metric), value in read_curves_csv(path).items():
+        record = rows.setdefault((condition, seed), {"condition": condition, "seed": seed, "status": "ok",
+                                                     "curves": {}, "metrics": {}, "arrays": {}})
+        if metric.startswith(_ARRAY):
+            name, shape = metric[len(_ARRAY):].rsplit("/", 1)
+            dims = tuple(int(d) for d in shape.split("x")) if shape else ()
+            arrays.setdefault((condition, seed, name), (dims, {}))[1][trial] = value
+        elif trial == METRIC_TRIAL:
+            record["metrics"][metric] = value
+        else:
+            record["curves"].setdefault(metric, {})[trial] = value
+    for record in rows.values():
+        record["curves"] = {m: [by_trial[t] for t in sorted(by_trial)] for m, by_trial in record["curves"].items()}
+    for (condition, seed, name), (dims, entries) in arrays.items():
+        flat = [entries[i] for i in sorted(entries)]
+        rows[(condition, seed)]["arrays"][name] = np.array(flat, dtype=np.float64).reshape(dims).tolist()
+    return Records(experiment, sorted(rows.values(), key=lambda r: r["seed"]))
 
 
 def golden_dir() -> Path:
@@ -40,7 +100,7 @@ def compare(actual_csv: Path, golden_csv: Path, tolerance: GoldenTolerance) -> l
             problems.append(f"{where}: new value {actual[key]!r} not in the golden file")
         else:
             g, a = golden[key], actual[key]
-            if not (abs(a - g) <= tolerance.atol + tolerance.rtol * abs(g) or (a != a and g != g)):
+            if not (a == g or abs(a - g) <= tolerance.atol + tolerance.rtol * abs(g) or (a != a and g != g)):
                 problems.append(
                     f"{where}: golden {g!r}, now {a!r} (moved by {a - g:+.3g}; "
                     f"tolerance atol={tolerance.atol:g} rtol={tolerance.rtol:g}: {tolerance.why})"
@@ -49,8 +109,9 @@ def compare(actual_csv: Path, golden_csv: Path, tolerance: GoldenTolerance) -> l
 
 
 def run_quick(experiment: Experiment, out_dir: Path) -> Path:
-    """Run the quick scale serially into ``out_dir`` and return its curves.csv."""
+    """Run the quick scale serially into ``out_dir`` and return the path of its golden table."""
     from lab.harness.aggregate import write_outputs
+    from lab.harness.store import write_text_atomic
     from lab.harness.sweep import run_sweep
 
     scale = experiment.scale("quick")
@@ -60,11 +121,13 @@ def run_quick(experiment: Experiment, out_dir: Path) -> Path:
         raise RuntimeError(f"{experiment.name}: {len(result.failed)} quick job(s) failed, e.g. "
                            f"{first['condition']} seed {first['seed']}: {first.get('error')}")
     write_outputs(experiment, scale, result.records, out_dir, wall_time_s=result.wall_time_s)
-    return Path(out_dir) / experiment.name / "curves.csv"
+    table = Path(out_dir) / experiment.name / "golden.csv"
+    write_text_atomic(table, golden_table(Records(experiment, result.records)))
+    return table
 
 
 def update(experiment: Experiment) -> Path:
-    """Recompute the quick curves and write them as the new golden file."""
+    """Recompute the quick records and write their golden table as the new golden file."""
     target = golden_path(experiment.name)
     with tempfile.TemporaryDirectory() as tmp:
         curves = run_quick(experiment, Path(tmp))
@@ -77,7 +140,7 @@ EXACT = GoldenTolerance(0.0, 0.0, "exact: a change meant to move no number moves
 
 
 def check(experiment: Experiment, *, exact: bool = False) -> list[str]:
-    """Recompute the quick curves and compare them with the golden file, within the
+    """Recompute the quick records and compare their golden table with the golden file, within the
     experiment's tolerance or, with ``exact``, bit for bit (how a neutral change is shown to be
     one before ``lab verify --restamp``)."""
     target = golden_path(experiment.name)

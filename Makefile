@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 # Re-install only when the project's metadata changes.
 STAMP  := $(VENV)/.installed
 
-.PHONY: reproduce test bench install clean
+.PHONY: reproduce test bench mutants install clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +36,11 @@ test: $(STAMP)
 bench: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/lab bench
 	$(BIN)/lab bench --readme
+
+# The hand-written mutants (tools/mutants/catalogue.py) applied one at a time to a scratch copy,
+# each expected to fail some test it names; not part of `make test` (~15 min).
+mutants: $(STAMP)
+	$(BIN)/python tools/mutants/run.py
 
 clean:
 	rm -rf $(VENV) results build dist *.egg-info

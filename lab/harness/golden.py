@@ -60,6 +60,7 @@ def records_from_golden(experiment: Experiment, path: Path) -> Records:
     arrays: dict[tuple[str, int, str], tuple[tuple[int, ...], dict[int, float]]] = {}
     for (condition, seed, trial, metric), value in read_curves_csv(path).items():
         record = rows.setdefault((condition, seed), {"condition": condition, "seed": seed, "status": "ok",
+                                                     "scale": "quick",  # a golden file is the quick scale's
                                                      "curves": {}, "metrics": {}, "arrays": {}})
         if metric.startswith(_ARRAY):
             name, shape = metric[len(_ARRAY):].rsplit("/", 1)

@@ -119,7 +119,7 @@ def test_bad_input_fails_clearly_and_writes_nothing(tmp_path, capsys):
     assert main(["demo", "cartpole", "--out", str(out), "--set", "no_such_field=1"]) == 2
     assert "no_such_field" in capsys.readouterr().err
     assert main(["render", "cartpole", "--camera", "nope", "--seconds", "1", "--out", str(tmp_path / "v.mp4")]) == 2
-    assert "no camera named 'nope'" in capsys.readouterr().err
+    assert "render_camera 'nope' is not a camera of cartpole; cameras: ['side', 'track']" in capsys.readouterr().err
     assert main(["demo", "nowhere", "--out", str(out)]) == 2
     assert "unknown environment" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []

@@ -6,7 +6,8 @@ and max of the per-repeat times).
   ``lab.make(env_id)`` gives it: time limit, order enforcing, its default sensors, noise
   wrappers and delay) over ``n_substeps`` bare ``mujoco.mj_step`` calls, one by one from
   Python, on the same ``MjModel`` (a fresh ``MjData``), the command written into ``ctrl`` once
-  per control step. Both follow the same actions from the same initial states; resets are not
+  per control step (at every physics step where the task's servo sets it so: the arm-pole's, its
+  controls recorded from the env's own trajectory). Both follow the same actions from the same initial states; resets are not
   timed. ``detail`` also has the ratio over one ``mj_step(model, data, nstep=n_substeps)``
   call per control step (the fastest bare loop) and over the env without its wrappers.
 - ``env_step_ratio_dm_control``: wall time per simulated second of ``lab/CartPole-v0`` over
@@ -94,16 +95,11 @@ def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config:
     low, high = base.action_space.low, base.action_space.high
     actions = rng.uniform(low, high, size=(episodes, steps, *base.action_space.shape)) * 0.2
     starts, controls = [], []
+    servo = getattr(base, "servo", None)  # a task with a command path of its own (the arm-pole's)
     for ep in range(episodes):  # each episode's initial state and actuator commands, for the bare loop
         env.reset(seed=ep)
-        starts.append((physics.data.qpos.copy(), physics.data.qvel.copy()))
-        # What the actuators held at the end of each step: the action itself, unless the task
-        # has a command path of its own (the arm-pole's servo turns accelerations into torques).
-        held = []
-        for a in actions[ep]:
-            env.step(a)
-            held.append(physics.data.ctrl.copy())
-        controls.append(np.array(held))
+        starts.append((physics.data.qpos.copy(), physics.data.qvel.copy(), physics.data.act.copy()))
+        controls.append(_physics_step_controls(env, servo, actions[ep], n))
     home = model.key("home").id
 
     def through(e):
@@ -121,10 +117,12 @@ def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config:
 
     def start(ep):
         mujoco.mj_resetDataKeyframe(model, data, home)
-        data.qpos[:], data.qvel[:] = starts[ep]
+        data.qpos[:], data.qvel[:], data.act[:] = starts[ep]  # act: actuator states (the arm's 10 ms lag)
 
     def bare(one_call: bool) -> Callable[[], float]:
-        """The same control steps by bare mj_step: n calls each, or one mj_step(nstep=n) call."""
+        """The same control steps by bare mj_step: n calls each, or one mj_step(nstep=n) call.
+        Where the task's own command path sets ``ctrl`` at every physics step, each physics
+        step's recorded ``ctrl`` is written before it (and ``one_call`` cannot apply: the same)."""
         def run() -> float:
             total = 0.0
             for ep in range(episodes):
@@ -132,13 +130,19 @@ def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config:
                 acts = controls[ep]
                 ctrl = data.ctrl
                 t0 = time.perf_counter()
-                for a in acts:
-                    ctrl[:] = a
-                    if one_call:
-                        mujoco.mj_step(model, data, n)
-                    else:
-                        for _ in range(n):
+                if servo is not None:
+                    for step in acts:
+                        for c in step:
+                            ctrl[:] = c
                             mujoco.mj_step(model, data)
+                else:
+                    for step in acts:
+                        ctrl[:] = step[0]
+                        if one_call:
+                            mujoco.mj_step(model, data, n)
+                        else:
+                            for _ in range(n):
+                                mujoco.mj_step(model, data)
                 total += time.perf_counter() - t0
             return total
         return run
@@ -159,6 +163,40 @@ def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config:
         "ratio_unwrapped_over_raw": ratio_entry(times, "unwrapped", "raw"),
         "wrappers": str(env),
     }
+
+
+def _physics_step_controls(env, servo, actions: np.ndarray, n: int) -> np.ndarray:
+    """``ctrl`` at each physics step of ``env`` following ``actions``: (steps, n, nu). The
+    action itself, held for the control step, unless the task has a servo of its own (the
+    arm-pole's sets ``ctrl`` at every physics step): then its ``drive`` is replayed for the record
+    as a Python loop of ``torques`` and ``mj_step``, which is ``drive`` bit for bit
+    (tests/domains/test_arm_pole.py), so the bare loop follows the env's very trajectory."""
+    data = env.unwrapped._physics.data
+    if servo is None:
+        rows = []
+        for a in actions:
+            env.step(a)
+            rows.append(np.repeat(data.ctrl.copy()[None], n, axis=0))
+        return np.array(rows)
+    step_rows: list[np.ndarray] = []
+
+    def drive(model, data, acceleration, noise):
+        for row in noise:
+            data.ctrl[:] = servo.torques(data.qpos, data.qvel, acceleration) + row
+            step_rows.append(data.ctrl.copy())
+            mujoco.mj_step(model, data)
+        mujoco.mj_forward(model, data)
+
+    servo.drive = drive  # the instance attribute shadows the compiled method for the record only
+    try:
+        rows = []
+        for a in actions:
+            step_rows.clear()
+            env.step(a)
+            rows.append(np.array(step_rows))
+        return np.array(rows)
+    finally:
+        del servo.drive
 
 
 def noisy(env_id: str) -> dict:
@@ -298,7 +336,7 @@ def _camera_vs_bare(env_id: str, camera: Camera, *, episodes: int, steps: int, r
     starts = []
     for ep in range(episodes):
         env.reset(seed=ep)
-        starts.append((physics.data.qpos.copy(), physics.data.qvel.copy()))
+        starts.append((physics.data.qpos.copy(), physics.data.qvel.copy(), physics.data.act.copy()))
     lab_renderer = base._camera_renderers[(camera.width, camera.height, camera.fog)]
     bare = _bare_renderer(model, camera.width, camera.height, lab_renderer)
     home = model.key("home").id
@@ -317,7 +355,7 @@ def _camera_vs_bare(env_id: str, camera: Camera, *, episodes: int, steps: int, r
         total = 0.0
         for ep in range(episodes):
             mujoco.mj_resetDataKeyframe(model, data, home)
-            data.qpos[:], data.qvel[:] = starts[ep]
+            data.qpos[:], data.qvel[:], data.act[:] = starts[ep]  # act: actuator states (the arm's 10 ms lag)
             ctrl = data.ctrl
             t0 = time.perf_counter()
             for a in actions[ep]:

@@ -37,6 +37,34 @@ def test_env_step_benchmark_returns_its_headline_ratios():
     assert result["headline"]["env_step_ratio_dm_control"]["target"] == "<= 0.33"
 
 
+@pytest.mark.parametrize("env_id", ["lab/ArmPole-v0", "lab/CartPole-v0"])
+def test_the_bare_loop_replays_the_envs_own_trajectory(env_id):
+    """env-step's raw candidate writes the controls recorded from the env (each physics step's,
+    where the arm's servo sets them) from the env's start (actuator states too): it reaches the
+    env's very state, so the two time the same physics (before, the arm's bare loop held each
+    step's last torques open loop and diverged after 1.5 s)."""
+    import mujoco
+    import numpy as np
+
+    from benchmarks.env import _physics_step_controls
+
+    env = lab.make(env_id)
+    base = env.unwrapped
+    physics = base._physics
+    actions = np.random.default_rng(0).uniform(base.action_space.low, base.action_space.high, (120, *base.action_space.shape)) * 0.2
+    env.reset(seed=0)
+    start = (physics.data.qpos.copy(), physics.data.qvel.copy(), physics.data.act.copy())
+    controls = _physics_step_controls(env, getattr(base, "servo", None), actions, physics.n_substeps)
+    data = mujoco.MjData(physics.model)
+    mujoco.mj_resetDataKeyframe(physics.model, data, physics.model.key("home").id)
+    data.qpos[:], data.qvel[:], data.act[:] = start
+    for step in controls:
+        for ctrl in step:
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(physics.model, data)
+    assert data.qpos.tobytes() == physics.data.qpos.tobytes() and data.qvel.tobytes() == physics.data.qvel.tobytes()
+
+
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_env_render_benchmark_returns_its_headline_ratios():
     result = _run("env-render")

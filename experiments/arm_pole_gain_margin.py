@@ -189,8 +189,10 @@ def gain_does_not_rescue(records: Records):
     rescued = records.metric("n4sid_observed", "balances_at_some_gain")
     share = float(np.mean(rescued == 0))
     best = records.curve("n4sid_observed", "balance_s").max(axis=1)
+    # The best balance time is bounded below by 0 and most runs sit near it: its median with the
+    # order-statistic interval (a t interval crossed 0: [-1.3, 34.1]).
     return share >= RUNS_BEYOND, {"share_of_runs_never_balanced": share, "runs": int(rescued.size),
-                                  "best_balance_s": mean_ci(best)}
+                                  "best_balance_s": median_ci(best)}
 
 
 def aggregates(records: Records) -> dict:

@@ -46,6 +46,9 @@ from lab.envs import Camera
 from lab.harness.bench import benchmark, side_by_side
 
 CONTROL_STEPS_TARGET = "<= 1.5"
+# A task whose own servo runs at every physics step does real work the bare loop does not (the
+# arm's: its model's dynamics terms and its law, 10 times per control step): issue 35's target.
+SERVO_STEPS_TARGET = "<= 4"
 DM_CONTROL_TARGET = "<= 0.33"
 RENDER_TARGET = ">= 0.9"
 
@@ -80,7 +83,7 @@ def ratio_entry(times: dict[str, list[float]], numerator: str, denominator: str,
     return {"value": statistics.median(values), "min": min(values), "max": max(values)}
 
 
-def _headline(entry: dict, target: str, note: str) -> dict:
+def _headline(entry: dict, target: str | None, note: str) -> dict:
     return {**{k: float(v) for k, v in entry.items()}, "target": target, "unit": "ratio", "note": note}
 
 
@@ -199,6 +202,15 @@ def _physics_step_controls(env, servo, actions: np.ndarray, n: int) -> np.ndarra
         del servo.drive
 
 
+def _step_target(base) -> str | None:
+    """The env-step ratio's target for a task: none where the task renders a camera observation
+    every step (rendering is what it costs; ``render_ratio_raw`` measures that against a bare
+    renderer), the servo's where it has one, else the generic one."""
+    if base.observation_cameras:
+        return None
+    return SERVO_STEPS_TARGET if getattr(base, "servo", None) is not None else CONTROL_STEPS_TARGET
+
+
 def noisy(env_id: str) -> dict:
     """Sensor noise on every observation sensor and 1 % actuator noise (a wrappers' worst case)."""
     base = lab.make(env_id).unwrapped
@@ -216,7 +228,7 @@ def env_step(quick: bool) -> dict:
         detail[env_id] = result
         per = result["per_control_step_s"]
         headline[f"env_step_ratio_raw[{env_id}]"] = _headline(
-            result["ratio"], CONTROL_STEPS_TARGET,
+            result["ratio"], _step_target(lab.make(env_id).unwrapped),
             f"{per['gym']['median'] * 1e6:.1f} us per control step vs {per['raw']['median'] * 1e6:.1f} us for "
             f"{result['n_substeps']} bare mj_step calls ({result['ratio_over_raw_nstep']['value']:.2f}x one "
             f"mj_step(nstep={result['n_substeps']}) call)")

@@ -24,8 +24,9 @@ def _check_headline(headline: dict, expected: list[str]) -> None:
         for key in ("value", "min", "max"):
             assert isinstance(entry[key], float) and math.isfinite(entry[key]) and entry[key] > 0, (name, key, entry)
         assert entry["min"] <= entry["value"] <= entry["max"], (name, entry)
-        op, _, number = entry["target"].partition(" ")
-        assert op in ("<=", ">=", "<", ">") and math.isfinite(float(number)), (name, entry["target"])
+        if entry["target"] is not None:  # None: no target (an env that renders a frame per step)
+            op, _, number = entry["target"].partition(" ")
+            assert op in ("<=", ">=", "<", ">") and math.isfinite(float(number)), (name, entry["target"])
         assert entry["unit"] == "ratio" and isinstance(entry["note"], str) and entry["note"], (name, entry)
 
 
@@ -34,6 +35,8 @@ def test_env_step_benchmark_returns_its_headline_ratios():
     expected = [f"env_step_ratio_raw[{env_id}]" for env_id in lab.list_envs()] + ["env_step_ratio_dm_control"]
     _check_headline(result["headline"], expected)
     assert result["headline"]["env_step_ratio_raw[lab/CartPole-v0]"]["target"] == "<= 1.5"
+    assert result["headline"]["env_step_ratio_raw[lab/ArmPole-v0]"]["target"] == "<= 4"  # its servo (issue 35)
+    assert result["headline"]["env_step_ratio_raw[lab/MothFlight-v0]"]["target"] is None  # it renders each step
     assert result["headline"]["env_step_ratio_dm_control"]["target"] == "<= 0.33"
 
 

@@ -122,8 +122,18 @@ def test_the_longest_pole_is_in_view_at_every_reachable_start_tilted_in_one_axis
 
 
 def test_commanded_noise_is_clipped_into_the_action_space():
-    """The command noise comes before the clip: the executed command never leaves the space."""
+    """The command noise is added (a zero command executes as N(0, std) per axis) and comes
+    before the clip: the executed command never leaves the space."""
     env = lab.make("lab/ArmPole-v0", actuator_noise_std=5.0)
+    env.reset(seed=0)
+    noise = []
+    for _ in range(400):
+        _, _, terminated, _, info = env.step(np.zeros(2))
+        noise.append(info["executed_action"])
+        if terminated:
+            env.reset()
+    noise = np.array(noise)
+    assert np.abs(noise.mean(axis=0)).max() < 0.6 and np.all(np.abs(noise.std(axis=0) - 5.0) < 0.5), noise.std(axis=0)
     env.reset(seed=0)
     executed = []
     for k in range(30):

@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 # Re-install only when the project's metadata changes.
 STAMP  := $(VENV)/.installed
 
-.PHONY: reproduce test bench mutants install clean
+.PHONY: reproduce test bench mutants mutation-score install clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -42,5 +42,13 @@ bench: $(STAMP)
 mutants: $(STAMP)
 	$(BIN)/python tools/mutants/run.py
 
+# mutmut's generated mutants of the scope in pyproject.toml's [tool.mutmut]; the score is
+# killed / all of `mutmut results` (a few minutes for the first scope).
+mutation-score: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,mutation]'
+	rm -rf mutants
+	OPENBLAS_NUM_THREADS=1 $(BIN)/mutmut run --max-children 2
+	$(BIN)/mutmut results | awk '{print $$NF}' | sort | uniq -c
+
 clean:
-	rm -rf $(VENV) results build dist *.egg-info
+	rm -rf $(VENV) results build dist *.egg-info mutants

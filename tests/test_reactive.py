@@ -102,3 +102,37 @@ def test_kernel_chooses_the_solver_from_the_training_size(nonlinear):
     assert large.params_["approximation"] == "nystroem"  # the folds of "auto" use it too
     auto = KernelPolicy(alpha="auto", exact_max_samples=1000, n_components=100).fit(train)
     assert auto.method_ == "nystroem" and auto.chosen_params_["alpha"] in KernelPolicy.auto_grids["alpha"]
+
+
+def test_rbf_kernel_is_its_formula_and_never_exceeds_one():
+    """exp(-|x - z|^2 / (2 b^2)) for every row pair (checked against the distances computed
+    directly, at a bandwidth other than 1), and at most 1 even where the expanded form's
+    rounding makes a coincident pair's squared distance slightly negative (rows of ~1e3)."""
+    from lab.learners.policy_id.reactive import rbf_kernel
+
+    rng = np.random.default_rng(0)
+    X, Z = rng.normal(size=(7, 3)), rng.normal(size=(5, 3))
+    direct = np.exp(-np.sum((X[:, None, :] - Z[None, :, :]) ** 2, axis=2) / (2 * 0.7**2))
+    np.testing.assert_allclose(rbf_kernel(X, Z, 0.7), direct, rtol=1e-12, atol=0)
+    big = rng.normal(0.0, 1e3, size=(50, 4))
+    K = rbf_kernel(big, big, 2.0)
+    assert K.max() <= 1.0 and np.allclose(np.diag(K), 1.0, rtol=0, atol=1e-6)
+
+
+def test_median_bandwidth_is_the_median_distance_between_distinct_rows():
+    """The heuristic: the median Euclidean distance over pairs of rows, over a subset of
+    ``max_points`` rows drawn without replacement; 1 when no two rows differ. (Rows repeated
+    exactly are meant to be left out, but the expanded form |x|^2 + |z|^2 - 2 x.z can leave a
+    repeated pair a rounding-sized positive distance that then counts: not tested here.)"""
+    from lab.learners.policy_id.reactive import median_bandwidth
+
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(30, 2))
+
+    def direct(rows):
+        return float(np.median([np.linalg.norm(a - b) for i, a in enumerate(rows) for b in rows[i + 1:]]))
+
+    assert median_bandwidth(X, np.random.default_rng(0)) == pytest.approx(direct(X), rel=1e-9)
+    chosen = X[np.random.default_rng(2).choice(30, size=11, replace=False)]  # 55 pairs: an odd count, one median
+    assert median_bandwidth(X, np.random.default_rng(2), max_points=11) == pytest.approx(direct(chosen), rel=1e-9)
+    assert median_bandwidth(np.ones((4, 2)), np.random.default_rng(0)) == 1.0  # no distinct pair: the fallback

@@ -489,6 +489,49 @@ def dataset(records: Records, out_dir):
     return [out_dir / "minari" / DATASET_ID]
 
 
+def readme_paragraph(metrics: dict) -> str:
+    """README's moth paragraph, every number read from ``metrics`` (metrics.json)."""
+    held = sum(c["holds"] for c in metrics["claims"])
+    claims = {c["id"]: c["measured"] for c in metrics["claims"]}
+    runs = metrics["runs"]["per_condition"][CONDITION]
+    block = metrics["metrics"][CONDITION]
+    harder, hsepsr = claims["moth_harder_than_slotcar"], claims["moth_hsepsr_best"]
+
+    def nrmse(name: str, interval: bool = True) -> str:
+        v = block[f"nrmse_{name}"]
+        return f"{v['mean']:.3f}" + (f" [{v['ci_low']:.3f}, {v['ci_high']:.3f}]" if interval else "")
+
+    label = {"n4sid": "N4SID", "hsepsr": "HSE-PSR"}  # the rest are named as they are
+    learned = [n for n in LEARNERS if n != "mean"]
+    ranked = sorted(learned, key=lambda n: block[f"nrmse_{n}"]["mean"])
+    by_phase = metrics["metrics"]["error_by_phase"]
+    edge_share = [by_phase[n]["saccade_edge"]["share_of_squared_error"]["mean"] for n in learned]
+    edge_rmse = [by_phase[n]["saccade_edge"]["rmse"]["mean"] for n in LEARNERS]
+    flights = {n: round(runs * (1.0 - block[f"closed_collided_{n}"]["mean"])) for n in LEARNERS}
+    collided = metrics["metrics"]["moth_collision_rate"]
+    order = ", ".join(f"{label.get(n, n)} {nrmse(n, n in (ranked[0], ranked[-1]))}" for n in ranked)
+    flown = sorted(learned, key=lambda n: -flights[n])
+    return (
+        f"On the moth ({runs} forests, {TRIALS} trials of 30 s each) {held} of 000's {len(metrics['claims'])} claims "
+        f"{'holds' if held == 1 else 'hold'}. The moth's policy is harder to learn than the slotcar's (the best "
+        f"learner, {label.get(harder['moth_best'], harder['moth_best'])}, at {harder['moth_best_nrmse']:.3f} of the mean baseline's test RMSE "
+        f"against the slotcar's {harder['slotcar_best_nrmse']:.3f}), but HSE-PSR is not the best learner: {order}; "
+        f"HSE-PSR is lowest in {hsepsr['runs_hsepsr_lowest'].replace('/', ' of ')} runs. Where the error lies says why "
+        f"(`error_by_phase.png`): the moth's saccade edges, "
+        f"{by_phase['share_of_steps']['saccade_edge']['mean']:.0%} of the steps, where its command jumps at a time "
+        f"set by a freshly drawn threshold or a Pareto timer, hold {min(edge_share):.0%}-{max(edge_share):.0%} of "
+        f"each learner's squared error (RMSE {min(edge_rmse):.1f}-{max(edge_rmse):.1f} rad/s there for all five); "
+        f"between saccades the previous rotation, which every learner sees, already predicts the smooth steering "
+        f"(ridge {by_phase['ridge']['steering']['rmse']['mean']:.2f} rad/s), and HSE-PSR loses most inside "
+        f"saccades ({by_phase['hsepsr']['saccade_middle']['rmse']['mean']:.2f} rad/s, against "
+        f"{by_phase['ridge']['saccade_middle']['rmse']['mean']:.2f} for ridge). Flying the moth themselves from the "
+        f"test start, " + ", ".join(f"{label.get(n, n)} completes {flights[n]} of {runs}" for n in flown) +
+        f" flights of 30 s, the mean baseline's constant turn {flights['mean']}; the modelled moth itself hit a "
+        f"trunk in {collided['successes']} of its {collided['trials']} attempts ({collided['mean']:.1%} "
+        f"[{collided['ci_low']:.1%}, {collided['ci_high']:.1%}], Wilson)."
+    )
+
+
 EXPERIMENT = Experiment(
     name="moth",
     figure="000 Fig. 3",
@@ -510,6 +553,7 @@ EXPERIMENT = Experiment(
     claims=(hsepsr_best, harder_than_slotcar),
     aggregates=aggregates,
     golden_arrays=("test_rotation", *(f"predicted_{name}" for name in LEARNERS)),  # error_by_phase reads them
+    summary=readme_paragraph,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic rendering, simulation and fits; only float "
                                                      "summation order may differ"),
 )

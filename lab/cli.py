@@ -297,6 +297,14 @@ def cmd_compile(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_readme(args: argparse.Namespace) -> int:
+    from lab.harness.readme import rewrite_readme
+
+    rewrite_readme(args.readme, args.out)
+    print(f"rewrote the results block of {args.readme} from {args.out}/*/metrics.json")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from lab.harness.bench import headline_table, run_benchmarks, update_readme
 
@@ -461,6 +469,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run nothing: rewrite README's Performance section (between <!-- bench:start --> and "
                         "<!-- bench:end -->) from OUT/bench/metrics.json")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("readme", help="rewrite README's results block from the experiments' metrics.json (runs nothing)")
+    p.add_argument("--out", type=Path, default=Path("full_results"), help="the folder of NAME/metrics.json (default full_results)")
+    p.add_argument("--readme", type=Path, default=Path("README.md"), help="the README to rewrite (default README.md)")
+    p.set_defaults(func=cmd_readme)
     return parser
 
 

@@ -131,6 +131,8 @@ class Experiment:
         golden: tolerance of the golden regression test.
         golden_arrays: the record arrays the claims or aggregates read, kept in the golden file
             beside every curve and metric (``lab.harness.golden``).
+        summary: ``metrics.json dict -> str``, the experiment's README paragraph, every number in
+            it read from the metrics (``lab.harness.readme``).
         settings: the experiment's options a user may change at any scale (``lab run NAME
             --set KEY=VALUE``), with their defaults; every scale's parameters include them, so
             records made with other settings are other-scale records, never mixed in.
@@ -149,6 +151,7 @@ class Experiment:
     aggregates: Callable[[Any], dict[str, Any]] | None = None
     golden: GoldenTolerance = GoldenTolerance()
     golden_arrays: Sequence[str] = ()
+    summary: Callable[[dict[str, Any]], str] | None = None
     settings: Mapping[str, Any] = field(default_factory=dict)
     check_settings: Callable[[Mapping[str, Any]], None] | None = None
     source_file: str = ""

@@ -44,6 +44,7 @@ from typing import Any
 from lab.atomic_io import write_text_atomic
 from lab.harness.aggregate import environment_info
 from lab.harness.blas import one_blas_thread
+from lab.harness.readme import replace_marked_block
 from lab.harness.store import write_json_atomic
 from lab.resources import resource_dir
 
@@ -380,12 +381,7 @@ def render_readme_section(metrics: Mapping[str, Any]) -> str:
 def replace_readme_section(text: str, section: str) -> str:
     """``text`` with the block from ``README_START`` to ``README_END`` (markers included)
     replaced by ``section``; everything outside it unchanged."""
-    start, end = text.find(README_START), text.find(README_END)
-    if start < 0 or end < 0 or end < start:
-        raise ValueError(f"README has no {README_START} ... {README_END} block to replace")
-    if text.find(README_START, start + 1) >= 0 or text.find(README_END, end + 1) >= 0:
-        raise ValueError(f"README has more than one {README_START} / {README_END} marker")
-    return text[:start] + section + text[end + len(README_END):]
+    return replace_marked_block(text, README_START, README_END, section)
 
 
 def update_readme(readme: Path, metrics_path: Path) -> None:

@@ -32,19 +32,35 @@ def results_block(out_dir: Path) -> str:
     return "\n".join([START, _NOTE, "", "\n\n".join(paragraphs), END])
 
 
+def marked_block(text: str, start: str, end: str) -> str:
+    """The one block of ``text`` from marker ``start`` to ``end`` (markers included); a
+    ValueError if there is none or more than one."""
+    i, j = _span(text, start, end)
+    return text[i:j]
+
+
+def replace_marked_block(text: str, start: str, end: str, block: str) -> str:
+    """``text`` with its one ``start`` ... ``end`` block (markers included) replaced by ``block``;
+    everything outside it unchanged."""
+    i, j = _span(text, start, end)
+    return text[:i] + block + text[j:]
+
+
+def _span(text: str, start: str, end: str) -> tuple[int, int]:
+    i, j = text.find(start), text.find(end)
+    if i < 0 or j < 0 or j < i:
+        raise ValueError(f"README has no {start} ... {end} block to replace")
+    if text.find(start, i + 1) >= 0 or text.find(end, j + 1) >= 0:
+        raise ValueError(f"README has more than one {start} / {end} marker")
+    return i, j + len(end)
+
+
 def rewrite_readme(readme: Path, out_dir: Path) -> None:
     """Replace ``readme``'s results block (markers included) with a fresh one."""
     text = readme.read_text(encoding="utf-8")
-    start, end = text.find(START), text.find(END)
-    if start < 0 or end < start:
-        raise ValueError(f"{readme} has no {START} ... {END} block to rewrite")
-    write_text_atomic(readme, text[:start] + results_block(out_dir) + text[end + len(END):])
+    write_text_atomic(readme, replace_marked_block(text, START, END, results_block(out_dir)))
 
 
 def committed_block(readme: Path) -> str:
     """The results block as ``readme`` holds it now."""
-    text = readme.read_text(encoding="utf-8")
-    start, end = text.find(START), text.find(END)
-    if start < 0 or end < start:
-        raise ValueError(f"{readme} has no {START} ... {END} block")
-    return text[start:end + len(END)]
+    return marked_block(readme.read_text(encoding="utf-8"), START, END)

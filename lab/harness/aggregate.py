@@ -13,7 +13,7 @@ import json
 import os
 import platform
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -161,10 +161,15 @@ def curves_csv(records: Records) -> str:
     writer.writerow(CURVE_COLUMNS)
     for condition in records.conditions:
         for record in records.of(condition):
-            for metric, values in record.get("curves", {}).items():
-                for trial, value in enumerate(values):
-                    writer.writerow([condition, record["seed"], trial, metric, repr(float(value))])
+            writer.writerows(curve_rows(record))
     return buffer.getvalue()
+
+
+def curve_rows(record: dict[str, Any]) -> Iterator[list[Any]]:
+    """A record's curves as curves.csv's rows (condition, seed, trial, metric, value)."""
+    for metric, values in record.get("curves", {}).items():
+        for trial, value in enumerate(values):
+            yield [record["condition"], record["seed"], trial, metric, repr(float(value))]
 
 
 def read_curves_csv(path: Path) -> dict[tuple[str, int, int, str], float]:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from lab.harness.aggregate import CURVE_COLUMNS, Records, read_curves_csv
+from lab.harness.aggregate import CURVE_COLUMNS, Records, curve_rows, read_curves_csv
 from lab.harness.experiment import Experiment, GoldenTolerance
 from lab.resources import repository_root
 
@@ -40,9 +40,7 @@ def golden_table(records: Records) -> str:
     for condition in records.conditions:
         for record in records.of(condition):
             seed = record["seed"]
-            for metric, values in record.get("curves", {}).items():
-                for trial, value in enumerate(values):
-                    writer.writerow([condition, seed, trial, metric, repr(float(value))])
+            writer.writerows(curve_rows(record))
             for metric, value in record.get("metrics", {}).items():
                 writer.writerow([condition, seed, METRIC_TRIAL, metric, repr(math.nan if value is None else float(value))])
             for name in records.experiment.golden_arrays:

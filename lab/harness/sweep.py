@@ -159,9 +159,8 @@ def _joblib(jobs: list[Job], n_jobs: int) -> Iterator[dict[str, Any]]:
     from joblib.externals.loky.process_executor import TerminatedWorkerError
 
     lost = (TerminatedWorkerError, BrokenExecutor)
-    rounds = [(list(jobs), n_jobs)]
-    while rounds:
-        todo, workers = rounds.pop(0)
+    todo = list(jobs)
+    for workers in (n_jobs, n_jobs, 1):  # every job; those lost, on a fresh pool; those lost again, alone
         again: list[Job] = []
         for batch in ([todo] if workers > 1 else [[j] for j in todo]):  # alone: one job per fresh pool
             executor = get_reusable_executor(max_workers=workers)
@@ -179,8 +178,9 @@ def _joblib(jobs: list[Job], n_jobs: int) -> Iterator[dict[str, Any]]:
             finally:  # interrupted (Ctrl-C, the caller stopped reading): start nothing more
                 for future in futures:
                     future.cancel()
-        if again:
-            rounds.append((again, n_jobs if todo is jobs else 1))
+        todo = again
+        if not todo:
+            return
 
 
 def _lost_record(job: Job, exc: BaseException) -> dict[str, Any]:

@@ -307,6 +307,16 @@ def test_a_figure_that_fails_mid_write_leaves_the_old_one_and_no_partial_file(tm
     assert [p.name for p in path.parent.iterdir()] == ["value.png"]
 
 
+def _experiment_from_source(tmp_path, monkeypatch, name: str, source: str):
+    """Experiment ``name`` from ``source``, written as an experiment file in a folder on
+    LAB_EXPERIMENTS_PATH."""
+    folder = tmp_path / "exp"
+    folder.mkdir()
+    (folder / f"{name.replace('-', '_')}.py").write_text(source)
+    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(folder))
+    return get_experiment(name)
+
+
 _BAD_RECORDS = """
 from lab.harness import Condition, Experiment, Scale
 
@@ -323,10 +333,7 @@ EXPERIMENT = Experiment(name="toy-bad-records", figure="none (harness test)", de
 
 
 def test_a_job_that_returns_a_record_the_store_would_refuse_fails_once_saying_why(tmp_path, monkeypatch):
-    (tmp_path / "exp").mkdir()
-    (tmp_path / "exp" / "toy_bad_records.py").write_text(_BAD_RECORDS)
-    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(tmp_path / "exp"))
-    experiment = get_experiment("toy-bad-records")
+    experiment = _experiment_from_source(tmp_path, monkeypatch, "toy-bad-records", _BAD_RECORDS)
     result = run_sweep(experiment, experiment.scale("quick"), tmp_path / "out", progress=False)
     errors = {r["condition"]: r["error"] for r in result.failed}
     assert "metrics['final'] is '2.0', expected a number" in errors["text_metric"]
@@ -353,10 +360,7 @@ EXPERIMENT = Experiment(name="toy-kills-its-worker", figure="none (harness test)
 
 def test_a_job_that_kills_its_worker_fails_alone_and_the_others_finish(tmp_path, monkeypatch):
     """Was: one loky worker killed by SIGTERM aborted the whole sweep (TerminatedWorkerError)."""
-    (tmp_path / "exp").mkdir()
-    (tmp_path / "exp" / "toy_kills_its_worker.py").write_text(_KILLS_ITS_WORKER)
-    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(tmp_path / "exp"))
-    experiment = get_experiment("toy-kills-its-worker")
+    experiment = _experiment_from_source(tmp_path, monkeypatch, "toy-kills-its-worker", _KILLS_ITS_WORKER)
     result = run_sweep(experiment, experiment.scale("quick"), tmp_path / "out", jobs=2, progress=False)
     assert sorted((r["condition"], r["seed"]) for r in result.failed) == [("killer", s) for s in range(3)]
     assert all("worker lost" in r["error"] for r in result.failed)

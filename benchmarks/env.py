@@ -165,6 +165,7 @@ def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config:
         "ratio_over_raw_nstep": ratio_entry(times, "gym", "raw_nstep"),
         "ratio_unwrapped_over_raw": ratio_entry(times, "unwrapped", "raw"),
         "wrappers": str(env),
+        "target": _step_target(base),
     }
 
 
@@ -228,7 +229,7 @@ def env_step(quick: bool) -> dict:
         detail[env_id] = result
         per = result["per_control_step_s"]
         headline[f"env_step_ratio_raw[{env_id}]"] = _headline(
-            result["ratio"], _step_target(lab.make(env_id).unwrapped),
+            result["ratio"], result["target"],
             f"{per['gym']['median'] * 1e6:.1f} us per control step vs {per['raw']['median'] * 1e6:.1f} us for "
             f"{result['n_substeps']} bare mj_step calls ({result['ratio_over_raw_nstep']['value']:.2f}x one "
             f"mj_step(nstep={result['n_substeps']}) call)")

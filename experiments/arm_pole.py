@@ -332,6 +332,68 @@ def video(records: Records, out_dir):
     return [path]
 
 
+def _every_run(stat: dict) -> bool:
+    """Whether a metric's summary says every run recorded the same value."""
+    binary = stat.get("successes") in (0, stat.get("trials"))  # 0/1 values: none or all are 1
+    return stat["ci_low"] == stat["ci_high"] or ("successes" in stat and binary)
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's arm-pole paragraph, every number read from ``metrics`` (metrics.json)."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    held = sum(c["holds"] for c in metrics["claims"])
+    scale, block = metrics["scale"], metrics["metrics"]
+    runs = metrics["runs"]["per_condition"]["demo"]
+    first, ever = block["runs_balancing_first_trial"], block["runs_ever_balancing"]
+    hour = claims["arm_hour_long"]
+    delay = claims["arm_delay_needs_prediction"]["measured"]
+    regression, commanded = claims["arm_policy_regression_unreliable"], claims["arm_observed_command_needed"]
+    scratch = claims["arm_scratch_many_trials"]
+    # Claims held by one run: one run more of the compared condition balancing would make them fail.
+    margins = {"the regressed policy's": (regression["holds"], regression["measured"]["recipe_runs"]
+                                          - regression["measured"]["regression_runs"]),
+               "the commanded u's": (commanded["holds"], commanded["measured"]["observed_u_runs"]
+                                     - commanded["measured"]["commanded_u_runs"])}
+    by_one = [name for name, (holds, margin) in margins.items() if holds and margin == 1]
+    narrow = f", {' and '.join(by_one)} by one run of {runs}{' each' if len(by_one) > 1 else ''}" if by_one else ""
+    later = block["demo"]["balanced_trials"]
+    later_text = (" and every later trial" if _every_run(later) and later["mean"] == scale["trials"]
+                  else f", {later['mean']:.1f} of its {scale['trials']} trials on average")
+    hour_text = (f"run 0 balances on for {hour['measured']['balanced_s']:.0f} s without a drop" if hour["holds"]
+                 else "run 0 does not balance on for the hour without a drop")
+    lag, past = (block["demo_policy_regression"][k] for k in ("regression_lag", "regression_past_commands"))
+    alignment = (("no lag" if lag["median"] == 0 else f"a lag of {lag['median']:.0f} steps")
+                 + f", the last {past['median']:.0f} commands")
+    alignment = (f"one alignment of measurement and past commands in every run ({alignment})"
+                 if _every_run(lag) and _every_run(past) else f"its alignment per run ({alignment} in the median run)")
+    theta, true = (block["demo_commanded_u"][k]["mean"] for k in ("learned_theta_gain_x", "true_theta_gain"))
+    stabilising = ("yet a stabilising policy" if ever["demo_commanded_u"] == runs
+                   else f"and a policy that stabilises in {ever['demo_commanded_u']} of {runs} runs")
+    trials = scratch["measured"]
+    learns = f"{trials['min']:.0f}-{trials['max']:.0f}" if trials["min"] != trials["max"] else f"{trials['min']:.0f}"
+    full_model = block["demo_full_state_model"]["first_trial_balance_s"]
+    return (
+        f"**`arm-pole`** (001 Fig. 6): the pole balanced on the arm by 001's recipe (the pole's model learned with "
+        f"RFWR from a person's {DEMO_SECONDS:g} s demonstration, u = x_dd observed from vision, the Riccati policy, a "
+        f"Kalman predictor across the delay), from scratch, and against a regressed policy, no predictor, a "
+        f"delay-augmented state and a model learned with the commanded u. On {runs} runs per condition (each its own "
+        f"pole, robot and person; {scale['trials']} trials of up to {scale['trial_seconds']:g} s) {held} of 001's "
+        f"{len(metrics['claims'])} claims {'holds' if held == 1 else 'hold'} as the issue words them{narrow}. After "
+        f"the person's {DEMO_SECONDS:g} s demonstration 001's recipe balances the whole first trial in "
+        f"{first['demo']} of {runs} runs{later_text}, and {hour_text}; without the Kalman predictor the same model "
+        f"balances {delay['no_predictor_mean_s']:.2f} s [{delay['no_predictor_ci'][0]:.2f}, "
+        f"{delay['no_predictor_ci'][1]:.2f}] on average. The regressed policy ({first['demo_policy_regression']} of "
+        f"{runs}) and the model learned with the commanded u ({first['demo_commanded_u']} of {runs}) balance the "
+        f"first trial nearly as well: the regression's validation chooses {alignment}, and the commanded-u model has "
+        f"{'the wrong' if theta * true < 0 else 'the right'} sign of theta_dd / theta on the x axis ({theta:+.1f} "
+        f"against {true:+.1f}) {stabilising}. From scratch the robot learns in {learns} trials (001: 10-20): the "
+        f"claim {'holds' if scratch['holds'] else 'fails'}, on a simulated arm far kinder than 001's robot and a model "
+        f"with Eq. (7)'s three inputs; with 001's listed five inputs the first trial balances "
+        f"{full_model['mean']:.0f} s on average (the whole {scale['trial_seconds']:g} s in "
+        f"{first['demo_full_state_model']} of {runs} runs)."
+    )
+
+
 EXPERIMENT = Experiment(
     name="arm-pole",
     figure="001 Fig. 6",
@@ -355,6 +417,7 @@ EXPERIMENT = Experiment(
     claims=(demo_one_trial, scratch_many_trials, hour_long, delay_needs_prediction, policy_regression_unreliable,
             observed_command_needed),
     aggregates=aggregates,
+    summary=readme_paragraph,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation, vision noise and learning; only float "
                                                      "summation order may differ"),
 )

@@ -469,6 +469,71 @@ def figure_data_efficiency(records: Records, out_dir):
     return [save_figure(fig, out_dir / "data_efficiency.png")]
 
 
+def _interval(stat: dict, digits: int) -> str:
+    return f"{stat['mean']:.{digits}f} [{stat['ci_low']:.{digits}f}, {stat['ci_high']:.{digits}f}]"
+
+
+def _balance_text(stat: dict, seconds: float) -> str:
+    """How long a condition balances (its mean over runs), for the README."""
+    return f"balances {stat['mean']:.1f} s on average" if stat["mean"] < seconds - 1e-9 else f"balances {seconds:g} s"
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's arm-pole-dual paragraph, every number read from ``metrics`` (metrics.json)."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    held = sum(c["holds"] for c in metrics["claims"])
+    scale, jobs, block = metrics["scale"], metrics["jobs"], metrics["metrics"]
+    by_condition = block["by_condition"]
+    complete = jobs["ok"] == jobs["total"] and not jobs["failed"] and not metrics["runs"]["reduced"]
+    records = (f"All {jobs['ok']} {scale['name']}-scale records are in" if complete
+               else f"{jobs['ok']} of {jobs['total']} {scale['name']}-scale records are in")
+    dynamic = claims["dual_dynamic_beats_reactive_closed_loop"]["measured"]
+    best = max(("best_dynamic", "dynamic_mean_s"), ("best_reactive", "reactive_mean_s"),
+               key=lambda pair: dynamic[pair[1]])[0]
+    best = dynamic[best]
+    kind = "a dynamic" if best == dynamic["best_dynamic"] else "a reactive"
+    label = {"n4sid": "N4SID", "hsepsr": "HSE-PSR"}  # the rest are named as they are
+    best_d, best_r = ({"mean": dynamic[f"{kind_}_mean_s"], "ci_low": dynamic[f"{kind_}_ci"][0],
+                       "ci_high": dynamic[f"{kind_}_ci"][1]} for kind_ in ("dynamic", "reactive"))
+    dagger_d = by_condition[dynamic["best_dynamic"]]
+    dagger = claims["dual_dagger_improves"]["measured"]
+
+    def change(name: str) -> str:
+        low, high = dagger[name]["ci"]
+        return "raises" if low > 0 else "lowers" if high < 0 else "does not clearly change"
+
+    lowered = [n for n in dagger if change(n) == "lowers"]
+    dagger_reactive = (f", while it lowers {' and '.join(label.get(n, n) for n in lowered)}'s balance" if lowered else
+                       ", and it lowers no reactive learner's balance")
+    rounds, gain = len(dagger_d["dagger_balance_s"]) - 1, dagger_d["dagger_gain_s"]
+    rho = claims["dual_rmse_predicts_closed_loop"]["measured"]["rho"]
+    ranks = "ranks" if claims["dual_rmse_predicts_closed_loop"]["holds"] else "does not rank"
+    trial = scale["trial_seconds"]
+    commanded = by_condition["n4sid_commanded"]["balance_s"]
+    references = [by_condition[c]["balance_s"] for c in ("recipe", "demonstrator")]
+    every = all(s["ci_low"] >= trial - 1e-9 for s in [commanded, *references])
+    demo = scale["dagger_demo_seconds"]
+    tail = (f"N4SID on the commands balances {trial:g} s from a {demo:g} s demonstration in every run, as do the "
+            f"recipe and the person" if every else
+            f"N4SID on the commands {_balance_text(commanded, trial)} from a {demo:g} s demonstration, the recipe "
+            f"{_balance_text(references[0], trial)} and the person {_balance_text(references[1], trial)}")
+    return (
+        f"**`arm-pole-dual`** (beyond both papers, issue 18): 000's policy learners on 001's arm-held pole, from the "
+        f"robot's vision channel alone (the delayed blob measurements; the fingertip's acceleration observed from them "
+        f"as the action): held-out RMSE, teacher-forced and free-running, closed-loop balance time, DAgger with the "
+        f"person labelling, and demonstrations of {min(scale['demo_seconds']):g}-{max(scale['demo_seconds']):g} s; "
+        f"001's recipe and the person as references, and each learner on the commanded actions as an investigation. "
+        f"{records}; {held} of {len(metrics['claims'])} claims {'holds' if held == 1 else 'hold'}. From the vision "
+        f"channel the best policy is {label.get(best, best)}'s, {kind} one: {_interval(best_d, 1)} s per trial "
+        f"after {demo:g} s of demonstration, against the best reactive one's {_interval(best_r, 2)} s "
+        f"({label.get(dynamic['best_reactive'], dynamic['best_reactive'])}), and DAgger takes its mean to "
+        f"{dagger_d['dagger_balance_s'][-1]:.1f} s by round {rounds} (its paired gain over round 0, "
+        f"{_interval(gain, 1)} s, {'is' if gain['ci_low'] > 0 else 'is not'} clear of 0){dagger_reactive}. 000's "
+        f"held-out RMSE {ranks} the policies as the closed loop does (Spearman rho {rho:.2f}). {tail}. "
+        f"`arm-pole-gain-margin` below measures why the vision channel's copy does not."
+    )
+
+
 EXPERIMENT = Experiment(
     name="arm-pole-dual",
     figure="beyond 000 and 001",
@@ -492,6 +557,7 @@ EXPERIMENT = Experiment(
     figures=(figure_bars, figure_dagger, figure_data_efficiency),
     claims=(dynamic_beats_reactive, dagger_improves, rmse_predicts_closed_loop),
     aggregates=aggregates,
+    summary=readme_paragraph,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation, vision noise, people and learners; only "
                                                      "float summation order may differ"),
 )

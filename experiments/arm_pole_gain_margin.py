@@ -262,6 +262,64 @@ def figure_gain_window(records: Records, out_dir):
     return [save_figure(fig, out_dir / "gain_window.png")]
 
 
+def _gain_range(gains: list[float]) -> str:
+    return f"{min(gains):g}-{max(gains):g}" if min(gains) != max(gains) else f"{gains[0]:g}"
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's arm-pole-gain-margin paragraph, every number read from ``metrics`` (metrics.json)."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    held = sum(c["holds"] for c in metrics["claims"])
+    scale, block = metrics["scale"], metrics["metrics"]
+    runs = metrics["runs"]["per_condition"]["n4sid_commanded"]
+    trial = scale["trial_seconds"]
+    gains = block["gains"]
+
+    def balancing(condition: str) -> tuple[list[float], list[float]]:
+        """The gains at which every run balanced every trial (the mean over runs is the whole trial), and
+        those at which some run may have (one run balancing every trial lifts the mean to trial / runs)."""
+        means = [s["mean"] for s in block["by_condition"][condition]["balance_s_by_gain"]]
+        every = [g for g, m in zip(gains, means) if m >= trial - 1e-9]
+        some = [g for g, m in zip(gains, means) if m * runs >= trial - 1e-9]
+        return every, some
+
+    copy_every, copy_some = balancing("n4sid_commanded")
+    _, observed_some = balancing("n4sid_observed")
+    channel = claims["gain_channel_below_copy_window"]
+    rescue = claims["gain_does_not_rescue_the_observed_policy"]
+    recipe = claims["gain_recipe_wider_margin_than_copy"]
+    band = channel["measured"]["channel_gain_in_band"]
+    above = [f for f in FREQUENCIES_HZ if f > BAND_HZ[1]][:2]
+    by_frequency = block["channel_gain_by_frequency"]
+    below = round(channel["measured"]["share_of_runs"] * channel["measured"]["runs"])
+    never = round(rescue["measured"]["share_of_runs_never_balanced"] * rescue["measured"]["runs"])
+    other = rescue["measured"]["runs"] - never
+    rescued = (f"; in the other {other} it balances only at gains of {_gain_range(observed_some)}, which undoes the "
+               f"channel's gain" if other and observed_some else "")
+    recipe_runs = block["recipe"]["lowest_gain"]["finite"]
+    lower = round(recipe["measured"]["share_of_runs"] * recipe["measured"]["runs"])
+    copy_low = channel["measured"]["copy_lowest_gain_median"]
+    return (
+        f"**`arm-pole-gain-margin`** (a lab investigation, issue 18's follow-up): why a policy copied from the "
+        f"arm-held pole's demonstration does not balance, on runs {SEED_OFFSET}-{SEED_OFFSET + runs - 1} (apart from "
+        f"arm-pole-dual's); {held} of its {len(metrics['claims'])} claims {'holds' if held == 1 else 'hold'}. Every "
+        f"command is multiplied by a gain error on its way to the arm. The N4SID policy copied from the commands "
+        f"balances the full {trial:g} s only in a narrow window of gains: in every run at "
+        f"{_gain_range(copy_every)}, in no run below {min(copy_some):g} or above {max(copy_some):g}, the window's "
+        f"lower edge {copy_low:g} in the median run. The vision channel's gain from command to observed acceleration "
+        f"is {band['mean']:.2f} [{band['ci_low']:.2f}, {band['ci_high']:.2f}] over {BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz, "
+        f"and (medians over runs) "
+        + ", ".join(f"{by_frequency[f'{f:g}_hz']['median']:.2f} at {f:g} Hz" for f in above)
+        + f". It lies below the copy's window in {below} of {channel['measured']['runs']} runs. The same N4SID "
+        f"learned from the observed accelerations balances at no gain in {never} of {rescue['measured']['runs']} "
+        f"runs{rescued}. Our hypothesis that 001's recipe tolerates wider gain errors is "
+        f"{'supported' if recipe['holds'] else 'not supported'}: its lowest balancing gain is "
+        f"{recipe['measured']['median_lowest_gain_recipe']:g} (median of the {recipe_runs} runs it balances at gain 1 "
+        f"in), against the copy's {recipe['measured']['median_lowest_gain_copy']:g}, and it is lower in "
+        f"{'' if recipe['holds'] else 'only '}{lower} of {recipe['measured']['runs']} runs."
+    )
+
+
 GAINS = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.5, 2.0]
 
 EXPERIMENT = Experiment(
@@ -287,6 +345,7 @@ EXPERIMENT = Experiment(
     figures=(figure_gain_window,),
     claims=(recipe_wider_margin, channel_below_window, gain_does_not_rescue),
     aggregates=aggregates,
+    summary=readme_paragraph,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation, vision noise, people and learners; only "
                                                      "float summation order may differ"),
 )

@@ -283,6 +283,63 @@ def figure_gain(records: Records, out_dir):
                             xlabel="policy-iteration step", ylabel="‖K − K_opt‖ / ‖K_opt‖")]
 
 
+def _of(fraction: str) -> str:
+    """A claim's "k/n" as prose: "k of n"."""
+    return fraction.replace("/", " of ")
+
+
+def _percent(value: float) -> str:
+    return f"{100 * value:.1f} %" if value < 0.1 else f"{100 * value:.0f} %"
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's paragraph on 001 Fig. 4, every number read from ``metrics``."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    held, total = sum(c["holds"] for c in metrics["claims"]), len(metrics["claims"])
+    block, runs = metrics["metrics"], metrics["runs"]["per_condition"]
+    q, lstd, quiet, v, offline, unstable = (claims[k]["measured"] for k in (
+        "q_one_shot", "q_lstd_one_shot", "q_one_shot_without_process_noise", "v_one_shot", "offline_from_identity",
+        "q_needs_stabilising_policy"))
+    tolerance = f"{100 * GAIN_TOLERANCE:g} %"
+
+    def one_shot(m: dict, paper: str = "") -> str:
+        """"one-shot in k of n runs", with the median time to the tolerance where most runs got there."""
+        text = f"one-shot in {_of(m['seeds_one_shot'])} runs"
+        k, n = map(int, m["seeds_one_shot"].split("/"))
+        if m["median_seconds_to_5pct"] is not None and 2 * k > n:
+            text += (f" (within {tolerance} of the optimal gain after a median {m['median_seconds_to_5pct']:g} s, "
+                     f"{m['median_pi_steps_to_5pct']:g} policy-iteration steps{paper})")
+        return text
+
+    def failures(condition: str) -> str:
+        fell, rails = (round(block[condition][k]["mean"] * runs[condition]) for k in ("pole_fell", "left_rails"))
+        return f"the pole fell in {fell}, the cart left the rails in {rails}"
+
+    q_claims = [claims[k]["holds"] for k in ("q_one_shot", "q_lstd_one_shot")]
+    q_verdict = ("both claims hold" if all(q_claims) else "both claims fail" if not any(q_claims)
+                 else f"the {'RLS' if q_claims[0] else 'LSTD-Q'} claim holds")
+    return (
+        f"**`cartpole-lqr`** (001 Fig. 4): K_demo and f_demo from a {DEMO_SECONDS:g} s demonstration by a modelled "
+        f"human (K_demo {_percent(block['q_learning']['demo_gain_error']['mean'])} from the optimal gain), then one "
+        f"{metrics['scale']['trial_seconds']:g} s trial of Q-learning (Bradtke's RLS and LSTD-Q), model-based "
+        f"V-learning and off-line policy iteration from H = I, under an unmeasured {PROCESS_NOISE_N:g} N random force "
+        f"on the cart, {max(runs.values())} runs each; {held} of its {total} claims "
+        f"{'holds' if held == 1 else 'hold'}. "
+        f"Model-based V-learning is {one_shot(v, '; 001: about 12 steps in 120 s')} and ends "
+        f"{_percent(v['median_final_gain_error'])} from the optimal gain (median). Off-line policy iteration from "
+        f"H = I on f_demo, with no stabilising policy, comes within {tolerance} in "
+        f"{_of(offline['seeds_below_5pct'])} runs ({_percent(offline['median_gain_error'])}, median). Under the "
+        f"force Q-learning with RLS is {one_shot(q)} (the trial failed in {_of(q['seeds_dropped'])}: "
+        f"{failures('q_learning')}; median final gain error {_percent(q['median_final_gain_error'])}) and with "
+        f"LSTD-Q {one_shot(lstd)} (failed in {_of(lstd['seeds_dropped'])}; median gain error "
+        f"{_percent(lstd['median_min_gain_error'])} at its closest, {_percent(lstd['median_final_gain_error'])} at "
+        f"the end): {q_verdict}. With the force switched off RLS is {one_shot(quiet)}, so its failure is the "
+        f"estimator's bias under process noise (`cartpole-q-noise`). From a non-stabilising gain (closed-loop "
+        f"spectral radius {unstable['min_initial_radius']:.3f} or more) Q-learning fails in "
+        f"{_of(unstable['seeds_dropped'])} runs ({failures('q_from_unstable')}) after a median "
+        f"{unstable['median_seconds_balanced']:.1f} s, as 001 says it must without a stabilising initial policy."
+    )
+
 EXPERIMENT = Experiment(
     name="cartpole-lqr",
     figure="001 Fig. 4 (cart-pole LQR from demonstration, §2.2)",
@@ -302,6 +359,7 @@ EXPERIMENT = Experiment(
     claims=(q_one_shot, q_lstd_one_shot, q_one_shot_without_process_noise, v_one_shot, offline_from_identity,
             q_needs_stabilising_policy),
     aggregates=aggregates,
+    summary=readme_paragraph,
     # Deterministic given seed and versions; the learners' least-squares solves are the most
     # round-off-sensitive step, and 1e-6 relative still flags any change of behaviour.
     golden=GoldenTolerance(atol=1e-12, rtol=1e-6, why="deterministic; LSQ round-off only"),

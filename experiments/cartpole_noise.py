@@ -104,6 +104,39 @@ def figure_balance(records: Records, out_dir):
                  title="LQR expert: time balanced per trial vs sensor noise", ylabel="seconds balanced")]
 
 
+def readme_paragraph(metrics: dict) -> str:
+    """README's paragraph on the expert under sensor noise, every number read from ``metrics``."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    held, total = sum(c["holds"] for c in metrics["claims"]), len(metrics["claims"])
+    block = metrics["metrics"]
+    runs, trials = metrics["runs"]["per_condition"], metrics["scale"]["trials"]
+    balanced = {s: round(block[_name(s)]["balanced_fraction"]["mean"] * runs[_name(s)] * trials) for s in NOISE_SCALES}
+    steady = [s for s in NOISE_SCALES if balanced[s] == runs[_name(s)] * trials]
+    up_to = steady[-1] if steady == list(NOISE_SCALES[:len(steady)]) and steady else None
+    worst = NOISE_SCALES[-1]
+    quadratic = claims["steady_cost_quadratic_in_noise"]["measured"]
+    costs = [(float(k[len("noise_x"):]), v) for k, v in quadratic.items() if k.startswith("noise_x")]
+    nominal = (f"{NOMINAL_STD['cart_position'] * 1e3:g} mm, {NOMINAL_STD['cart_velocity'] * 1e2:g} cm/s, "
+               f"{NOMINAL_STD['pole_angle'] * 1e3:g} mrad, {NOMINAL_STD['pole_angular_velocity'] * 1e3:g} mrad/s")
+    verdict = (f"all {total} of its claims hold" if held == total
+               else f"{held} of its {total} claims {'holds' if held == 1 else 'hold'}")
+    seconds = block[_name(worst)]["balance_seconds"]
+    return (
+        f"**`cartpole-noise`** (a lab baseline, no paper figure): the LQR expert behind every cart-pole demonstration, "
+        f"from perturbed starts under sensor noise of {NOISE_SCALES[0]:g} to {worst:g} times a nominal encoder level "
+        f"({nominal}), {max(runs.values())} runs of {trials} trials of {metrics['scale']['trial_seconds']:g} s per "
+        f"level; {verdict}. "
+        + (f"It balances every trial up to {up_to:g}x the nominal noise. " if up_to is not None else "")
+        + f"While the pole stays up its steady-state cost grows "
+        f"{'as the square of the noise' if claims['steady_cost_quadratic_in_noise']['holds'] else 'with the noise'} "
+        f"(log-log slope {quadratic['slope']:.2f} over {costs[0][0]:g}x-{costs[-1][0]:g}x: "
+        + ", ".join(f"{c:.3g} at {s:g}x" for s, c in costs)
+        + f"), as the linear closed loop predicts; at {worst:g}x it balances {balanced[worst]} of its "
+        f"{runs[_name(worst)] * trials} trials, which end after {seconds['mean']:.1f} s "
+        f"[{seconds['ci_low']:.1f}, {seconds['ci_high']:.1f}] on average."
+    )
+
+
 EXPERIMENT = Experiment(
     name="cartpole-noise",
     figure="lab baseline: cart-pole LQR expert vs sensor noise (no paper figure)",
@@ -122,6 +155,7 @@ EXPERIMENT = Experiment(
     run=run,
     figures=(figure_cost, figure_balance),
     claims=(balances_at_moderate_noise, cost_quadratic, eventually_fails),
+    summary=readme_paragraph,
     # Same seeds, same versions: the curves are bit-identical. 1e-9 relative absorbs only
     # summation-order differences of BLAS builds, far below any behavioural change.
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation; only float summation order may differ"),

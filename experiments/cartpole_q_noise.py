@@ -188,6 +188,103 @@ def figure_bias(records: Records, out_dir):
     return [save_figure(fig, out_dir / "first_improvement_error.png")]
 
 
+def _level(kind: str, level: float) -> str:
+    return f"{level:g}x" if UNITS[kind].startswith("x") else f"{level:g} {UNITS[kind]}"
+
+
+def _and(items: list[str]) -> str:
+    return items[0] if len(items) == 1 else f"{', '.join(items[:-1])} and {items[-1]}"
+
+
+def _levels(kind: str, levels: list[float]) -> str:
+    """``levels`` with the unit once, at the end: "0.1 and 0.2 N"."""
+    return _and([f"{v:g}" for v in levels[:-1]] + [_level(kind, levels[-1])])
+
+
+def _where_one_shot(counts: dict[float, int], kind: str, runs: int, unit_note: str = "") -> str:
+    """Where one estimator is one-shot over one kind's levels (lowest first), in the README's
+    words: the levels one-shot in most of the ``runs``, then those one-shot in a few."""
+    levels = list(counts)
+    most = [v for v in levels if 2 * counts[v] > runs]
+    few = [v for v in levels if 0 < counts[v] and 2 * counts[v] <= runs]
+    if not most and not few:
+        return f"at no level down to {_level(kind, levels[0])}{unit_note}"
+    by_count: dict[int, list[float]] = {}
+    for v in few:
+        by_count.setdefault(counts[v], []).append(v)
+    minor = "; ".join(f"{n} of {runs} at {_levels(kind, vs)}" for n, vs in by_count.items())
+    if not most:
+        return f"only in {minor}"
+    if len(most) == 1:
+        text = f"only at {_level(kind, most[0])}"
+    elif most == levels[:len(most)]:
+        text = f"up to {_level(kind, most[-1])}"
+    else:
+        text = f"at {_levels(kind, most)}"
+    return f"{text} ({_and([str(counts[v]) for v in most])} of {runs}" + (f"; {minor})" if minor else ")")
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's paragraph on where Q-learning is one-shot, every number read from ``metrics``."""
+    table = metrics["metrics"]["map"]
+    runs = metrics["runs"]["per_condition"]
+    measured = {c["id"]: c["measured"] for c in metrics["claims"]}
+    held, total = sum(c["holds"] for c in metrics["claims"]), len(metrics["claims"])
+    label = {"rls": "RLS", "lstd": "LSTD-Q"}
+
+    def counts(estimator: str, kind: str) -> dict[float, int]:
+        return {v: round(table[estimator][kind][f"{v:g}"]["one_shot_fraction"]
+                         * runs[condition_name(estimator, kind, v)]) for v in LEVELS[kind][0]}
+
+    def n_runs(estimator: str, kind: str) -> int:
+        return runs[condition_name(estimator, kind, LEVELS[kind][0][0])]
+
+    def every_run(kind: str) -> bool:
+        return all(counts(e, kind)[v] == runs[condition_name(e, kind, v)] for e in ESTIMATORS for v in LEVELS[kind][0])
+
+    def where(kind: str, first: str = "", unit_note: str = "") -> str:
+        """Each estimator's levels one-shot; ``first`` after the first estimator's name only."""
+        return ", ".join(f"{label[e]} {first if k == 0 else ''}"
+                         f"{_where_one_shot(counts(e, kind), kind, n_runs(e, kind), unit_note)}"
+                         for k, e in enumerate(ESTIMATORS))
+
+    explore, actuator, process = (LEVELS[k][0] for k in ("exploration", "actuator", "process"))
+    explore_range = f"{explore[0]:g}-{_level('exploration', explore[-1])}"
+    if every_run("exploration") and every_run("actuator"):
+        n = max(runs.values())
+        clean = (f"Bradtke's RLS and LSTD-Q are one-shot in {n} of {n} runs with exploration only ({explore_range}) "
+                 f"and with a measured actuator error (up to {_level('actuator', actuator[-1])})")
+    else:
+        clean = (f"With exploration only ({explore_range}) Bradtke's {where('exploration', 'is one-shot ')}; with a "
+                 f"measured actuator error (up to {_level('actuator', actuator[-1])}) {where('actuator')}")
+
+    def bias(estimator: str, level: float) -> float:
+        return table[estimator]["process"][f"{level:g}"]["first_improvement_error"]["median"]
+
+    def slope(estimator: str) -> float:  # on log-log axes, between the two lowest levels
+        rise = bias(estimator, process[1]) / bias(estimator, process[0])
+        return float(np.log(rise) / np.log(process[1] / process[0]))
+
+    sensor = measured["q_sensor_noise_biases_lstd_too"]
+    holds = {c["id"]: c["holds"] for c in metrics["claims"]}
+    unmeasured = ("errors in variables; " if holds["q_rls_biased_by_unmeasured_noise"]
+                  and holds["q_measured_noise_does_not_bias_rls"] else "")
+    sensor_bias = "biases LSTD-Q too" if holds["q_sensor_noise_biases_lstd_too"] else "is not shown to bias LSTD-Q"
+    verdict = (f"all {total} of its claims on the bias hold" if held == total
+               else f"{held} of its {total} claims on the bias {'holds' if held == 1 else 'hold'}")
+    return (
+        f"**`cartpole-q-noise`** (a lab investigation, issue 19): where 001 Fig. 4's Q-learning is one-shot, by kind "
+        f"and level of noise in the trial; {verdict}. {clean}; under the unmeasured process force "
+        f"{where('process', 'is one-shot ')}; under sensor noise {where('sensor', '', ' the nominal encoder noise')}. "
+        f"The first policy evaluation's error against the exact improvement grows with the process noise for RLS "
+        f"from {bias('rls', process[0]):.2f} at {_level('process', process[0])} to {bias('rls', process[-1]):.2f} at "
+        f"{_level('process', process[-1])} ({unmeasured}log-log slope {slope('rls'):.1f} between the two "
+        f"lowest levels), for LSTD-Q from {bias('lstd', process[0]):.3f} to {bias('lstd', process[-1]):.2f} (slope "
+        f"{slope('lstd'):.1f} there); sensor noise {sensor_bias} ({sensor['sensor']['median']:.2f} at "
+        f"{_level('sensor', LEVELS['sensor'][0][-1])}, against {sensor['reference']['median']:.3f} without noise)."
+    )
+
+
 EXPERIMENT = Experiment(
     name="cartpole-q-noise",
     figure="lab investigation (issue 19; 001 Fig. 4's 'noisy simulation')",
@@ -205,6 +302,7 @@ EXPERIMENT = Experiment(
     figures=(figure_map, figure_bias),
     claims=(rls_biased, measured_noise_unbiased, lstd_unbiased, sensor_biases_lstd),
     aggregates=aggregates,
+    summary=readme_paragraph,
     golden=cartpole_lqr.EXPERIMENT.golden,
 )
 

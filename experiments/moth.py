@@ -511,8 +511,12 @@ def readme_paragraph(metrics: dict) -> str:
     collided = metrics["metrics"]["moth_collision_rate"]
     order = ", ".join(f"{label.get(n, n)} {nrmse(n, n in (ranked[0], ranked[-1]))}" for n in ranked)
     flown = sorted(learned, key=lambda n: -flights[n])
+    seconds = f"{metrics['scale']['trial_seconds']:g} s"
     return (
-        f"On the moth ({runs} forests, {TRIALS} trials of 30 s each) {held} of 000's {len(metrics['claims'])} claims "
+        f"**`{metrics['experiment']}`** ({metrics['figure']}): the modelled hawkmoth's rotation learned from image "
+        f"features of its view by 000's {len(LEARNERS)} learners ({TRIALS - 1} trials of {seconds} train, one tests, "
+        f"per forest); beyond the paper, every learned policy flies the moth from the test trial's start, seeing "
+        f"only frames. Over {runs} forests {held} of 000's {len(metrics['claims'])} claims "
         f"{'holds' if held == 1 else 'hold'}. The moth's policy is harder to learn than the slotcar's (the best "
         f"learner, {label.get(harder['moth_best'], harder['moth_best'])}, at {harder['moth_best_nrmse']:.3f} of the mean baseline's test RMSE "
         f"against the slotcar's {harder['slotcar_best_nrmse']:.3f}), but HSE-PSR is not the best learner: {order}; "
@@ -526,7 +530,7 @@ def readme_paragraph(metrics: dict) -> str:
         f"saccades ({by_phase['hsepsr']['saccade_middle']['rmse']['mean']:.2f} rad/s, against "
         f"{by_phase['ridge']['saccade_middle']['rmse']['mean']:.2f} for ridge). Flying the moth themselves from the "
         f"test start, " + ", ".join(f"{label.get(n, n)} completes {flights[n]} of {runs}" for n in flown) +
-        f" flights of 30 s, the mean baseline's constant turn {flights['mean']}; the modelled moth itself hit a "
+        f" flights of {seconds}, the mean baseline's constant turn {flights['mean']}; the modelled moth itself hit a "
         f"trunk in {collided['successes']} of its {collided['trials']} attempts ({collided['mean']:.1%} "
         f"[{collided['ci_low']:.1%}, {collided['ci_high']:.1%}], Wilson)."
     )

@@ -202,6 +202,44 @@ def figure_ratios(records: Records, out_dir):
     return [save_figure(fig, out_dir / "rmse_over_optimum.png")]
 
 
+def readme_paragraph(metrics: dict) -> str:
+    """README's paragraph on N4SID against the optimum, every number read from ``metrics``."""
+    table = metrics["metrics"]["rmse_over_optimum"]
+    claims = {c["id"]: c["holds"] for c in metrics["claims"]}
+    runs = metrics["runs"]["per_condition"].values()
+    systems = f"{min(runs)}" if min(runs) == max(runs) else f"{min(runs)}-{max(runs)}"
+    scale = {c.name: c.params.get("observation_scale") for c in CONDITIONS}
+
+    def median(condition: str, estimator: str = "lab") -> str:
+        return f"{table[condition][estimator]['median']:.3f}"
+
+    def worst(condition: str, estimator: str = "lab") -> str:
+        return f"(worst {table[condition][estimator]['worst']:.2f})"
+
+    near = [loop for loop in ("open", "closed") if claims[f"n4sid_{loop}_loop_near_optimum"]]
+    far = [loop for loop in ("open", "closed") if not claims[f"n4sid_{loop}_loop_near_optimum"]]
+    readings = ([f"the lab's median below {NEAR_OPTIMUM:g} in {' and '.join(near)} loop"] if near else []) + \
+               ([f"not below {NEAR_OPTIMUM:g} in {' and '.join(far)} loop"] if far else []) + \
+               ["not above nfoursid's, paired, in any condition" if claims["n4sid_not_worse_than_nfoursid"]
+                else "above nfoursid's, paired, in some condition"]
+    held = sum(claims.values())
+    verdict = (f"all {len(claims)} of its claims hold" if held == len(claims)
+               else f"{held} of its {len(claims)} claims {'holds' if held == 1 else 'hold'}")
+    peer = " / ".join(median(c, "nfoursid") for c in ("open_loop", "open_loop_strong", "closed_loop"))
+    return (
+        f"**`n4sid-optimum`** (a lab investigation, issue 19): the N4SID policy learner against the optimal predictor "
+        f"of known linear policies (`lab/learners/policy_id/known_systems.py`), with its variants and the `nfoursid` "
+        f"package on the same data; {verdict} ({', '.join(readings[:-1])}, and {readings[-1]}). Median held-out "
+        f"one-step RMSE over the optimum's, {systems} systems each: {median('open_loop')} in open loop with "
+        f"observations {scale['open_loop'] / NOISE:g}x the innovation {worst('open_loop')}, "
+        f"{median('open_loop_strong')} with observations {scale['open_loop_strong'] / NOISE:g}x "
+        f"{worst('open_loop_strong')}, {median('closed_loop')} in closed loop {worst('closed_loop')}; nfoursid "
+        f"{peer}. Refining on the predictor's start-up from z = 0 as well, the lab's default before this issue, gave "
+        f"{median('open_loop', 'refined_from_z0')} {worst('open_loop', 'refined_from_z0')} and "
+        f"{median('open_loop_strong', 'refined_from_z0')} {worst('open_loop_strong', 'refined_from_z0')} in open loop."
+    )
+
+
 EXPERIMENT = Experiment(
     name="n4sid-optimum",
     figure="lab investigation (issue 19)",
@@ -219,6 +257,7 @@ EXPERIMENT = Experiment(
     figures=(figure_ratios,),
     claims=(open_loop_near_optimum, closed_loop_near_optimum, not_worse_than_nfoursid),
     aggregates=aggregates,
+    summary=readme_paragraph,
     golden=GoldenTolerance(atol=0.0, rtol=1e-6, why="deterministic; the refinement stops at relative tolerance 1e-10 "
                                                     "or after 30 iterations, a fixed path: a last-bit BLAS difference "
                                                     "moves a ratio far less than 1e-6"),

@@ -452,6 +452,106 @@ def figure_track(records: Records, out_dir):
     return [save_figure(fig, out_dir / "fig2a_track.png")]
 
 
+_LABEL = {"n4sid": "N4SID", "hsepsr": "HSE-PSR"}  # the rest are named as they are
+_PROSE = {"kernel": "the kernel regressor"}  # a learner's name inside a sentence, where it differs
+_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+
+
+def _word(n: int) -> str:
+    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
+
+
+def _count(fraction: str) -> tuple[int, int]:
+    """A claim's ``"k/n"`` count as (k, n)."""
+    k, n = fraction.split("/")
+    return int(k), int(n)
+
+
+def _runs(k: int, n: int) -> str:
+    return "every run" if k == n else f"{k} of {n} runs"
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's slotcar paragraph, every number read from ``metrics`` (metrics.json)."""
+    held, n_claims = sum(c["holds"] for c in metrics["claims"]), len(metrics["claims"])
+    claims = {c["id"]: c["measured"] for c in metrics["claims"]}
+    runs, scale = metrics["runs"]["per_condition"][CONDITION], metrics["scale"]
+    block = metrics["metrics"]
+    learned = [n for n in LEARNERS if n != "mean"]
+
+    def label(name: str) -> str:
+        return _LABEL.get(name, name)
+
+    def prose(name: str) -> str:
+        return _PROSE.get(name, label(name))
+
+    def mean(name: str, key: str) -> float:
+        return block[name][key]["mean"]
+
+    nrmse = {n: block[n]["nrmse"] for n in learned}
+    separated = all(nrmse[a]["ci_high"] < nrmse[b]["ci_low"] or nrmse[b]["ci_high"] < nrmse[a]["ci_low"]
+                    for i, a in enumerate(learned) for b in learned[i + 1:])
+    scores = ", ".join(f"{nrmse[n]['mean']:.3f} ({label(n)})" for n in learned[:-1])
+    scores += f" and {nrmse[learned[-1]]['mean']:.3f} ({label(learned[-1])})"
+
+    replay = claims["slotcar_replay_drifts"]
+    drifted, n_replays = _count(replay["runs_drifted"])
+    by_deslot = drifted - _count(replay["runs_decorrelated_before_deslot"])[0]
+    how = "always" if by_deslot == drifted else f"in {by_deslot} of them"
+
+    best = min(learned, key=lambda n: nrmse[n]["mean"])
+    others = [n for n in learned if n != best]
+    slower = sorted((n for n in others if mean(n, "closed_lap_time_ratio") > mean(best, "closed_lap_time_ratio")),
+                    key=lambda n: -mean(n, "closed_lap_time_ratio"))
+    slower_paces = ", ".join(f"{prose(n)} ({mean(n, 'closed_lap_time_ratio'):.2f}x)" for n in slower)
+    pace = f"slower than all but {slower_paces}" if slower else f"the slowest of the {_word(len(learned))}"
+    worse = [n for n in others if mean(n, "closed_command_rmse") > mean(best, "closed_command_rmse")]
+    worse_names = " and ".join(f"{prose(n)}'s" for n in worse)
+    error = f"the largest after {worse_names}" if worse else f"the largest of the {_word(len(learned))}"
+    rest = ", ".join(f"{label(n)} {mean(n, 'closed_command_rmse'):.0f}"
+                     for n in sorted(others, key=lambda n: -mean(n, "closed_command_rmse")))
+    rho = block["one_step_vs_closed_loop"]["spearman_rmse_vs_command_rmse"]
+    inverted = rho["ci_high"] < 0
+
+    seconds = scale["closed_loop_steps"] / CONTROL_RATE_HZ
+    lowered = all(mean(n, "dagger_command_rmse") < mean(n, "closed_command_rmse") for n in DAGGER_LEARNERS)
+    pace_after = [mean(n, "dagger_lap_time_ratio") for n in DAGGER_LEARNERS]
+    first_after = [mean(n, "dagger_first_deslot_s") for n in DAGGER_LEARNERS]
+    deslots_after = (", ".join(f"{label(n)} {mean(n, 'dagger_deslots'):.0f}" for n in DAGGER_LEARNERS)
+                     + f" times in {seconds:g} s, "
+                     + " and ".join(f"{mean(n, 'dagger_deslots') / mean(n, 'dagger_laps'):.1f}"
+                                    for n in DAGGER_LEARNERS)
+                     + " times a lap")
+    return (
+        f"**`{metrics['experiment']}`** ({metrics['figure']}): the overhead-camera expert's speed policy learned "
+        f"from the yaw rate and the previous command by 000's {_word(len(LEARNERS))} learners; beyond the paper, "
+        f"every learned policy drives the car (a de-slotted car is put back and drives on) and DAgger relabels its "
+        f"rollouts. Over {runs} runs of {scale['steps']} steps "
+        + (f"all {_word(n_claims)} of 000's claims hold" if held == n_claims
+           else f"{held} of 000's {n_claims} claims {'holds' if held == 1 else 'hold'}")
+        + f": test RMSE of the expected command relative to the mean baseline's is {scores}, "
+        f"{'each pair separated by its 95 % CI' if separated else 'not every pair separated by its 95 % CI'}; "
+        f"replaying the expert's commands open loop loses phase in {_runs(drifted, n_replays)} (median "
+        f"{replay['median_drift_s']:.1f} s), {how} by de-slotting before the arc positions decorrelate. "
+        f"Driving, the ranking {'inverts' if inverted else 'does not carry over'}: over the {seconds:g} s test "
+        f"duration {label(best)}, the best predictor, laps at {mean(best, 'closed_lap_time_ratio'):.2f}x the "
+        f"expert's lap time with {mean(best, 'closed_deslots'):.1f} de-slots, {pace}, and its command error against "
+        f"the expert's labels is {error} ({mean(best, 'closed_command_rmse'):.0f} counts; {rest}), while the mean "
+        f"baseline's constant command laps at {mean('mean', 'closed_lap_time_ratio'):.2f}x with "
+        f"{mean('mean', 'closed_deslots'):.1f} de-slots. Per run, Spearman's rank correlation of one-step RMSE with "
+        f"closed-loop command RMSE is {rho['mean']:.2f} [{rho['ci_low']:.2f}, {rho['ci_high']:.2f}]"
+        + (": one-step RMSE does not predict closed-loop quality here. " if inverted else ". ")
+        + f"DAgger ({scale['dagger_rounds']} rounds) {'lowers' if lowered else 'changes'} the command RMSE ("
+        + ", ".join(f"{label(n)} {mean(n, 'closed_command_rmse'):.0f} → {mean(n, 'dagger_command_rmse'):.0f}"
+                    for n in DAGGER_LEARNERS)
+        + f") and brings the pace to {min(pace_after):.2f}-{max(pace_after):.2f}x, but the policies then de-slot "
+        f"again and again ({deslots_after}; first de-slot after {min(first_after):.1f}-{max(first_after):.1f} s). "
+        f"Our reading is "
+        f"that a policy seeing only the yaw rate, which shows a curve once the car is in it, can learn from the "
+        f"expert's labels to add supply but not where to brake, so it arrives at the curves too fast."
+    )
+
+
 EXPERIMENT = Experiment(
     name="slotcar",
     figure="000 Fig. 2",
@@ -472,6 +572,7 @@ EXPERIMENT = Experiment(
     claims=(dynamic_beat_reactive, hsepsr_beats_n4sid, all_beat_mean, replay_drifts),
     aggregates=aggregates,
     golden_arrays=("replay_correlation",),  # replay_drifts reads it
+    summary=readme_paragraph,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation and fits; only float summation "
                                                      "order may differ"),
 )

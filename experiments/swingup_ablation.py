@@ -38,7 +38,8 @@ import sys
 
 from lab.harness import Condition, Experiment, Records, Scale
 from lab.harness.plots import learning_curves
-from lab_experiments._swingup import GOLDEN, SMOOTHING, TRIAL_SECONDS, critic_figure, make_run, plot_time_up
+from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, SMOOTHING, TRIAL_SECONDS, critic_figure, make_run,
+                                      plot_time_up)
 
 run = make_run()
 
@@ -90,6 +91,51 @@ def _group_figures(group: str):
     return figures
 
 
+# The swaps with the RBF critic as the paragraph names them (rbf_critic alone first), and every
+# condition that keeps the RFWR critic.
+_RBF_SWAPS = {"rbf_critic": "alone", "rbf_value_gradient": "with the value-gradient policy",
+              "rbf_true_model": "with the true model", "doya": "in Doya's full setup"}
+_RFWR = ("lab_agent", "true_model", "value_gradient", "true_model_value_gradient", "critic_memory", "soft_policy",
+         "less_noise")
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's swingup-ablation paragraph, every number read from ``metrics`` (metrics.json)."""
+    runs, trials = metrics["runs"]["per_condition"], int(metrics["scale"]["trials"])
+    reached = {c: metrics["metrics"][c]["trials_to_45s"]["finite"] for c in runs}
+    n, good = min(runs.values()), f"{GOOD_TIME_UP:.0f} s"
+
+    def of(c: str) -> str:
+        return f"{reached[c]} of {runs[c]}"
+
+    memory = reached["critic_memory"] > max(reached[c] for c in _RFWR if c != "critic_memory")
+    others = [c for c in _RFWR if c != "critic_memory" or not memory]
+    top = max(reached[c] for c in others)
+    rfwr = f"at most {top} of {n} runs reached {good}" if top else f"no run reached {good}"
+    rfwr += " whatever else was swapped"
+    if memory:
+        rfwr += f", except with a shorter critic memory ({of('critic_memory')})"
+    first, *rest = _RBF_SWAPS
+    groups: dict[int, list[str]] = {}
+    for c in rest:
+        groups.setdefault(reached[c], []).append(_RBF_SWAPS[c])
+    rbf = ", ".join([f"{of(first)} {_RBF_SWAPS[first]}"] +
+                    [f"{k} of {n} {' or '.join(labels)}" for k, labels in groups.items()])
+    if min(reached[c] for c in _RBF_SWAPS) > max(reached[c] for c in _RFWR):
+        reading = (f"every condition with the RBF critic reached {good} in more runs than any with the RFWR critic, "
+                   "as the earlier reading (the value function is the main limit) has it")
+    else:
+        reading = (f"at n = {n} no swap stands out, so the earlier reading (the value function is the main limit) "
+                   "is not supported")
+    return (
+        f"**`swingup-ablation`** (a {metrics['figure']}): why the swing-up learner is slow, its components (RFWR "
+        f"critic, learned model, actor) swapped for Doya's (RBF critic, true model, value-gradient policy), alone and "
+        f"in every combination, or one of our open settings moved ({n} runs of {trials} trials from scratch per "
+        f"condition). With the default RFWR critic {rfwr}; with Doya's RBF critic, {rbf}. "
+        f"{reading[0].upper()}{reading[1:]}."
+    )
+
+
 EXPERIMENT = Experiment(
     name="swingup-ablation",
     figure="lab investigation of 001 Fig. 2",
@@ -109,6 +155,7 @@ EXPERIMENT = Experiment(
     },
     run=run,
     figures=(*(_group_figures(group) for group in FIGURE_GROUPS), critic_figure),
+    summary=readme_paragraph,
     golden=GOLDEN,
 )
 

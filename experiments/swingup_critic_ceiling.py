@@ -212,6 +212,42 @@ def figure_time_up(records: Records, out_dir):
                             title="swingup-critic-ceiling: the learner's T_up (for reference)", ylabel="T_up (s)")]
 
 
+def _claims_verdict(held: int, total: int) -> str:
+    if held == total:
+        return "both its claims hold" if total == 2 else f"all {total} of its claims hold"
+    return f"{held} of its {total} claims {'holds' if held == 1 else 'hold'}"
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's paragraph on where the critic's error comes from, every number read from ``metrics``."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    held = sum(c["holds"] for c in metrics["claims"])
+    final = metrics["metrics"]["final"]
+    learner, own = final["learner"], final["optimal_behaviour"]
+    represents, targets = claims["critic_rfwr_represents_v_star"], claims["critic_targets_cost_more_than_coverage"]
+    ceiling = represents["measured"]["supervised_region"]["mean"]
+    shadow = targets["measured"]["shadow"]["mean"]
+    visited = targets["measured"]["learner_critic"]["mean"]
+    if represents["holds"] and targets["holds"]:
+        reading = "neither the representation nor the coverage limits it, its targets do"
+    else:
+        reading = (f"the representation {'does not limit' if represents['holds'] else 'may limit'} it, and its "
+                   f"targets {'cost more' if targets['holds'] else 'are not shown to cost more'} than its coverage")
+    return (
+        f"**`swingup-critic-ceiling`** (a lab investigation, issue 19): the settings sweep's critic error against V* "
+        f"taken apart, on the critic's default settings, {metrics['runs']['per_condition']['learner']} runs "
+        f"of {metrics['scale']['trials']} trials per source; {_claims_verdict(held, len(metrics['claims']))}. "
+        f"The same RFWR fitted to V* itself reaches {ceiling:.3f} on the grid, and "
+        f"fitted to V* on exactly the states the learner visits {shadow:.3f} on those states, against the learner "
+        f"critic's {visited:.3f} ({learner['critic_error_grid']['mean']:.3f} on the grid): {reading} (a critic on "
+        f"its own λ-returns under V*'s greedy behaviour is still {own['critic_error_grid']['mean']:.3f} from V* on "
+        f"the grid after the {metrics['scale']['trials']} trials, where V = 0 scores "
+        f"{metrics['metrics']['grid_error_of_v_zero']:.3f} and the best constant value "
+        f"{metrics['metrics']['grid_error_of_best_constant']:.3f}). Every swing-up run now logs these diagnostics per "
+        f"trial (`critic_error_grid.png`, `critic_coverage_grid.png` beside each experiment's T_up figure)."
+    )
+
+
 EXPERIMENT = Experiment(
     name="swingup-critic-ceiling",
     figure="lab investigation (issue 19)",
@@ -230,6 +266,7 @@ EXPERIMENT = Experiment(
     figures=(figure_errors, figure_time_up),
     claims=(represents, targets_cost),
     aggregates=aggregates,
+    summary=readme_paragraph,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic; a chaotic learning run amplifies any real change"),
 )
 

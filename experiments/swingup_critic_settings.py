@@ -119,6 +119,46 @@ def figure_errors(records: Records, out_dir):
                             ylabel="fraction covered", hline=None)]
 
 
+def _setting_label(name: str) -> str:
+    """A condition as the README names it: κ in seconds, the rest by their condition names."""
+    if "+" in name:
+        return " with ".join(_setting_label(part) for part in name.split("+"))
+    if name in TARGET_SETTINGS:
+        return f"κ = {TARGET_SETTINGS[name]['kappa']:g} s"
+    return f"`{name}`"
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's paragraph on the critic settings sweep, every number read from ``metrics``."""
+    table = metrics["metrics"]["critic_error_grid_final"]
+    ranking = metrics["metrics"]["ranking_by_critic_error_grid"]
+    runs = metrics["runs"]["per_condition"].values()
+    runs = f"{min(runs)}" if min(runs) == max(runs) else f"{min(runs)}-{max(runs)}"
+
+    def error(name: str) -> str:
+        v = table[name]
+        return f"{v['mean']:.3f} [{v['ci_low']:.3f}, {v['ci_high']:.3f}]"
+
+    default = table["default"]
+    below = [name for name in ranking if name != "default" and table[name]["ci_high"] < default["ci_low"]]
+    best = next(name for name in ranking if name != "default")
+    if below:
+        verdict = (f"{', '.join(f'{_setting_label(n)} ({error(n)})' for n in below)} "
+                   f"{'lies' if len(below) == 1 else 'lie'} below the defaults' interval ({error('default')})")
+    else:
+        verdict = (f"No setting's interval lies below the defaults' ({error('default')}; the best, "
+                   f"{_setting_label(best)}, {error(best)}), so the defaults stay")
+    return (
+        f"**`swingup-critic-settings`** (a lab investigation, issue 19): the RFWR critic's open settings (001 gives "
+        f"none) and its target (the λ-return's κ), each moved from its default, scored by the critic's error against "
+        f"the swing-up's true optimal value V* (`lab/domains/pendulum/optimal_value.py`, value iteration) after "
+        f"{metrics['scale']['trials']} trials from scratch (the mean over the last {SCORE_TRIALS}), "
+        f"{runs} runs per setting on seeds disjoint from Figures 2-3; T_up recorded, never "
+        f"ranking. {verdict}; V = 0 scores {metrics['metrics']['grid_error_of_v_zero']:.3f} and the best constant "
+        f"value {metrics['metrics']['grid_error_of_best_constant']:.3f} on the same grid."
+    )
+
+
 EXPERIMENT = Experiment(
     name="swingup-critic-settings",
     figure="lab investigation (issue 19)",
@@ -135,6 +175,7 @@ EXPERIMENT = Experiment(
     run=run,
     figures=(figure_v_star, figure_errors),
     aggregates=aggregates,
+    summary=readme_paragraph,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic; a chaotic learning run amplifies any real change"),
 )
 

@@ -30,7 +30,8 @@ from scipy import stats
 from lab.harness import Condition, Experiment, Records, Scale, claim, mean_ci
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import learning_curves
-from lab_experiments._swingup import EARLY_TRIALS, GOLDEN, critic_figure, make_run, time_up_figure
+from lab_experiments._swingup import (EARLY_TRIALS, FINAL_TRIALS, GOLDEN, GOOD_TIME_UP, N_DEMONSTRATIONS, critic_figure,
+                                      make_run, time_up_figure)
 
 run = make_run()
 
@@ -112,6 +113,78 @@ def figure_td_error(records: Records, out_dir):
                             title="CTD swing-up: mean |TD error| per trial", ylabel="mean |δ| (1/s)")]
 
 
+_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+_ORDINALS = ("first", "second", "third", "fourth", "fifth")
+
+
+def _word(n: int) -> str:
+    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
+
+
+def _p(p: float) -> str:
+    return "p < 0.0001" if p < 1e-4 else f"p = {p:.1g}"
+
+
+def _and(items: list[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's swingup-ctd paragraph, every number read from ``metrics`` (metrics.json)."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    order = ("ctd_primed_actor_early_boost", "ctd_primed_model_no_speedup", "ctd_primed_actor_same_finish")
+    held, total = sum(claims[i]["holds"] for i in order), len(order)
+    runs, trials = metrics["runs"]["per_condition"], int(metrics["scale"]["trials"])
+    block = metrics["metrics"]
+    reached = {c: block[c]["trials_to_45s"]["finite"] for c in runs}
+    n, good = min(runs.values()), f"T_up > {GOOD_TIME_UP:.0f} s"
+    boost = claims["ctd_primed_actor_early_boost"]["measured"]
+    early = (f"T_up over trials 1-{EARLY_TRIALS}: {boost['primed_actor_mean_s']:.1f} s against "
+             f"{boost['scratch_mean_s']:.1f} s from scratch, {_p(boost['p'])}")
+    final = (f"T_up over trials {trials - FINAL_TRIALS + 1}-{trials} "
+             f"{block['primed_actor']['final_time_up']['mean']:.0f} s against "
+             f"{block['scratch']['final_time_up']['mean']:.0f} s")
+    actor, scratch, model = reached["primed_actor"], reached["scratch"], reached["primed_model"]
+    against = f"against {scratch} of {runs['scratch']} from scratch"
+    named = {  # each claim as the paragraph names it when it holds
+        "ctd_primed_actor_early_boost": f"the primed actor's early boost ({early})",
+        "ctd_primed_model_no_speedup": "a primed model giving no speed-up",
+        "ctd_primed_actor_same_finish": (f"a primed actor learning to balance as soon as scratch ({actor} of "
+                                         f"{runs['primed_actor']} runs reach {good}, {against})"),
+    }
+    why_not = {  # and why it fails when it does not
+        "ctd_primed_actor_early_boost": f"the primed actor starts no better ({early})",
+        "ctd_primed_model_no_speedup": (
+            (f"scratch does not reach {good} in most runs" if block["scratch"]["trials_to_45s"]["median"] is None
+             else f"a primed model reaches {good} sooner") + f" ({model} of {runs['primed_model']}, {against})"),
+        "ctd_primed_actor_same_finish": (
+            (f"primed-actor runs never reach {good}" if actor == 0 else
+             f"primed-actor runs do not reach {good} as soon as scratch runs do")
+            + f" ({actor} of {runs['primed_actor']}, {against}; {final})"),
+    }
+    holding = [named[i] for i in order if claims[i]["holds"]]
+    failing = [why_not[i] for i in order if not claims[i]["holds"]]
+    if not failing:
+        verdict = f"all {_word(total)} CTD claims hold: {_and(holding)}"
+    elif not holding:
+        verdict = f"none of the {_word(total)} CTD claims holds, because {'; and because '.join(failing)}"
+    else:
+        rest = f"the {_ORDINALS[held]} does not" if len(failing) == 1 else "the others do not"
+        verdict = (f"{_word(held)} of the {_word(total)} CTD claims {'holds' if held == 1 else 'hold'}: "
+                   f"{_and(holding)}; {rest}, because {'; and because '.join(failing)}")
+    horizon = (
+        f" The horizon is not what stops them: lengthening the runs to {trials} trials (issue 13) barely changed the "
+        f"counts, which stand at {scratch} of {runs['scratch']} from scratch, {model} with a primed model, {actor} "
+        f"with a primed actor and {reached['primed_actor_model']} with both primed."
+        if not claims["ctd_primed_actor_same_finish"]["holds"] else "")
+    return (
+        f"**`swingup-ctd`** ({metrics['figure']}): the pendulum swing-up learned by CTD with RFWR value function, "
+        f"model and actor, in {metrics['scale']['trial_seconds']:.0f} s trials from hanging, from scratch or with the "
+        f"actor, the model or both primed from the CasADi teacher's {_word(N_DEMONSTRATIONS)} demonstrations. At full "
+        f"scale ({n} runs per condition, {trials} trials) {verdict}.{horizon}"
+    )
+
+
 EXPERIMENT = Experiment(
     name="swingup-ctd",
     figure="001 Fig. 2",
@@ -134,6 +207,7 @@ EXPERIMENT = Experiment(
     figures=(figure_time_up, figure_td_error, critic_figure),
     claims=(primed_model_no_speedup, primed_actor_early_boost, primed_actor_same_finish),
     aggregates=aggregates,
+    summary=readme_paragraph,
     golden=GOLDEN,
 )
 

@@ -19,8 +19,8 @@ import sys
 
 from lab.harness import Condition, Experiment, Records, Scale, claim
 from lab.harness.aggregate import median_ci
-from lab_experiments._swingup import (GOLDEN, LEARNING_RUNS, MENTAL_TRIALS, TRIAL_SECONDS, critic_figure, make_run,
-                                      time_up_figure)
+from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, LEARNING_RUNS, MENTAL_TRIALS, N_DEMONSTRATIONS,
+                                      TRIAL_SECONDS, critic_figure, make_run, time_up_figure)
 
 run = make_run()
 
@@ -56,6 +56,42 @@ figure_time_up = time_up_figure("fig3_time_up.png", "001 Fig. 3: DYNA-CTD swing-
                                 xlabel="real trial")
 
 
+_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+
+
+def _word(n: int) -> str:
+    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's swingup-dyna paragraph, every number read from ``metrics`` (metrics.json)."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    held, total = sum(c["holds"] for c in claims.values()), len(claims)
+    runs, trials = metrics["runs"]["per_condition"], int(metrics["scale"]["trials"])
+    reached = {c: metrics["metrics"][c]["trials_to_45s"]["finite"] for c in runs}
+    if held == 0:
+        verdict = f"{'neither' if total == 2 else 'no'} DYNA claim holds"
+    elif held == total:
+        verdict = f"{'both' if total == 2 else 'all'} DYNA claims hold"
+    else:
+        named = {"dyna_primed_model_2_3_trials": "a primed model's 2-3 trials",
+                 "dyna_scratch_faster_than_ctd": "DYNA from scratch being faster than CTD"}
+        which = " and ".join(named.get(i, f"`{i}`") for i, c in claims.items() if c["holds"])
+        verdict = f"{_word(held)} of the {_word(total)} DYNA claims {'holds' if held == 1 else 'hold'} ({which})"
+    return (
+        f"**`swingup-dyna`** ({metrics['figure']}): the learner of `swingup-ctd` with DYNA's {_word(MENTAL_TRIALS)} "
+        f"mental trials in its learned model after every real trial, from scratch or with the model primed from the "
+        f"teacher's {_word(N_DEMONSTRATIONS)} demonstrations, and plain CTD from scratch beside them on the same "
+        f"seeds. "
+        f"With DYNA, {reached['primed_model']} of {runs['primed_model']} runs with a primed model and "
+        f"{reached['scratch']} of {runs['scratch']} from scratch reach {GOOD_TIME_UP:.0f} s within {trials} real "
+        f"trials ({reached['ctd_scratch']} of {runs['ctd_scratch']} with plain CTD), where 001 needs about 2-3 trials "
+        f"with a primed model; {verdict}. These counts and `swingup-ctd`'s are fragile: issue 13's recompute, with "
+        f"code that rounds differently only in the last bits, moved several of them while every condition's mean T_up "
+        f"stayed inside its earlier 95 % CI."
+    )
+
+
 EXPERIMENT = Experiment(
     name="swingup-dyna",
     figure="001 Fig. 3",
@@ -73,6 +109,7 @@ EXPERIMENT = Experiment(
     run=run,
     figures=(figure_time_up, critic_figure),
     claims=(primed_model_2_3_trials, scratch_faster),
+    summary=readme_paragraph,
     golden=GOLDEN,
 )
 

@@ -37,22 +37,16 @@ import sys
 
 import numpy as np
 
-import lab
 from lab.domains.arm_pole import ArmPoleConfig, constants, person
-from lab.domains.arm_pole.vision import pole_coordinates
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
 from lab.harness.plots import learning_curves
 from lab.learners.lqr.lagged_policy import LaggedLinearPolicy
-from lab.learners.lqr.predictive import PredictiveLQR
+from lab_experiments._arm_pole import (BALANCED_SECONDS, DEMO_SECONDS, make_env, measured, recipe_learner, run_setup,
+                                       seed_for, trial)
 
-DEMO_SECONDS = 30.0  # 001: "a 30 second long demonstration"
-BALANCED_SECONDS = 60.0  # 001: trials "aborted after successful balancing of 60 seconds"
-Q_AXIS = (10.0, 0.0, 50.0, 0.0)  # the learner's cost on (x, x_dot, theta, theta_dot), ours
-R_COMMAND = 0.01  # on the commanded acceleration, ours
-EXPLORATION = 1.0  # m/s^2 while no model is usable, ours
-MAX_DEMO_ATTEMPTS = 5
 ONE_TRIAL_FRACTION = 0.9  # issue 17: ">= 90 % of learning runs"
 SCRATCH_MIN_TRIALS = 5  # issue 17: "the median run needs >= 5 trials"
+MAX_DEMO_ATTEMPTS = 5  # a person who drops the pole demonstrates again, up to this often
 SMOOTHING = 3  # trials in the figure's moving average (001: "smoothed average")
 
 CONDITIONS = (
@@ -72,49 +66,6 @@ CONDITIONS = (
 )
 
 
-def _seed(*parts: int) -> int:
-    return int(np.random.SeedSequence(list(parts)).generate_state(1)[0])
-
-
-def run_setup(seed: int) -> dict:
-    """Run ``seed``'s pole, robot and person."""
-    names = list(constants.POLES)
-    pole = names[seed % len(names)]
-    length, mass = constants.POLES[pole]
-    return {"pole": pole, "pole_length": length, "pole_mass": mass, "robot_seed": seed, "person_seed": _seed(seed, 7)}
-
-
-def make_env(setup: dict, seconds: float, **config):
-    return lab.make("lab/ArmPole-v0", pole_length=setup["pole_length"], pole_mass=setup["pole_mass"],
-                    robot_seed=setup["robot_seed"], episode_seconds=seconds, **config)
-
-
-def measured(observation: np.ndarray, pole_length: float) -> np.ndarray:
-    """The learners' view of a measurement: (x, theta_x, y, theta_y), per axis."""
-    x, y, theta_x, theta_y = pole_coordinates(observation, pole_length)
-    return np.array([x, theta_x, y, theta_y])
-
-
-def trial(env, policy, seed: int, pole_length: float, on_step=None) -> tuple[float, bool]:
-    """One trial of ``policy`` (acting on ``measured``); seconds balanced and whether it dropped."""
-    observation, info = env.reset(seed=seed)
-    policy.reset()
-    steps, dropped = 0, False
-    for _ in range(env.unwrapped.config.max_episode_steps):
-        action = policy.act(measured(observation, pole_length))
-        observation, _, terminated, truncated, info = env.step(action)
-        policy.observe(info["executed_action"])
-        steps += 1
-        if on_step is not None:
-            on_step(env, info)
-        if terminated:
-            dropped = True
-            break
-        if truncated:
-            break
-    return steps * env.unwrapped.dt, dropped
-
-
 def demonstration(setup: dict, seed: int, vision: str = "fast") -> tuple[np.ndarray, np.ndarray, int]:
     """A person's 30 s demonstration as the robot records it: (measurements, commands, attempts)."""
     env = make_env(setup, DEMO_SECONDS, vision=vision)
@@ -122,7 +73,7 @@ def demonstration(setup: dict, seed: int, vision: str = "fast") -> tuple[np.ndar
         demonstrator = person(env, seed=setup["person_seed"] + attempt - 1)
         rows, commands = [], []
         # The person sees the blobs; the recording holds the learners' view of the same frames.
-        observation, info = env.reset(seed=_seed(seed, 100 + attempt))
+        observation, info = env.reset(seed=seed_for(seed, 100 + attempt))
         demonstrator.reset()
         dropped = False
         for _ in range(env.unwrapped.config.max_episode_steps):
@@ -143,14 +94,11 @@ def demonstration(setup: dict, seed: int, vision: str = "fast") -> tuple[np.ndar
 
 
 def make_learner(condition: Condition, env, seed: int):
-    base = env.unwrapped
     if condition.learner == "regression":
+        base = env.unwrapped
         return LaggedLinearPolicy(dt=base.dt, action_limit=float(base.action_space.high[0]))
-    return PredictiveLQR(n_axes=2, dt=base.dt, delay=base.delay_frames, Q=np.diag(Q_AXIS), R=R_COMMAND,
-                         command_source=condition.command_source, model_inputs=condition.params.get("model_inputs", "pole"),
-                         delay_handling=condition.delay_handling,
-                         exploration_std=EXPLORATION, action_limit=float(base.action_space.high[0]),
-                         seed=_seed(seed, 3))
+    return recipe_learner(env, seed, command_source=condition.command_source, delay_handling=condition.delay_handling,
+                          model_inputs=condition.params.get("model_inputs", "pole"))
 
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
@@ -169,7 +117,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
             learner.learn_demonstration(demo_measured, demo_commands)
     balance = []
     for t in range(int(scale.trials)):
-        seconds, _ = trial(env, learner, _seed(seed, 1000 + t), setup["pole_length"])
+        seconds, _ = trial(env, learner, seed_for(seed, 1000 + t), setup["pole_length"])
         balance.append(seconds)
     target = float(scale.trial_seconds)
     successes = [t + 1 for t, s in enumerate(balance) if s >= target - 1e-9]
@@ -190,7 +138,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         metrics.update(hour_balanced_s=float("nan"), hour_dropped=float("nan"))
         if seed == 0:
             hour_env = make_env(setup, float(scale.hour_seconds), vision=scale.vision)
-            seconds, dropped = trial(hour_env, learner, _seed(seed, 9999), setup["pole_length"])
+            seconds, dropped = trial(hour_env, learner, seed_for(seed, 9999), setup["pole_length"])
             metrics.update(hour_balanced_s=seconds, hour_dropped=float(dropped))
             hour_env.close()
     env.close()
@@ -325,7 +273,7 @@ def video(records: Records, out_dir):
             cv2.putText(view, f"t = {info['time']:5.2f} s", (12, 32), cv2.FONT_HERSHEY_SIMPLEX, 0.9, (255, 255, 255), 2)
             writer.write(np.concatenate([np.vstack(panels), view], axis=1))
 
-        trial(env, learner, _seed(seed, 1000), setup["pole_length"], on_step=frame)
+        trial(env, learner, seed_for(seed, 1000), setup["pole_length"], on_step=frame)
     eyes.close()
     outside.close()
     env.close()

@@ -58,7 +58,6 @@ import copy
 import sys
 
 import numpy as np
-import scipy.signal
 from scipy.stats import spearmanr
 
 from lab.data import Trajectory
@@ -67,16 +66,16 @@ from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, 
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.learners import DAgger
-from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse, free_run_rmse, normalised_rmse
+from lab.learners.policy_id.evaluation import expected_action_rmse, free_run_rmse, normalised_rmse
 from lab.learners.policy_id.registry import DYNAMIC, REACTIVE, make_policy_learner
 from lab.rollout import rollout
-from lab_experiments import arm_pole
+from lab_experiments._arm_pole import (BALANCED_SECONDS, make_env, measured, recipe_from_demonstration, run_setup,
+                                       seed_for, trial)
+from lab_experiments._arm_pole_demonstrations import (CHANNELS, closed_loop, evaluation_seeds, person_labeller,
+                                                      person_parameters, record_demonstration, vision_view)
 
 LEARNERS = REACTIVE + DYNAMIC
-CHANNELS = ("observed", "commanded")
-ACCELERATION_WINDOW = 15  # frames, as PredictiveLQR's derivatives (arm-pole)
 DAGGER_BETA = 0.5  # Ross et al.'s beta_r = p ** (r + 1), here p = 0.5
-MAX_DEMO_ATTEMPTS = 5
 SPEARMAN_MIN = 0.5  # issue 18: "Spearman rho > 0.5"
 IDEAL_SERVO = {"mass_error": 0.0, "torque_noise": 0.0}  # the investigation's arm: it executes what it is told
 
@@ -105,32 +104,6 @@ CONDITIONS = tuple(_POLICY_CONDITIONS[name] for name in
     *(_IDEAL_SERVO_CONDITIONS[f"{name}_ideal_servo"] for name in ("ridge", "kernel", "hsepsr")),
     _POLICY_CONDITIONS["n4sid_commanded"], _IDEAL_SERVO_CONDITIONS["n4sid_ideal_servo"], _POLICY_CONDITIONS["n4sid"])
 
-_seed = arm_pole._seed
-
-
-def vision_view(recording: Trajectory, pole_length: float, dt: float, delay: int, channel: str = "observed") -> Trajectory:
-    """The learners' data from a recording of the robot (``rollout``: its observations are the
-    delayed blob measurements, its actions the commands the servo received): observations
-    unchanged, actions the fingertip acceleration observed from the observations alone
-    (module docstring) or, for ``channel="commanded"``, the recorded commands. Both channels
-    keep the same rows. The recording's states are never read."""
-    if channel not in CHANNELS:
-        raise ValueError(f"channel must be one of {list(CHANNELS)}, got {channel!r}")
-    observations = np.asarray(recording.observations, dtype=np.float64)
-    half = ACCELERATION_WINDOW // 2
-    T = observations.shape[0] - delay - 1  # rows whose command's effect has been seen
-    if T - 2 * half < 1:
-        raise ValueError(f"recording has {observations.shape[0]} rows; the vision channel needs more than "
-                         f"{delay + 1 + 2 * half}")
-    fingertip = np.array([arm_pole.measured(o, pole_length)[[0, 2]] for o in observations])
-    seen = scipy.signal.savgol_filter(fingertip, ACCELERATION_WINDOW, 2, deriv=2, delta=dt, axis=0, mode="interp")
-    # Command k is held over [t_k, t_k+1); the accelerations at those instants are seen delay frames later.
-    observed = 0.5 * (seen[delay:delay + T] + seen[delay + 1:delay + 1 + T])
-    rows = np.arange(half, T - half)  # centred estimates only
-    actions = observed[rows] if channel == "observed" else np.asarray(recording.actions, dtype=np.float64)[rows]
-    return Trajectory(t=np.asarray(recording.t)[rows], observations=observations[rows], actions=actions,
-                      name=recording.name)
-
 
 def _prefix(recording: Trajectory, seconds: float, dt: float) -> Trajectory:
     n = min(recording.T, int(round(seconds / dt)))
@@ -138,47 +111,10 @@ def _prefix(recording: Trajectory, seconds: float, dt: float) -> Trajectory:
                       name=recording.name)
 
 
-def person_parameters(env, setup: dict):
-    """The run's person: the parameters every draw of their motor noise shares."""
-    return person(env, seed=setup["person_seed"]).parameters
-
-
-def record_demonstration(setup: dict, seconds: float, seed: int, parameters=None, **robot) -> tuple[Trajectory, int]:
-    """The run's person (``parameters``, by default ``person_parameters``) balancing for
-    ``seconds``, recorded by ``rollout`` (again, with another draw of their motor noise and start,
-    if they drop the pole); the recording and the attempts. ``robot``: settings of the arm
-    (``IDEAL_SERVO``)."""
-    env = arm_pole.make_env(setup, seconds, **robot)
-    parameters = person_parameters(env, setup) if parameters is None else parameters
-    for attempt in range(MAX_DEMO_ATTEMPTS):
-        demonstrator = person(env, seed=_seed(seed, 50, attempt), parameters=parameters)
-        recording = rollout(env, demonstrator, steps=env.unwrapped.config.max_episode_steps, seed=_seed(seed, 60, attempt))
-        if not recording.info["terminated"]:
-            env.close()
-            return recording, attempt + 1
-    raise RuntimeError(f"run {seed}: the person dropped the pole in {MAX_DEMO_ATTEMPTS} demonstrations of {seconds} s")
-
-
-def _labeller(env, parameters, seed: int):
-    """The run's person (another draw of their motor noise) as DAgger's and the score's labeller."""
-    return person(env, seed=_seed(seed, 70), parameters=parameters)
-
-
-def _trial_seeds(seed: int, trials: int) -> list[int]:
-    return [_seed(seed, 1000 + e) for e in range(trials)]
-
-
-def _closed_loop(env, policy, labeller, seed: int, scale: Scale) -> tuple[float, float]:
-    """Mean seconds balanced over the evaluation trials, and the command RMSE against the labels."""
-    score = closed_loop_score(env, policy, labeller, steps=env.unwrapped.config.max_episode_steps,
-                              seeds=_trial_seeds(seed, int(scale.eval_trials)), with_expert_returns=False)
-    return float(np.mean(score.steps) * env.unwrapped.dt), score.rmse
-
-
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
-    setup = arm_pole.run_setup(seed)
+    setup = run_setup(seed)
     robot = IDEAL_SERVO if condition.params.get("robot") == "ideal" else {}
-    env = arm_pole.make_env(setup, float(scale.trial_seconds), **robot)
+    env = make_env(setup, float(scale.trial_seconds), **robot)
     dt, delay = env.unwrapped.dt, env.unwrapped.delay_frames
     main_length = float(scale.dagger_demo_seconds)
     full = condition.params.get("protocol", "full") == "full"
@@ -187,27 +123,25 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     curves: dict[str, list[float]] = {"balance_s": []}
     parameters = person_parameters(env, setup)
     if condition.kind != "demonstrator":
-        train, attempts = record_demonstration(setup, max(lengths), _seed(seed, 1), parameters, **robot)
+        train, attempts = record_demonstration(setup, max(lengths), seed_for(seed, 1), parameters, **robot)
         metrics["demo_attempts"] = float(attempts)
 
     if condition.kind == "demonstrator":
-        demonstrator = _labeller(env, parameters, seed)
+        demonstrator = person_labeller(env, parameters, seed)
         seconds = [rollout(env, demonstrator, steps=env.unwrapped.config.max_episode_steps, seed=s).T * dt
-                   for s in _trial_seeds(seed, int(scale.eval_trials))]
+                   for s in evaluation_seeds(seed, int(scale.eval_trials))]
         curves["balance_s"] = [float(np.mean(seconds))] * len(lengths)  # independent of the demonstration
     elif condition.kind == "recipe":
         for seconds in lengths:
             demo = _prefix(train, seconds, dt)
-            learner = arm_pole.make_learner(arm_pole.EXPERIMENT.condition("demo"), env, seed)
-            learner.learn_demonstration(np.array([arm_pole.measured(o, setup["pole_length"]) for o in demo.observations]),
-                                        demo.actions)
-            balanced = [arm_pole.trial(env, copy.deepcopy(learner), s, setup["pole_length"])[0]
-                        for s in _trial_seeds(seed, int(scale.eval_trials))]
+            learner = recipe_from_demonstration(env, seed, demo, setup["pole_length"])
+            balanced = [trial(env, copy.deepcopy(learner), s, setup["pole_length"])[0]
+                        for s in evaluation_seeds(seed, int(scale.eval_trials))]
             curves["balance_s"].append(float(np.mean(balanced)))
     else:
-        test, _ = record_demonstration(setup, float(scale.test_seconds), _seed(seed, 2), parameters, **robot)
+        test, _ = record_demonstration(setup, float(scale.test_seconds), seed_for(seed, 2), parameters, **robot)
         test_view = vision_view(test, setup["pole_length"], dt, delay, condition.channel)
-        labeller = _labeller(env, parameters, seed)
+        labeller = person_labeller(env, parameters, seed)
         curves.update(rmse=[], nrmse=[], free_run_rmse=[], label_rmse=[])
         fitted = {}
         for seconds in lengths:
@@ -217,15 +151,15 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
             curves["rmse"].append(expected_action_rmse(learner, [test_view]))
             curves["nrmse"].append(normalised_rmse(learner, [demo], [test_view]))
             curves["free_run_rmse"].append(free_run_rmse(learner, [test_view]))
-            balance, label_rmse = _closed_loop(env, learner, labeller, seed, scale)
+            balance, label_rmse = closed_loop(env, learner, labeller, seed, scale)
             curves["balance_s"].append(balance)
             curves["label_rmse"].append(label_rmse)
     if condition.kind == "policy" and full:
         base, demo = fitted[main_length]
         dagger = DAgger(make_policy_learner(condition.learner, seed).clone(**base.chosen_params_), labeller, env,
                         iterations=int(scale.dagger_rounds), steps=env.unwrapped.config.max_episode_steps, rollouts=1,
-                        beta=DAGGER_BETA, seed=_seed(seed, 80)).fit([demo])
-        rounds = [_closed_loop(env, policy, labeller, seed, scale) for policy in dagger.policies_]
+                        beta=DAGGER_BETA, seed=seed_for(seed, 80)).fit([demo])
+        rounds = [closed_loop(env, policy, labeller, seed, scale) for policy in dagger.policies_]
         curves["dagger_balance_s"] = [b for b, _ in rounds]
         curves["dagger_label_rmse"] = [r for _, r in rounds]
         metrics["dagger_samples"] = float(dagger.history_[-1]["samples"])
@@ -550,7 +484,7 @@ EXPERIMENT = Experiment(
                                                  "test_seconds": 2.0, "trial_seconds": 2.0, "eval_trials": 1,
                                                  "dagger_rounds": 1}),
         "full": Scale("full", seeds=10, params={"demo_seconds": [10.0, 30.0, 60.0, 120.0], "dagger_demo_seconds": 30.0,
-                                                "test_seconds": 60.0, "trial_seconds": arm_pole.BALANCED_SECONDS,
+                                                "test_seconds": 60.0, "trial_seconds": BALANCED_SECONDS,
                                                 "eval_trials": 2, "dagger_rounds": 3}),
     },
     run=run,

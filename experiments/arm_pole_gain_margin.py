@@ -45,7 +45,10 @@ from lab.harness.aggregate import median_ci
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.learners.policy_id.registry import make_policy_learner
 from lab.policy import Policy
-from lab_experiments import arm_pole, arm_pole_dual
+from lab_experiments._arm_pole import (BALANCED_SECONDS, make_env, measured, recipe_from_demonstration, run_setup,
+                                       seed_for, trial)
+from lab_experiments._arm_pole_demonstrations import (CHANNELS, closed_loop, evaluation_seeds, person_labeller,
+                                                      person_parameters, record_demonstration, vision_view)
 
 SEED_OFFSET = 100  # runs 100+: apart from arm-pole-dual's runs 0-9, where the hypothesis was formed
 BAND_HZ = (0.5, 3.0)  # where the person's corrections live (the channel's gain is flat there)
@@ -100,33 +103,31 @@ def lowest_gain(gains, balanced) -> float:
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     run_seed = seed + SEED_OFFSET
-    setup = arm_pole.run_setup(run_seed)
-    env = arm_pole.make_env(setup, float(scale.trial_seconds))
+    setup = run_setup(run_seed)
+    env = make_env(setup, float(scale.trial_seconds))
     dt, delay = env.unwrapped.dt, env.unwrapped.delay_frames
-    parameters = arm_pole_dual.person_parameters(env, setup)
-    demo, attempts = arm_pole_dual.record_demonstration(setup, float(scale.demo_seconds), arm_pole._seed(run_seed, 1),
+    parameters = person_parameters(env, setup)
+    demo, attempts = record_demonstration(setup, float(scale.demo_seconds), seed_for(run_seed, 1),
                                                         parameters)
-    views = {c: arm_pole_dual.vision_view(demo, setup["pole_length"], dt, delay, c) for c in arm_pole_dual.CHANNELS}
+    views = {c: vision_view(demo, setup["pole_length"], dt, delay, c) for c in CHANNELS}
     f, h = channel_gain(views["commanded"].actions, views["observed"].actions, dt)
     band = (f >= BAND_HZ[0]) & (f <= BAND_HZ[1])
     metrics = {"pole_length": setup["pole_length"], "demo_attempts": float(attempts),
                "channel_gain_in_band": float(np.mean(h[band]))}
     curves = {"channel_gain": [float(np.interp(x, f, h)) for x in FREQUENCIES_HZ], "balance_s": []}
     gains = [float(g) for g in scale.gains]
-    trial_seeds = arm_pole_dual._trial_seeds(run_seed, int(scale.eval_trials))
+    trial_seeds = evaluation_seeds(run_seed, int(scale.eval_trials))
     if condition.kind == "recipe":
-        learner = arm_pole.make_learner(arm_pole.EXPERIMENT.condition("demo"), env, run_seed)
-        learner.learn_demonstration(np.array([arm_pole.measured(o, setup["pole_length"]) for o in demo.observations]),
-                                    demo.actions)
+        learner = recipe_from_demonstration(env, run_seed, demo, setup["pole_length"])
         for g in gains:
-            seconds = [arm_pole.trial(env, GainError(copy.deepcopy(learner), g), s, setup["pole_length"])[0]
+            seconds = [trial(env, GainError(copy.deepcopy(learner), g), s, setup["pole_length"])[0]
                        for s in trial_seeds]
             curves["balance_s"].append(float(np.mean(seconds)))
     else:
         policy = make_policy_learner(condition.learner, run_seed).fit([views[condition.channel]])
-        labeller = arm_pole_dual._labeller(env, parameters, run_seed)
+        labeller = person_labeller(env, parameters, run_seed)
         for g in gains:
-            balance, _ = arm_pole_dual._closed_loop(env, GainError(policy, g), labeller, run_seed, scale)
+            balance, _ = closed_loop(env, GainError(policy, g), labeller, run_seed, scale)
             curves["balance_s"].append(balance)
     env.close()
     balanced = np.asarray(curves["balance_s"]) >= float(scale.trial_seconds) - 1e-9
@@ -338,7 +339,7 @@ EXPERIMENT = Experiment(
     scales={
         "quick": Scale("quick", seeds=1, params={"demo_seconds": 3.0, "trial_seconds": 2.0, "eval_trials": 1,
                                                  "gains": [0.8, 1.0]}),
-        "full": Scale("full", seeds=10, params={"demo_seconds": 30.0, "trial_seconds": arm_pole.BALANCED_SECONDS,
+        "full": Scale("full", seeds=10, params={"demo_seconds": 30.0, "trial_seconds": BALANCED_SECONDS,
                                                 "eval_trials": 2, "gains": GAINS}),
     },
     run=run,

@@ -19,17 +19,16 @@ import lab
 from lab.domains import make_expert
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim
 from lab.harness.plots import bars
+from lab.domains.cartpole.constants import NOMINAL_SENSOR_STD
 from lab.rollout import rollout
 
-# Nominal encoder noise (our choice; 001 only says "noisy"): 5 mm, 2 cm/s, 5 mrad, 20 mrad/s.
-NOMINAL_STD = {"cart_position": 0.005, "cart_velocity": 0.02, "pole_angle": 0.005, "pole_angular_velocity": 0.02}
 NOISE_SCALES = (0.0, 1.0, 4.0, 16.0, 32.0)
 SETTLE_SECONDS = 2.0  # the start transient (|theta0| <= 0.1 rad) is excluded from the steady cost
 
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     steps = int(round(scale.trial_seconds * 60))
-    std = {name: s * condition.noise_scale for name, s in NOMINAL_STD.items()}
+    std = {name: s * condition.noise_scale for name, s in NOMINAL_SENSOR_STD.items()}
     env = lab.make("cartpole", sensor_noise_std=std, max_episode_steps=steps)
     expert = make_expert("cartpole", env)
     base = env.unwrapped
@@ -116,8 +115,8 @@ def readme_paragraph(metrics: dict) -> str:
     worst = NOISE_SCALES[-1]
     quadratic = claims["steady_cost_quadratic_in_noise"]["measured"]
     costs = [(float(k[len("noise_x"):]), v) for k, v in quadratic.items() if k.startswith("noise_x")]
-    nominal = (f"{NOMINAL_STD['cart_position'] * 1e3:g} mm, {NOMINAL_STD['cart_velocity'] * 1e2:g} cm/s, "
-               f"{NOMINAL_STD['pole_angle'] * 1e3:g} mrad, {NOMINAL_STD['pole_angular_velocity'] * 1e3:g} mrad/s")
+    nominal = (f"{NOMINAL_SENSOR_STD['cart_position'] * 1e3:g} mm, {NOMINAL_SENSOR_STD['cart_velocity'] * 1e2:g} cm/s, "
+               f"{NOMINAL_SENSOR_STD['pole_angle'] * 1e3:g} mrad, {NOMINAL_SENSOR_STD['pole_angular_velocity'] * 1e3:g} mrad/s")
     verdict = (f"all {total} of its claims hold" if held == total
                else f"{held} of its {total} claims {'holds' if held == 1 else 'hold'}")
     seconds = block[_name(worst)]["balance_seconds"]

@@ -35,10 +35,10 @@ import sys
 
 import numpy as np
 
-from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim
+from lab.harness import Condition, Experiment, Records, Scale, claim
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import save_figure
-from lab_experiments import cartpole_lqr
+from lab_experiments._cartpole import LEARNING_TRIAL_GOLDEN, learning_trial, one_shot_runs
 
 ESTIMATORS = ("rls", "lstd")
 LEVELS = {  # kind: (levels, the condition parameters of one level)
@@ -61,7 +61,6 @@ CONDITIONS = tuple(
     for estimator in ESTIMATORS for kind, (levels, params) in LEVELS.items() for level in levels
 )
 
-run = cartpole_lqr.run
 
 
 def _first_error(records: Records, estimator: str, kind: str, level: float) -> np.ndarray:
@@ -69,7 +68,7 @@ def _first_error(records: Records, estimator: str, kind: str, level: float) -> n
 
 
 def _one_shot_fraction(records: Records, condition: str) -> float:
-    return float(np.mean(cartpole_lqr.one_shot_runs(records, condition)))
+    return float(np.mean(one_shot_runs(records, condition)))
 
 
 def _apart(high: dict, low: dict) -> bool:
@@ -298,12 +297,12 @@ EXPERIMENT = Experiment(
         "quick": Scale("quick", seeds=1, params={"trial_seconds": 12.0}),  # one evaluation phase: the first improvement
         "full": Scale("full", seeds=10, params={"trial_seconds": 150.0}),
     },
-    run=run,
+    run=learning_trial,
     figures=(figure_map, figure_bias),
     claims=(rls_biased, measured_noise_unbiased, lstd_unbiased, sensor_biases_lstd),
     aggregates=aggregates,
     summary=readme_paragraph,
-    golden=cartpole_lqr.EXPERIMENT.golden,
+    golden=LEARNING_TRIAL_GOLDEN,
 )
 
 

@@ -1,4 +1,5 @@
-"""The arm-pole-dual experiment's pieces (experiments/arm_pole_dual.py): the learners' data are
+"""The arm-pole-dual experiment's pieces (experiments/arm_pole_dual.py and the demonstrations it
+records, experiments/_arm_pole_demonstrations.py): the learners' data are
 the vision pipeline's channels only (the delayed blob measurements and the fingertip acceleration
 observed from them), never the simulator's state or the commands; and the claims are computed
 from records. The whole experiment at its quick scale is checked against golden curves
@@ -18,6 +19,8 @@ from lab.harness import Records, get_experiment
 
 EXPERIMENT = get_experiment("arm-pole-dual")
 dual = importlib.import_module("lab_experiments.arm_pole_dual")
+demonstrations = importlib.import_module("lab_experiments._arm_pole_demonstrations")
+shared = importlib.import_module("lab_experiments._arm_pole")
 DT = 1.0 / constants.CONTROL_RATE_HZ
 DELAY = 7
 LENGTH = 1.0
@@ -41,7 +44,7 @@ def test_the_observed_action_is_the_fingertip_acceleration_seen_through_the_dela
     t = np.arange(T) * DT
     seen = t - DELAY * DT
     recording = _recording(_blobs(A * np.sin(w * seen), -A * np.cos(w * seen)), np.zeros((T, 2)))
-    view = dual.vision_view(recording, LENGTH, DT, DELAY)
+    view = demonstrations.vision_view(recording, LENGTH, DT, DELAY)
     # Command k is held over [t_k, t_k+1): the acceleration there, at its midpoint.
     mid = view.t + 0.5 * DT
     expected = np.stack([-A * w**2 * np.sin(w * mid), A * w**2 * np.cos(w * mid)], axis=1)
@@ -60,18 +63,18 @@ def test_the_learners_see_neither_the_commands_nor_the_state():
     observations = _blobs(0.02 * np.cumsum(rng.standard_normal(T)) * DT, np.zeros(T))
     honest = _recording(observations, rng.standard_normal((T, 2)), states=rng.standard_normal((T, 4)))
     poisoned = _recording(observations, 1e6 * rng.standard_normal((T, 2)), states=np.full((T, 4), 1e9))
-    a, b = (dual.vision_view(r, LENGTH, DT, DELAY) for r in (honest, poisoned))
+    a, b = (demonstrations.vision_view(r, LENGTH, DT, DELAY) for r in (honest, poisoned))
     np.testing.assert_array_equal(a.observations, b.observations)
     np.testing.assert_array_equal(a.actions, b.actions)
     assert a.states is None  # nothing of the simulator's state is passed on
     # The investigation's channel does carry the commands, row for row.
-    commanded = dual.vision_view(honest, LENGTH, DT, DELAY, channel="commanded")
+    commanded = demonstrations.vision_view(honest, LENGTH, DT, DELAY, channel="commanded")
     np.testing.assert_array_equal(commanded.actions, honest.actions[np.round(commanded.t / DT).astype(int)])
 
 
 def test_poisoning_the_true_state_during_a_demonstration_changes_nothing_the_learner_sees(monkeypatch):
-    setup = dual.arm_pole.run_setup(2)
-    honest, _ = dual.record_demonstration(setup, 2.0, 5)
+    setup = shared.run_setup(2)
+    honest, _ = demonstrations.record_demonstration(setup, 2.0, 5)
     true_info = ArmPoleBalance._info
 
     def poisoned_info(self, *args, **kwargs):  # every state the env reports (reset and steps) is garbage
@@ -79,9 +82,9 @@ def test_poisoning_the_true_state_during_a_demonstration_changes_nothing_the_lea
         return {**info, "state": np.full_like(info["state"], 1e9)}
 
     monkeypatch.setattr(ArmPoleBalance, "_info", poisoned_info)
-    poisoned, _ = dual.record_demonstration(setup, 2.0, 5)
+    poisoned, _ = demonstrations.record_demonstration(setup, 2.0, 5)
     assert np.all(poisoned.states == 1e9) and not np.any(honest.states == 1e9)  # the poison did reach the recording
-    a, b = (dual.vision_view(r, setup["pole_length"], DT, DELAY) for r in (honest, poisoned))
+    a, b = (demonstrations.vision_view(r, setup["pole_length"], DT, DELAY) for r in (honest, poisoned))
     np.testing.assert_array_equal(a.observations, b.observations)
     np.testing.assert_array_equal(a.actions, b.actions)
 
@@ -89,9 +92,9 @@ def test_poisoning_the_true_state_during_a_demonstration_changes_nothing_the_lea
 def test_bad_input_is_refused_with_its_reason():
     short = _recording(_blobs(np.zeros(10), np.zeros(10)), np.zeros((10, 2)))
     with pytest.raises(ValueError, match="recording has 10 rows"):
-        dual.vision_view(short, LENGTH, DT, DELAY)
+        demonstrations.vision_view(short, LENGTH, DT, DELAY)
     with pytest.raises(ValueError, match="channel must be one of"):
-        dual.vision_view(short, LENGTH, DT, DELAY, channel="state")
+        demonstrations.vision_view(short, LENGTH, DT, DELAY, channel="state")
 
 
 def _record(condition, seed, balance, rmse=None, dagger=None):
@@ -135,10 +138,10 @@ def test_the_observed_channel_is_smooth_enough_to_reward_copying_the_previous_ac
     """Why 000's teacher-forced score flatters a reactive policy on this channel: the observed
     acceleration is a smoothed signal (its estimate spans 15 frames), so the previous action
     alone predicts the next closely, where the person's commands (mostly 5-20 Hz) it does not."""
-    setup = dual.arm_pole.run_setup(0)
-    recording, _ = dual.record_demonstration(setup, 10.0, 3)
+    setup = shared.run_setup(0)
+    recording, _ = demonstrations.record_demonstration(setup, 10.0, 3)
     ratios = {}
     for channel in dual.CHANNELS:
-        actions = dual.vision_view(recording, setup["pole_length"], DT, DELAY, channel).actions
+        actions = demonstrations.vision_view(recording, setup["pole_length"], DT, DELAY, channel).actions
         ratios[channel] = np.sqrt(np.mean((actions[1:] - actions[:-1]) ** 2)) / actions.std()
     assert ratios["observed"] < 0.4 < 0.8 < ratios["commanded"], ratios

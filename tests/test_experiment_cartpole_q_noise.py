@@ -1,5 +1,5 @@
 """The cartpole-q-noise experiment (experiments/cartpole_q_noise.py) and the exact policy
-improvement it measures the first evaluation against (experiments/cartpole_lqr.py): the
+improvement it measures the first evaluation against (experiments/_cartpole.py): the
 improvement is policy iteration's (it converges to the Riccati gain), and the claims are
 computed from the records and fail where they should. The quick scale is checked against
 golden curves (test_golden.py)."""
@@ -15,14 +15,14 @@ from lab.harness import Records, get_experiment
 
 EXPERIMENT = get_experiment("cartpole-q-noise")
 noise = importlib.import_module("lab_experiments.cartpole_q_noise")
-cartpole_lqr = importlib.import_module("lab_experiments.cartpole_lqr")
+learning_trial = importlib.import_module("lab_experiments._cartpole")
 
 
 def test_exact_improvement_is_policy_iteration():
     # Scalar case by hand: P = (Q + K^2 R) / (1 - (A - B K)^2), K1 = B P A / (R + B^2 P).
     A, B, Q, R, K = (np.array([[v]]) for v in (1.1, 1.0, 1.0, 1.0, 0.5))
     P = 1.25 / (1 - 0.6**2)
-    assert np.isclose(cartpole_lqr.exact_improvement(A, B, Q, R, K)[0, 0], P * 1.1 / (1 + P))
+    assert np.isclose(learning_trial.exact_improvement(A, B, Q, R, K)[0, 0], P * 1.1 / (1 + P))
     # Iterated from a stabilising gain on a random 4-state system, it reaches the Riccati gain.
     rng = np.random.default_rng(0)
     A = np.eye(4) + 0.1 * rng.standard_normal((4, 4))
@@ -32,7 +32,7 @@ def test_exact_improvement_is_policy_iteration():
     K = lqr(A, B, 10 * Q, R, discrete=True).K  # stabilising, not optimal
     assert np.linalg.norm(K - optimal) > 0.1 * np.linalg.norm(optimal)
     for _ in range(10):
-        K = cartpole_lqr.exact_improvement(A, B, Q, R, K)
+        K = learning_trial.exact_improvement(A, B, Q, R, K)
     assert np.allclose(K, optimal, rtol=1e-8, atol=1e-10)
 
 

@@ -20,3 +20,6 @@ CONTROL_RATE_HZ = 60.0  # 001: "60Hz time series"
 MAX_FORCE = 50.0  # N, ours (001 silent): the LQR expert needs ~11 N at theta = 0.1 rad
 FAIL_ANGLE = float(np.deg2rad(12.0))  # rad, Barto, Sutton & Anderson (1983); 001 silent
 RAIL_LIMIT = 2.4  # m, Barto, Sutton & Anderson (1983); 001 silent
+# The nominal encoder noise, in the env's sensor names (ours; 001 only says "noisy"):
+# 5 mm, 2 cm/s, 5 mrad, 20 mrad/s. cartpole-noise and cartpole-q-noise give noise in its units.
+NOMINAL_SENSOR_STD = {"cart_position": 0.005, "cart_velocity": 0.02, "pole_angle": 0.005, "pole_angular_velocity": 0.02}

@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 import lab
+from lab.data import Trajectory
 from lab.harness.bench import benchmark, side_by_side
 
 HOUR_S = 3600.0
@@ -49,10 +50,10 @@ def arm_pole_hour(quick: bool) -> dict:
     steps = int(seconds * 60)
 
     def learner():
-        policy = PredictiveLQR(n_axes=2, dt=base.dt, delay=base.delay_frames, Q=np.diag([10.0, 0.0, 50.0, 0.0]), R=0.01,
+        policy = PredictiveLQR(n_axes=2, dt=base.dt, delay=base.task.delay_frames, Q=np.diag([10.0, 0.0, 50.0, 0.0]), R=0.01,
                                action_limit=20.0)
-        policy.learn_demonstration(np.array(rows), np.array(commands))
-        return policy
+        return policy.fit(Trajectory(t=np.arange(len(rows)) * base.dt, observations=np.array(rows),
+                                     actions=np.array(commands)))
 
     replayed: list[np.ndarray] = []
 

@@ -43,6 +43,7 @@ import numpy as np
 
 import lab
 from lab.envs import Camera
+from lab.sim import Renderer
 from lab.harness.bench import benchmark, side_by_side
 
 CONTROL_STEPS_TARGET = "<= 1.5"
@@ -91,14 +92,14 @@ def _headline(entry: dict, target: str | None, note: str) -> dict:
 def _env_vs_raw(env_id: str, *, episodes: int, steps: int, repeats: int, config: dict | None = None) -> dict:
     env = lab.make(env_id, **(config or {}))
     base = env.unwrapped
-    physics = base._physics
+    physics = base.physics.simulation
     model, n = physics.model, physics.n_substeps
     data = mujoco.MjData(model)
     rng = np.random.default_rng(0)
     low, high = base.action_space.low, base.action_space.high
     actions = rng.uniform(low, high, size=(episodes, steps, *base.action_space.shape)) * 0.2
     starts, controls = [], []
-    servo = getattr(base, "servo", None)  # a task with a command path of its own (the arm-pole's)
+    servo = getattr(base.task, "servo", None)  # a task with a command path of its own (the arm-pole's)
     for ep in range(episodes):  # each episode's initial state and actuator commands, for the bare loop
         env.reset(seed=ep)
         starts.append((physics.data.qpos.copy(), physics.data.qvel.copy(), physics.data.act.copy()))
@@ -175,7 +176,7 @@ def _physics_step_controls(env, servo, actions: np.ndarray, n: int) -> np.ndarra
     arm-pole's sets ``ctrl`` at every physics step): then its ``drive`` is replayed for the record
     as a Python loop of ``torques`` and ``mj_step``, which is ``drive`` bit for bit
     (tests/domains/test_arm_pole.py), so the bare loop follows the env's very trajectory."""
-    data = env.unwrapped._physics.data
+    data = env.unwrapped.physics.data
     if servo is None:
         rows = []
         for a in actions:
@@ -209,7 +210,7 @@ def _step_target(base) -> str | None:
     renderer), the servo's where it has one, else the generic one."""
     if base.observation_cameras:
         return None
-    return SERVO_STEPS_TARGET if getattr(base, "servo", None) is not None else CONTROL_STEPS_TARGET
+    return SERVO_STEPS_TARGET if getattr(base.task, "servo", None) is not None else CONTROL_STEPS_TARGET
 
 
 def noisy(env_id: str) -> dict:
@@ -283,7 +284,7 @@ def _lab_vs_dm_control(quick: bool) -> dict:
 def _bare_renderer(model, width: int, height: int, like) -> mujoco.Renderer:
     """A bare ``mujoco.Renderer`` with the scene flags of the lab renderer ``like``."""
     bare = mujoco.Renderer(model, height=height, width=width)
-    bare.scene.flags[:] = like._renderer.scene.flags
+    bare.scene.flags[:] = like.scene_flags
     return bare
 
 
@@ -295,10 +296,11 @@ def _render_vs_bare(env_id: str, *, frames: int, repeats: int, size: tuple[int, 
     for _ in range(10):
         env.step(np.zeros(base.action_space.shape))
     first = env.render()  # opens the lab renderer
-    renderer = base._renderer
-    camera = base.config.render_camera or (renderer.camera_names[0] if renderer.camera_names else -1)  # as render()
-    bare = _bare_renderer(base._physics.model, base.config.render_width, base.config.render_height, base._renderer)
-    data = base._physics.data
+    model, data = base.physics.model, base.physics.data
+    names = base.physics.simulation.camera_names
+    camera = base.config.render_camera or (names[0] if names else -1)  # as render()
+    with Renderer(model, base.config.render_width, base.config.render_height) as like:  # render()'s settings
+        bare = _bare_renderer(model, base.config.render_width, base.config.render_height, like)
 
     def lab_render() -> float:
         t0 = time.perf_counter()
@@ -329,9 +331,8 @@ def camera_task(env_id: str, camera: Camera) -> type:
 
     from lab.envs.registry import env_class
 
-    task = env_class(gym.spec(env_id).entry_point)
-    return type(f"{task.__name__}With{camera.name.title()}Camera", (task,),
-                {"observation_channels": (*task.observation_channels, camera)})
+    env = env_class(gym.spec(env_id).entry_point)
+    return env.observing(*env.observation_channels, camera, name=f"{env.__name__}With{camera.name.title()}Camera")
 
 
 def _camera_vs_bare(env_id: str, camera: Camera, *, episodes: int, steps: int, repeats: int) -> dict:
@@ -340,7 +341,7 @@ def _camera_vs_bare(env_id: str, camera: Camera, *, episodes: int, steps: int, r
     task = camera_task(env_id, camera)
     base = task()
     env = TimeLimit(OrderEnforcing(base), base.config.max_episode_steps)  # as lab.make wraps
-    physics = base._physics
+    physics = base.physics.simulation
     model, n = physics.model, physics.n_substeps
     data = mujoco.MjData(model)
     rng = np.random.default_rng(0)
@@ -350,7 +351,7 @@ def _camera_vs_bare(env_id: str, camera: Camera, *, episodes: int, steps: int, r
     for ep in range(episodes):
         env.reset(seed=ep)
         starts.append((physics.data.qpos.copy(), physics.data.qvel.copy(), physics.data.act.copy()))
-    lab_renderer = base._camera_renderers[(camera.width, camera.height, camera.fog)]
+    lab_renderer = base.physics.renderer(camera)
     bare = _bare_renderer(model, camera.width, camera.height, lab_renderer)
     home = model.key("home").id
 
@@ -451,11 +452,11 @@ def moth_view(quick: bool) -> dict:
     actions, states = [], []
     for _ in range(steps):  # the moth's own flight, replayed by both candidates
         actions.append(moth.act(obs))
-        states.append((base._physics.data.qpos.copy(), base._physics.data.qvel.copy()))
+        states.append((base.physics.data.qpos.copy(), base.physics.data.qvel.copy()))
         obs, *_ = env.step(actions[-1])
-    model = base._physics.model
+    model = base.physics.model
     camera = base.observation_cameras[0]
-    bare = _bare_renderer(model, camera.width, camera.height, base._camera_renderers[(camera.width, camera.height, True)])
+    bare = _bare_renderer(model, camera.width, camera.height, base.physics.renderer(camera))
     data = mujoco.MjData(model)
 
     def lab_channel() -> float:
@@ -476,7 +477,7 @@ def moth_view(quick: bool) -> dict:
 
     env.reset(seed=0)
     seen, *_ = env.step(actions[0])
-    data.qpos[:], data.qvel[:] = base._physics.data.qpos, base._physics.data.qvel
+    data.qpos[:], data.qvel[:] = base.physics.data.qpos, base.physics.data.qvel
     mujoco.mj_forward(model, data)
     bare.update_scene(data, camera=constants.EYE_CAMERA)
     identical = bool(np.array_equal(seen[constants.EYE_CAMERA], bare.render()))
@@ -505,9 +506,7 @@ def _eye_at(width: int, height: int, actions, repeats: int) -> dict[str, list[fl
     from lab.domains.moth import constants
     from lab.domains.moth.tasks import MothFlight
 
-    task = type(f"MothFlight{width}x{height}", (MothFlight,),
-                {"observation_channels": (Camera(constants.EYE_CAMERA, width, height, fog=True),)})
-    env = task()
+    env = MothFlight.observing(Camera(constants.EYE_CAMERA, width, height, fog=True), name=f"MothFlight{width}x{height}")()
 
     def run() -> float:
         return timed_steps(env, actions)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 import lab
+from lab.data import Trajectory
 from lab.domains.arm_pole import constants
 from lab.domains.arm_pole.vision import pole_coordinates
 from lab.learners.lqr.predictive import PredictiveLQR
@@ -73,7 +74,7 @@ def recipe_learner(env, seed: int, command_source: str = "observed", delay_handl
     """001's recipe (``arm-pole``'s ``demo`` condition by default) for ``env``'s arm: the pole's
     model by RFWR, the Riccati policy on it, a Kalman predictor across the delay."""
     base = env.unwrapped
-    return PredictiveLQR(n_axes=2, dt=base.dt, delay=base.delay_frames, Q=np.diag(Q_AXIS), R=R_COMMAND,
+    return PredictiveLQR(n_axes=2, dt=base.dt, delay=base.task.delay_frames, Q=np.diag(Q_AXIS), R=R_COMMAND,
                          command_source=command_source, model_inputs=model_inputs,
                          delay_handling=delay_handling,
                          exploration_std=EXPLORATION, action_limit=float(base.action_space.high[0]),
@@ -83,7 +84,5 @@ def recipe_learner(env, seed: int, command_source: str = "observed", delay_handl
 def recipe_from_demonstration(env, seed: int, recording, pole_length: float) -> PredictiveLQR:
     """001's recipe learned from a recording of the person (a ``lab.data.Trajectory`` of blob
     measurements and commands, ``_arm_pole_demonstrations.record_demonstration``'s)."""
-    learner = recipe_learner(env, seed)
-    learner.learn_demonstration(np.array([measured(o, pole_length) for o in recording.observations]),
-                                recording.actions)
-    return learner
+    view = np.array([measured(o, pole_length) for o in recording.observations])
+    return recipe_learner(env, seed).fit(Trajectory(t=recording.t, observations=view, actions=recording.actions))

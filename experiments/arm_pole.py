@@ -37,10 +37,12 @@ import sys
 
 import numpy as np
 
+from lab.data import Trajectory
 from lab.domains.arm_pole import ArmPoleConfig, constants, person
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
 from lab.harness.plots import learning_curves
 from lab.learners.lqr.lagged_policy import LaggedLinearPolicy
+from lab.rollout import rollout
 from lab_experiments._arm_pole import (BALANCED_SECONDS, DEMO_SECONDS, make_env, measured, recipe_learner, run_setup,
                                        seed_for, trial)
 
@@ -66,30 +68,19 @@ CONDITIONS = (
 )
 
 
-def demonstration(setup: dict, seed: int, vision: str = "fast") -> tuple[np.ndarray, np.ndarray, int]:
-    """A person's 30 s demonstration as the robot records it: (measurements, commands, attempts)."""
+def demonstration(setup: dict, seed: int, vision: str = "fast") -> tuple[Trajectory, int]:
+    """A person's 30 s demonstration as the robot records it (``lab.rollout``: the person sees
+    the blobs), and the attempts it took: a trajectory of the learners' view of the same frames
+    (``measured``) and the commands the servo was given."""
     env = make_env(setup, DEMO_SECONDS, vision=vision)
     for attempt in range(1, MAX_DEMO_ATTEMPTS + 1):
         demonstrator = person(env, seed=setup["person_seed"] + attempt - 1)
-        rows, commands = [], []
-        # The person sees the blobs; the recording holds the learners' view of the same frames.
-        observation, info = env.reset(seed=seed_for(seed, 100 + attempt))
-        demonstrator.reset()
-        dropped = False
-        for _ in range(env.unwrapped.config.max_episode_steps):
-            rows.append(measured(observation, setup["pole_length"]))
-            action = demonstrator.act(observation)
-            observation, _, terminated, truncated, info = env.step(action)
-            commands.append(info["executed_action"])
-            demonstrator.observe(info["executed_action"])
-            if terminated:
-                dropped = True
-                break
-            if truncated:
-                break
-        if not dropped:
+        recording = rollout(env, demonstrator, steps=env.unwrapped.config.max_episode_steps,
+                            seed=seed_for(seed, 100 + attempt))
+        if not recording.info["terminated"]:
             env.close()
-            return np.array(rows), np.array(commands), attempt
+            view = np.array([measured(o, setup["pole_length"]) for o in recording.observations])
+            return Trajectory(t=recording.t, observations=view, actions=recording.actions, name="person"), attempt
     raise RuntimeError(f"run {seed}: the person dropped the pole in {MAX_DEMO_ATTEMPTS} demonstrations")
 
 
@@ -107,14 +98,12 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     learner = make_learner(condition, env, seed)
     metrics: dict[str, float] = {"pole_length": setup["pole_length"], "pole_mass": setup["pole_mass"]}
     if condition.demo:
-        demo_measured, demo_commands, attempts = demonstration(setup, seed, scale.vision)
+        demo, attempts = demonstration(setup, seed, scale.vision)
         metrics["demo_attempts"] = float(attempts)
+        learner.fit(demo)
         if condition.learner == "regression":
-            learner.fit(demo_measured, demo_commands)
             metrics.update(regression_lag=float(learner.lag_), regression_past_commands=float(learner.past_commands_),
                            regression_condition_number=learner.condition_number_)
-        else:
-            learner.learn_demonstration(demo_measured, demo_commands)
     balance = []
     for t in range(int(scale.trials)):
         seconds, _ = trial(env, learner, seed_for(seed, 1000 + t), setup["pole_length"])
@@ -244,7 +233,7 @@ def video(records: Records, out_dir):
     seconds = float(EXPERIMENT.scales[record["scale"]].params.get("video_seconds", VIDEO_SECONDS))
     env = make_env(setup, seconds)
     learner = make_learner(condition, env, seed)
-    learner.learn_demonstration(*demonstration(setup, seed)[:2])
+    learner.fit(demonstration(setup, seed)[0])
     physics = env.unwrapped.sim.unwrapped
     eye_size, outside_size = (240, 180), (360, 360)
     eyes = Renderer(physics.model, *constants.EYE_FRAME)

@@ -115,7 +115,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     setup = run_setup(seed)
     robot = IDEAL_SERVO if condition.params.get("robot") == "ideal" else {}
     env = make_env(setup, float(scale.trial_seconds), **robot)
-    dt, delay = env.unwrapped.dt, env.unwrapped.delay_frames
+    dt, delay = env.unwrapped.dt, env.unwrapped.task.delay_frames
     main_length = float(scale.dagger_demo_seconds)
     full = condition.params.get("protocol", "full") == "full"
     lengths = [float(s) for s in scale.demo_seconds] if full else [main_length]

@@ -105,7 +105,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     run_seed = seed + SEED_OFFSET
     setup = run_setup(run_seed)
     env = make_env(setup, float(scale.trial_seconds))
-    dt, delay = env.unwrapped.dt, env.unwrapped.delay_frames
+    dt, delay = env.unwrapped.dt, env.unwrapped.task.delay_frames
     parameters = person_parameters(env, setup)
     demo, attempts = record_demonstration(setup, float(scale.demo_seconds), seed_for(run_seed, 1),
                                                         parameters)

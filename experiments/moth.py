@@ -128,7 +128,6 @@ def _run(env, seed: int) -> dict:
     arrays = {"test_rotation": test.actions[:, 0].tolist()}
     for i, f in enumerate(flights):
         arrays[f"path_{i}"] = np.round(f.states[:, :2], PATH_DECIMALS).tolist()
-    arrays["start_states"] = [f.states[0].tolist() for f in flights]
     arrays["test_headings"] = np.round(test_flight.states[:, 2], PATH_DECIMALS).tolist()
     arrays["trial_seeds"] = [int(f.info["seed"]) for f in flights]
     fitted = {}

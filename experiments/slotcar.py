@@ -127,7 +127,7 @@ def closed_loop(policy, env, expert, *, steps: int, seed: int, start_state, expe
             if not deslots:
                 first_deslot_s = (steps - remaining) * unwrapped.dt
             deslots += 1
-            state = unwrapped.state_on_slot(float(np.mod(progress[-1], TRACK_LENGTH)))
+            state = unwrapped.task.state_on_slot(float(np.mod(progress[-1], TRACK_LENGTH)))
         restarts += 1
     laps = metres / TRACK_LENGTH
     return {"laps": laps, "deslots": float(deslots), "first_deslot_s": first_deslot_s, "command_rmse": float(np.sqrt(squared_error / steps)),

@@ -190,6 +190,7 @@ def _learned_policy(args: argparse.Namespace, task):
     """The learner ``args.policy`` fitted on the demonstrations in ``args.demo``, seeing the
     observation entries ``args.observe`` (default all of them)."""
     from lab.data import DemonstrationError, Trajectory, load_npz
+    from lab.envs.selection import label_columns
     from lab.learners.policy_id.registry import make_policy_learner
 
     if args.demo is None:
@@ -202,11 +203,10 @@ def _learned_policy(args: argparse.Namespace, task):
     if demos.env_id != task.env_id:
         raise ValueError(f"--demo {args.demo} holds demonstrations of {demos.env_id}, not {task.env_id}")
     labels = list(args.observe or demos.observation_names)
-    unknown = [label for label in labels if label not in demos.observation_names]
-    if unknown:
-        raise ValueError(f"--observe {','.join(unknown)}: not in {args.demo}'s observations "
-                         f"{list(demos.observation_names)}")
-    columns = [demos.observation_names.index(label) for label in labels]
+    try:
+        columns = label_columns(demos.observation_names, labels)
+    except ValueError as error:
+        raise ValueError(f"--observe, of {args.demo}: {error}") from None
     seen = [Trajectory(t=traj.t, observations=traj.observations[:, columns], actions=traj.actions, states=traj.states,
                        name=traj.name) for traj in demos.trajectories]
     learner = make_policy_learner(args.policy, seed=args.seed).fit(seen)
@@ -290,7 +290,7 @@ def cmd_golden(args: argparse.Namespace) -> int:
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
-    from lab.harness.kernels import compile_kernels
+    from lab.domains.precompile import compile_kernels
 
     seconds = compile_kernels()
     print(f"numba kernels compiled or loaded in {seconds:.1f} s; cache: {os.environ.get('NUMBA_CACHE_DIR', '')}")

@@ -14,6 +14,7 @@ the commanded one and no states are recorded.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -106,7 +107,7 @@ def rollout(
     layout = _layout(env)
     observation, info = env.reset(seed=seed, options=options)
     policy.reset()
-    if on_frame is None:
+    if on_frame is None and _NATIVE[0]:
         native = _native_rollout(env, policy, steps, seed=seed, name=name)
         if native is not None:
             return native
@@ -160,6 +161,21 @@ def rollout(
     )
 
 
+_NATIVE = [True]  # whether rollouts may take the native path (python_loop_only turns it off)
+
+
+@contextlib.contextmanager
+def python_loop_only():
+    """Within the block, every rollout runs the Python loop, the native path off (the same
+    numbers, bit for bit): for benchmarks that measure the native path's share of a speed-up."""
+    before = _NATIVE[0]
+    _NATIVE[0] = False
+    try:
+        yield
+    finally:
+        _NATIVE[0] = before
+
+
 # Wrappers that neither change what a step does nor see it (a native rollout goes past them).
 _TRANSPARENT_WRAPPERS = (gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing)
 
@@ -180,7 +196,7 @@ def _native_rollout(env: gym.Env, policy: Policy, steps: int, *, seed: int | Non
     make_plant = getattr(base, "native_plant", None)
     if make_plant is None or getattr(type(policy), "run_native", Policy.run_native) is Policy.run_native:
         return None
-    steps = min([steps] + [limit._max_episode_steps - limit._elapsed_steps for limit in limits])
+    steps = min([steps] + [_steps_left(limit) for limit in limits])
     plant = make_plant(steps) if steps >= 1 else None
     if plant is None:
         return None
@@ -191,7 +207,7 @@ def _native_rollout(env: gym.Env, policy: Policy, steps: int, *, seed: int | Non
     # an error the policy's exploration noise has been drawn for the whole episode; reset both.)
     counted = plant.completed_steps(status)
     for limit in limits:
-        limit._elapsed_steps += counted
+        _count_steps(limit, counted)
     total_reward = base.end_native(plant, counted)
     plant.check(status)
     n = counted
@@ -205,10 +221,20 @@ def _native_rollout(env: gym.Env, policy: Policy, steps: int, *, seed: int | Non
             "seed": None if seed is None else int(seed),
             "return": float(total_reward),
             "terminated": False,  # a native plant has no terminal states
-            "truncated": any(limit._elapsed_steps >= limit._max_episode_steps for limit in limits),
+            "truncated": any(_steps_left(limit) <= 0 for limit in limits),
         },
         name=name,
     )
+
+
+# Gymnasium's TimeLimit (1.x) keeps its count in private attributes and offers no public one; the
+# native rollout reads and advances it here only, as TimeLimit.step would for each step it took.
+def _steps_left(limit: gym.wrappers.TimeLimit) -> int:
+    return limit._max_episode_steps - limit._elapsed_steps
+
+
+def _count_steps(limit: gym.wrappers.TimeLimit, steps: int) -> None:
+    limit._elapsed_steps += steps
 
 
 def _names(prefix: str, width: int) -> tuple[str, ...]:

@@ -26,7 +26,7 @@ def noisy_config(env_id: str) -> dict:
     units, first = [], 0  # each sensor's unit: that of its first reading's label
     for sensor in base.observation_sensors:
         units.append(base.units[base.observation_names[first]])
-        first += int(base._physics.model.sensor(sensor).dim[0])
+        first += int(base.physics.model.sensor(sensor).dim[0])
     half_range = float(np.max(base.action_space.high - base.action_space.low)) / 2
     return {
         "sensor_noise_std": {s: ENCODER_NOISE.get(u, 0.01) for s, u in zip(base.observation_sensors, units)},

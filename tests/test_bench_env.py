@@ -53,11 +53,11 @@ def test_the_bare_loop_replays_the_envs_own_trajectory(env_id):
 
     env = lab.make(env_id)
     base = env.unwrapped
-    physics = base._physics
+    physics = base.physics.simulation
     actions = np.random.default_rng(0).uniform(base.action_space.low, base.action_space.high, (120, *base.action_space.shape)) * 0.2
     env.reset(seed=0)
     start = (physics.data.qpos.copy(), physics.data.qvel.copy(), physics.data.act.copy())
-    controls = _physics_step_controls(env, getattr(base, "servo", None), actions, physics.n_substeps)
+    controls = _physics_step_controls(env, getattr(base.task, "servo", None), actions, physics.n_substeps)
     data = mujoco.MjData(physics.model)
     mujoco.mj_resetDataKeyframe(physics.model, data, physics.model.key("home").id)
     data.qpos[:], data.qvel[:], data.act[:] = start

@@ -20,7 +20,7 @@ from gymnasium.utils.env_checker import check_env
 
 import lab
 from lab.data import equal, from_minari, load_npz, save_npz, to_minari
-from lab.envs import Camera, EnvConfig, MujocoEnv, Sensors
+from lab.envs import Camera, EnvConfig, MujocoEnv, Sensors, Task
 from lab.policy import Policy
 from lab.rollout import demonstrations_from, rollout
 
@@ -34,7 +34,7 @@ class TinyCameraConfig(EnvConfig):
     gains: tuple[float, ...] = (4.0, 1.0)  # a tuple field, to see it survive JSON
 
 
-class TinyCameraEnv(MujocoEnv):
+class TinyCameraTask(Task):
     """A block on a slider, observed by its encoder pair and two cameras (left at the control
     rate, right at half of it and smaller)."""
 
@@ -55,6 +55,10 @@ class TinyCameraEnv(MujocoEnv):
 
     def reward(self, state, action):
         return -float(state[0] ** 2)
+
+
+class TinyCameraEnv(MujocoEnv):
+    task_class = TinyCameraTask
 
 
 SPEC = EnvSpec(id="lab-test/TinyCamera-v0", entry_point=f"{__name__}:TinyCameraEnv", max_episode_steps=40)
@@ -130,26 +134,20 @@ def test_camera_rates_frame_sizes_and_names_are_checked():
     with pytest.raises(ValueError, match=r"Camera 'right': rate 10 Hz must divide the control rate 25 Hz"):
         TinyCameraEnv(control_rate_hz=25.0)
 
-    class TooFast(TinyCameraEnv):
-        observation_channels = (Camera("left", 32, 24, rate_hz=40.0),)
-
+    TooFast = TinyCameraEnv.observing(Camera("left", 32, 24, rate_hz=40.0))
     with pytest.raises(ValueError, match="rate 40 Hz must divide the control rate 20 Hz"):
         TooFast()
 
-    class Huge(TinyCameraEnv):
-        observation_channels = (Camera("left", 640, 480),)
-
+    Huge = TinyCameraEnv.observing(Camera("left", 640, 480))
     with pytest.raises(ValueError, match=r"frame 640x480 exceeds the model's off-screen buffer 320x240"):
         Huge()
 
-    class Blind(TinyCameraEnv):
-        observation_channels = (Camera("top", 32, 24),)
-
+    Blind = TinyCameraEnv.observing(Camera("top", 32, 24))
     with pytest.raises(ValueError, match=r"'top'.*no such camera; cameras: \['left', 'right'\]"):
         Blind()
 
     with pytest.raises(TypeError, match="repeats the channel names"):
-        type("Twice", (TinyCameraEnv,), {"observation_channels": (Camera("left", 8, 8), Camera("left", 8, 8))})
+        TinyCameraEnv.observing(Camera("left", 8, 8), Camera("left", 8, 8))
     with pytest.raises(ValueError, match="without '/'"):
         Camera("a/b", 8, 8)
 

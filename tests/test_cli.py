@@ -101,7 +101,7 @@ def test_render_drives_a_policy_learned_from_a_demonstration(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, named", [
     (["--policy", "ridge"], "give --demo FILE.npz"),
-    (["--policy", "ridge", "--demo", "{demo}", "--observe", "theta,tilt"], "--observe tilt: not in"),
+    (["--policy", "ridge", "--demo", "{demo}", "--observe", "theta,tilt"], "demo.npz: unknown or no labels ['tilt']"),
     (["--policy", "expert", "--demo", "{demo}"], "--policy expert learns nothing"),
     (["--policy", "ridge", "--demo", "{missing}"], "missing.npz"),
 ])

@@ -14,7 +14,7 @@ import pytest
 
 import lab
 from lab.domains.pendulum.experts import balance_expert as pendulum_balance_expert
-from lab.learners.policy_id.dagger import DAgger
+from lab.learners.policy_id.dagger import BetaSchedule, DAgger
 from lab.learners.policy_id.evaluation import Supervised, closed_loop_score
 from lab.learners.policy_id.n4sid import N4SIDPolicy
 from lab.learners.policy_id.reactive import KernelPolicy, RidgePolicy
@@ -129,7 +129,10 @@ def test_dynamic_policies_are_reset_and_stepped_along_each_rollout(setting):
 
 def test_beta_schedule_and_argument_errors(setting):
     env, expert, demos = setting
-    assert DAgger(RidgePolicy(), expert, env, iterations=3, beta=0.5)._betas() == [0.5, 0.25, 0.125, 0.0625]
+    assert BetaSchedule.of(0.5, 4).values == (0.5, 0.25, 0.125, 0.0625)
+    assert BetaSchedule.of(0.0, 3).values == (0.0, 0.0, 0.0)  # pure DAgger
+    with pytest.raises(ValueError, match=r"beta values must be in \[0, 1\]"):
+        BetaSchedule((0.5, 1.5))
     # beta = 1 in round 1: the expert acts in every step of its (aggregated) rollout, so the
     # executed actions are its labels plus the actuator noise (std 0.1).
     dagger = DAgger(RidgePolicy(), expert, env, iterations=2, steps=30, beta=[0.0, 1.0, 0.0], expert_sees="state",

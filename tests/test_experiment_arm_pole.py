@@ -24,7 +24,8 @@ def test_runs_cycle_through_the_poles_with_their_own_robot_and_person():
 
 
 def test_the_demonstration_is_thirty_seconds_as_the_robot_sees_it():
-    measurements, commands, attempts = arm_pole.demonstration(arm_pole.run_setup(1), 1)
+    demo, attempts = arm_pole.demonstration(arm_pole.run_setup(1), 1)
+    measurements, commands = demo.observations, demo.actions
     assert measurements.shape == (1800, 4) and commands.shape == (1800, 2) and attempts >= 1
     assert np.all(np.abs(commands) <= constants.MAX_ACCELERATION)
     # (x, theta_x, y, theta_y) of a pole held up near home.

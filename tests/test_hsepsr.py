@@ -168,8 +168,7 @@ def test_cross_validation_shares_the_features_within_a_fold_and_fits_the_same_mo
     fit = HSEPSRPolicy._fit
 
     def without_cache(self, sequences, params):
-        if hasattr(self, "_cv_cache"):
-            self._cv_cache = None  # what the fit sees outside cross-validation
+        self._fit_cache = None  # what the fit sees outside cross-validation
         return fit(self, sequences, params)
 
     monkeypatch.setattr(HSEPSRPolicy, "_fit", without_cache)

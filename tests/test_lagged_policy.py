@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lab.data import Trajectory
 from lab.learners.lqr.lagged_policy import LaggedLinearPolicy
 
 
@@ -22,7 +23,7 @@ def _teacher_demo(steps=1800, seed=0):
 
 def test_finds_the_teachers_alignment_and_reproduces_it():
     m, u = _teacher_demo()
-    policy = LaggedLinearPolicy(dt=1 / 60, lags=(0, 2, 4), past_commands=(0, 1, 3)).fit(m, u)
+    policy = LaggedLinearPolicy(dt=1 / 60, lags=(0, 2, 4), past_commands=(0, 1, 3)).fit(Trajectory(t=np.arange(len(m)) / 60, observations=m, actions=u))
     assert (policy.lag_, policy.past_commands_) == (2, 1)
     policy.reset()
     replayed = []

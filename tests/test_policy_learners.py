@@ -1,4 +1,4 @@
-"""The contract every demonstration learner keeps (DESIGN.md "Policies", scikit-learn style).
+"""The contract every demonstration learner keeps (docs/architecture.md section 3, scikit-learn style).
 
 Each learner: fit(demos) -> self, no work in __init__, the caller's arrays untouched, same
 seed -> same model, clear ValueErrors, predict_actions == the reset/act/observe loop, any
@@ -171,7 +171,7 @@ def test_bad_inputs_raise_clear_value_errors(name, data):
 @pytest.mark.parametrize("name", ["ridge", "pbsid", "n4sid", "hsepsr"])
 def test_trajectory_shorter_than_the_history_raises(name, data):
     learner = make_learners()[name]
-    need = learner._min_length_for(learner.get_params())
+    need = learner.min_length_for(learner.get_params())
     short = types.SimpleNamespace(observations=data[0].observations[: need - 1], actions=data[0].actions[: need - 1])
     with pytest.raises(ValueError, match=rf"trajectory 1 has {need - 1} samples; .* needs at least {need}"):
         learner.fit([data[0], short])

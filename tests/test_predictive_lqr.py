@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lab.data import Trajectory
+
 from lab.learners.lqr.predictive import PredictiveLQR, _augmented, discretise
 
 DT, DELAY, G_OVER_L, L = 1 / 60, 7, 14.715, 2 / 3  # a 1 m rod: l = 2/3 m
@@ -55,6 +57,10 @@ def _demonstrator(x):
     return -np.array([K @ x[0], K @ x[1]])
 
 
+def _trajectory(measured, commands) -> Trajectory:
+    return Trajectory(t=np.arange(len(measured)) * DT, observations=measured, actions=commands)
+
+
 def _learner(**kw):
     return PredictiveLQR(n_axes=2, dt=DT, delay=DELAY, Q=np.diag([10.0, 0.0, 50.0, 0.0]), R=0.01,
                          action_limit=20.0, **kw)
@@ -65,7 +71,7 @@ def _learner(**kw):
 def test_learns_the_axis_model_from_a_demonstration(inputs, seed):
     learner = _learner(model_inputs=inputs)
     _, measured, commands = _run(learner, 1800, seed=seed, controller=_demonstrator)
-    learner.learn_demonstration(measured, commands)
+    learner.fit(_trajectory(measured, commands))
     for axis in range(2):
         J = learner.slopes(axis)  # d(x_dd, theta_dd) / d(x, x_dot, theta, theta_dot, u)
         assert J is not None
@@ -84,7 +90,7 @@ def test_balances_after_the_demonstration_and_not_without_prediction(handling):
     _, measured, commands = _run(demo, 1800, seed=1, controller=_demonstrator)
     for delay_handling, expect_balanced in ((handling, True), ("ignore", False)):
         learner = _learner(delay_handling=delay_handling)
-        learner.learn_demonstration(measured, commands)
+        learner.fit(_trajectory(measured, commands))
         assert learner.gain_ is not None
         steps, _, _ = _run(learner, 1200, seed=2)
         assert (steps == 1200) == expect_balanced, (delay_handling, steps)
@@ -101,7 +107,7 @@ def test_explores_until_a_model_is_usable():
     assert np.abs(commands.mean(axis=0)).max() < 0.1 and np.abs(commands.std(axis=0) - 1.0).max() < 0.06
     assert abs(np.corrcoef(commands.T)[0, 1]) < 0.1
     _, measured, demo_commands = _run(_learner(), 1800, seed=1, controller=_demonstrator)
-    learner.learn_demonstration(measured, demo_commands)
+    learner.fit(_trajectory(measured, demo_commands))
     assert learner.gain_ is not None
     learner.reset()
     assert np.all(learner.act(np.zeros(4)) == 0)  # at the origin the policy commands nothing

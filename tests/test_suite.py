@@ -88,13 +88,14 @@ def test_every_expert_builds_and_acts_within_the_action_space(name, expert):
 
 def test_named_accessors_read_the_true_state(env_id):
     env = lab.make(env_id).unwrapped
-    assert len(env.state_accessors) == len(env.state_names), "declare one accessor per state coordinate"
+    physics = env.physics
+    assert len(physics.state_accessors) == len(env.state_names), "declare one accessor per state coordinate"
     n = len(env.state_names)
     state = np.linspace(0.1, 0.2, n)
     _, info = env.reset(seed=0, options={"state": state})
-    np.testing.assert_allclose([getattr(env, a)() for a in env.state_accessors], state)
+    np.testing.assert_allclose([getattr(physics, a)() for a in physics.state_accessors], state)
     env.step(env.action_space.sample())
-    np.testing.assert_allclose([getattr(env, a)() for a in env.state_accessors], env.state())
+    np.testing.assert_allclose([getattr(physics, a)() for a in physics.state_accessors], env.state())
 
 
 def test_declared_channels_name_every_observation_entry_with_a_unit(env_id):

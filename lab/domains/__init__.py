@@ -17,10 +17,10 @@ a job's code when the job names it).
 import importlib as _importlib
 import pkgutil as _pkgutil
 
-from lab.domains.suite import Domain, Expert, Task, domain, domains, list_envs, make, make_expert, register, task, tasks
+from lab.domains.suite import Domain, Expert, SuiteTask, domain, domains, list_envs, make, make_expert, register, task, tasks
 
 for _package in sorted(info.name for info in _pkgutil.iter_modules(__path__) if info.ispkg):
     _importlib.import_module(f"{__name__}.{_package}")  # each registers itself
 
-__all__ = ["Domain", "Expert", "Task", "domain", "domains", "list_envs", "make", "make_expert", "register", "task",
+__all__ = ["Domain", "Expert", "SuiteTask", "domain", "domains", "list_envs", "make", "make_expert", "register", "task",
            "tasks"]

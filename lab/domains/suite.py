@@ -21,7 +21,7 @@ from lab.policy import Policy
 
 
 @dataclass(frozen=True)
-class Task:
+class SuiteTask:
     """One task of a domain: a registered env id over an env class."""
 
     name: str  # e.g. "balance"
@@ -49,10 +49,10 @@ class Domain:
     name: str
     model: str  # folder under models/ (models/<model>/<model>.xml, scene.xml, README.md)
     description: str
-    tasks: tuple[Task, ...]
+    tasks: tuple[SuiteTask, ...]
     experts: tuple[Expert, ...] = ()
 
-    def task(self, name: str) -> Task:
+    def task(self, name: str) -> SuiteTask:
         for t in self.tasks:
             if t.name == name:
                 return t
@@ -78,7 +78,7 @@ def register(domain: Domain) -> Domain:
         raise ValueError(f"domain {domain.name!r} is already registered")
     if not domain.tasks:
         raise ValueError(f"domain {domain.name!r} declares no task")
-    tasks = tuple(Task(t.name, t.env_id, t.entry_point, t.description, domain=domain.name) for t in domain.tasks)
+    tasks = tuple(SuiteTask(t.name, t.env_id, t.entry_point, t.description, domain=domain.name) for t in domain.tasks)
     domain = Domain(domain.name, domain.model, domain.description, tasks, tuple(domain.experts))
     for t in tasks:
         env_registry.register(t.env_id, entry_point=t.entry_point)
@@ -96,7 +96,7 @@ def domain(name: str) -> Domain:
     return _DOMAINS[name]
 
 
-def tasks() -> list[Task]:
+def tasks() -> list[SuiteTask]:
     return sorted((t for d in _DOMAINS.values() for t in d.tasks), key=lambda t: t.env_id)
 
 
@@ -105,7 +105,7 @@ def list_envs() -> list[str]:
     return [t.env_id for t in tasks()]
 
 
-def task(name: str) -> Task:
+def task(name: str) -> SuiteTask:
     """A task by env id, domain name (its first task) or ``domain/task``."""
     for t in tasks():
         if name == t.env_id:

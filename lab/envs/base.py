@@ -1,19 +1,20 @@
 """The shared machinery of the lab's MuJoCo environments.
 
-A domain's task (``lab/domains/<name>/tasks.py``) subclasses ``MujocoEnv``, names its MJCF
-model, declares its observation channels (``lab.envs.channels``) and the joints that make up
-the state, and supplies the task: initial state, reward and failure. Configuration is a frozen
-dataclass next to the env (rates, noise, delays, episode length), never literals in step code.
-Noise and delay are not flags inside the env: they are ``lab.sim`` wrappers and MuJoCo sensor
-delays composed from the config. A task with sensor groups only observes a flat ``Box``; a
-task with cameras a ``Dict`` with one entry per channel (see ``lab.envs.channels``).
+A domain's task (``lab/domains/<name>/tasks.py``) is a ``lab.envs.Task``: it names its MJCF
+model, declares its observation channels (``lab.envs.channels``) and the state, and implements
+the task contract (initial state, reward, failure, and the hooks ``lab.envs.task`` lists);
+its physics with named accessors is a ``lab.envs.Physics``. ``MujocoEnv`` runs a task: the
+domain's env class only names it (``task_class``). Configuration is a frozen dataclass next to
+the task (rates, noise, delays, episode length), never literals in step code. Noise and delay
+are not flags inside the env: they are ``lab.sim`` wrappers and MuJoCo sensor delays composed
+from the config. A task with sensor groups only observes a flat ``Box``; a task with cameras a
+``Dict`` with one entry per channel (see ``lab.envs.channels``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import operator
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -22,8 +23,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from lab.angles import wrap_float
 from lab.envs.channels import Camera, Sensors
+from lab.envs.task import Task
 from lab.sim import ActuatorNoise, ForceDisturbance, Renderer, SensorNoise, Simulation, load_model
 from lab.sim.errors import ModelError, SimulationError
 
@@ -111,72 +112,50 @@ class EnvConfig:
 
 
 class MujocoEnv(gym.Env):
-    """A Gymnasium environment over one MJCF domain.
+    """A Gymnasium environment running one domain's task (``task_class``, a ``lab.envs.Task``)
+    over its MJCF model.
 
-    Subclasses set the class attributes and implement ``initial_state``, ``reward`` and
-    ``failed``; named accessors for their physics (``pole_angle()`` ...) come from the
-    domain's ``physics.py``. ``observation_sensors``, ``observation_names``, ``sensor_groups``,
-    ``observation_cameras`` and ``units`` are derived from ``observation_channels`` and the
-    action's names and units.
+    The env owns the simulation (the config's noise wrappers over the noise-free physics), the
+    spaces, the camera channels' frame delay lines and the Gymnasium API; the task (``task``)
+    and the domain's physics with its named accessors (``physics``) are public objects it
+    holds. A domain's env class only names its task: ``class CartPoleBalance(MujocoEnv):
+    task_class = CartPoleTask``. The task's declarations (``model_name``, ``config_class``,
+    ``observation_channels``, ``state_names`` ...) are readable on the env class too.
 
-    Observation: without cameras the sensor groups' readings concatenated (a float64 ``Box``,
-    as ``observation_from_readings`` returns them); with cameras a ``Dict`` (keys sorted, as
-    Gymnasium and Minari order them) of each group's slice of that vector and each camera's
-    frame. Camera frames are rendered from the noise-free physics (sensor noise does not touch
-    them), once on every control step a frame is due, and held in between.
+    Observation: without cameras the task's observation vector (a float64 ``Box``); with
+    cameras a ``Dict`` (keys sorted, as Gymnasium and Minari order them) of each sensor
+    group's slice of that vector and each camera's frame. Camera frames are rendered from the
+    noise-free physics (sensor noise does not touch them), once on every control step a frame
+    is due, and held in between.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 60}
+    task_class: ClassVar[type[Task]]
+    # The task's declarations, copied onto the env class (see __init_subclass__).
+    _DECLARATIONS: ClassVar[tuple[str, ...]] = (
+        "model_name", "config_class", "observation_channels", "action_names", "action_units", "state_names",
+        "state_index", "wrapped_states", "wrapped_observations", "observation_sensors", "observation_names",
+        "sensor_groups", "observation_cameras", "units")
     model_name: ClassVar[str]
     config_class: ClassVar[type[EnvConfig]] = EnvConfig
-    observation_channels: ClassVar[tuple[Sensors | Camera, ...]]
-    action_names: ClassVar[tuple[str, ...]]
-    action_units: ClassVar[tuple[str, ...]]
-    # The task state, in order, as indices into MuJoCo's [qpos, qvel] vector.
-    state_names: ClassVar[tuple[str, ...]]
-    state_index: ClassVar[tuple[int, ...]]
-    # Named accessors of the true state, one per state coordinate (from the domain's physics).
-    state_accessors: ClassVar[tuple[str, ...]] = ()
-    # The state coordinates and observation labels that are angles, wrapped to [-pi, pi).
-    wrapped_states: ClassVar[tuple[str, ...]] = ()
-    wrapped_observations: ClassVar[tuple[str, ...]] = ()
-    # Derived from the declarations above (see __init_subclass__).
-    observation_sensors: ClassVar[tuple[str, ...]]
-    observation_names: ClassVar[tuple[str, ...]]
-    sensor_groups: ClassVar[dict[str, tuple[str, ...]]]  # group name -> its labels, in order
-    observation_cameras: ClassVar[tuple[Camera, ...]]
-    units: ClassVar[dict[str, str]]
+    observation_cameras: ClassVar[tuple[Camera, ...]] = ()
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        channels = cls.__dict__.get("observation_channels")
-        if channels is None:  # an intermediate class (a domain's physics mixin) declares none
+        task = cls.__dict__.get("task_class")
+        if task is None:
             return
-        channels = tuple(channels)
-        strange = [c for c in channels if not isinstance(c, (Sensors, Camera))]
-        if strange or not channels:
-            raise TypeError(f"{cls.__name__}.observation_channels must be Sensors and Camera channels (at least one), "
-                            f"got {list(channels)}")
-        names = [c.name for c in channels]
-        repeated = sorted({n for n in names if names.count(n) > 1})
-        if repeated:
-            raise TypeError(f"{cls.__name__}.observation_channels repeats the channel names {repeated}")
-        groups = [c for c in channels if isinstance(c, Sensors)]
-        cls.observation_sensors = tuple(s for g in groups for s in g.sensors)
-        cls.observation_names = tuple(label for g in groups for label in g.labels)
-        cls.sensor_groups = {g.name: tuple(g.labels) for g in groups}
-        cls.observation_cameras = tuple(c for c in channels if isinstance(c, Camera))
-        cls.units = {**{label: unit for g in groups for label, unit in zip(g.labels, g.units)},
-                     **dict(zip(cls.action_names, cls.action_units))}
-        for declared, names in (("wrapped_states", cls.state_names), ("wrapped_observations", cls.observation_names)):
-            unknown = sorted(set(getattr(cls, declared)) - set(names))
-            if unknown:
-                raise TypeError(f"{cls.__name__}.{declared} names {unknown}, which are not among {list(names)}")
-        cls._state_wraps = tuple(name in cls.wrapped_states for name in cls.state_names)
-        cls._observation_wraps = tuple(name in cls.wrapped_observations for name in cls.observation_names)
-        # The same as positions, so a step loops over the angles only (none for the cart-pole).
-        cls._state_wrap_index = tuple(i for i, wrapped in enumerate(cls._state_wraps) if wrapped)
-        cls._observation_wrap_index = tuple(i for i, wrapped in enumerate(cls._observation_wraps) if wrapped)
+        if not (isinstance(task, type) and issubclass(task, Task) and hasattr(task, "observation_sensors")):
+            raise TypeError(f"{cls.__name__}.task_class must be a lab.envs.Task with observation_channels, got {task!r}")
+        for name in cls._DECLARATIONS:
+            setattr(cls, name, getattr(task, name))
+
+    @classmethod
+    def observing(cls, *channels: Sensors | Camera, name: str | None = None) -> type[MujocoEnv]:
+        """This env class with ``channels`` as its observation (its task subclassed to declare
+        them): for benchmarks and tests that watch a camera the task does not observe."""
+        task = type(f"{cls.task_class.__name__}Observing", (cls.task_class,), {"observation_channels": channels})
+        return type(name or f"{cls.__name__}Observing", (cls,), {"task_class": task})
 
     def __init__(self, render_mode: str | None = None, config: EnvConfig | None = None, **overrides: Any):
         config = config if config is not None else self.config_class()
@@ -223,9 +202,9 @@ class MujocoEnv(gym.Env):
         if any(s > 0 for s in cfg.disturbance_std.values()):
             sim = ForceDisturbance(sim, cfg.disturbance_std)
         self.sim = sim
-        self._physics = sim.unwrapped  # noise-free physics, for the true state
+        self._simulation = sim.unwrapped  # noise-free physics, for the true state
+        self.physics = self.task_class.physics_class(self._simulation)
 
-        self.action_space = gym.spaces.Box(sim.ctrl_low, sim.ctrl_high, dtype=np.float64)
         groups = [c for c in self.observation_channels if isinstance(c, Sensors)]
         group_sizes = {g.name: sum(int(model.sensor(s).dim[0]) for s in g.sensors) for g in groups}
         for g in groups:
@@ -235,6 +214,9 @@ class MujocoEnv(gym.Env):
                                  "give one label and unit per reading")
         obs_dim = sum(group_sizes.values())
         self._frame_intervals = self._camera_frame_intervals(model)
+        self.task = self.task_class(self.config, self.physics)
+        space = self.task.action_space(self.physics)
+        self.action_space = space if space is not None else gym.spaces.Box(sim.ctrl_low, sim.ctrl_high, dtype=np.float64)
         if not self.observation_cameras:
             self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float64)
         else:
@@ -245,29 +227,22 @@ class MujocoEnv(gym.Env):
             })
         self._group_sizes = tuple(group_sizes.items())
         self._renderer: Renderer | None = None
-        # Camera channels: one off-screen renderer per frame size and fog (made at the first reset, so
-        # an env made only to read its spaces opens no GL context), and per camera a delay
-        # line whose oldest frame is what the channel shows.
-        self._camera_renderers: dict[tuple[int, int, bool], Renderer] = {}
+        # Per camera channel a delay line whose oldest frame is what the channel shows.
         self._frames: dict[str, deque[np.ndarray]] = {}
         self._control_steps = 0
         self._last_action = np.zeros(model.nu)
-        # The per-step path, resolved once: the action, validated here, goes straight to the
-        # wrappers' unchecked advance; the observation sensors are read by one prepared gather
-        # (noise added by the wrappers' readers); the true state is picked from [qpos, qvel]
-        # as Python floats (cached views into MjData; its arrays never move).
+        # The per-step path, resolved once: the action, validated here, goes to the task's
+        # command path with the wrappers' unchecked advance; the observation sensors are read by
+        # one prepared gather (noise added by the wrappers' readers).
         self._advance = sim.advance
         self._read_sensors = sim.sensor_reader(self.observation_sensors)
         self._action_shape = self.action_space.shape
-        pick = operator.itemgetter(*self.state_index)
-        self._state_pick = pick if len(self.state_index) > 1 else (lambda values: (pick(values),))
-        self._mjdata = self._physics.data
-        self._qpos_view, self._qvel_view = self._mjdata.qpos, self._mjdata.qvel
+        self._mjdata = self._simulation.data
 
     def _camera_frame_intervals(self, model) -> tuple[int, ...]:
         """Control steps per frame of each camera channel, after checking the camera exists,
         its frame fits the off-screen buffer and its rate divides the control rate."""
-        cameras = self._physics.camera_names
+        cameras = self._simulation.camera_names
         offw, offh = model.vis.global_.offwidth, model.vis.global_.offheight
         for camera in self.observation_cameras:
             if camera.name not in cameras:
@@ -294,59 +269,35 @@ class MujocoEnv(gym.Env):
                 overrides[f.name] = value
         return overrides
 
-    # --------------------------------------------------------------- task hooks
-    def initial_state(self, rng: np.random.Generator) -> np.ndarray:
-        """A task state (``state_names`` order) to start an episode from."""
-        raise NotImplementedError
-
-    def reward(self, state: np.ndarray, action: np.ndarray) -> float:
-        raise NotImplementedError
-
-    def failed(self, state: np.ndarray) -> bool:
-        """True when the episode has ended in failure (a terminal state)."""
-        return False
-
-    def observation_from_readings(self, readings: np.ndarray) -> np.ndarray:
-        """Turn concatenated sensor readings into the observation: the ``wrapped_observations``
-        wrapped to [-pi, pi). A task may override it (its env then steps in Python only, see
-        ``native_plant``)."""
-        if not self._observation_wrap_index:
-            return readings
-        readings = readings.copy()
-        for i in self._observation_wrap_index:
-            readings[i] = wrap_float(readings.item(i))
-        return readings
-
     # ------------------------------------------------------------- state maps
     @property
     def dt(self) -> float:
-        return self._physics.control_dt
+        return self._simulation.control_dt
+
+    @property
+    def control_steps(self) -> int:
+        """Control steps taken since the last reset."""
+        return self._control_steps
+
+    @property
+    def last_action(self) -> np.ndarray:
+        """The action the actuators executed at the last step (zeros after a reset), a copy."""
+        return self._last_action.copy()
 
     def state(self) -> np.ndarray:
         """The true task state (noise-free, undelayed), in ``state_names`` order, the
         ``wrapped_states`` wrapped to [-pi, pi)."""
-        return np.array(self._state_values())
+        return np.array(self.task.state(self.physics))
 
-    def _state_values(self) -> tuple[float, ...] | list[float]:
-        """``state()`` as Python floats (exact; on a few numbers cheaper than numpy's
-        concatenate and gather)."""
-        values = self._state_pick(self._qpos_view.tolist() + self._qvel_view.tolist())
-        if self._state_wrap_index:
-            values = list(values)
-            for i in self._state_wrap_index:
-                values[i] = wrap_float(values[i])
-        return values
-
-    def _qpos_qvel(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def qpos_qvel(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The joint positions and velocities of task state ``state`` (the task's map), after
+        checking its shape and finiteness."""
         state = np.asarray(state, dtype=np.float64)
         if state.shape != (len(self.state_names),):
             raise ValueError(f"state must have shape ({len(self.state_names)},) {self.state_names}, got {state.shape}")
         if not np.all(np.isfinite(state)):
             raise ValueError(f"state must be finite, got {state}")
-        model = self._physics.model
-        full = np.concatenate([model.key("home").qpos, model.key("home").qvel])
-        full[list(self.state_index)] = state
-        return full[: model.nq], full[model.nq :]
+        return self.task.qpos_qvel(state, self.physics)
 
     def linearize(self, state: np.ndarray, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Discrete-time ``(A, B)`` of one control step about ``(state, action)``, in task coordinates.
@@ -354,8 +305,10 @@ class MujocoEnv(gym.Env):
         Computed on a fresh noise- and delay-free copy of the model (MuJoCo's finite
         differences do not support sensor delays), so the running episode is untouched.
         """
+        if self.task.not_linearizable:
+            raise NotImplementedError(self.task.not_linearizable)
         physics = Simulation(load_model(self.model_name), self.dt)
-        qpos, qvel = self._qpos_qvel(state)
+        qpos, qvel = self.qpos_qvel(state)
         physics.reset(qpos=qpos, qvel=qvel)
         A, B = physics.linearize(np.atleast_1d(np.asarray(action, dtype=np.float64)))
         idx = list(self.state_index)
@@ -371,18 +324,21 @@ class MujocoEnv(gym.Env):
         unknown = sorted(set(options) - {"state"})
         if unknown:
             raise ValueError(f"unknown reset options {unknown}; supported: ['state']")
-        state = options["state"] if "state" in options else self.initial_state(self.np_random)
-        qpos, qvel = self._qpos_qvel(state)
+        self.task.before_reset(self.physics)
+        state = options["state"] if "state" in options else self.task.initial_state(self.np_random)
+        qpos, qvel = self.qpos_qvel(state)
         self.sim.reset(qpos=qpos, qvel=qvel, rng=self.np_random)
-        self._last_action = np.zeros(self._physics.model.nu)
+        self._last_action = np.zeros(self._simulation.model.nu)
         self._control_steps = 0
         if self.observation_cameras:
             rate, delay = self.config.control_rate_hz, self.config.observation_delay
             for camera in self.observation_cameras:
                 # The world existed before t = 0: a delayed channel first shows the initial frame.
-                frame = self._render_camera(camera)
+                frame = self.task.render_camera(camera, self.physics)
                 self._frames[camera.name] = deque([frame] * (camera.delay_frames(delay, rate) + 1))
-        return self._observation(), self._info()
+        observation, info = self._observation(), self._info()
+        self.task.after_reset(self.physics)
+        return observation, info
 
     def step(self, action):
         if action is None:  # np.asarray(None, float) is nan: say what was given
@@ -395,8 +351,9 @@ class MujocoEnv(gym.Env):
         if not all(map(math.isfinite, action.tolist())):
             bad = np.flatnonzero(~np.isfinite(action))
             raise ValueError(f"action[{bad[0]}] is {action[bad[0]]}; actions must be finite")
+        task = self.task
         try:
-            self._advance(action)
+            task.apply(action, self.physics, self._advance, self.np_random)
         except SimulationError as error:
             suspect = self._divergence_suspect()
             raise (error.blaming(suspect) if suspect else error) from None
@@ -405,19 +362,19 @@ class MujocoEnv(gym.Env):
             for camera, interval in zip(self.observation_cameras, self._frame_intervals):
                 if self._control_steps % interval == 0:
                     line = self._frames[camera.name]
-                    line.append(self._render_camera(camera))
+                    line.append(task.render_camera(camera, self.physics))
                     line.popleft()
-        executed = self._physics.executed_ctrl()
+        executed = self._simulation.executed_ctrl()
         self._last_action = executed
-        values = self._state_values()
+        values = task.state(self.physics)
         if not all(map(math.isfinite, values)):  # a task's own state map can fail where the physics did not
             bad = next(name for name, v in zip(self.state_names, values) if not math.isfinite(v))
-            raise SimulationError(f"{type(self).__name__}'s task state became non-finite", time=self._mjdata.time,
+            raise SimulationError(f"{type(task).__name__}'s task state became non-finite", time=self._mjdata.time,
                                   quantity=bad)
         state = np.array(values)
         info_state = state.copy()  # info's own copy, whatever the task hooks do with state
-        reward = float(self.reward(state, executed))
-        terminated = bool(self.failed(state))
+        reward = float(task.reward(state, executed))
+        terminated = bool(task.failed(state))
         return self._observation(), reward, terminated, False, self._info(info_state)
 
     def _divergence_suspect(self) -> str:
@@ -440,20 +397,17 @@ class MujocoEnv(gym.Env):
     def native_plant(self, capacity: int) -> NativePlant | None:
         """This env's physics packed for compiled steps (``lab.sim.native``), with room for
         ``capacity`` steps, from the state the env is in (call after ``reset``); ``None`` where
-        a step needs Python: noise wrappers, camera channels, terminal states, or a task's own
-        ``step``, ``state``, ``_state_values``, ``_observation`` or ``observation_from_readings``. ``lab.rollout.rollout`` uses it when the
-        policy can run natively too; ``end_native`` closes the run."""
-        own = type(self)
-        # What the plant does in place of these methods: a task that overrides one needs Python.
-        replaced = ("step", "failed", "state", "_state_values", "_observation", "observation_from_readings")
-        python_hooks = any(getattr(own, name) is not getattr(MujocoEnv, name) for name in replaced)
-        if self.sim is not self._physics or self.observation_cameras or python_hooks:
+        a step needs Python: noise wrappers, camera channels, or a task that does not say it
+        ``supports_native``. ``lab.rollout.rollout`` uses it when the policy can run natively
+        too; ``end_native`` closes the run."""
+        if self.sim is not self._simulation or self.observation_cameras or not self.task.supports_native:
             return None
         from lab.sim.native import NativePlant  # numba and the compiled step load only when asked for
 
-        return NativePlant.of(self._physics, observation_index=self._physics.sensor_index(self.observation_sensors),
-                              observation_wrap=self._observation_wraps, state_index=self.state_index,
-                              state_wrap=self._state_wraps, observation=self._observation(), capacity=capacity)
+        simulation = self._simulation
+        return NativePlant.of(simulation, observation_index=simulation.sensor_index(self.observation_sensors),
+                              observation_wrap=self.task.observation_wraps, state_index=self.state_index,
+                              state_wrap=self.task.state_wraps, observation=self._observation(), capacity=capacity)
 
     def end_native(self, plant: NativePlant, steps: int) -> float:
         """Account for the first ``steps`` steps ``plant`` took, as ``step`` would have (its
@@ -466,11 +420,11 @@ class MujocoEnv(gym.Env):
         total = 0.0
         for k in range(steps):
             after = plant.states[k + 1].copy() if k + 1 < plant.steps else self.state()
-            total += float(self.reward(after, plant.actions[k].copy()))
+            total += float(self.task.reward(after, plant.actions[k].copy()))
         return total
 
     def _observation(self) -> np.ndarray | dict[str, np.ndarray]:
-        vector = self.observation_from_readings(self._read_sensors())
+        vector = self.task.observe(self.physics, self._read_sensors, self.np_random)
         if type(vector) is not np.ndarray or vector.dtype != np.float64:
             vector = vector.astype(np.float64)
         if not self.observation_cameras:
@@ -483,33 +437,27 @@ class MujocoEnv(gym.Env):
             observation[camera.name] = self._frames[camera.name][0].copy()  # the caller may write into it
         return {key: observation[key] for key in self.observation_space.spaces}
 
-    def _render_camera(self, camera: Camera) -> np.ndarray:
-        kind = (camera.width, camera.height, camera.fog)
-        if kind not in self._camera_renderers:
-            self._camera_renderers[kind] = Renderer(self._physics.model, camera.width, camera.height, fog=camera.fog)
-        return self._camera_renderers[kind].render(self._physics.data, camera.name)
-
     def _info(self, state: np.ndarray | None = None) -> dict[str, Any]:
         """The step's info; ``state``: a fresh copy of this step's ``state()`` if the caller
-        has one already (taken as the info's own), else read here. Overrides pass it on."""
-        return {"time": self._mjdata.time, "state": self.state() if state is None else state,
+        has one already (taken as the info's own), else read here; then the task's entries."""
+        info = {"time": self._mjdata.time, "state": self.state() if state is None else state,
                 "executed_action": self._last_action.copy()}
+        self.task.info(info, self.physics)
+        return info
 
     def render(self):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            self._renderer = Renderer(self._physics.model, self.config.render_width, self.config.render_height)
+            self._renderer = Renderer(self._simulation.model, self.config.render_width, self.config.render_height)
         camera = self.config.render_camera or (self._renderer.camera_names[0] if self._renderer.camera_names else -1)
-        return self._renderer.render(self._physics.data, camera)
+        return self._renderer.render(self._simulation.data, camera)
 
     def close(self):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        for renderer in self._camera_renderers.values():
-            renderer.close()
-        self._camera_renderers.clear()
+        self.physics.close()
         self._frames.clear()
 
 

@@ -12,7 +12,17 @@ from collections.abc import Sequence
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["ObservationSubset", "select_observations"]
+__all__ = ["ObservationSubset", "label_columns", "select_observations"]
+
+
+def label_columns(names: Sequence[str], labels: Sequence[str]) -> np.ndarray:
+    """The columns of ``labels`` (in that order) among the observation labels ``names``; a
+    ValueError naming the unknown labels (or that none was given) and the known ones."""
+    names, labels = tuple(names), tuple(labels)
+    unknown = [label for label in labels if label not in names]
+    if not labels or unknown:
+        raise ValueError(f"unknown or no labels {unknown or list(labels)}; the observation's labels are {list(names)}")
+    return np.array([names.index(label) for label in labels])
 
 
 class ObservationSubset(gym.ObservationWrapper):
@@ -26,11 +36,10 @@ class ObservationSubset(gym.ObservationWrapper):
             what = env.spec.id if env.spec else type(env.unwrapped).__name__
             raise ValueError(f"select_observations needs a vector (Box) observation; {what} observes {env.observation_space}")
         labels = tuple(labels)
-        unknown = [label for label in labels if label not in names]
-        if not labels or unknown:
-            raise ValueError(f"select_observations: unknown or no labels {list(unknown) or list(labels)}; "
-                             f"the observation's labels are {list(names)}")
-        self.index = np.array([names.index(label) for label in labels])
+        try:
+            self.index = label_columns(names, labels)
+        except ValueError as error:
+            raise ValueError(f"select_observations: {error}") from None
         self.observation_names = labels
         space = env.observation_space
         self.observation_space = gym.spaces.Box(space.low[self.index], space.high[self.index], dtype=space.dtype)

@@ -146,12 +146,6 @@ class Records:
             names.update(dict.fromkeys(r.get("metrics", {})))
         return list(names)
 
-    def curve_names(self) -> list[str]:
-        names: dict[str, None] = {}
-        for r in self.ok:
-            names.update(dict.fromkeys(r.get("curves", {})))
-        return list(names)
-
 
 def curves_csv(records: Records) -> str:
     """The tidy long table, ordered by condition, seed, metric, trial (independent of the

@@ -169,23 +169,27 @@ class PCA(FeatureStep):
         return self.transform(np.asarray(sample)[None])[0]
 
 
-class Concat(FeatureStep):
-    """Several steps on the same input, their outputs side by side."""
+class _Composite(FeatureStep):
+    """Steps composed into one: they are reset together, and the composite keeps state if any does."""
 
     def __init__(self, *steps: FeatureStep):
         if not steps:
-            raise ValueError("Concat needs at least one step")
+            raise ValueError(f"{type(self).__name__} needs at least one step")
         self.steps = steps
         self.stateful = any(s.stateful for s in steps)
+
+    def reset(self) -> None:
+        for s in self.steps:
+            s.reset()
+
+
+class Concat(_Composite):
+    """Several steps on the same input, their outputs side by side."""
 
     def fit(self, sequences: Sequence[np.ndarray]) -> Concat:
         for s in self.steps:
             s.fit(sequences)
         return self
-
-    def reset(self) -> None:
-        for s in self.steps:
-            s.reset()
 
     def step(self, sample: np.ndarray) -> np.ndarray:
         return np.concatenate([s.step(sample) for s in self.steps])
@@ -194,14 +198,8 @@ class Concat(FeatureStep):
         return np.concatenate([s.transform(sequence) for s in self.steps], axis=1)
 
 
-class Pipeline(FeatureStep):
+class Pipeline(_Composite):
     """Steps in order, each fitted on the previous steps' output over the training trajectories."""
-
-    def __init__(self, *steps: FeatureStep):
-        if not steps:
-            raise ValueError("Pipeline needs at least one step")
-        self.steps = steps
-        self.stateful = any(s.stateful for s in steps)
 
     def fit(self, sequences: Sequence[np.ndarray]) -> Pipeline:
         if not sequences:
@@ -211,10 +209,6 @@ class Pipeline(FeatureStep):
             s.fit(current)
             current = [s.transform(x) for x in current]
         return self
-
-    def reset(self) -> None:
-        for s in self.steps:
-            s.reset()
 
     def step(self, sample: np.ndarray) -> np.ndarray:
         for s in self.steps:

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import ctypes.util
 import os
+from collections.abc import MutableMapping
 
 
-def choose_gl_backend(environ: os._Environ | dict = os.environ) -> str:
+def choose_gl_backend(environ: MutableMapping[str, str] = os.environ) -> str:
     """Set ``MUJOCO_GL`` in ``environ`` if unset and return the backend in effect."""
     if environ.get("MUJOCO_GL"):
         return environ["MUJOCO_GL"]

@@ -84,7 +84,7 @@ _FLOAT_HEADER = 2
 
 @intrinsic
 def pointer(typingctx, address):
-    """The ``void*`` at an integer address (an ``MjModel``'s or ``MjData``'s ``_address``, an
+    """The ``void*`` at an integer address (``struct_address`` of an ``MjModel`` or ``MjData``, an
     array's ``ctypes.data``): how compiled code reaches MuJoCo's structs and buffers."""
     sig = types.voidptr(types.int64)
 
@@ -92,6 +92,13 @@ def pointer(typingctx, address):
         return builder.inttoptr(args[0], cgutils.voidptr_t)
 
     return sig, codegen
+
+
+def struct_address(struct) -> int:
+    """The C address of a MuJoCo ``MjModel`` or ``MjData``, for ``pointer``. MuJoCo's Python
+    bindings expose it only as ``_address`` (as their own numba and ctypes examples use it);
+    this is the lab's one reader of it."""
+    return int(struct._address)
 
 
 @njit(cache=True)
@@ -218,7 +225,7 @@ class NativePlant:
                       actions=np.empty((capacity, nu)), states=np.empty((capacity, n_state)))
         floats = np.concatenate([[model.opt.timestep, data.time], simulation.ctrl_low, simulation.ctrl_high])
         header = np.zeros(_HEADER, dtype=np.int64)
-        header[[_MODEL, _DATA]] = model._address, data._address
+        header[[_MODEL, _DATA]] = struct_address(model), struct_address(data)
         header[[_CTRL, _SENSORS, _QPOS, _QVEL, _WARNINGS]] = [a.ctypes.data for a in (
             data.ctrl, data.sensordata, data.qpos, data.qvel, warnings_number)]
         header[[_WARNING_STRIDE, _N_WARNINGS, _N_SUBSTEPS, _SPLIT, _NU, _NQ, _NV, _N_OBS, _N_STATE, _CAPACITY]] = (
@@ -230,7 +237,7 @@ class NativePlant:
             raise RuntimeError("mujoco's MjData.warning.number is not an int32 view into MjData: the plant cannot "
                                "watch MuJoCo's warnings")
         descriptor = np.concatenate([header, obs_index, obs_wrap, st_index, st_wrap,
-                                     np.asarray(simulation._warnings_seen, dtype=np.int64)])
+                                     np.asarray(simulation.warnings_seen, dtype=np.int64)])
         return cls(simulation, descriptor, floats, np.array(observation, dtype=np.float64), **record)
 
     @property

@@ -62,6 +62,11 @@ class Renderer:
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = reflections
         flags[mujoco.mjtRndFlag.mjRND_FOG] = fog
 
+    @property
+    def scene_flags(self) -> np.ndarray:
+        """The scene's rendering flags (``mujoco.mjtRndFlag``: shadows, reflections, fog ...), a copy."""
+        return self._renderer.scene.flags.copy()
+
     def render(self, data: mujoco.MjData, camera: str | int = -1) -> np.ndarray:
         """An ``(height, width, 3)`` uint8 RGB frame; ``camera`` is a name, an index or -1 (free)."""
         if isinstance(camera, str) and camera not in self.camera_names:

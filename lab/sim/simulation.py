@@ -182,6 +182,12 @@ class Simulation:
         """The command the actuators actually apply (MuJoCo clamps to ``ctrlrange``)."""
         return _clip(self._ctrl, self.ctrl_low, self.ctrl_high)
 
+    @property
+    def warnings_seen(self) -> list[int]:
+        """MuJoCo's per-warning counts as this simulation last took note of them (at a reset or
+        the last warning it raised), a copy."""
+        return list(self._warnings_seen)
+
     def check_divergence(self) -> None:
         """Raise ``SimulationError`` on any new MuJoCo warning or non-finite state."""
         # (After a split step MuJoCo has checked the final state itself: mj_step1 warns on a

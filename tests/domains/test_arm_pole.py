@@ -33,18 +33,18 @@ def test_arm_pole_model_matches_constants():
 def test_home_posture_puts_the_finger_up_at_home():
     env = lab.make("lab/ArmPole-v0").unwrapped
     env.reset(seed=0, options={"state": np.zeros(8)})
-    assert env.fingertip_position() == pytest.approx(np.zeros(3), abs=1e-5)
-    assert env.pole_axis() == pytest.approx([0, 0, 1], abs=1e-6)
+    assert env.physics.fingertip_position() == pytest.approx(np.zeros(3), abs=1e-5)
+    assert env.physics.pole_axis() == pytest.approx([0, 0, 1], abs=1e-6)
 
 
 def test_the_pole_is_resized_to_the_config():
     env = lab.make("lab/ArmPole-v0", pole_length=1.25, pole_mass=0.25).unwrapped
-    model = env._physics.model
+    model = env.physics.model
     assert model.body("pole").mass[0] == pytest.approx(0.25)
     assert model.body("pole").ipos[2] == pytest.approx(0.625)
     assert model.body("pole").inertia[0] == pytest.approx(0.25 * 1.25**2 / 12, rel=1e-3)
     env.reset(seed=0, options={"state": np.zeros(8)})
-    low, high = env._physics.data.site_xpos[env._blob_sites]
+    low, high = env.physics.data.site_xpos[[model.site("blob_low").id, model.site("blob_high").id]]
     assert high[2] - low[2] == pytest.approx((c.BLOB_FRACTIONS[1] - c.BLOB_FRACTIONS[0]) * 1.25)
 
 
@@ -151,8 +151,8 @@ def test_a_non_finite_task_state_ends_the_step_with_an_error_naming_it():
 
     env = lab.make("lab/ArmPole-v0").unwrapped
     env.reset(seed=0)
-    values = env._state_values()
-    env._state_values = lambda: values[:2] + [float("nan")] + values[3:]  # a state map that fails
+    values = env.task.state(env.physics)
+    env.task.state = lambda physics: values[:2] + [float("nan")] + values[3:]  # a state map that fails
     with pytest.raises(SimulationError, match="task state became non-finite.*theta_x"):
         env.step(np.zeros(2))
 
@@ -196,7 +196,7 @@ def test_servo_executes_commands_within_its_documented_error():
     # Inexact, as 001's robot: the command is not what happens.
     assert np.abs(realised - commanded).mean() > 0.1
     # The height is held.
-    assert abs(env.unwrapped.fingertip_position()[2]) < 0.01
+    assert abs(env.unwrapped.physics.fingertip_position()[2]) < 0.01
 
 
 def _numpy_servo_law(servo, qpos, qvel, acceleration):
@@ -239,8 +239,8 @@ def test_compiled_servo_agrees_with_its_numpy_statement():
     the mass matrix and the damped mobility are well conditioned, so the two differ by ~1e-12."""
     env = lab.make("lab/ArmPole-v0").unwrapped
     env.reset(seed=0)
-    servo, rng = env.servo, np.random.default_rng(0)
-    home_q = env._physics.data.qpos.copy()
+    servo, rng = env.task.servo, np.random.default_rng(0)
+    home_q = env.physics.data.qpos.copy()
     stopped = 0
     for k in range(200):
         qpos = home_q + rng.normal(0.0, 0.05 if k % 2 else 0.5, home_q.shape)
@@ -260,7 +260,7 @@ def test_servo_drive_is_its_torques_then_mujoco_steps():
 
     env = lab.make("lab/ArmPole-v0").unwrapped
     env.reset(seed=1)
-    physics, servo, rng = env._physics, env.servo, np.random.default_rng(1)
+    physics, servo, rng = env.physics.simulation, env.task.servo, np.random.default_rng(1)
     model, data = physics.model, physics.data
     twin = mujoco.MjData(model)
     twin.qpos[:], twin.qvel[:], twin.act[:] = data.qpos, data.qvel, data.act
@@ -279,7 +279,7 @@ def test_servo_drive_is_its_torques_then_mujoco_steps():
 
 def test_vision_sees_the_blobs_seven_frames_late():
     env = lab.make("lab/ArmPole-v0", pixel_noise=0.0)
-    assert env.unwrapped.delay_frames == 7
+    assert env.unwrapped.task.delay_frames == 7
     obs, info = env.reset(seed=0)
     truths, seen = [], []
     rng = np.random.default_rng(0)

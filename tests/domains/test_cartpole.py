@@ -27,7 +27,8 @@ def test_cartpole_model_matches_schaal():
 def test_cartpole_named_accessors_and_failure():
     env = lab.make("cartpole").unwrapped
     env.reset(options={"state": [0.5, -0.1, 0.05, 0.2]})
-    assert (env.cart_position(), env.cart_velocity(), env.pole_angle(), env.pole_angular_velocity()) == pytest.approx(
+    physics = env.physics
+    assert (physics.cart_position(), physics.cart_velocity(), physics.pole_angle(), physics.pole_angular_velocity()) == pytest.approx(
         (0.5, -0.1, 0.05, 0.2)
     )
     _, reward, terminated, _, _ = env.step(np.zeros(1))

@@ -38,7 +38,7 @@ def test_forests_are_seeded_and_keep_their_gaps_inside_the_ring():
 def test_the_task_plants_its_forest_in_the_model():
     env = lab.make("lab/MothFlight-v0", forest_seed=7).unwrapped
     forest = plant(7)
-    geom = env._physics.model.geom("tree_010")
+    geom = env.physics.model.geom("tree_010")
     assert np.allclose(geom.pos[:2], forest.xy[10]) and geom.size[0] == pytest.approx(forest.radius[10])
 
 
@@ -68,7 +68,7 @@ def _single_trunk_view(distance: float) -> np.ndarray:
     env = lab.make("lab/MothFlight-v0").unwrapped
     xy = np.column_stack([1000.0 + np.arange(c.TREE_COUNT), np.full(c.TREE_COUNT, 1000.0)])
     xy[0] = (distance + 0.3, 0.0)
-    env.set_forest(Forest(xy, np.full(c.TREE_COUNT, 0.3), np.full(c.TREE_COUNT, 0.1)))
+    env.task.set_forest(Forest(xy, np.full(c.TREE_COUNT, 0.3), np.full(c.TREE_COUNT, 0.1)))
     obs, _ = env.reset(seed=0, options={"state": np.zeros(4)})
     return obs["eye"][: c.EYE_FRAME[1] // 2].astype(float)
 
@@ -83,7 +83,7 @@ def test_fog_hides_far_trunks_and_leaves_near_ones_dark():
 
 def test_a_trunk_ends_the_trial():
     env = lab.make("lab/MothFlight-v0", forest_seed=2)
-    forest = env.unwrapped.forest
+    forest = env.unwrapped.task.forest
     x, y = forest.xy[0]
     distance = forest.radius[0] + 0.5  # half a second from the trunk, heading at its centre
     start = np.array([x - distance, y, 0.0, 0.0])
@@ -102,7 +102,7 @@ def test_a_fast_flight_cannot_jump_a_trunk(speed):
     and 5 m, longer than a trunk is wide (at 5, 20 and 100 m/s, 2, 14 and 18 of 24 straight
     flights crossed a trunk without failing when only the frame's end was tested)."""
     env = lab.make("lab/MothFlight-v0", forest_seed=2, flight_speed=speed)
-    forest = env.unwrapped.forest
+    forest = env.unwrapped.task.forest
     x, y = forest.xy[0]
     start = np.array([x - forest.radius[0] - 0.4, y, 0.0, 0.0])  # heading at the trunk's centre, 0.4 m off
     env.reset(seed=0, options={"state": start})
@@ -191,8 +191,8 @@ def test_hiding_the_trunks_beyond_the_fog_leaves_the_eyes_frames_unchanged():
     env = lab.make("lab/MothFlight-v0", forest_seed=4)
     moth = hawkmoth(env, seed=3)
     obs, _ = env.reset(seed=3)
-    every_trunk = Renderer(env.unwrapped._physics.model, *c.EYE_FRAME, fog=True)  # draws all 300
+    every_trunk = Renderer(env.unwrapped.physics.model, *c.EYE_FRAME, fog=True)  # draws all 300
     for step in range(60):
         obs, *_ = env.step(moth.act(obs))
         if step % 10 == 0:
-            assert np.array_equal(obs["eye"], every_trunk.render(env.unwrapped._physics.data, c.EYE_CAMERA)), step
+            assert np.array_equal(obs["eye"], every_trunk.render(env.unwrapped.physics.data, c.EYE_CAMERA)), step

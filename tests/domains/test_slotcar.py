@@ -82,7 +82,7 @@ def test_the_gyro_reads_the_car_bodys_yaw_rate():
     for _ in range(150):
         obs, *_ = env.step(expert.act(obs))
         gyro.append(obs[2])
-        truth.append(env.unwrapped.yaw_rate())
+        truth.append(env.unwrapped.physics.yaw_rate())
     gyro, truth = np.array(gyro), np.array(truth)
     assert np.max(np.abs(truth)) > 3.0  # it went round curves
     # The IMU's frame tilts with the car's (small) roll and pitch; its z axis stays near the vertical.
@@ -111,7 +111,7 @@ def test_a_lifted_car_is_out_of_its_slot():
     state = np.zeros(len(env.state_names))
     state[2] = 0.02  # 2 cm above the track: the 5 mm guide is out
     _, info = env.reset(seed=0, options={"state": state})
-    assert not info["in_slot"] and env.deslotted()
+    assert not info["in_slot"] and env.physics.deslotted()
 
 
 def test_the_projection_finds_the_marker_where_the_rendered_frame_shows_it():
@@ -131,7 +131,7 @@ def test_the_projection_finds_the_marker_where_the_rendered_frame_shows_it():
         moments = cv2.moments(mask, binaryImage=True)
         assert moments["m00"] > 5, "the marker is not in the frame"
         found = np.array([moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]])
-        projected = camera.pixels(env.unwrapped.marker_position())
+        projected = camera.pixels(env.unwrapped.physics.marker_position())
         # Pixel centres sit at +0.5 in OpenCV's moments of a mask.
         assert np.linalg.norm(found + 0.5 - projected) < 2.0, (s, found, projected)
 

@@ -8,13 +8,13 @@ the modelled demonstrator of ``experts``.
 
 from lab.domains.arm_pole.experts import person
 from lab.domains.arm_pole.tasks import ArmPoleBalance, ArmPoleConfig
-from lab.domains.suite import Domain, Expert, Task, register
+from lab.domains.suite import Domain, Expert, SuiteTask, register
 
 DOMAIN = register(Domain(
     name="arm_pole",
     model="arm_pole",
     description="Schaal's arm-held pole: fingertip acceleration command, 60 Hz stereo blobs, 120 ms delay (001 Figs 5-6)",
-    tasks=(Task("balance", "lab/ArmPole-v0", "lab.domains.arm_pole.tasks:ArmPoleBalance",
+    tasks=(SuiteTask("balance", "lab/ArmPole-v0", "lab.domains.arm_pole.tasks:ArmPoleBalance",
                 "balance the pole on the fingertip for 60 s, seeing it through delayed stereo vision; reward seconds balanced"),),
     experts=(Expert("person", person,
                     "a modelled person: Kalman filter and prediction across the delay with their own pole model, "

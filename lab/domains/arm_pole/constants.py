@@ -86,7 +86,7 @@ FAIL_ANGLE = float(np.deg2rad(30.0))  # rad: a pole tilted past this in either d
 POLE_LENGTH_RANGE = (0.2, 1.25)  # m
 POLE_MASS_RANGE = (0.01, 1.0)  # kg
 # The largest fail angle: the tilts are the angles of the axis' projections, and the pivot's
-# joint rates for a tilt rate grow as 1/cos(tilt) (ArmPoleBalance._qpos_qvel); past 60 degrees
+# joint rates for a tilt rate grow as 1/cos(tilt) (ArmPoleTask.qpos_qvel); past 60 degrees
 # the pole lies nearly flat and a start state's rates are ill-conditioned.
 MAX_FAIL_ANGLE = float(np.deg2rad(60.0))  # rad
 

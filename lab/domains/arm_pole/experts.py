@@ -147,5 +147,5 @@ def person(env, *, seed: int = 0, parameters: PersonParameters | None = None) ->
     """A person drawn by ``seed`` (or with ``parameters``) balancing ``env``'s pole."""
     base = env.unwrapped
     params = parameters or PersonParameters.draw(np.random.default_rng(seed))
-    return Person(pole_length=base.config.pole_length, dt=base.dt, delay_frames=base.delay_frames,
+    return Person(pole_length=base.config.pole_length, dt=base.dt, delay_frames=base.task.delay_frames,
                   action_limit=float(base.action_space.high[0]), parameters=params, seed=seed)

@@ -1,5 +1,5 @@
 """Named accessors of the arm-held pole's true (noise-free, undelayed) physics, dm_control
-style. Mixed into every arm-pole task. The task's state is Cartesian: the fingertip from its
+style (``env.unwrapped.physics``). The task's state is Cartesian: the fingertip from its
 home (x forward, y left) and the pole's tilts toward +x and +y (the angles of its axis'
 projections on the x-z and y-z planes, as the vision system measures them)."""
 
@@ -10,11 +10,12 @@ import math
 import numpy as np
 
 from lab.domains.arm_pole import constants
+from lab.envs import Physics
 from lab.sim import mechanics
 
 
-class ArmPolePhysics:
-    """Accessors over ``self._physics`` (the task's noise-free ``lab.sim.Simulation``)."""
+class ArmPolePhysics(Physics):
+    """The arm and the pole on its fingertip: the fingertip's place and the pole's tilts."""
 
     state_accessors = ("fingertip_x", "fingertip_x_velocity", "pole_tilt_x", "pole_tilt_x_rate",
                        "fingertip_y", "fingertip_y_velocity", "pole_tilt_y", "pole_tilt_y_rate")
@@ -22,26 +23,26 @@ class ArmPolePhysics:
     def _site_id(self, name: str) -> int:
         cache = self.__dict__.setdefault("_site_ids", {})
         if name not in cache:
-            cache[name] = self._physics.model.site(name).id
+            cache[name] = self.model.site(name).id
         return cache[name]
 
     def fingertip_position(self) -> np.ndarray:
         """The fingertip (m) from its home, (x, y, z)."""
-        return self._physics.data.site_xpos[self._site_id("fingertip")] - np.asarray(constants.FINGERTIP_HOME)
+        return self.data.site_xpos[self._site_id("fingertip")] - np.asarray(constants.FINGERTIP_HOME)
 
     def fingertip_velocity(self) -> np.ndarray:
-        return mechanics.site_velocity(self._physics.model, self._physics.data, self._site_id("fingertip"))[1]
+        return mechanics.site_velocity(self.model, self.data, self._site_id("fingertip"))[1]
 
     def pole_axis(self) -> np.ndarray:
         """The unit vector from the pivot along the pole."""
-        data = self._physics.data
+        data = self.data
         axis = data.site_xpos[self._site_id("pole_top")] - data.site_xpos[self._site_id("fingertip")]
         return axis / np.linalg.norm(axis)
 
     def pole_tilts(self) -> tuple[np.ndarray, np.ndarray]:
         """The pole's tilts (theta_x, theta_y) and their rates."""
         nx, ny, nz = self.pole_axis().tolist()
-        wx, wy, wz = mechanics.site_velocity(self._physics.model, self._physics.data, self._site_id("pole_top"))[0].tolist()
+        wx, wy, wz = mechanics.site_velocity(self.model, self.data, self._site_id("pole_top"))[0].tolist()
         # The axis' rate n_dot = omega x n, written out (np.cross costs more than the rest of the state).
         dx, dy, dz = wy * nz - wz * ny, wz * nx - wx * nz, wx * ny - wy * nx
         angles = np.array([math.atan2(nx, nz), math.atan2(ny, nz)])

@@ -39,7 +39,8 @@ from numba import carray, njit
 
 from lab.domains.arm_pole import constants
 from lab.sim import mechanics
-from lab.sim.native import mj_forward, mj_fullM, mj_fwdPosition, mj_fwdVelocity, mj_jacDot, mj_jacSite, mj_step, pointer
+from lab.sim.native import (mj_forward, mj_fullM, mj_fwdPosition, mj_fwdVelocity, mj_jacDot, mj_jacSite, mj_step, pointer,
+                            struct_address)
 
 N_ARM = len(constants.ARM_JOINTS)  # the arm's joints lead qpos and qvel, and drive its actuators
 _DAMPING = 1e-4  # of the task-space inverse: negligible within the workspace (smallest eigenvalue ~0.02)
@@ -84,7 +85,7 @@ class FingertipServo:
         # The buffers MuJoCo writes into, and the descriptor giving the compiled code their addresses.
         self._buffers = (np.zeros((nv, nv)), np.zeros((3, nv)), np.zeros((3, nv)), np.zeros((3, nv)), np.zeros((3, nv)))
         self._descriptor = np.array([
-            self.model._address, data._address, data.qpos.ctypes.data, data.qvel.ctypes.data,
+            struct_address(self.model), struct_address(data), data.qpos.ctypes.data, data.qvel.ctypes.data,
             data.qfrc_bias.ctypes.data, data.site_xpos[site].ctypes.data, data.site_xmat[site].ctypes.data,
             *(b.ctypes.data for b in self._buffers), site, self.model.site_bodyid[site], self.model.nq, nv],
             dtype=np.int64)
@@ -108,7 +109,7 @@ class FingertipServo:
         ``noise`` (n_substeps, nu) into ``ctrl``, then ``mj_step``; then ``mj_forward``, so the
         data's derived quantities are the final state's."""
         if self._arm is None or self._arm[0] is not data:
-            arm = np.array([model._address, data._address, data.qpos.ctypes.data, data.qvel.ctypes.data,
+            arm = np.array([struct_address(model), struct_address(data), data.qpos.ctypes.data, data.qvel.ctypes.data,
                             data.ctrl.ctypes.data, model.nq, model.nv], dtype=np.int64)
             self._arm = (data, arm)  # holds the data: its addresses stay valid while the descriptor lives
         _drive(self._descriptor, self._params, self._arm[1], np.ascontiguousarray(acceleration, dtype=np.float64),

@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -36,7 +35,7 @@ import numpy as np
 from lab.domains.arm_pole import constants, vision
 from lab.domains.arm_pole.physics import ArmPolePhysics
 from lab.domains.arm_pole.servo import FingertipServo
-from lab.envs import Camera, EnvConfig, MujocoEnv, Sensors
+from lab.envs import Camera, EnvConfig, MujocoEnv, Sensors, Task
 from lab.sim import mechanics
 
 VISION_PATHS = ("fast", "rendered")
@@ -114,11 +113,12 @@ class ArmPoleConfig(EnvConfig):
                              f"got {self.actuator_noise_std!r}")
 
 
-class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
+class ArmPoleTask(Task):
     model_name = "arm_pole"
     config_class = ArmPoleConfig
-    # The blobs' positions are what the vision measures (the env replaces the readings by the
-    # delayed measurement; see _observation).
+    physics_class = ArmPolePhysics
+    # The blobs' positions are what the vision measures (the task's observation is the delayed
+    # measurement, not the sensors' readings; see observe).
     observation_channels = (
         Sensors("blobs", sensors=("blob_low_position", "blob_high_position"),
                 labels=("blob_low_x", "blob_low_y", "blob_low_z", "blob_high_x", "blob_high_y", "blob_high_z"),
@@ -127,20 +127,20 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
     action_names = ("fingertip_acceleration_x", "fingertip_acceleration_y")
     action_units = ("m/s^2", "m/s^2")
     state_names = ("x", "x_dot", "theta_x", "theta_x_dot", "y", "y_dot", "theta_y", "theta_y_dot")
-    # The state is Cartesian (ArmPolePhysics computes it), not a pick from [qpos, qvel]: the
-    # base's picks are replaced (_state_values, _qpos_qvel); these indices are not read.
+    # The state is Cartesian (ArmPolePhysics computes it; see state and qpos_qvel), not a pick
+    # from [qpos, qvel]: these indices are not read.
     state_index = tuple(range(8))
+    not_linearizable = ("the arm-pole's state is Cartesian; linearise the pole's model "
+                        "(lab.domains.arm_pole.dynamics) instead")
 
-    def __init__(self, render_mode: str | None = None, config: ArmPoleConfig | None = None, **overrides: Any):
-        super().__init__(render_mode, config, **overrides)
-        cfg, model = self.config, self._physics.model
+    def __init__(self, config: ArmPoleConfig, physics: ArmPolePhysics) -> None:
+        super().__init__(config, physics)
+        cfg, model = self.config, physics.model
         _resize_pole(model, cfg.pole_length, cfg.pole_mass)
         self.servo = FingertipServo(model, cfg.robot_seed, mass_error=cfg.mass_error, torque_noise=cfg.torque_noise)
-        # The command path: the action is the fingertip's acceleration, not the actuators' torques.
         limit = constants.MAX_ACCELERATION
-        self.action_space = gym.spaces.Box(-limit, limit, shape=(2,), dtype=np.float64)
-        self._action_shape = (2,)
-        self._advance = self._servo_step
+        # The command path: the action is the fingertip's acceleration, not the actuators' torques.
+        self._action_space = gym.spaces.Box(-limit, limit, shape=(2,), dtype=np.float64)
         self._commanded = np.zeros(2)
         self._acceleration = np.zeros(2)
         self.delay_frames = round(cfg.vision_delay * cfg.control_rate_hz)
@@ -152,6 +152,9 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
         self._eyes = tuple(Camera(eye, *constants.EYE_FRAME) for eye in constants.EYES)
         self._command_noise = float(np.ravel(cfg.actuator_noise_std)[0])
         self._blob_noise = np.repeat([cfg.sensor_noise_std.get(f"{b}_position", 0.0) for b in vision.BLOBS], 3)
+
+    def action_space(self, physics: ArmPolePhysics) -> gym.spaces.Box:
+        return self._action_space
 
     # ------------------------------------------------------------- the task
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
@@ -167,111 +170,194 @@ class ArmPoleBalance(ArmPolePhysics, MujocoEnv):
         return bool(max(abs(state[2]), abs(state[6])) > self.config.fail_angle
                     or math.hypot(state[0], state[4]) > self.config.workspace_radius)
 
-    def linearize(self, state, action):
-        raise NotImplementedError("the arm-pole's state is Cartesian; linearise the pole's model "
-                                  "(lab.domains.arm_pole.dynamics) instead")
-
     # ---------------------------------------------------------------- state
-    def _state_values(self) -> list[float]:
-        p, v = self.fingertip_position(), self.fingertip_velocity()
-        (tx, ty), (rx, ry) = self.pole_tilts()
+    def state(self, physics: ArmPolePhysics) -> list[float]:
+        p, v = physics.fingertip_position(), physics.fingertip_velocity()
+        (tx, ty), (rx, ry) = physics.pole_tilts()
         return [float(p[0]), float(v[0]), float(tx), float(rx), float(p[1]), float(v[1]), float(ty), float(ry)]
 
-    def _qpos_qvel(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def qpos_qvel(self, state: np.ndarray, physics: ArmPolePhysics) -> tuple[np.ndarray, np.ndarray]:
         """The joint positions and velocities of task state ``state``: the arm by inverse
         kinematics (fingertip at home height, hand at its home orientation), the pole's
         joints from its tilts."""
-        state = np.asarray(state, dtype=np.float64)
-        if state.shape != (8,):
-            raise ValueError(f"state must have shape (8,) {self.state_names}, got {state.shape}")
-        if not np.all(np.isfinite(state)):
-            raise ValueError(f"state must be finite, got {state}")
         if max(abs(state[2]), abs(state[6])) > self.config.fail_angle:
             raise ValueError(f"state tilts the pole {max(abs(state[2]), abs(state[6])):.3f} rad, past the fail angle "
                              f"({self.config.fail_angle:.3f} rad): it has dropped already")
         if math.hypot(state[0], state[4]) > self.config.workspace_radius:
             raise ValueError(f"state puts the fingertip {math.hypot(state[0], state[4]):.3f} m from home, outside "
                              f"the workspace ({self.config.workspace_radius} m)")
-        model = self._physics.model
-        qpos, qvel = _inverse_kinematics(model, self.servo, state[0], state[4], state[1], state[5])
+        qpos, qvel = _inverse_kinematics(physics.model, self.servo, state[0], state[4], state[1], state[5])
         a, b = _pole_joint_angles(state[2], state[6])
         da, db = _pole_joint_rates(a, b, state[3], state[7])
         qpos[7:9], qvel[7:9] = (a, b), (da, db)
         return qpos, qvel
 
     # --------------------------------------------------------- command path
-    def _servo_step(self, action: np.ndarray) -> None:
+    def apply(self, action: np.ndarray, physics: ArmPolePhysics, advance, rng: np.random.Generator) -> None:
         """One control step: the servo at every physics step, then the cameras' frame."""
-        physics = self._physics
+        simulation = physics.simulation
         model, data = physics.model, physics.data
         command = action
         if self._command_noise:  # the noise, then the clip: the executed command stays in the action space
-            command = command + self._command_noise * self.np_random.standard_normal(2)
-        command = np.clip(command, self.action_space.low, self.action_space.high)
-        noise = self.servo.torque_noise_std * self.np_random.standard_normal((physics.n_substeps, model.nu))
-        velocity_before = self.fingertip_velocity()[:2]
+            command = command + self._command_noise * rng.standard_normal(2)
+        command = np.clip(command, self._action_space.low, self._action_space.high)
+        noise = self.servo.torque_noise_std * rng.standard_normal((simulation.n_substeps, model.nu))
+        velocity_before = physics.fingertip_velocity()[:2]
         self.servo.drive(model, data, command, noise)
-        physics.check_divergence()
+        simulation.check_divergence()
         self._commanded = command
-        self._acceleration = (self.fingertip_velocity()[:2] - velocity_before) / self.dt
-        self._vision_line.append(self._see())
+        self._acceleration = (physics.fingertip_velocity()[:2] - velocity_before) / self.dt
+        self._vision_line.append(self._see(physics, rng))
         self._vision_line.popleft()
 
     # ---------------------------------------------------------------- vision
-    def _see(self) -> np.ndarray:
+    def _see(self, physics: ArmPolePhysics, rng: np.random.Generator) -> np.ndarray:
         """This frame's measurement of both blobs' centres (6), or the last one if a blob is out of view."""
-        data = self._physics.data
+        data = physics.data
         if self._projections is None:  # the eyes are fixed: their projections once
             width, height = constants.EYE_FRAME
-            self._projections = np.array([mechanics.camera_projection(self._physics.model, data, eye, width, height)
+            self._projections = np.array([mechanics.camera_projection(physics.model, data, eye, width, height)
                                           for eye in constants.EYES])
         P_left, P_right = self._projections
         if self.config.vision == "fast":  # both eyes at once: pixels (eye, blob, uv)
             width, height = constants.EYE_FRAME
             pixels = vision.rounded_noisy_pixels(vision.project(self._projections, data.site_xpos[self._blob_sites]),
-                                                 self.np_random, self.config.pixel_noise)
+                                                 rng, self.config.pixel_noise)
             pixels[~vision.in_frame(pixels, width, height)] = np.nan
         else:
-            pixels = [vision.track_blobs(self._render_camera(eye)) for eye in self._eyes]
+            pixels = [vision.track_blobs(physics.render(eye)) for eye in self._eyes]
         blobs = vision.triangulate(P_left, P_right, *pixels).reshape(6)
         if self._blob_noise.any():
-            blobs = blobs + self._blob_noise * self.np_random.standard_normal(6)
+            blobs = blobs + self._blob_noise * rng.standard_normal(6)
         if not np.all(np.isfinite(blobs)):
             self.vision_lost += 1
             return self._last_seen.copy()
         self._last_seen = blobs
         return blobs
 
-    def _observation(self) -> np.ndarray:
+    def observe(self, physics: ArmPolePhysics, read_sensors, rng: np.random.Generator) -> np.ndarray:
+        """The vision's measurement ``delay_frames`` old (the blob sensors are not read)."""
         if not self._vision_line:  # after a reset: the world existed before t = 0
-            seen = self._see()
+            seen = self._see(physics, rng)
             if not np.all(np.isfinite(seen)):
-                raise ValueError(f"at the start state {np.round(self._state_values(), 4).tolist()} a blob is out of an "
+                raise ValueError(f"at the start state {np.round(self.state(physics), 4).tolist()} a blob is out of an "
                                  "eye's frame: the vision has nothing to measure (a shorter pole, or a start nearer home)")
             self._vision_line.extend(seen.copy() for _ in range(self.delay_frames + 1))
         return self._vision_line[0].copy()
 
-    # ----------------------------------------------------------------- gym
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    # ----------------------------------------------------------------- reset
+    def before_reset(self, physics: ArmPolePhysics) -> None:
         self._vision_line.clear()
         self._last_seen = np.full(6, np.nan)
         self.vision_lost = 0
         self._commanded = np.zeros(2)
         self._acceleration = np.zeros(2)
-        observation, info = super().reset(seed=seed, options=options)
-        # The arm was held before t = 0: its actuators start at the servo's holding torques.
-        data = self._physics.data
-        low, high = self._physics.model.actuator_ctrlrange.T
-        data.act[:] = np.clip(self.servo.torques(data.qpos, data.qvel, np.zeros(2)), low, high)
-        return observation, info
 
-    def _info(self, state=None):
-        info = super()._info(state)
+    def after_reset(self, physics: ArmPolePhysics) -> None:
+        # The arm was held before t = 0: its actuators start at the servo's holding torques.
+        data = physics.data
+        low, high = physics.model.actuator_ctrlrange.T
+        data.act[:] = np.clip(self.servo.torques(data.qpos, data.qvel, np.zeros(2)), low, high)
+
+    def info(self, info: dict, physics: ArmPolePhysics) -> None:
         info["joint_torques"] = info["executed_action"]
         info["executed_action"] = self._commanded.copy()
         info["fingertip_acceleration"] = self._acceleration.copy()
         info["vision_lost"] = self.vision_lost
-        return info
+
+
+class ArmPoleBalance(MujocoEnv):
+    """``lab/ArmPole-v0``: balance the pole on the arm's fingertip, seeing it through delayed
+    stereo vision (``ArmPoleTask``).
+
+    Schaal's pole balancing on an anthropomorphic arm (001, §2.3, Figs 5-6): a 7-DoF arm holds
+    a pole on its fingertip; two cameras see two colour blobs on the pole at 60 Hz, about 120 ms
+    late; the command is the fingertip's acceleration, executed inexactly. The arm, eyes and
+    servo are ours (``constants``; ``models/arm_pole/README.md``).
+
+    ## Action space
+
+    ``Box(-20.0, 20.0, (2,), float64)``, the task's own (``constants.MAX_ACCELERATION``), not
+    the actuators' torques:
+
+    | Num | Action | Min | Max | Unit |
+    |-----|--------|-----|-----|------|
+    | 0 | ``fingertip_acceleration_x``: forward | -20 | 20 | m/s^2 |
+    | 1 | ``fingertip_acceleration_y``: to the left | -20 | 20 | m/s^2 |
+
+    The servo (``lab.domains.arm_pole.servo``) turns it into joint torques at every physics step,
+    holding the fingertip's height and the hand's orientation, with a model of the arm that is
+    off by up to ``mass_error`` and torques carrying ``torque_noise``. ``info["executed_action"]``
+    is the command given to the servo (after ``actuator_noise_std``, clipped to the range);
+    ``info["joint_torques"]`` the actuators' controls; ``info["fingertip_acceleration"]`` the
+    acceleration achieved, for analysis only.
+
+    ## Observation space
+
+    ``Box(-inf, inf, (6,), float64)``, the stereo vision's measurement of the blobs' centres in
+    the world frame, ``vision_delay`` old (7 frames):
+
+    | Num | Observation | Unit |
+    |-----|-------------|------|
+    | 0-2 | ``blob_low_x``, ``blob_low_y``, ``blob_low_z``: the lower blob | m |
+    | 3-5 | ``blob_high_x``, ``blob_high_y``, ``blob_high_z``: the upper blob | m |
+
+    The ``fast`` path projects the blobs into both 640x480 eyes, adds ``pixel_noise`` and rounds;
+    the ``rendered`` path finds them in rendered frames. A blob out of an eye's view leaves the
+    last measurement standing (``info["vision_lost"]`` counts those steps).
+    ``vision.pole_coordinates`` turns a measurement into (x, y, theta_x, theta_y). The true
+    state (``info["state"]``) is per axis the fingertip from its home and the pole's tilt:
+    ``x``, ``x_dot``, ``theta_x``, ``theta_x_dot``, ``y``, ``y_dot``, ``theta_y``, ``theta_y_dot``.
+
+    ## Rewards
+
+    Seconds balanced: the control period (1/60 s) for every step.
+
+    ## Starting state
+
+    The arm at home and at rest, each tilt ``U(-initial_angle_spread, initial_angle_spread)``
+    (0.03 rad). ``reset(options={"state": s})`` starts from ``s`` by inverse kinematics.
+
+    ## Episode end
+
+    Termination: a tilt passes ``fail_angle`` (30 degrees: the pole has dropped) or the
+    fingertip is more than ``workspace_radius`` (0.3 m) from home. Truncation: after
+    ``episode_seconds * control_rate_hz`` steps (3600: 001's 60 s trials at 60 Hz).
+
+    ## Arguments
+
+    The fields of ``ArmPoleConfig`` (and ``EnvConfig``), as keyword arguments:
+    ``lab.make("lab/ArmPole-v0", episode_seconds=30)``. The pole is resized when the env is made.
+
+    | Parameter | Default | Description |
+    |-----------|---------|-------------|
+    | ``control_rate_hz`` | 60.0 | steps and camera frames per second (001) |
+    | ``episode_seconds`` | 60.0 | trial length (s), which sets the time limit |
+    | ``pole_length`` | 1.0 | the pole, a uniform rod, 0.2 to 1.25 (m) |
+    | ``pole_mass`` | 0.2 | its mass, 0.01 to 1.0 (kg) |
+    | ``robot_seed`` | 0 | fixes the servo's model errors |
+    | ``mass_error`` | 0.15 | largest relative error of a link mass in the servo's model |
+    | ``torque_noise`` | 0.01 | Gaussian torque noise, as a fraction of each joint's limit |
+    | ``vision`` | "fast" | ``"fast"`` or ``"rendered"`` |
+    | ``vision_delay`` | 0.1167 (7/60) | measurement delay, whole frames (s; 001: "about 120ms") |
+    | ``pixel_noise`` | 0.15 | the fast path's centroid noise (px) |
+    | ``initial_angle_spread`` | 0.03 | half-width of the uniform start tilts, at most ``fail_angle`` (rad) |
+    | ``fail_angle`` | 0.5236 (30 degrees) | tilt that ends the episode, at most 60 degrees (rad) |
+    | ``workspace_radius`` | 0.3 | fingertip distance from home that ends the episode (m) |
+    | ``sensor_noise_std`` | {} | noise on a measured blob centre (``blob_low_position``, ``blob_high_position``; m) |
+    | ``actuator_noise_std`` | 0.0 | Gaussian noise on each commanded acceleration, one number (m/s^2) |
+    | ``render_camera`` | "outside" | camera of ``render()`` (also ``side``, ``left_eye``, ``right_eye``) |
+    | ``render_width``, ``render_height`` | 640, 480 | size of ``render()``'s frames (px) |
+
+    ``disturbance_std`` and ``observation_delay`` do not apply (the delay is ``vision_delay``,
+    the unmeasured noise ``torque_noise``) and must stay unset.
+
+    ## Version history
+
+    * v0: first version.
+    """
+
+    task_class = ArmPoleTask
 
 
 def _resize_pole(model, length: float, mass: float) -> None:

@@ -18,8 +18,6 @@ that knows where on the pole its blobs sit would.
 
 from __future__ import annotations
 
-import math
-
 import cv2
 import numpy as np
 
@@ -94,8 +92,3 @@ def in_frame(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
     """Which pixels (..., 2) fall inside a ``width x height`` frame."""
     u, v = pixels[..., 0], pixels[..., 1]
     return (u >= 0) & (u <= width - 1) & (v >= 0) & (v <= height - 1)
-
-
-def pixel_size_at(distance: float, height: int = constants.EYE_FRAME[1], fovy_deg: float = constants.EYE_FOVY) -> float:
-    """The width of one pixel (m) at ``distance`` from an eye."""
-    return 2 * distance * math.tan(math.radians(fovy_deg) / 2) / height

@@ -86,7 +86,6 @@ class Hawkmoth(Policy):
     def __init__(self, *, dt: float, parameters: HawkmothParameters = HawkmothParameters(), seed: int = 0,
                  camera: str = constants.EYE_CAMERA, top_rate: float = constants.TOP_YAW_RATE):
         self.dt, self.p, self.camera, self.top_rate = float(dt), parameters, camera, float(top_rate)
-        self.seed = seed
         self.rng = np.random.default_rng([seed, 0x307])
         self._blur: np.ndarray | None = None
         self._front: tuple[np.ndarray, np.ndarray] | None = None

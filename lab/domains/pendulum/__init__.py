@@ -8,13 +8,13 @@ analytic dynamics in ``dynamics``.
 
 from lab.domains.pendulum.experts import balance_expert, swingup_teacher
 from lab.domains.pendulum.tasks import PendulumConfig, PendulumSwingUp
-from lab.domains.suite import Domain, Expert, Task, register
+from lab.domains.suite import Domain, Expert, SuiteTask, register
 
 DOMAIN = register(Domain(
     name="pendulum",
     model="pendulum",
     description="Doya's torque-limited pendulum: |u| <= 5 N m, 60 Hz (001 Fig. 1a)",
-    tasks=(Task("swingup", "lab/Pendulum-v0", "lab.domains.pendulum.tasks:PendulumSwingUp",
+    tasks=(SuiteTask("swingup", "lab/Pendulum-v0", "lab.domains.pendulum.tasks:PendulumSwingUp",
                 "swing up from hanging and balance; reward cos(theta), 60 s trials"),),
     experts=(
         Expert("casadi-swingup", swingup_teacher,

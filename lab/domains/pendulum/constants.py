@@ -2,7 +2,7 @@
 
 001 (Schaal 1997, Fig. 1a, §2.1) gives the task: a torque-limited pendulum swung up from
 hanging, 60 Hz, 60 s trials. Its constants are Doya's (2000, *Reinforcement Learning in
-Continuous Time and Space*), which 001 does not give (REFERENCES.md, "CTD").
+Continuous Time and Space*), which 001 does not give.
 ``models/pendulum/pendulum.xml`` repeats them (XML cannot import Python); the suite tests
 check that the compiled model agrees.
 """

@@ -113,7 +113,7 @@ class OverheadCameraDriver(Policy):
         self.profile, self.camera, self.dt = profile, camera, float(dt)
         self.pixel_noise, self.gain = float(pixel_noise), float(gain)
         self.rng = np.random.default_rng(seed)
-        self.track = self.env.track
+        self.track = self.env.task.track
         self.reset()
 
     def reset(self) -> None:
@@ -122,7 +122,7 @@ class OverheadCameraDriver(Policy):
     def measure(self) -> float:
         """The arc position the camera sees: the marker's projection plus pixel noise, back on
         the marker's plane, onto the track."""
-        marker = self.env.marker_position()
+        marker = self.env.physics.marker_position()
         pixel = self.camera.pixels(marker) + self.pixel_noise * self.rng.standard_normal(2)
         seen = self.camera.ground_point(pixel, float(marker[2]))
         # The marker sits behind the guide on the car's centreline: the track point nearest to
@@ -145,6 +145,6 @@ def camera_driver(env, *, seed: int = 0) -> OverheadCameraDriver:
     """The overhead-camera driver for ``env`` (the profile is planned once per process)."""
     key = (constants.TRACK.length, LATERAL_LIMIT, ACCELERATION_LIMIT, BRAKING_LIMIT, TOP_SPEED, PROFILE_STEP)
     if key not in _PROFILES:
-        _PROFILES[key] = plan_speed_profile(env.unwrapped.track)
+        _PROFILES[key] = plan_speed_profile(env.unwrapped.task.track)
     return OverheadCameraDriver(env, _PROFILES[key], overhead_camera(env, CAMERA_WIDTH, CAMERA_HEIGHT),
                                 dt=env.unwrapped.dt, seed=seed)

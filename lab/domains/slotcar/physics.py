@@ -1,5 +1,5 @@
-"""Named accessors of the slotcar's true (noise-free) physics, dm_control style. Mixed into
-every slotcar task."""
+"""Named accessors of the slotcar's true (noise-free) physics, dm_control style
+(``env.unwrapped.physics``)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import numpy as np
 from lab.angles import wrap_float
 from lab.domains.slotcar import constants
 from lab.domains.slotcar.track import Track
+from lab.envs import Physics
 
 
 JOINTS = ("x", "y", "z", "yaw", "roll", "pitch", "axle")  # the model's joints: the state's coordinates
@@ -17,17 +18,16 @@ JOINTS = ("x", "y", "z", "yaw", "roll", "pitch", "axle")  # the model's joints: 
 
 def _joint_accessor(joint: str, field: str):
     def accessor(self) -> float:
-        return float(getattr(self._physics.data.joint(joint), field)[0])
+        return float(getattr(self.data.joint(joint), field)[0])
 
     accessor.__name__ = f"{joint}_{'position' if field == 'qpos' else 'velocity'}"
     accessor.__doc__ = f"Joint ``{joint}``'s {'position' if field == 'qpos' else 'velocity'} (m or rad, per second for a velocity)."
     return accessor
 
 
-class SlotcarPhysics:
-    """Accessors over ``self._physics`` (the task env's noise-free ``lab.sim.Simulation``): one
-    per joint position and velocity (``yaw_position``, ``axle_velocity`` ...) and the car's
-    place on the track."""
+class SlotcarPhysics(Physics):
+    """The slotcar's physics: one accessor per joint position and velocity (``yaw_position``,
+    ``axle_velocity`` ...) and the car's place on the track."""
 
     track: Track = constants.TRACK
     # The accessor of each task-state coordinate, in ``state_names`` order.
@@ -35,14 +35,14 @@ class SlotcarPhysics:
 
     def guide_position(self) -> np.ndarray:
         """World position (m) of the guide pin's tip, in the slot while the car is slotted."""
-        return self._physics.data.site("guide_tip").xpos.copy()
+        return self.data.site("guide_tip").xpos.copy()
 
     def marker_position(self) -> np.ndarray:
         """World position (m) of the roof marker the overhead camera tracks."""
-        return self._physics.data.site("marker").xpos.copy()
+        return self.data.site("marker").xpos.copy()
 
     def _guide_on_track(self) -> tuple[float, float]:
-        x, y, _ = self._physics.data.site("guide_tip").xpos.tolist()
+        x, y, _ = self.data.site("guide_tip").xpos.tolist()
         return self.track.nearest(x, y)
 
     def arc_position(self) -> float:
@@ -55,11 +55,11 @@ class SlotcarPhysics:
 
     def yaw_rate(self) -> float:
         """The car body's angular velocity about the vertical (rad/s)."""
-        return float(self._physics.data.body("car").cvel[2])
+        return float(self.data.body("car").cvel[2])
 
     def velocity(self) -> np.ndarray:
         """World velocity (m/s, x and y) of the car body's frame origin (the guide)."""
-        data = self._physics.data
+        data = self.data
         return np.array([data.joint("x").qvel[0], data.joint("y").qvel[0]])
 
     def speed(self) -> float:
@@ -73,7 +73,7 @@ class SlotcarPhysics:
 
     def slip_angle(self) -> float:
         """Angle between the car's heading and the velocity of its chassis' centre (rad)."""
-        data = self._physics.data
+        data = self.data
         yaw = self.yaw_position()
         # The body frame's origin (the guide) moves at (x_dot, y_dot); the chassis centre adds
         # the yaw rate times its lever arm (roll and pitch stay small on a slotted car).
@@ -87,7 +87,7 @@ class SlotcarPhysics:
     def deslotted(self) -> bool:
         """True once the guide has left the slot: lifted above the surface, pushed past a wall,
         or swivelled beyond its stop (``constants.GUIDE_SWIVEL_LIMIT``)."""
-        x, y, z = self._physics.data.site("guide_tip").xpos.tolist()
+        x, y, z = self.data.site("guide_tip").xpos.tolist()
         if z > 0.0:
             return True
         s, lateral = self.track.nearest(x, y)
@@ -130,7 +130,7 @@ class OverheadCamera:
 
 def overhead_camera(env, width: int, height: int) -> OverheadCamera:
     """The projection of ``env``'s overhead camera for frames of ``width`` × ``height``."""
-    camera = env.unwrapped._physics.model.cam(constants.OVERHEAD_CAMERA)  # fixed in the world body
+    camera = env.unwrapped.physics.model.cam(constants.OVERHEAD_CAMERA)  # fixed in the world body
     if camera.bodyid[0] != 0 or not np.allclose(camera.quat, [1.0, 0.0, 0.0, 0.0]):
         raise ValueError(f"camera {constants.OVERHEAD_CAMERA!r} must be fixed in the world, looking straight down "
                          "with image x along world x")

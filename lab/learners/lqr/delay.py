@@ -67,6 +67,26 @@ class DelayedStatePredictor:
         """The filtered estimate of the state ``delay`` steps ago."""
         return self._posterior.copy()
 
+    @property
+    def remembered_commands(self) -> list[np.ndarray]:
+        """The commands issued since the measured instant, oldest first (``delay`` of them)."""
+        return list(self._commands)
+
+    def remember(self, commands) -> None:
+        """Take ``commands`` (oldest first) as the ones issued since the measured instant, each
+        pushing out the oldest remembered one, without moving the estimate: a predictor started
+        partway into a trial whose commands another part of the learner kept."""
+        for command in commands:
+            self._commands.append(command)
+            self._commands.popleft()
+
+    def continue_from(self, other: DelayedStatePredictor) -> None:
+        """Carry ``other``'s estimate and remembered commands over (a re-planned model's new
+        predictor goes on from where the old one was); the delays must agree."""
+        if other.delay != self.delay:
+            raise ValueError(f"cannot continue from a predictor with delay {other.delay}; this one's is {self.delay}")
+        self._prior, self._posterior, self._commands = other._prior, other._posterior, other._commands
+
     def commanded(self, u) -> None:
         """Record the command just issued (advancing the delayed estimate by one step)."""
         u = np.atleast_1d(np.asarray(u, dtype=np.float64)).copy()

@@ -21,6 +21,7 @@ from itertools import product
 import numpy as np
 import scipy.signal
 
+from lab.learners.policy_id.policies import as_sequences
 from lab.policy import Policy
 
 
@@ -50,9 +51,16 @@ class LaggedLinearPolicy(Policy):
                                         commands[k - past : k][::-1].ravel(), [1.0]]))
         return np.array(rows), first
 
-    def fit(self, measurements: np.ndarray, commands: np.ndarray) -> LaggedLinearPolicy:
-        measurements = np.asarray(measurements, dtype=np.float64)
-        commands = np.asarray(commands, dtype=np.float64).reshape(len(measurements), -1)
+    def fit(self, demos) -> LaggedLinearPolicy:
+        """Learn from one recorded trial (a ``lab.data.Demonstrations`` or list holding one
+        ``Trajectory``, or the trajectory): its observations are the measurements, its actions
+        the commands given after each (its lags reach across the trial, so it takes one). The
+        alignment of measurement and past commands is chosen on the trial's last
+        ``validation_fraction``. Returns self."""
+        trials = as_sequences(demos)
+        if len(trials) != 1:
+            raise ValueError(f"demos: LaggedLinearPolicy learns from one trial (its lags reach across it); got {len(trials)}")
+        measurements, commands = trials[0].observations, trials[0].actions
         split = int(round(len(measurements) * (1 - self.validation_fraction)))
         best = None
         for lag, past in product(self.lags, self.past_choices):

@@ -35,8 +35,8 @@ Excitation must lie within the smoothing's band: commands that are white from st
 are smoothed away and leave only their feedback part, collinear with the state.
 
 Until a model is usable (no field active upright, or no stabilising Riccati solution) it
-explores: Gaussian commands of ``exploration_std``. ``learn_demonstration`` feeds a recorded
-demonstration through the same pipeline, in order, as if it were being watched live.
+explores: Gaussian commands of ``exploration_std``. ``fit(demos)`` feeds a recorded
+demonstration (or several) through the same pipeline, in order, as if it were being watched live.
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ import scipy.signal
 
 from lab.learners.lqr.delay import DelayedStatePredictor
 from lab.learners.lqr.policy_iteration import riccati_gain
+from lab.learners.policy_id.policies import as_sequences
 from lab.learners.rfwr import RFWR
 from lab.policy import Policy
 
@@ -167,15 +168,19 @@ class PredictiveLQR(Policy):
             self._predictor.commanded(action)
         self._steps += 1
 
-    def learn_demonstration(self, measurements: np.ndarray, commands: np.ndarray) -> None:
-        """Learn from a recorded trial: ``measurements`` (T, 2 n_axes) as ``act`` would have
-        received them, ``commands`` (T, n_axes) the commands given after each."""
-        self.reset()
-        for measured, command in zip(measurements, commands):
-            self._learn_measurement(np.asarray(measured, dtype=np.float64))
-            self._commands.append(np.atleast_1d(np.asarray(command, dtype=np.float64)).copy())
-            self._steps += 1
-        self.reset()
+    def fit(self, demos) -> PredictiveLQR:
+        """Learn from recorded trials (a ``lab.data.Demonstrations``, a ``Trajectory`` or a list
+        of them), each in turn, the model learning on: a trial's observations (T, 2 n_axes)
+        are the measurements as ``act`` would have received them, its actions (T, n_axes) the
+        commands given after each. Returns self."""
+        for trial in as_sequences(demos):
+            self.reset()
+            for measured, command in zip(trial.observations, trial.actions):
+                self._learn_measurement(measured)
+                self._commands.append(command.copy())
+                self._steps += 1
+            self.reset()
+        return self
 
     # ---------------------------------------------------------------- learning
     def _learn_measurement(self, measured: np.ndarray) -> None:
@@ -272,27 +277,22 @@ class PredictiveLQR(Policy):
         previous = self._predictor
         self._predictor = DelayedStatePredictor(A, B, C, W, V, delay)
         if previous is not None and previous.delay == delay:  # carry the estimate and the remembered commands over
-            self._predictor._prior = previous._prior
-            self._predictor._posterior = previous._posterior
-            self._predictor._commands = previous._commands
+            self._predictor.continue_from(previous)
         elif delay:
-            for command in list(self._commands)[-delay:]:
-                self._predictor._commands.append(command)
-                self._predictor._commands.popleft()
+            self._predictor.remember(list(self._commands)[-delay:])
         self._started = previous is not None and self._started
 
     def _state_for_control(self, measured: np.ndarray) -> np.ndarray:
         predictor = self._predictor
         if not self._started:  # first sight: believe it, at rest
             predictor.reset(predictor.C.T @ measured)
-            for command in list(self._commands)[-predictor.delay:] if predictor.delay else ():
-                predictor._commands.append(command)
-                predictor._commands.popleft()
+            if predictor.delay:
+                predictor.remember(list(self._commands)[-predictor.delay:])
             self._started = True
         current = predictor.update(measured)
         if self.delay_handling != "augment":
             return current
-        remembered = list(predictor._commands)  # oldest first: u_{k-d} ... u_{k-1}
+        remembered = predictor.remembered_commands  # oldest first: u_{k-d} ... u_{k-1}
         return np.concatenate([predictor.delayed_estimate, *remembered])
 
 

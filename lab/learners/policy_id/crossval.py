@@ -84,7 +84,7 @@ def _evaluate(learner: PolicyLearner, sequences: list[Segment], points: list[dic
               n_folds: int, base: dict[str, Any] | None = None) -> list[float]:
     """Time-blocked CV scores of ``learner`` at each grid point (same folds for all).
 
-    The loop runs fold by fold; the candidates of one fold share a ``_cv_cache`` dict, so a
+    The loop runs fold by fold; the candidates of one fold share a cache dict (``fit_resolved``'s ``cache``), so a
     learner can reuse work that does not depend on the hyperparameter being varied (e.g. a
     kernel matrix across penalties).
     """
@@ -93,8 +93,8 @@ def _evaluate(learner: PolicyLearner, sequences: list[Segment], points: list[dic
     base = learner.get_params() if base is None else base
     params = [{**base, **point} for point in points]
     candidates = [learner.clone(**p) for p in params]
-    needs = [c._min_length_for(p) for c, p in zip(candidates, params)]
-    gap = max(c._memory_for(p) for c, p in zip(candidates, params))
+    needs = [c.min_length_for(p) for c, p in zip(candidates, params)]
+    gap = max(c.memory_for(p) for c, p in zip(candidates, params))
     predicted: list[list[np.ndarray]] = [[] for _ in points]
     actual: list[np.ndarray] = []
     failed = [False] * len(points)
@@ -107,14 +107,11 @@ def _evaluate(learner: PolicyLearner, sequences: list[Segment], points: list[dic
             if failed[j] or not train:
                 failed[j] = True
                 continue
-            candidate._cv_cache = cache
             try:
-                candidate._fit_resolved(train, params[j])
-                predicted[j].extend(candidate._predict_sequence(piece) for piece in held)
+                candidate.fit_resolved(train, params[j], cache=cache)
+                predicted[j].extend(candidate.predict_sequence(piece) for piece in held)
             except (ValueError, np.linalg.LinAlgError):
                 failed[j] = True
-            finally:
-                del candidate._cv_cache
     scores = []
     for j in range(len(points)):
         score = float("inf") if failed[j] else normalised_mse(predicted[j], actual, variance)

@@ -20,6 +20,7 @@ alone): the copycat failure (Wen et al. 2020), which we saw make DAgger worse ea
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -34,6 +35,42 @@ from lab.rollout import rollout
 __all__ = ["DAgger"]
 
 
+@dataclass(frozen=True)
+class BetaSchedule:
+    """DAgger's mixing: the probability ``values[r]`` that the expert's action is executed in
+    round ``r``'s rollouts, one value per round 0..iterations."""
+
+    values: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        for v in self.values:
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"beta values must be in [0, 1], got {list(self.values)}")
+
+    @classmethod
+    def ross(cls, p: float, rounds: int) -> BetaSchedule:
+        """Ross et al.'s ``beta_r = p ** (r + 1)`` (the demonstrations play their ``beta_1 = 1``);
+        ``p = 0`` is pure DAgger."""
+        return cls(tuple(p ** (r + 1) for r in range(rounds)) if p > 0 else (0.0,) * rounds)
+
+    @classmethod
+    def of(cls, beta: float | Sequence[float] | BetaSchedule, rounds: int) -> BetaSchedule:
+        """A schedule from DAgger's ``beta`` argument: a schedule, a number ``p`` (``ross``) or
+        one value per round."""
+        if isinstance(beta, BetaSchedule):
+            schedule = beta
+        elif isinstance(beta, (int, float, np.integer, np.floating)):
+            schedule = cls.ross(float(beta), rounds)
+        else:
+            schedule = cls(tuple(float(v) for v in beta))
+        if len(schedule.values) != rounds:
+            raise ValueError(f"beta has {len(schedule.values)} values; expected {rounds} (one per round 0..iterations)")
+        return schedule
+
+    def __getitem__(self, round_: int) -> float:
+        return self.values[round_]
+
+
 class DAgger:
     """Iterative data aggregation around any ``PolicyLearner``.
 
@@ -46,7 +83,7 @@ class DAgger:
         rollouts: rollouts per round.
         beta: probability that the expert's action is executed in a round's rollouts: a number
             ``p`` for Ross et al.'s schedule ``beta_r = p ** (r + 1)`` (the demonstrations
-            play their ``beta_1 = 1``), or a sequence with one value per round 0..iterations.
+            play their ``beta_1 = 1``), a sequence with one value per round 0..iterations, or a ``BetaSchedule``.
             The default 0 runs the learner alone.
         expert_sees: "observation", "state" (privileged true state) or a function.
         seed: seeds the rollout seeds and the beta draws.
@@ -73,19 +110,14 @@ class DAgger:
         self.expert_sees = expert_sees
         self.seed = seed
 
-    def _betas(self) -> list[float]:
-        n = int(self.iterations) + 1
-        if isinstance(self.beta, (int, float, np.integer, np.floating)):
-            b = float(self.beta)
-            values = [b ** (r + 1) for r in range(n)] if b > 0 else [0.0] * n
-        else:
-            values = [float(v) for v in self.beta]
-            if len(values) != n:
-                raise ValueError(f"beta has {len(values)} values; expected {n} (one per round 0..iterations)")
-        for v in values:
-            if not 0.0 <= v <= 1.0:
-                raise ValueError(f"beta values must be in [0, 1], got {values}")
-        return values
+    def _rollout(self, policy: PolicyLearner, rng: np.random.Generator, beta: float | None = None):
+        """One rollout of ``policy`` with the expert labelling every state (and, with ``beta``,
+        its action executed with that probability, drawn from ``rng``); the trajectory and the
+        labelling wrapper."""
+        mixing = {} if beta is None else {"beta": beta, "rng": rng}
+        supervised = Supervised(policy, self.expert, self.env, expert_sees=self.expert_sees, **mixing)
+        traj = rollout(self.env, supervised, steps=int(self.steps), seed=int(rng.integers(2**31)))
+        return traj, supervised
 
     def fit(self, demos: Any) -> DAgger:
         """Run the rounds from ``demos`` (``Demonstrations`` or trajectories); returns self."""
@@ -94,7 +126,7 @@ class DAgger:
         check_positive(self.iterations, "iterations", integer=True, allow_zero=True)
         check_positive(self.steps, "steps", integer=True)
         check_positive(self.rollouts, "rollouts", integer=True)
-        betas = self._betas()
+        betas = BetaSchedule.of(self.beta, int(self.iterations) + 1)
         as_sequences(demos)  # validate early, with the usual messages
         data: list[Any] = list(demos.trajectories) if hasattr(demos, "trajectories") else (
             [demos] if hasattr(demos, "observations") else list(demos))
@@ -108,22 +140,18 @@ class DAgger:
             self.policies_.append(policy)
             beta = betas[round_]
             collected, errors, returns, failures = [], [], [], 0
+            measured = []  # the pure policy's rollouts: the round's closed-loop measures
             for r in range(int(self.rollouts)):
-                supervised = Supervised(policy, self.expert, self.env, beta=beta, rng=rng, expert_sees=self.expert_sees)
-                traj = rollout(self.env, supervised, steps=int(self.steps), seed=int(rng.integers(2**31)))
-                labels = np.asarray(supervised.labels)
-                collected.append((traj, labels))
+                traj, supervised = self._rollout(policy, rng, beta=beta)
+                collected.append((traj, np.asarray(supervised.labels)))
                 if beta == 0.0:
-                    errors.append(np.asarray(supervised.commands) - labels)
-                    returns.append(float(traj.info["return"]))
-                    failures += bool(traj.info["terminated"])
+                    measured.append((traj, supervised))
             if beta > 0.0:  # measure the pure policy separately
-                for _ in range(int(self.rollouts)):
-                    supervised = Supervised(policy, self.expert, self.env, expert_sees=self.expert_sees)
-                    traj = rollout(self.env, supervised, steps=int(self.steps), seed=int(rng.integers(2**31)))
-                    errors.append(np.asarray(supervised.commands) - np.asarray(supervised.labels))
-                    returns.append(float(traj.info["return"]))
-                    failures += bool(traj.info["terminated"])
+                measured = [self._rollout(policy, rng) for _ in range(int(self.rollouts))]
+            for traj, supervised in measured:
+                errors.append(np.asarray(supervised.commands) - np.asarray(supervised.labels))
+                returns.append(float(traj.info["return"]))
+                failures += bool(traj.info["terminated"])
             err = np.concatenate(errors, axis=0)
             self.history_.append({
                 "round": round_,

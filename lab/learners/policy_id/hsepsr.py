@@ -206,10 +206,10 @@ class HSEPSRPolicy(PolicyLearner):
         check_positive(self.refine, "refine", integer=True, allow_zero=True)
         check_seed(self.seed)
 
-    def _min_length_for(self, params: dict[str, Any]) -> int:
+    def min_length_for(self, params: dict[str, Any]) -> int:
         return 2 * int(params["window"]) + 2
 
-    def _memory_for(self, params: dict[str, Any]) -> int:
+    def memory_for(self, params: dict[str, Any]) -> int:
         return 2 * int(params["window"]) + 1
 
     def _length_reason(self, params: dict[str, Any]) -> str:
@@ -273,7 +273,7 @@ class HSEPSRPolicy(PolicyLearner):
     def _fit(self, sequences: list[Segment], params: dict[str, Any]) -> None:
         k = int(params["window"])
         ridge, kbr_reg = float(params["ridge"]), float(params["kbr_reg"])
-        cache = getattr(self, "_cv_cache", None)
+        cache = self._fit_cache
         key = ("features", *(params[name] for name in self._FEATURE_PARAMS))
         if cache is not None and key in cache:
             features = cache[key]
@@ -372,7 +372,7 @@ class HSEPSRPolicy(PolicyLearner):
         self.state_ = self._condition(self._pending, gamma)
         self._pending = None
 
-    def _predict_sequence(self, seq: Segment) -> np.ndarray:
+    def predict_sequence(self, seq: Segment) -> np.ndarray:
         # Features of all rows at once, then the act/observe recursion.
         o, a = self._standardised(seq)
         phi, gamma = self.input_features_(o), self._gamma(a)

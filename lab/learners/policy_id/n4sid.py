@@ -93,11 +93,11 @@ class N4SIDPolicy(PolicyLearner):
             grids["order"] = tuple(range(1, int(self.max_order) + 1))
         return grids
 
-    def _min_length_for(self, params: dict[str, Any]) -> int:
+    def min_length_for(self, params: dict[str, Any]) -> int:
         h = int(params["horizon"])
         return 2 * h + 1 if params["method"] == "n4sid" else h + 2
 
-    def _memory_for(self, params: dict[str, Any]) -> int:
+    def memory_for(self, params: dict[str, Any]) -> int:
         return int(params["horizon"]) * (2 if params["method"] == "n4sid" else 1)
 
     def _length_reason(self, params: dict[str, Any]) -> str:
@@ -211,7 +211,7 @@ class N4SIDPolicy(PolicyLearner):
         self.state_ = self.A_ @ self.state_ + self.B_ @ self._pending + self.K_ @ innovation
         self._pending = self._pending_prediction = None
 
-    def _predict_sequence(self, seq: Segment) -> np.ndarray:
+    def predict_sequence(self, seq: Segment) -> np.ndarray:
         # The predictor as one linear recursion: z' = (A - K C) z + (B - K D) o + K a.
         self._reset()
         O = seq.observations - self.observation_mean_

@@ -1,4 +1,4 @@
-"""The policy face every demonstration learner shares (DESIGN.md, "Policies").
+"""The policy face every demonstration learner shares (docs/architecture.md, section 3).
 
 A ``PolicyLearner`` is both an estimator and a policy:
 
@@ -165,8 +165,8 @@ class PolicyLearner(Policy):
 
     Subclasses implement ``_fit(segments, params)`` (every hyperparameter resolved, no
     ``"auto"`` left), ``_reset``, ``_act`` and ``_observe``. They may override
-    ``_predict_sequence`` with a vectorised equivalent of the filter loop; ``_min_length_for``
-    and ``_memory_for`` when they need a history (length checks, cross-validation gap);
+    ``predict_sequence`` with a vectorised equivalent of the filter loop; ``min_length_for``
+    and ``memory_for`` when they need a history (length checks, cross-validation gap);
     ``_resolve_for_data`` for choices that depend on the data size; ``_cv_grids`` for
     cross-validated choices other than ``"auto"``. ``auto_grids`` maps a hyperparameter to the
     candidates tried when it is ``"auto"``.
@@ -196,11 +196,11 @@ class PolicyLearner(Policy):
         args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
         return f"{type(self).__name__}({args})"
 
-    def _min_length_for(self, params: dict[str, Any]) -> int:
+    def min_length_for(self, params: dict[str, Any]) -> int:
         """Shortest trajectory a fit with resolved ``params`` accepts (history learners need more)."""
         return 1
 
-    def _memory_for(self, params: dict[str, Any]) -> int:
+    def memory_for(self, params: dict[str, Any]) -> int:
         """How many samples of past or future a training sample's features reach (the CV gap)."""
         return 0
 
@@ -243,7 +243,7 @@ class PolicyLearner(Policy):
             chosen, scores = choose_hyperparameters(self, sequences, grids, base=base)
         else:
             chosen, scores = {}, []
-        self._fit_resolved(sequences, {**base, **chosen})
+        self.fit_resolved(sequences, {**base, **chosen})
         self.chosen_params_ = dict(chosen)
         self.cv_scores_ = scores
         return self
@@ -257,10 +257,10 @@ class PolicyLearner(Policy):
         """The fewest samples a trajectory needs for ``fit`` to accept it (with cross-validated
         hyperparameters, for their least demanding candidate)."""
         self._check_params()
-        return self._min_length_for(self._lenient_params())
+        return self.min_length_for(self._lenient_params())
 
     def _check_lengths(self, sequences: list[Segment], params: dict[str, Any]) -> None:
-        need = self._min_length_for(params)
+        need = self.min_length_for(params)
         for i, seq in enumerate(sequences):
             if seq.T < need:
                 raise ValueError(
@@ -271,8 +271,19 @@ class PolicyLearner(Policy):
     def _fit(self, sequences: list[Segment], params: dict[str, Any]) -> None:
         raise NotImplementedError
 
-    def _fit_resolved(self, sequences: list[Segment], params: dict[str, Any]) -> PolicyLearner:
-        """Fit with every hyperparameter already resolved (``fit`` and cross-validation)."""
+    def fit_resolved(self, sequences: list[Segment], params: dict[str, Any],
+                     cache: dict[Any, Any] | None = None) -> PolicyLearner:
+        """Fit with every hyperparameter already resolved (``fit`` and cross-validation).
+        ``cache``: a dict the candidates of one cross-validation fold share, so that ``_fit``
+        can reuse work that does not depend on the hyperparameter being varied (``_fit`` reads
+        it as ``self._fit_cache``; None outside cross-validation)."""
+        self._fit_cache = cache
+        try:
+            return self._fit_checked(sequences, params)
+        finally:
+            self._fit_cache = None
+
+    def _fit_checked(self, sequences: list[Segment], params: dict[str, Any]) -> PolicyLearner:
         self._check_lengths(sequences, params)
         if hasattr(self, "params_"):  # a failed refit leaves the learner unfitted, not half-updated
             del self.params_
@@ -328,9 +339,9 @@ class PolicyLearner(Policy):
                 f"{seq.actions.shape}; this policy was fitted on {self.observation_dim_} "
                 f"observation and {self.action_dim_} action columns"
             )
-        return self._predict_sequence(seq)
+        return self.predict_sequence(seq)
 
-    def _predict_sequence(self, seq: Segment) -> np.ndarray:
+    def predict_sequence(self, seq: Segment) -> np.ndarray:
         """The filter loop itself; subclasses may vectorise it (same numbers)."""
         self._reset()
         out = np.empty_like(seq.actions)

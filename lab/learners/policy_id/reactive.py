@@ -48,7 +48,7 @@ class MeanPolicy(PolicyLearner):
     def _act(self, observation: np.ndarray) -> np.ndarray:
         return self.mean_action_.copy()
 
-    def _predict_sequence(self, seq: Segment) -> np.ndarray:
+    def predict_sequence(self, seq: Segment) -> np.ndarray:
         return np.tile(self.mean_action_, (seq.T, 1))
 
 
@@ -58,11 +58,11 @@ class _Reactive(PolicyLearner):
     lags: Any
     use_previous_action: bool
 
-    def _memory_for(self, params: dict[str, Any]) -> int:
+    def memory_for(self, params: dict[str, Any]) -> int:
         return int(params["lags"]) + (1 if params["use_previous_action"] else 0)
 
-    def _min_length_for(self, params: dict[str, Any]) -> int:
-        return self._memory_for(params) + 1
+    def min_length_for(self, params: dict[str, Any]) -> int:
+        return self.memory_for(params) + 1
 
     def _length_reason(self, params: dict[str, Any]) -> str:
         return f"lags={params['lags']}, use_previous_action={params['use_previous_action']}"
@@ -85,7 +85,7 @@ class _Reactive(PolicyLearner):
 
     def _training_rows(self, sequences: list[Segment], params: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         lags, use_prev = int(params["lags"]), bool(params["use_previous_action"])
-        skip = self._memory_for(params)
+        skip = self.memory_for(params)
         self.fill_action_ = np.concatenate([s.actions for s in sequences]).mean(axis=0)
         X = np.concatenate([self._raw_inputs(s, lags, use_prev, self.fill_action_)[skip:] for s in sequences])
         Y = np.concatenate([s.targets[skip:] for s in sequences])
@@ -120,7 +120,7 @@ class _Reactive(PolicyLearner):
         self._past_act = (self._past_act + [action])[-keep:]
         self._pending = None
 
-    def _predict_sequence(self, seq: Segment) -> np.ndarray:
+    def predict_sequence(self, seq: Segment) -> np.ndarray:
         # Vectorised: the same inputs the act/observe loop builds, all rows at once.
         self._reset()
         X = self._raw_inputs(seq, self.lags_, self.use_previous_action_, self.fill_action_)
@@ -253,14 +253,14 @@ class KernelPolicy(_Reactive):
         if params["approximation"] != "auto" or params["estimator"] != "ridge":
             return params
         # The training rows of the whole set decide; the folds then use the same solver.
-        skip = max(self._memory_for({**params, "lags": 0 if params["lags"] == AUTO else params["lags"]}), 0)
+        skip = max(self.memory_for({**params, "lags": 0 if params["lags"] == AUTO else params["lags"]}), 0)
         rows = sum(max(s.T - skip, 0) for s in sequences)
         return {**params, "approximation": "exact" if rows <= self.exact_max_samples else "nystroem"}
 
     def _fit(self, sequences: list[Segment], params: dict[str, Any]) -> None:
         X, Y = self._training_rows(sequences, params)
         # Cross-validation shares, within a fold, what does not depend on the penalty.
-        cache = getattr(self, "_cv_cache", None)
+        cache = self._fit_cache
         key = ("inputs", params["lags"], params["use_previous_action"], params["bandwidth_scale"])
         if cache is not None and key in cache:
             self.input_scaler_, Xs, self.bandwidth_ = cache[key]

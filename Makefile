@@ -26,8 +26,8 @@ reproduce: $(STAMP)
 
 # One BLAS thread per process: the lab's matrices are small, parallelism comes from jobs, and
 # multi-threaded OpenBLAS on small matrices is 10-100x slower on a shared 2-core machine.
-# Two test workers: the machine's 2 cores (CI's too). The import-linter contracts (DESIGN.md's layers,
-# in pyproject.toml) are one of the tests (tests/test_layers.py).
+# Two test workers: the machine's 2 cores (CI's too). The import-linter contracts (the layers of
+# docs/architecture.md, in pyproject.toml) are one of the tests (tests/test_layers.py).
 test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n 2
 

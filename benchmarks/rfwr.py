@@ -62,7 +62,7 @@ def rfwr_update(quick: bool) -> dict:
         def run(engine: str, base=base, X=X, Y=Y):
             def go():
                 model = copy.deepcopy(base)  # every repeat starts from the same trained state
-                model._engine = engine
+                model.engine = engine
                 model.update_batch(X, Y)
             return go
 

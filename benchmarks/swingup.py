@@ -96,12 +96,8 @@ def _native_rollouts(allowed: bool):
     if allowed:
         yield
         return
-    native = lab.rollout._native_rollout
-    lab.rollout._native_rollout = lambda *args, **kwargs: None
-    try:
+    with lab.rollout.python_loop_only():
         yield
-    finally:
-        lab.rollout._native_rollout = native
 
 
 def _with_engine(agent, engine: str):
@@ -109,7 +105,7 @@ def _with_engine(agent, engine: str):
     agent = copy.deepcopy(agent)
     for part in (agent.critic, agent.model, agent.actor):
         if hasattr(part, "rfwr_"):  # Doya's RBF critic has no RFWR
-            part.rfwr_._engine = engine
+            part.rfwr_.engine = engine
     return agent
 
 

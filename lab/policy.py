@@ -1,4 +1,4 @@
-"""The policy face shared by experts and learned policies (DESIGN.md, "Policies").
+"""The policy face shared by experts and learned policies (docs/architecture.md, section 3).
 
 A policy is the dual of an environment: observations in, actions out. ``reset()`` starts an
 episode, ``act(o)`` returns the expected action given everything seen so far, and

@@ -103,12 +103,12 @@ def test_an_rfwr_sample_that_could_overflow_its_statistics_is_refused_and_change
     model = RFWR(2, 1)
     rng = np.random.default_rng(0)
     model.update_batch(rng.uniform(-1, 1, (50, 2)), rng.uniform(-1, 1, 50))
-    before = model._S[: model._K].copy(), model.n_updates_
+    before = model.fields.rows[: model.n_fields].copy(), model.n_updates_
     with pytest.raises(ValueError, match=r"y\[0\] is 1e\+160, beyond ±1e\+30"):
         model.update([0.1, 0.2], [1e160])  # was: 80 state entries inf, a RuntimeWarning only
     with pytest.raises(ValueError, match=r"X\[3, 1\] is -1e\+40"):
         model.update_batch(np.r_[np.zeros((3, 2)), [[0.0, -1e40]]], np.zeros(4))
-    np.testing.assert_array_equal(model._S[: model._K], before[0])
+    np.testing.assert_array_equal(model.fields.rows[: model.n_fields], before[0])
     assert model.n_updates_ == before[1]
 
 

@@ -345,7 +345,7 @@ def _compiled_and_python_runs(options: dict, *, trials: int, steps: int):
     for compiled_step in (True, False):
         agent = swingup_agent(seed=3, **options)
         agent.use_compiled_step = compiled_step
-        assert agent._compiled_step_applies() is compiled_step
+        assert agent.compiled_step_applies() is compiled_step
         curves = learning_run(env, agent, trials=trials, steps=steps, mental_trials=1, mental_start=(np.pi, 0.05),
                               seed=3)
         runs.append((curves, agent))
@@ -364,7 +364,7 @@ def test_compiled_agent_step_gives_the_python_steps_numbers_bit_for_bit(prime):
     for part in ("critic", "model", "actor") if prime.get("model") != "true" else ("critic", "actor"):
         a, b = getattr(fast, part).rfwr_, getattr(slow, part).rfwr_
         assert a.n_updates_ == b.n_updates_ > 0, part
-        np.testing.assert_array_equal(a._S[: a._K], b._S[: b._K], err_msg=part)
+        np.testing.assert_array_equal(a.fields.rows[: a.n_fields], b.fields.rows[: b.n_fields], err_msg=part)
     assert getattr(fast.model, "speed_seen_", 0) == getattr(slow.model, "speed_seen_", 0)
 
 
@@ -382,26 +382,26 @@ def test_compiled_agent_step_with_the_rbf_critic_agrees_with_the_python_step(par
     assert np.any(fast.critic.w_ != 0)
     a, b = fast.actor.rfwr_, slow.actor.rfwr_
     assert a.n_updates_ == b.n_updates_ > 0
-    np.testing.assert_allclose(a._S[: a._K], b._S[: b._K], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a.fields.rows[: a.n_fields], b.fields.rows[: b.n_fields], rtol=1e-9, atol=1e-12)
 
 
 def test_compiled_agent_step_is_used_only_where_it_applies():
     agent = CTDAgent(dt=1 / 60, u_max=5.0)
-    assert agent._compiled_step_applies()
-    agent.critic.rfwr_._engine = "vectorized"  # a NumPy-engine RFWR takes the Python step
-    assert not agent._compiled_step_applies()
+    assert agent.compiled_step_applies()
+    agent.critic.rfwr_.engine = "vectorized"  # a NumPy-engine RFWR takes the Python step
+    assert not agent.compiled_step_applies()
     # A fixed model with a constant ∂f/∂u (the pendulum's equations) and the RBF critic are covered ...
-    assert CTDAgent(dt=1 / 60, u_max=5.0, model=PendulumDynamics())._compiled_step_applies()
+    assert CTDAgent(dt=1 / 60, u_max=5.0, model=PendulumDynamics()).compiled_step_applies()
     features = PeriodicRBF()
-    assert CTDAgent(dt=1 / 60, u_max=5.0, critic=LinearCritic(features, features.n_features))._compiled_step_applies()
+    assert CTDAgent(dt=1 / 60, u_max=5.0, critic=LinearCritic(features, features.n_features)).compiled_step_applies()
     # ... other models and feature maps are not.
     class TrueModelWithoutConstant(PendulumDynamics):
         constant_jacobian_u = None
 
-    assert not CTDAgent(dt=1 / 60, u_max=5.0, model=TrueModelWithoutConstant())._compiled_step_applies()
-    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=LinearCritic(_quadratic_features, 3))._compiled_step_applies()
-    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(target="td"))._compiled_step_applies()
-    assert not CTDAgent(dt=1 / 60, u_max=5.0, reward_fn=lambda x: -x[0] ** 2)._compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, model=TrueModelWithoutConstant()).compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=LinearCritic(_quadratic_features, 3)).compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(target="td")).compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, reward_fn=lambda x: -x[0] ** 2).compiled_step_applies()
 
 
 def test_compiled_agent_step_refuses_parts_of_other_sizes():
@@ -409,8 +409,8 @@ def test_compiled_agent_step_refuses_parts_of_other_sizes():
     take the Python step (which names what is wrong) rather than write out of bounds."""
     features = PeriodicRBF()
     short = LinearCritic(features, features.n_features - 1)
-    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=short)._compiled_step_applies()
-    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(n_in=3, norm_in=(1, 3, 1)))._compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=short).compiled_step_applies()
+    assert not CTDAgent(dt=1 / 60, u_max=5.0, critic=RFWRCritic(n_in=3, norm_in=(1, 3, 1))).compiled_step_applies()
 
 
 def _critic_error_along_the_optimal_policy(reward_sign: float) -> tuple[float, float]:

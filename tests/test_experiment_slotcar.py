@@ -53,7 +53,7 @@ def race():
 def test_a_car_that_de_slots_is_put_back_and_drives_the_whole_run(race):
     env, expert = race
     full_supply = _Constant(255.0)  # too fast for the first curve, every time
-    result = slotcar.closed_loop(full_supply, env, expert, steps=300, seed=1, start_state=env.unwrapped.state_on_slot(0.0),
+    result = slotcar.closed_loop(full_supply, env, expert, steps=300, seed=1, start_state=env.unwrapped.task.state_on_slot(0.0),
                                  expert_lap_s=6.3)
     assert full_supply.steps == 300
     assert result["deslots"] >= 3 and result["laps"] > 0
@@ -64,7 +64,7 @@ def test_a_gentle_steady_command_laps_without_de_slotting(race):
     env, expert = race
     speed = 1.3  # m/s: 000's car at a walking pace
     result = slotcar.closed_loop(_Constant(float(steady_command(speed))), env, expert, steps=300, seed=1,
-                                 start_state=env.unwrapped.state_on_slot(0.0), expert_lap_s=6.3)
+                                 start_state=env.unwrapped.task.state_on_slot(0.0), expert_lap_s=6.3)
     assert result["deslots"] == 0
     assert result["laps"] == pytest.approx(speed * 30.0 / TRACK_LENGTH, rel=0.15)  # less the start from rest
     assert result["lap_time_ratio"] == pytest.approx((30.0 / result["laps"]) / 6.3)

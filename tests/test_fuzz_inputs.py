@@ -41,7 +41,7 @@ def config_overrides(env_id: str):
     import dataclasses
 
     base = lab.make(env_id).unwrapped
-    joints = list(base._physics.joint_names)
+    joints = list(base.physics.simulation.joint_names)
     fields = {}
     for f in dataclasses.fields(base.config):
         if f.name == "sensor_noise_std":
@@ -257,7 +257,7 @@ samples = st.lists(numbers, min_size=0, max_size=3) | numbers | junk
 @given(samples, samples)
 def test_rfwr_update_is_refused_leaving_the_model_unchanged_or_keeps_it_finite(x, y):
     model = copy.deepcopy(RFWR_MODEL)
-    before = model._S[: model._K].copy()
+    before = model.fields.rows[: model.n_fields].copy()
     try:
         model.update(x, y)
     except ValueError as error:
@@ -265,10 +265,10 @@ def test_rfwr_update_is_refused_leaving_the_model_unchanged_or_keeps_it_finite(x
         # "x[1] is nan", "y must be numeric".
         bad = "y" if _valid_sample(x, 2) else "x"
         assert "\n" not in str(error) and re.match(rf"{bad}( |\[)", str(error)), (bad, str(error))
-        np.testing.assert_array_equal(model._S[: model._K], before)  # nothing learned
+        np.testing.assert_array_equal(model.fields.rows[: model.n_fields], before)  # nothing learned
         return
     assert _valid_sample(x, 2) and _valid_sample(y, 1), (x, y)  # accepted: then both were valid
-    assert np.all(np.isfinite(model._S[: model._K]))
+    assert np.all(np.isfinite(model.fields.rows[: model.n_fields]))
     assert np.all(np.isfinite(model.predict(np.zeros(2))))
 
 

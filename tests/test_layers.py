@@ -1,4 +1,4 @@
-"""DESIGN.md's layering holds: the import-linter contracts in pyproject.toml (experiments and
+"""The layering of docs/architecture.md holds: the import-linter contracts in pyproject.toml (experiments and
 the CLI over the harness, over the domains, over experts and envs, over lab.sim; learners and
 data know no domain, env, simulator or expert; only lab.sim imports mujoco) are all kept."""
 

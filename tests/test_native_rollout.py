@@ -46,7 +46,7 @@ def test_native_learning_gives_the_python_loops_numbers_bit_for_bit(options, pyt
     for part in ("critic", "actor") if options.get("model") == "true" else ("critic", "model", "actor"):
         a, b = getattr(native, part).rfwr_, getattr(python, part).rfwr_
         assert a.n_updates_ == b.n_updates_ > 0, part
-        np.testing.assert_array_equal(a._S[: a._K], b._S[: b._K], err_msg=part)
+        np.testing.assert_array_equal(a.fields.rows[: a.n_fields], b.fields.rows[: b.n_fields], err_msg=part)
     assert native.rng_.standard_normal() == python.rng_.standard_normal()  # the noise drew as much
 
 
@@ -65,9 +65,9 @@ def test_a_native_rollout_records_what_the_python_loop_records_and_leaves_the_en
     for field in ("t", "observations", "actions", "states"):
         np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field), err_msg=field)
     rate = config.get("control_rate_hz", 60.0)
-    assert fast_env.unwrapped._physics.time == slow_env.unwrapped._physics.time == pytest.approx(50 / rate)
-    np.testing.assert_array_equal(fast_env.unwrapped._last_action, slow_env.unwrapped._last_action)
-    assert fast_env.unwrapped._control_steps == slow_env.unwrapped._control_steps == 50
+    assert fast_env.unwrapped.physics.time == slow_env.unwrapped.physics.time == pytest.approx(50 / rate)
+    np.testing.assert_array_equal(fast_env.unwrapped.last_action, slow_env.unwrapped.last_action)
+    assert fast_env.unwrapped.control_steps == slow_env.unwrapped.control_steps == 50
 
 
 def test_the_native_path_is_taken_only_where_it_says_the_same():
@@ -91,19 +91,20 @@ def test_the_native_path_is_taken_only_where_it_says_the_same():
 
     wrapped = TransformObservation(lab.make("pendulum", max_episode_steps=10), lambda o: o, None)
     assert not native(wrapped, swingup_agent(seed=0))  # a wrapper might change what a step does
-    # A task or an agent with its own step, act or observe: the native run would skip them.
-    from lab.domains.pendulum.tasks import PendulumSwingUp
+    # A task that does not say it supports native steps, or an agent with its own act or
+    # observe: the native run would skip them.
+    from lab.domains.pendulum.tasks import PendulumSwingUp, PendulumTask
     from lab.learners.ctd.agent import CTDAgent
 
-    class OwnStep(PendulumSwingUp):
-        observation_channels = PendulumSwingUp.observation_channels
+    class OwnApply(PendulumTask):
+        supports_native = False
 
-        def step(self, action):
-            return super().step(action)
+        def apply(self, action, physics, advance, rng):
+            advance(action)
 
-    own_step = OwnStep()
-    own_step.reset(seed=0)
-    assert own_step.native_plant(5) is None
+    own_env = type("OwnApplyEnv", (PendulumSwingUp,), {"task_class": OwnApply})()
+    own_env.reset(seed=0)
+    assert own_env.native_plant(5) is None
 
     class OwnAct(CTDAgent):
         def act(self, observation):
@@ -142,8 +143,28 @@ def test_a_diverging_native_rollout_raises_the_simulations_error(python_loop):
 
 
 def test_wrapped_coordinates_must_be_the_tasks_own():
-    from lab.domains.pendulum.tasks import PendulumSwingUp
+    from lab.domains.pendulum.tasks import PendulumTask
 
     with pytest.raises(TypeError, match="wrapped_states names \\['phi'\\]"):
-        type("Strange", (PendulumSwingUp,), {"observation_channels": PendulumSwingUp.observation_channels,
-                                            "wrapped_states": ("phi",)})
+        type("Strange", (PendulumTask,), {"observation_channels": PendulumTask.observation_channels,
+                                         "wrapped_states": ("phi",)})
+
+
+def test_a_task_that_supports_native_steps_keeps_the_hooks_the_native_plant_replaces():
+    """The native plant steps the actuators, reads the sensors and wraps the declared angles
+    itself, and has no terminal states: a task saying ``supports_native`` must keep the
+    base's ``state``, ``apply``, ``observe`` and ``failed`` and observe no camera."""
+    import gymnasium as gym
+
+    from lab.envs import Task
+    from lab.envs.registry import env_class, registered
+
+    native = []
+    for env_id in registered():
+        task = env_class(gym.spec(env_id).entry_point).task_class
+        if task.supports_native:
+            native.append(env_id)
+            assert not task.observation_cameras, env_id
+            for hook in ("state", "apply", "observe", "failed"):
+                assert getattr(task, hook) is getattr(Task, hook), (env_id, hook)
+    assert native == ["lab/Pendulum-v0"]

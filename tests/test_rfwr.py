@@ -43,12 +43,13 @@ def cross_model() -> tuple[RFWR, np.ndarray, np.ndarray]:
 
 
 def state(model: RFWR) -> np.ndarray:
-    return model._S[: model.n_fields].copy()
+    return model.fields.rows[: model.n_fields].copy()
 
 
 def stored_slices(model: RFWR):
     """The learned quantities' columns (not the activation box the compiled engine derives)."""
-    return [(name, sl) for name, sl in model._lay.slices.items() if sl.start < model._lay.stored_width]
+    lay = model.settings.layout
+    return [(name, sl) for name, sl in lay.slices.items() if sl.start < lay.stored_width]
 
 
 # ---------------------------------------------------------------------------------- learning
@@ -121,7 +122,7 @@ def test_rls_with_offset_is_exact_weighted_least_squares():
     assert w.min() > 0.01  # every sample was learned (w > 0.001), most with weight well below 1
     Z = np.c_[X, np.ones(len(X))]
     coef = np.linalg.solve(Z.T @ (w[:, None] * Z), Z.T @ (w[:, None] * Y))
-    f = model._lay.row(model._S[0])
+    f = model.settings.layout.row(model.fields.rows[0])
     # Exact but for rounding: the first updates of P (from 1e10 I) cost ~8 digits.
     np.testing.assert_allclose(f.beta, coef[:2], rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(f.b0 - f.mean @ f.beta, coef[2], rtol=1e-7, atol=1e-9)
@@ -162,7 +163,7 @@ def test_an_input_that_never_varies_neither_winds_up_p_nor_blocks_predictions():
     X = np.c_[t, np.full_like(t, 0.3)]  # the second input is constant
     model = RFWR(2, lambda_init=0.99, lambda_final=0.99)  # strong forgetting: fast wind-up
     model.update_batch(X, np.sin(3 * t))
-    P = model._S[: model.n_fields, model._lay.slices["P"]]
+    P = model.fields.rows[: model.n_fields, model.settings.layout.slices["P"]]
     assert np.all(np.isfinite(P)) and np.abs(P).max() <= 1e10 * (1 + 1e-12)
     assert model.trustworthy_.all()
     np.testing.assert_allclose(model.predict(X[:200])[:, 0], np.sin(3 * t[:200]), atol=0.05)
@@ -255,7 +256,7 @@ def test_fast_engines_learn_as_the_per_field_reference_does(kw, engine):
     X = rng.uniform(-1.0, 1.0, (400, 2))
     Y = np.c_[cross(X), X[:, 0] * X[:, 1]] + 0.1 * rng.standard_normal((400, 2))
     fast, slow = RFWR(2, 2, init_D=10.0, **kw), RFWR(2, 2, init_D=10.0, **kw)
-    fast._engine, slow._engine = engine, "reference"
+    fast.engine, slow.engine = engine, "reference"
     p_fast, p_slow = fast.update_batch(X, Y), slow.update_batch(X, Y)
     assert fast.n_fields == slow.n_fields >= 8
     learned = np.abs(fast.metrics_ - 10.0 * np.eye(2)).max(axis=(1, 2)) > 1e-3
@@ -286,7 +287,7 @@ def test_one_compiled_update_agrees_with_the_reference_to_1e_10(kw):
     changed = 0
     for i in range(500, 700):  # 200 independent one-step comparisons from base's state
         fast, slow = copy.deepcopy(base), copy.deepcopy(base)
-        slow._engine = "reference"
+        slow.engine = "reference"
         np.testing.assert_allclose(fast.update(X[i], Y[i]), slow.update(X[i], Y[i]), rtol=1e-10, atol=1e-12)
         assert fast.n_fields == slow.n_fields
         changed += fast.n_fields != base.n_fields
@@ -311,8 +312,8 @@ def test_activation_box_holds_every_point_a_field_weighs(kind):
     rng = np.random.default_rng(3)
     n = 3
     model = RFWR(n, 1, kernel=kind)
-    model._ensure_state()
-    S, ints, oM, oC, oBox = model._S, model._packed[0], *(model._lay.slices[k].start for k in ("M", "c", "box"))
+    S, ints = model.fields.rows, model.settings.packed[0]
+    oM, oC, oBox = (model.settings.layout.slices[k].start for k in ("M", "c", "box"))
     cut = 14.0 if kind == "gaussian" else 4.0
     for trial in range(200):
         M = np.triu(rng.normal(size=(n, n)) * np.exp(rng.uniform(-3, 3, (n, n))))
@@ -341,22 +342,22 @@ def test_compiled_engine_keeps_the_activation_boxes_current(kw, tmp_path):
     Y = np.c_[cross(X), X[:, 0] * X[:, 1]]
     model = RFWR(2, 2, init_D=10.0, **kw)
     model.update_batch(X[:300], Y[:300], shuffle=True)
-    box = model._lay.slices["box"]
-    kept = model._S[: model._K, box].copy()
-    compiled.refresh_boxes(model._S, model._K, model._packed[0])
-    np.testing.assert_array_equal(kept, model._S[: model._K, box])
-    model._engine = "vectorized"
+    box = model.settings.layout.slices["box"]
+    kept = model.fields.rows[: model.n_fields, box].copy()
+    compiled.refresh_boxes(model.fields.rows, model.n_fields, model.settings.packed[0])
+    np.testing.assert_array_equal(kept, model.fields.rows[: model.n_fields, box])
+    model.engine = "vectorized"
     model.update_batch(X[300:400], Y[300:400])
-    assert model._boxes_stale
-    model._engine = "compiled"
+    assert model.fields.boxes_stale
+    model.engine = "compiled"
     expected = model.predict(X[:50])  # recomputes the boxes first
-    assert not model._boxes_stale
+    assert not model.fields.boxes_stale
     fresh = copy.deepcopy(model)
-    compiled.refresh_boxes(fresh._S, fresh._K, fresh._packed[0])
-    np.testing.assert_array_equal(model._S[: model._K, box], fresh._S[: fresh._K, box])
+    compiled.refresh_boxes(fresh.fields.rows, fresh.n_fields, fresh.settings.packed[0])
+    np.testing.assert_array_equal(model.fields.rows[: model.n_fields, box], fresh.fields.rows[: fresh.n_fields, box])
     loaded = RFWR.load(model.save(tmp_path / "m.npz"))
     np.testing.assert_array_equal(loaded.predict(X[:50]), expected)
-    np.testing.assert_array_equal(loaded._S[: loaded._K], model._S[: model._K])
+    np.testing.assert_array_equal(loaded.fields.rows[: loaded.n_fields], model.fields.rows[: model.n_fields])
 
 
 @pytest.mark.parametrize("kw", ENGINE_OPTIONS)
@@ -367,7 +368,7 @@ def test_compiled_prediction_agrees_with_the_numpy_evaluation(kw, cross_model):
         model.update_batch(X, np.c_[cross(X), X[:, 0] ** 2])
     G = np.vstack([grid(15), [[5.0, 5.0]]])  # and a point no field reaches
     numpy_model = copy.deepcopy(model)
-    numpy_model._engine = "vectorized"
+    numpy_model.engine = "vectorized"
     for a, b in ((model.predict(G, return_confidence=True), numpy_model.predict(G, return_confidence=True)),
                  (model.predict_jacobian(G), numpy_model.predict_jacobian(G))):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
@@ -465,7 +466,7 @@ def test_bad_sample_raises_and_leaves_the_model_unchanged(cross_model, x, y, mes
 def test_bad_batch_names_the_row_and_learns_nothing(cross_model):
     model = copy.deepcopy(cross_model[0])
     before = state(model)
-    rng_state = model._rng.bit_generator.state
+    rng_state = model.rng_.bit_generator.state
     X = np.zeros((10, 2))
     X[7, 1] = np.inf
     with pytest.raises(ValueError, match=re.escape("X[7, 1] is not finite (inf)")):
@@ -481,7 +482,7 @@ def test_bad_batch_names_the_row_and_learns_nothing(cross_model):
     with pytest.raises(ValueError, match=re.escape("x[0] is not finite (nan)")):
         model.predict(np.array([np.nan, 0.0]))
     np.testing.assert_array_equal(state(model), before)
-    assert model._rng.bit_generator.state == rng_state
+    assert model.rng_.bit_generator.state == rng_state
 
 
 @pytest.mark.parametrize(
@@ -508,3 +509,10 @@ def test_bad_hyperparameters_are_refused_by_name(kwargs, message):
     kwargs = {"n_in": 2, **kwargs}
     with pytest.raises(ValueError, match=message):
         RFWR(**kwargs)
+
+
+def test_an_unknown_engine_is_refused_and_the_engine_is_kept():
+    model = RFWR(2)
+    with pytest.raises(ValueError, match=r"engine must be one of \('compiled', 'vectorized', 'reference'\), got 'numpy'"):
+        model.engine = "numpy"
+    assert model.engine == "compiled"

@@ -2,8 +2,8 @@
 
 State (theta, theta_dot) with theta = 0 upright, wrapped to [-pi, pi); command torque u with
 |u| <= 5 N m, less than m g l, so the pendulum must be pumped up. Reward cos(theta), Doya
-(2000)'s choice for this pendulum. No terminal state: trials run
-for ``episode_seconds`` (60 s in 001). ``info["up"]`` says whether theta is in the T_up interval.
+(2000)'s choice for this pendulum. No terminal state: trials run for ``episode_seconds``
+(60 s in 001). ``info["up"]`` says whether theta is in the T_up interval.
 """
 
 from __future__ import annotations

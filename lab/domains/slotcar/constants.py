@@ -82,7 +82,7 @@ GEAR_RATIO = 3.0  # motor turns per axle turn (ours)
 
 # ---------------------------------------------------------------------------- the sensing
 CONTROL_RATE_HZ = 10.0  # 000 §4.1
-PHYSICS_TIMESTEP = 0.002  # s (ours): 100 substeps per control step; the guide stays in its 3.5 mm slot at speed
+PHYSICS_TIMESTEP = 0.002  # s (ours): 50 substeps per control step; the guide stays in its 3.5 mm slot at speed
 IMU_POSITION = (-0.02, 0.0, 0.027)  # m: on the hood, in front of the chassis' centre (000 Fig. 2A)
 OVERHEAD_CAMERA = "overhead"
 OBSERVED_FRAME = (160, 90)  # width, height of the overhead view in race-seen observations (16:9, as the camera)

@@ -62,58 +62,55 @@ def value_gradient_action(dV_dx: ArrayLike, df_du: ArrayLike, *, u_max: float, c
 
 
 def _compiled_rfwr(rfwr, n_in: int, n_out: int) -> bool:
-    return rfwr._engine == "compiled" and rfwr.n_in == n_in and rfwr.n_out == n_out
+    return rfwr.engine == "compiled" and rfwr.n_in == n_in and rfwr.n_out == n_out
 
 
 def _cos_reward(x: np.ndarray) -> float:
     return math.cos(x[0])
 
 
-def _store_counts(rfwr, K: int, n_updates: int) -> None:
-    """An RFWR's field and update counts after compiled steps changed its arrays in place."""
-    rfwr._K, rfwr._n_updates = int(K), int(n_updates)
-
-
 class _CompiledTrial:
     """The arrays of an agent's compiled steps within a trial (:func:`compiled.agent_step`):
     its memory and counts, its packed parts, and the trial's record of states, rewards and TD
-    errors (grown by doubling)."""
+    errors (grown by doubling). Made from the agent's memory of the last step (``x_prev``
+    ``None`` if it has none) and its model (whose ``speed_seen_`` the memory holds for an RFWR
+    model); the agent packs the parts (:meth:`pack`)."""
 
-    def __init__(self, agent: CTDAgent, kinds: tuple[int, int]) -> None:
-        self.agent, self.kinds = agent, kinds
-        self.had_prev = agent._x_prev is not None
-        self.x_prev0 = np.array(agent._x_prev if self.had_prev else np.zeros(2), dtype=np.float64)
+    def __init__(self, kinds: tuple[int, int], model, x_prev: np.ndarray | None, u_prev: np.ndarray,
+                 v_prev: float) -> None:
+        self.kinds, self.model = kinds, model
+        self.had_prev = x_prev is not None
+        self.x_prev0 = np.array(x_prev if self.had_prev else np.zeros(2), dtype=np.float64)
         model_rfwr = kinds[1] == compiled.MODEL_RFWR
         self.memory = np.zeros(compiled.MEMORY_SIZE)
         self.memory[X_PREV : X_PREV + 2] = self.x_prev0
-        self.memory[U_PREV], self.memory[V_PREV] = agent._u_prev[0], agent._v_prev
-        self.memory[SPEED_SEEN] = agent.model.speed_seen_ if model_rfwr else 0.0
+        self.memory[U_PREV], self.memory[V_PREV] = u_prev[0], v_prev
+        self.memory[SPEED_SEEN] = model.speed_seen_ if model_rfwr else 0.0
         self.counts = np.zeros(compiled.COUNTS_SIZE, dtype=np.int64)
         self.counts[HAS_PREV] = self.had_prev
         self.states, self.rewards, self.deltas = np.empty((256, 2)), np.empty(256), np.empty(256)
-        self.pack(agent, kinds)
 
-    def pack(self, agent: CTDAgent, kinds: tuple[int, int], room: int = 1) -> None:
-        """The parts' arrays (again after the model's or the actor's ran out of room), with
-        room for ``room`` new fields in each."""
-        params, critic, model, model_K, actor, actor_K = agent._compiled_pieces(kinds, actor_room=room, model_room=room)
+    def pack(self, pieces: tuple, model_rfwr, actor_rfwr) -> None:
+        """The parts' arrays, ``pieces`` as :meth:`CTDAgent._compiled_pieces` makes them (again
+        after the model's or the actor's ran out of room), and the RFWRs they hold the state of
+        (``model_rfwr`` None for a fixed model)."""
+        params, critic, model, model_K, actor, actor_K = pieces
         self.parts = (params, *critic, *model, *actor)
-        self.model_rfwr = agent.model.rfwr_ if kinds[1] == compiled.MODEL_RFWR else None
-        self.actor_rfwr = agent.actor.rfwr_
+        self.model_rfwr, self.actor_rfwr = model_rfwr, actor_rfwr
         self.model_capacity = model[0].shape[0] if self.model_rfwr is not None else -1
         self.actor_capacity = actor[0].shape[0]
         self.counts[K_MODEL], self.counts[K_ACTOR] = model_K, actor_K
         # The RFWRs' update counts when the counts' own were zero.
-        self.model_updates0 = self.model_rfwr._n_updates - int(self.counts[MODEL_UPDATES]) if self.model_rfwr else 0
-        self.actor_updates0 = self.actor_rfwr._n_updates - int(self.counts[ACTOR_UPDATES])
+        self.model_updates0 = self.model_rfwr.n_updates_ - int(self.counts[MODEL_UPDATES]) if self.model_rfwr else 0
+        self.actor_updates0 = self.actor_rfwr.n_updates_ - int(self.counts[ACTOR_UPDATES])
 
     def sync(self) -> None:
         """The RFWRs' field and update counts, and the model's speed seen, from the counts."""
         counts = self.counts
         if self.model_rfwr is not None:
-            _store_counts(self.model_rfwr, counts[K_MODEL], self.model_updates0 + counts[MODEL_UPDATES])
-            self.agent.model.speed_seen_ = float(self.memory[SPEED_SEEN])
-        _store_counts(self.actor_rfwr, counts[K_ACTOR], self.actor_updates0 + counts[ACTOR_UPDATES])
+            self.model_rfwr.record_compiled_updates(counts[K_MODEL], self.model_updates0 + counts[MODEL_UPDATES])
+            self.model.speed_seen_ = float(self.memory[SPEED_SEEN])
+        self.actor_rfwr.record_compiled_updates(counts[K_ACTOR], self.actor_updates0 + counts[ACTOR_UPDATES])
 
     def grow_record(self, rows: int | None = None) -> None:
         """``rows`` more rows of record (default: as many as it has)."""
@@ -122,14 +119,11 @@ class _CompiledTrial:
         self.rewards = np.concatenate([self.rewards, np.empty(n)])
         self.deltas = np.concatenate([self.deltas, np.empty(n)])
 
-    def reserve(self, steps: int) -> None:
-        """Room for ``steps`` more steps without Python in between: record rows, and a new
-        field per step in the model and the actor."""
+    def reserve_record(self, steps: int) -> None:
+        """Record rows for ``steps`` more steps."""
         short = int(self.counts[STEPS]) + steps - self.states.shape[0]
         if short > 0:
             self.grow_record(short)
-        self.sync()
-        self.pack(self.agent, self.kinds, room=steps)
 
 
 class CTDAgent(Policy):
@@ -307,7 +301,7 @@ class CTDAgent(Policy):
             return None
         return critic_kind, model_kind
 
-    def _compiled_step_applies(self) -> bool:
+    def compiled_step_applies(self) -> bool:
         """Whether the compiled step covers the agent's parts as they are now (a trial decides
         it at its start)."""
         return self._decide_kinds() is not None
@@ -327,11 +321,11 @@ class CTDAgent(Policy):
         ``model_room``."""
         critic_kind, model_kind = kinds
         actor = self.actor.rfwr_
-        actor_S = actor._kernel_state(room=actor_room)
+        actor_S = actor.kernel_state(room=actor_room)
         if critic_kind == compiled.CRITIC_RFWR:
             rfwr = self.critic.rfwr_
             bounds = self.critic.value_bounds or (-np.inf, np.inf)
-            critic = (rfwr._kernel_state(), rfwr._K, *rfwr._packed, *_NO_LINEAR_CRITIC)
+            critic = (rfwr.kernel_state(), rfwr.n_fields, *rfwr.settings.packed, *_NO_LINEAR_CRITIC)
             eta = 0.0
         else:
             features = self.critic.features
@@ -340,7 +334,7 @@ class CTDAgent(Policy):
             eta = self.critic.eta
         if model_kind == compiled.MODEL_RFWR:
             rfwr = self.model.rfwr_
-            model, model_K = (rfwr._kernel_state(room=model_room), *rfwr._packed, _NO_GAIN), rfwr._K
+            model, model_K = (rfwr.kernel_state(room=model_room), *rfwr.settings.packed, _NO_GAIN), rfwr.n_fields
         else:
             S, K, *packed = _NO_RFWR
             model, model_K = (S, *packed, np.array(self.model.constant_jacobian_u[:, 0], dtype=np.float64)), K
@@ -348,7 +342,21 @@ class CTDAgent(Policy):
             self._step_settings = (self.dt, self.tau, self.u_max, self.c, bounds[0], bounds[1],
                                    self.control == "actor", critic_kind, model_kind, eta, self.kappa)
             self._step_params = np.array(self._step_settings, dtype=np.float64)
-        return self._step_params, critic, model, model_K, (actor_S, *actor._packed), actor._K
+        return self._step_params, critic, model, model_K, (actor_S, *actor.settings.packed), actor.n_fields
+
+    def _start_compiled_trial(self, kinds: tuple[int, int]) -> _CompiledTrial:
+        """The compiled steps' arrays from the agent's memory, packed (room for one new field)."""
+        trial = _CompiledTrial(kinds, self.model, self._x_prev, self._u_prev, self._v_prev)
+        self._pack_compiled_trial(trial)
+        self._compiled_trial = trial
+        return trial
+
+    def _pack_compiled_trial(self, trial: _CompiledTrial, room: int = 1) -> None:
+        """(Re)pack ``trial``'s parts with room for ``room`` new fields in the model and the actor
+        (after :meth:`_CompiledTrial.sync`, which hands the counts so far to the RFWRs)."""
+        pieces = self._compiled_pieces(trial.kinds, actor_room=room, model_room=room)
+        model_rfwr = self.model.rfwr_ if trial.kinds[1] == compiled.MODEL_RFWR else None
+        trial.pack(pieces, model_rfwr, self.actor.rfwr_)
 
     def act(self, observation) -> np.ndarray:
         self._open = True
@@ -384,13 +392,13 @@ class CTDAgent(Policy):
         """``act`` by :func:`lab.learners.ctd.compiled.agent_step` (same numbers as below)."""
         trial = self._compiled_trial
         if trial is None:
-            trial = self._compiled_trial = _CompiledTrial(self, kinds)
+            trial = self._start_compiled_trial(kinds)
         counts = trial.counts
         if counts[STEPS] == trial.states.shape[0]:
             trial.grow_record()
         if counts[K_MODEL] == trial.model_capacity or counts[K_ACTOR] == trial.actor_capacity:
             trial.sync()
-            trial.pack(self, kinds)
+            self._pack_compiled_trial(trial)
         if type(observation) is not np.ndarray or observation.dtype != np.float64 or observation.shape != (2,):
             observation = np.array(observation, dtype=np.float64).reshape(-1)
             if observation.shape != (2,):
@@ -416,8 +424,12 @@ class CTDAgent(Policy):
         self._open = True
         trial = self._compiled_trial
         if trial is None:
-            trial = self._compiled_trial = _CompiledTrial(self, kinds)
-        trial.reserve(steps)
+            trial = self._start_compiled_trial(kinds)
+        # Room for the steps without Python in between: record rows, a new field per step in the
+        # model and the actor.
+        trial.reserve_record(steps)
+        trial.sync()
+        self._pack_compiled_trial(trial, room=steps)
         noises = self._noise.draws(steps)
         status = compiled.real_trial(step, plant, observation, noises, self.learn_model, trial.memory, trial.counts,
                                      *trial.parts, trial.states, trial.rewards, trial.deltas)
@@ -447,12 +459,17 @@ class CTDAgent(Policy):
             self._u_prev = trial.memory[U_PREV : U_PREV + 1].copy()
             self._v_prev = float(trial.memory[V_PREV])
 
-    def _mental_trial_compiled(self, x0: np.ndarray, steps: int, speed_bound: float) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`lab.learners.ctd.dyna.mental_trial`'s loop in one compiled call (the agent must
-        have been reset and be covered by :func:`lab.learners.ctd.compiled.mental_trial`: an
-        RFWR model); returns the visited states and the actions, and leaves the trial open."""
-        self._close_compiled_steps()
+    def run_mental_trial(self, x0: np.ndarray, steps: int,
+                         speed_bound: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """:func:`lab.learners.ctd.dyna.mental_trial`'s loop in one compiled call
+        (:func:`lab.learners.ctd.compiled.mental_trial`; the agent must have been reset): the
+        same numbers as the loop. Returns the visited states and the actions, and leaves the
+        trial open; ``None`` where the compiled step does not cover the agent's parts or its model
+        is not a learned RFWR one (the loop in Python then)."""
         kinds = self._compiled_kinds()
+        if kinds is None or kinds[1] != compiled.MODEL_RFWR:
+            return None
+        self._close_compiled_steps()
         noises = self._noise.draws(steps)
         states, seen = np.empty((steps + 1, 2)), np.empty((steps, 2))
         actions = np.empty(steps)
@@ -461,7 +478,8 @@ class CTDAgent(Policy):
         actor_K, actor_updates = compiled.mental_trial(x0, self._u_prev, noises, float(speed_bound), *parts,
                                                        states, seen, actions, rewards, deltas)
         self._open = True
-        _store_counts(self.actor.rfwr_, actor_K, self.actor.rfwr_._n_updates + actor_updates)  # the model learns nothing
+        actor = self.actor.rfwr_
+        actor.record_compiled_updates(actor_K, actor.n_updates_ + actor_updates)  # the model learns nothing
         if kinds[0] == compiled.CRITIC_RFWR and steps > 1:
             self.critic.record(seen[:-1], rewards, seen[1:], dt=self.dt, tau=self.tau, kappa=self.kappa)
         self._deltas.extend(deltas.tolist())

@@ -29,7 +29,6 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from lab.data import Trajectory
-from lab.learners.ctd import compiled
 from lab.learners.ctd.agent import CTDAgent
 from lab.learners.ctd.state import wrap_state
 from lab.rollout import rollout
@@ -61,12 +60,11 @@ def mental_trial(agent: CTDAgent, steps: int, rng: np.random.Generator, *, start
     speed_bound = min(omega_max, seen) if seen > 0 else omega_max  # a model with no data bounds nothing
     learning_model = agent.learn_model
     agent.learn_model = False
-    kinds = agent._compiled_kinds()
     try:
-        if kinds is not None and kinds[1] == compiled.MODEL_RFWR:  # the same loop, in one compiled call
-            states, actions = agent._mental_trial_compiled(x, steps, speed_bound)
+        done = agent.run_mental_trial(x, steps, speed_bound)  # the same loop, in one compiled call
+        if done is not None:
             agent.end_trial(mental=True)
-            return states, actions
+            return done
         for k in range(steps):
             u = agent.act(x)
             agent.observe(u)

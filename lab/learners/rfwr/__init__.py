@@ -34,15 +34,19 @@ the offset (``z = [x − mean; 1]``); each sample carries the share ``w/W`` of t
 gradient; the LOO statistics and the metric learning start only once a field has data
 enough; P is kept from winding up along directions the data never excite.
 
-Two implementations of the update share one packed state array (one row per field): the
-vectorised one used by default (all active fields at once, one gather and one scatter per
-sample) and a plain per-field loop written separately from the same equations, kept as the
-benchmark baseline and as a cross-check in the tests. The modules:
+Three implementations of the update share one packed state array (one row per field): the
+compiled one used by default (numba, field by field in scalar code), the vectorised one (all
+active fields at once, one gather and one scatter per sample) and a plain per-field loop
+written separately from the same equations, kept as the benchmark baseline and as a
+cross-check in the tests. Each takes the model's settings and fields explicitly. The modules:
 
 - ``learner``: the :class:`RFWR` estimator (hyperparameters, learning API, prediction);
-- ``layout``: the packed per-field state (one row per field) and adding and pruning fields;
-- ``engine``: the vectorised update (the default);
-- ``reference``: the per-field update (``model._engine = "reference"``);
+- ``settings``: the checked hyperparameters and what is derived from them (``model.settings``);
+- ``layout``: the packed per-field state (``model.fields``, one row per field) and adding and
+  pruning fields;
+- ``compiled``: the compiled update and prediction (``model.engine = "compiled"``, the default);
+- ``engine``: the vectorised update (``model.engine = "vectorized"``);
+- ``reference``: the per-field update (``model.engine = "reference"``);
 - ``persistence``: ``save`` and ``load`` (``.npz``, no pickle);
 - ``constants``, ``kernels``, ``validation``: the fixed thresholds, the kernels, the
   argument checks.

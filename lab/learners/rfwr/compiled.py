@@ -34,7 +34,7 @@ from lab.learners.rfwr.constants import LOG_ALPHA_BOUNDS, MAX_LEVERAGE, P_INIT, 
 
 if TYPE_CHECKING:
     from lab.learners.rfwr.layout import Layout
-    from lab.learners.rfwr.learner import RFWR
+    from lab.learners.rfwr.settings import Settings
 
 # ints: n_in, n_out, kernel (0 Gaussian, 1 bisquare), update_D, meta, then the column offsets
 # of the packed row in _OFFSET_NAMES' order (see Layout).
@@ -50,14 +50,14 @@ _LOG2 = math.log(2.0)
 _LOGA_LOW, _LOGA_HIGH = LOG_ALPHA_BOUNDS
 
 
-def pack(model: RFWR) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(ints, floats, consts)`` of ``model`` for the kernels (see the module docstring)."""
-    ints = np.array([model.n_in, model.n_out, 0 if model.kernel == "gaussian" else 1, int(model.update_D),
-                     int(model.meta), *(model._lay.slices[name].start for name in _OFFSET_NAMES)], dtype=np.int64)
-    floats = np.array([model.w_gen, model.w_prune, model._stats_from, model._learn_from, model.tau_lambda,
-                       model._lam_step, model.penalty, model.meta_rate, model.lambda_init], dtype=np.float64)
-    consts = np.concatenate([np.ravel(model._mask), np.ravel(model._M_init), np.ravel(model._loga_init),
-                             model._norm])
+def pack(settings: Settings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(ints, floats, consts)`` of a model's ``settings`` for the kernels (see the module docstring)."""
+    s = settings
+    ints = np.array([s.n_in, s.n_out, 0 if s.kernel == "gaussian" else 1, int(s.update_D),
+                     int(s.meta), *(s.layout.slices[name].start for name in _OFFSET_NAMES)], dtype=np.int64)
+    floats = np.array([s.w_gen, s.w_prune, s.stats_from, s.learn_from, s.tau_lambda,
+                       s.lam_step, s.penalty, s.meta_rate, s.lambda_init], dtype=np.float64)
+    consts = np.concatenate([np.ravel(s.mask), np.ravel(s.M_init), np.ravel(s.loga_init), s.norm])
     return ints, floats, consts.astype(np.float64)
 
 

@@ -38,6 +38,7 @@ STEP_GUARD = 0.1
 LOG_ALPHA_BOUNDS = (-30.0, 30.0)
 PREDICT_CHUNK = 1 << 16  # points × fields evaluated at once in predict (memory bound)
 KERNELS = ("gaussian", "bisquare")
+ENGINES = ("compiled", "vectorized", "reference")  # RFWR.engine: numba, NumPy over the active fields, per field
 # Samples (inputs and targets) an RFWR learns must lie within ±1e30: its sufficient statistics
 # hold squares and products of a few of them, which then stay far below float64's 1.8e308 (an
 # update with y = 1e160 made 80 state entries inf). Queries to predict are not bounded. Ours.

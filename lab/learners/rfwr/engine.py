@@ -1,11 +1,13 @@
 """RFWR's update, vectorised: one sample updates all active receptive fields at once, with one
 gather of their rows from the packed state, array operations over the fields, and one
-scatter back (the engine an :class:`~lab.learners.rfwr.RFWR` uses by default).
+scatter back (the ``"vectorized"`` engine of an :class:`~lab.learners.rfwr.RFWR`; the
+compiled one, :mod:`lab.learners.rfwr.compiled`, is the default).
 
-The functions work on an RFWR's state (``model._S``, laid out by
-:class:`~lab.learners.rfwr.layout.Layout`) and hyperparameters; inputs are already scaled
-(``xn = x / norm_in``). :mod:`lab.learners.rfwr.reference` computes the same update field by
-field, straight from the equations.
+The functions work on an RFWR's fields (:class:`~lab.learners.rfwr.layout.Fields`, rows laid
+out by :class:`~lab.learners.rfwr.layout.Layout`) and its
+:class:`~lab.learners.rfwr.settings.Settings`, both passed explicitly; inputs are already
+scaled (``xn = x / norm_in``). :mod:`lab.learners.rfwr.reference` computes the same update
+field by field, straight from the equations.
 """
 
 from __future__ import annotations
@@ -20,39 +22,40 @@ from lab.learners.rfwr.constants import LOG_ALPHA_BOUNDS, MAX_LEVERAGE, P_INIT, 
 from lab.learners.rfwr.layout import create_field, create_or_prune
 
 if TYPE_CHECKING:
-    from lab.learners.rfwr.learner import RFWR
+    from lab.learners.rfwr.layout import Fields
+    from lab.learners.rfwr.settings import Settings
 
 
-def step(model: RFWR, xn: np.ndarray, y: np.ndarray) -> np.ndarray:
+def step(settings: Settings, fields: Fields, xn: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Learn the scaled sample ``(xn, y)``; return the prediction made before learning it."""
-    K = model._K
+    K = fields.count
     if K == 0:
-        create_field(model, xn, y, None)
-        return np.zeros(model.n_out)
-    n = model.n_in
-    sl = model._lay.slices
-    Sk = model._S[:K]
+        create_field(settings, fields, xn, y, None)
+        return np.zeros(settings.n_out)
+    n = settings.n_in
+    sl = settings.layout.slices
+    Sk = fields.rows[:K]
     d_all = xn - Sk[:, sl["c"]]
     Md_all = np.matmul(Sk[:, sl["M"]].reshape(K, n, n), d_all[:, :, None])[:, :, 0]
-    w_all = kernels.weight(model.kernel, np.einsum("ki,ki->k", Md_all, Md_all))
+    w_all = kernels.weight(settings.kernel, np.einsum("ki,ki->k", Md_all, Md_all))
     active = np.flatnonzero(w_all > W_ACTIVE)
-    pred = np.zeros(model.n_out)
+    pred = np.zeros(settings.n_out)
     if active.size:
         block = Sk.take(active, axis=0)  # one gather, one scatter: the update works on it
-        pred = _update_block(model, block, w_all.take(active), d_all.take(active, axis=0),
+        pred = _update_block(settings, block, w_all.take(active), d_all.take(active, axis=0),
                              Md_all.take(active, axis=0), xn, y)
         Sk[active] = block
-    create_or_prune(model, xn, y, w_all)
+    create_or_prune(settings, fields, xn, y, w_all)
     return pred
 
 
-def _update_block(model: RFWR, B: np.ndarray, w: np.ndarray, d: np.ndarray, Md: np.ndarray,
+def _update_block(settings: Settings, B: np.ndarray, w: np.ndarray, d: np.ndarray, Md: np.ndarray,
                   xn: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Update the k active fields held in the rows of ``B`` in place; return the model's
     prediction before the update. ``d = x − c`` and ``Md = M d`` per field."""
-    n, m = model.n_in, model.n_out
+    n, m = settings.n_in, settings.n_out
     k = w.shape[0]
-    lay = model._lay
+    lay = settings.layout
     sl, col = lay.slices, lay.col
     W_old = B[:, col["W"]].copy()
     lam = B[:, col["lam"]].copy()
@@ -110,7 +113,7 @@ def _update_block(model: RFWR, B: np.ndarray, w: np.ndarray, d: np.ndarray, Md: 
     # h = w zᵀ Gram⁻¹ z = r + s x̃ᵀP_old x̃ / (λ/w + x̃ᵀP_old x̃) and, without cancellation,
     # 1 − h = s (λ/w) / (λ/w + x̃ᵀP_old x̃). Then y − ŷ_new(x) = e_cv (1 − h) exactly.
     one_minus_h = s * lam * inv_den / w
-    use = (W_old >= model._stats_from) & (one_minus_h >= 1.0 - MAX_LEVERAGE)
+    use = (W_old >= settings.stats_from) & (one_minus_h >= 1.0 - MAX_LEVERAGE)
     uw = w * use
     z = np.empty((k, n + 1))
     np.multiply(s[:, None], d0, out=z[:, :n])
@@ -122,13 +125,13 @@ def _update_block(model: RFWR, B: np.ndarray, w: np.ndarray, d: np.ndarray, Md: 
     WJ_new = B[:, col["WJ"]] + uw
     HR = B[:, sl["HR"]].reshape(k, n + 1, m + n + 1)  # the other samples' H, R (decayed)
 
-    if model.update_D:
-        learn = use & (WJ_new >= model._learn_from)
+    if settings.update_D:
+        learn = use & (WJ_new >= settings.learn_from)
         if learn.any():
             Pz = np.empty((k, n + 1))
             np.multiply((rs / w)[:, None], gain, out=Pz[:, :n])  # P_new (x − mean_new)
             Pz[:, n] = 1.0 / W_new
-            _metric_step(model, B, learn, w, d, Md, e_cv, e2, one_minus_h, Pz, HR, E, WJ_new)
+            _metric_step(settings, B, learn, w, d, Md, e_cv, e2, one_minus_h, Pz, HR, E, WJ_new)
 
     c1 = uw / one_minus_h
     rhs = np.empty((k, m + n + 1))
@@ -137,19 +140,19 @@ def _update_block(model: RFWR, B: np.ndarray, w: np.ndarray, d: np.ndarray, Md: 
     HR += z[:, :, None] * rhs[:, None, :]
     B[:, col["W"]] = W_new
     B[:, col["WJ"]] = WJ_new
-    B[:, col["lam"]] = model.tau_lambda * lam + model._lam_step
+    B[:, col["lam"]] = settings.tau_lambda * lam + settings.lam_step
     B[:, col["trust"]] = (WJ_new > 0) & ((diag_P * B[:, sl["S"]]).max(axis=1) <= VIF_MAX)
     B[:, col["count"]] += 1.0
     return pred
 
 
-def _metric_step(model: RFWR, B: np.ndarray, learn: np.ndarray, w: np.ndarray, d: np.ndarray,
+def _metric_step(settings: Settings, B: np.ndarray, learn: np.ndarray, w: np.ndarray, d: np.ndarray,
                  Md: np.ndarray, e_cv: np.ndarray, e2: np.ndarray, one_minus_h: np.ndarray,
                  Pz: np.ndarray, HR: np.ndarray, E: np.ndarray, WJ_new: np.ndarray) -> None:
     """One guarded gradient step on M for the fields flagged in ``learn`` (vectorised)."""
-    n, m = model.n_in, model.n_out
+    n, m = settings.n_in, settings.n_out
     k = w.shape[0]
-    sl = model._lay.slices
+    sl = settings.layout.slices
     M = B[:, sl["M"]].reshape(k, n, n)
     D = B[:, sl["D"]].reshape(k, n, n)
     # ∂J/∂w of this sample (derivation at the end of this module); HR holds the other samples'
@@ -164,17 +167,17 @@ def _metric_step(model: RFWR, B: np.ndarray, learn: np.ndarray, w: np.ndarray, d
     # (γ/n) Σ D_ij² has ∂/∂M = (4γ/n) M D; writing J = Σ_i (w_i/W)[L_i + (γ/n) Σ D_ij²]
     # (the weights sum to W), each sample carries the share w/W of it, so one pass over
     # the field's data applies the penalty once, as it does the data term.
-    dwdq, d2wdq2 = kernels.derivatives(model.kernel, w)
+    dwdq, d2wdq2 = kernels.derivatives(settings.kernel, w)
     dqdM = (2.0 * Md[:, :, None] * d[:, None, :]).reshape(k, n * n)
-    pen = (4.0 * model.penalty / n) * w / WJ * learn
+    pen = (4.0 * settings.penalty / n) * w / WJ * learn
     # Flat (k, n²) views of M and its rate: one-axis reductions are several times faster.
     M_flat = B[:, sl["M"]]
     loga_flat = B[:, sl["loga"]]
     grad = (dJdw * dwdq)[:, None] * dqdM + pen[:, None] * np.matmul(M, D).reshape(k, n * n)
-    grad *= model._mask_flat
-    if model.meta:
+    grad *= settings.mask_flat
+    if settings.meta:
         hm_flat = B[:, sl["hm"]]
-        loga_flat -= model.meta_rate * grad * hm_flat
+        loga_flat -= settings.meta_rate * grad * hm_flat
         np.clip(loga_flat, *LOG_ALPHA_BOUNDS, out=loga_flat)
     step = np.exp(loga_flat) * grad
     too_big = np.abs(step).max(axis=1) > STEP_GUARD * np.abs(M_flat).max(axis=1)
@@ -183,7 +186,7 @@ def _metric_step(model: RFWR, B: np.ndarray, learn: np.ndarray, w: np.ndarray, d
         step[too_big] = 0.0
     M_flat -= step
     D[...] = np.matmul(M.transpose(0, 2, 1), M)
-    if model.meta:
+    if settings.meta:
         # IDBD (Sutton 1992) on log α: the trace hm ≈ ∂M/∂log α decays by the diagonal
         # curvature ∂²J/∂w² (∂w/∂M)² + ∂J/∂w ∂²w/∂M² + penalty term, with
         # ∂²J/∂w² ≈ 2E/W³ − 2e²/W² (the H and R terms' own w-dependence dropped).
@@ -193,7 +196,7 @@ def _metric_step(model: RFWR, B: np.ndarray, learn: np.ndarray, w: np.ndarray, d
         M2 = M * M
         pen2 = np.diagonal(D, axis1=1, axis2=2)[:, None, :] + M2.sum(axis=2)[:, :, None] + M2
         curv = d2Jdw2[:, None] * dwdM**2 + dJdw[:, None] * d2wdM2 + pen[:, None] * pen2.reshape(k, n * n)
-        curv *= model._mask_flat
+        curv *= settings.mask_flat
         hm_flat *= np.maximum(1.0 - np.exp(loga_flat) * curv, 0.0)
         hm_flat -= step
 

@@ -1,11 +1,13 @@
-"""Where an RFWR's receptive fields live: one packed float64 row per field in ``model._S``
-(the first ``model._K`` rows are in use), the map from each per-field quantity to its columns
-(:class:`Layout`), and the changes to the set of fields both update engines make (a new field
-where none is active enough, pruning where two overlap too much)."""
+"""Where an RFWR's receptive fields live: one packed float64 row per field in
+:class:`Fields` (``fields.rows``; the first ``fields.count`` rows are in use), the map from each
+per-field quantity to its columns (:class:`Layout`), and the changes to the set of fields both
+NumPy update engines make (a new field where none is active enough, pruning where two overlap
+too much), given the model's :class:`~lab.learners.rfwr.settings.Settings`."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
@@ -14,7 +16,7 @@ import numpy as np
 from lab.learners.rfwr.constants import P_INIT, W_ACTIVE
 
 if TYPE_CHECKING:
-    from lab.learners.rfwr.learner import RFWR
+    from lab.learners.rfwr.settings import Settings
 
 
 class Layout:
@@ -62,51 +64,72 @@ class Layout:
         return SimpleNamespace(**{name: row[sl].reshape(self.shapes[name]) for name, sl in self.slices.items()})
 
 
-def grow(model: RFWR, room: int = 1) -> None:
-    """Make room for ``room`` more fields (the capacity doubles until they fit)."""
-    capacity = model._S.shape[0]
-    while model._K + room > capacity:
-        capacity *= 2
-    if capacity > model._S.shape[0]:
-        bigger = np.zeros((capacity, model._lay.width))
-        bigger[: model._K] = model._S[: model._K]
-        model._S = bigger
+@dataclass(eq=False)
+class Fields:
+    """An RFWR's receptive fields: ``rows``, one packed float64 row per field laid out by
+    :class:`Layout` (capacity ``rows.shape[0]`` ≥ ``count``; the first ``count`` rows are the
+    fields in use), the number of samples learned (``n_updates``) and whether the rows'
+    activation boxes (columns ``box``, kept by the compiled engine) may be out of date
+    (``boxes_stale``: the NumPy engines and a load do not keep them)."""
+
+    rows: np.ndarray
+    count: int = 0
+    n_updates: int = 0
+    boxes_stale: bool = False
+
+    @classmethod
+    def empty(cls, width: int, capacity: int = 16) -> Fields:
+        """No fields yet, room for ``capacity`` rows of ``width`` columns."""
+        return cls(np.zeros((capacity, width)))
+
+    def grow(self, room: int = 1) -> None:
+        """Make room for ``room`` more fields (the capacity doubles until they fit)."""
+        capacity = self.rows.shape[0]
+        while self.count + room > capacity:
+            capacity *= 2
+        if capacity > self.rows.shape[0]:
+            bigger = np.zeros((capacity, self.rows.shape[1]))
+            bigger[: self.count] = self.rows[: self.count]
+            self.rows = bigger
 
 
-def create_or_prune(model: RFWR, xn: np.ndarray, y: np.ndarray, w_all: np.ndarray) -> None:
+def create_or_prune(settings: Settings, fields: Fields, xn: np.ndarray, y: np.ndarray, w_all: np.ndarray) -> None:
     """After a sample at ``xn`` with activations ``w_all``: add a field there if none has
     ``w > w_gen``, else remove the narrower of the two most active fields if both exceed
     ``w_prune``."""
-    if w_all.max() <= model.w_gen:
-        create_field(model, xn, y, w_all)
+    if w_all.max() <= settings.w_gen:
+        create_field(settings, fields, xn, y, w_all)
         return
-    over = np.flatnonzero(w_all > model.w_prune)
+    over = np.flatnonzero(w_all > settings.w_prune)
     if over.size < 2:
         return
     a, b = over[np.argsort(-w_all[over], kind="stable")[:2]]
-    n = model.n_in
-    sl = model._lay.slices["M"]
+    n = settings.n_in
+    sl = settings.layout.slices["M"]
+    S = fields.rows
     # det D = Π diag(M)²; drop the narrower field, the later one on a tie.
-    det = [np.prod(np.diagonal(model._S[i, sl].reshape(n, n))) ** 2 for i in (a, b)]
+    det = [np.prod(np.diagonal(S[i, sl].reshape(n, n))) ** 2 for i in (a, b)]
     drop = a if det[0] > det[1] or (det[0] == det[1] and a > b) else b
-    model._S[drop : model._K - 1] = model._S[drop + 1 : model._K].copy()
-    model._K -= 1
+    S[drop : fields.count - 1] = S[drop + 1 : fields.count].copy()
+    fields.count -= 1
 
 
-def create_field(model: RFWR, xn: np.ndarray, y: np.ndarray, w_all: np.ndarray | None) -> None:
+def create_field(settings: Settings, fields: Fields, xn: np.ndarray, y: np.ndarray, w_all: np.ndarray | None) -> None:
     """A new field centred at x, holding the sample (x, y) with weight 1."""
-    grow(model)
-    n = model.n_in
-    M = model._M_init
-    if w_all is not None and model._K:
+    fields.grow()
+    n = settings.n_in
+    lay = settings.layout
+    S = fields.rows
+    M = settings.M_init
+    if w_all is not None and fields.count:
         # Copy the metric of the most active field when it is trustworthy and its field
         # reaches x (w > 0.001): its learned D says more about the local curvature than
         # init_D does. "Close" is not defined in the references; this is our reading.
         j = int(np.argmax(w_all))
-        if w_all[j] > W_ACTIVE and model._S[j, model._lay.col["trust"]] == 1.0:
-            M = model._S[j, model._lay.slices["M"]].reshape(n, n)
-    row = np.zeros(model._lay.width)
-    f = model._lay.row(row)
+        if w_all[j] > W_ACTIVE and S[j, lay.col["trust"]] == 1.0:
+            M = S[j, lay.slices["M"]].reshape(n, n)
+    row = np.zeros(lay.width)
+    f = lay.row(row)
     f.c[...] = xn
     f.M[...] = M
     f.D[...] = M.T @ M
@@ -114,8 +137,8 @@ def create_field(model: RFWR, xn: np.ndarray, y: np.ndarray, w_all: np.ndarray |
     f.mean[...] = xn
     f.b0[...] = y
     f.P[...] = np.eye(n) * P_INIT
-    f.lam[...] = model.lambda_init
-    f.loga[...] = model._loga_init
+    f.lam[...] = settings.lambda_init
+    f.loga[...] = settings.loga_init
     f.count[...] = 1.0
-    model._S[model._K] = row
-    model._K += 1
+    S[fields.count] = row
+    fields.count += 1

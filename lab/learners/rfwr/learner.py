@@ -11,17 +11,12 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lab.learners.rfwr import compiled, engine, kernels, persistence, reference
-from lab.learners.rfwr.constants import KERNELS, LEARN_FACTOR, PREDICT_CHUNK, SAMPLE_BOUND, STATS_FACTOR, W_ACTIVE
-from lab.learners.rfwr.layout import Layout, grow
-from lab.learners.rfwr.validation import (
-    check_nonneg,
-    check_open_unit,
-    finite_matrix,
-    finite_vector,
-    float_array,
-    positive_int,
-)
+from lab.learners.rfwr import compiled, kernels, persistence, reference
+from lab.learners.rfwr import engine as vectorized
+from lab.learners.rfwr.constants import ENGINES, PREDICT_CHUNK, SAMPLE_BOUND, W_ACTIVE
+from lab.learners.rfwr.layout import Fields
+from lab.learners.rfwr.settings import Settings
+from lab.learners.rfwr.validation import finite_matrix, finite_vector, float_array, positive_int
 
 __all__ = ["RFWR"]
 
@@ -63,11 +58,18 @@ class RFWR:
         update_D: learn D at all (False freezes every field at its initial D). Default True.
         kernel: ``"gaussian"`` ``exp(-q/2)`` or ``"bisquare"`` ``(1 - q/4)²`` for q < 4, with
             ``q = (x − c)ᵀ D (x − c)``. Default ``"gaussian"`` (REFERENCES).
-        seed: seed of the generator ``update_batch(..., shuffle=True)`` draws its orders from.
-            Nothing else is random.
+        seed: seed of the generator ``update_batch(..., shuffle=True)`` draws its orders from
+            (``rng_``). Nothing else is random.
 
     Learned state: ``n_fields``, ``centers_``, ``metrics_`` (D in input units),
     ``trustworthy_``, ``n_updates_``. An empty model predicts 0 with infinite uncertainty.
+
+    What the engines work on, each an attribute: ``settings`` (:class:`Settings`: the checked
+    hyperparameters and their derived constants, fixed at construction; the constructor's
+    arguments stay attributes as given, for ``get_params``), ``fields``
+    (:class:`~lab.learners.rfwr.layout.Fields`: the packed rows and counts) and ``rng_``;
+    ``engine`` selects the implementation. Compiled code outside the model (the CTD agent's
+    steps) learns in ``kernel_state()`` and reports back with ``record_compiled_updates``.
     """
 
     PARAM_NAMES: ClassVar[tuple[str, ...]] = (
@@ -113,16 +115,14 @@ class RFWR:
         self.update_D = update_D
         self.kernel = kernel
         self.seed = seed
-        self._validate_params()
-        # "compiled" (numba, the default), "vectorized" (NumPy over the active fields: the
-        # engine before the compiled one, kept as the benchmarks' baseline) or "reference"
-        # (the per-field loop: the oracle of the tests).
+        params = self.get_params()
+        del params["seed"]
+        self.settings = Settings.from_params(**params)  # what the engines read, checked and derived once
+        if seed is not None and not isinstance(seed, (int, np.integer)) or isinstance(seed, bool):
+            raise ValueError(f"seed must be an int or None, got {seed!r}")
         self._engine = "compiled"
-        self._S: np.ndarray | None = None  # packed state, one row per field (capacity ≥ K)
-        self._K = 0
-        self._n_updates = 0
-        self._rng: np.random.Generator | None = None
-        self._boxes_stale = False  # the fields' activation boxes (see _kernel_state)
+        self.fields = Fields.empty(self.settings.layout.width)
+        self.rng_ = np.random.default_rng(seed)
 
     # ------------------------------------------------------------------ hyperparameters
 
@@ -130,92 +130,42 @@ class RFWR:
         """The constructor arguments, as given."""
         return {name: getattr(self, name) for name in self.PARAM_NAMES}
 
-    def _validate_params(self) -> None:
-        n = self.n_in
-        norm = float_array(self.norm_in, "norm_in")
-        if norm.ndim == 0:
-            norm = np.full(n, float(norm))
-        if norm.shape != (n,) or not np.all(np.isfinite(norm)) or np.any(norm <= 0):
-            raise ValueError(f"norm_in must be a positive finite scalar or shape ({n},), got {self.norm_in!r}")
-        self._norm = norm
+    @property
+    def engine(self) -> str:
+        """The update and prediction engine: ``"compiled"`` (numba, the default),
+        ``"vectorized"`` (NumPy over the active fields: the engine before the compiled one, kept
+        as the benchmarks' baseline) or ``"reference"`` (the per-field loop: the oracle of the
+        tests). The same equations; the numbers differ in the last bits between engines."""
+        return self._engine
 
-        D = float_array(self.init_D, "init_D")
-        if D.ndim == 0:
-            D = np.eye(n) * float(D)
-        elif D.shape == (n,):
-            D = np.diag(D)
-        if D.shape != (n, n) or not np.all(np.isfinite(D)):
-            raise ValueError(
-                f"init_D must be a finite scalar, shape ({n},) or ({n}, {n}), got shape {np.shape(self.init_D)}"
-            )
-        if not np.allclose(D, D.T, rtol=1e-12, atol=0.0):
-            raise ValueError("init_D must be symmetric")
-        try:
-            L = np.linalg.cholesky(D)
-        except np.linalg.LinAlgError:
-            raise ValueError("init_D must be positive definite") from None
-        if self.diag_only and np.any(D[~np.eye(n, dtype=bool)] != 0):
-            raise ValueError("init_D must be diagonal when diag_only=True")
-        self._M_init = np.triu(L.T)
-
-        alpha = float_array(self.init_alpha, "init_alpha")
-        if alpha.ndim == 0:
-            alpha = np.full((n, n), float(alpha))
-        if alpha.shape != (n, n) or not np.all(np.isfinite(alpha)) or np.any(alpha <= 0):
-            raise ValueError(
-                f"init_alpha must be a positive finite scalar or shape ({n}, {n}), got {self.init_alpha!r}"
-            )
-        self._loga_init = np.log(alpha)
-
-        check_open_unit(self.w_gen, "w_gen", upper_closed=False)
-        check_open_unit(self.w_prune, "w_prune", upper_closed=True)
-        if not self.w_prune > self.w_gen:
-            raise ValueError(f"w_prune ({self.w_prune}) must exceed w_gen ({self.w_gen})")
-        check_nonneg(self.penalty, "penalty")
-        check_nonneg(self.meta_rate, "meta_rate")
-        check_open_unit(self.lambda_init, "lambda_init", upper_closed=True)
-        check_open_unit(self.lambda_final, "lambda_final", upper_closed=True)
-        check_nonneg(self.tau_lambda, "tau_lambda")
-        if self.tau_lambda > 1:
-            raise ValueError(f"tau_lambda must be in [0, 1], got {self.tau_lambda!r}")
-        for name in ("meta", "diag_only", "update_D"):
-            if not isinstance(getattr(self, name), (bool, np.bool_)):
-                raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        if self.kernel not in KERNELS:
-            raise ValueError(f"kernel must be one of {KERNELS}, got {self.kernel!r}")
-        if self.seed is not None and not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool):
-            raise ValueError(f"seed must be an int or None, got {self.seed!r}")
-
-        self._mask = np.eye(n) if self.diag_only else np.triu(np.ones((n, n)))
-        self._mask_flat = self._mask.ravel()
-        self._lay = Layout(n, self.n_out)
-        self._stats_from = STATS_FACTOR * (n + 1)
-        self._lam_step = self.lambda_final * (1.0 - self.tau_lambda)
-        self._learn_from = LEARN_FACTOR * (n + 1)
-        self._packed = compiled.pack(self)
+    @engine.setter
+    def engine(self, name: str) -> None:
+        if name not in ENGINES:
+            raise ValueError(f"engine must be one of {ENGINES}, got {name!r}")
+        self._engine = name
 
     # ------------------------------------------------------------------ learned state
 
     @property
     def n_fields(self) -> int:
         """Number of receptive fields."""
-        return self._K
+        return self.fields.count
 
     @property
     def n_updates_(self) -> int:
         """Number of samples learned so far."""
-        return self._n_updates
+        return self.fields.n_updates
 
     @property
     def centers_(self) -> np.ndarray:
         """Field centres in input units, ``(n_fields, n_in)``, read-only copy."""
-        return _readonly(self._field("c") * self._norm)
+        return _readonly(self._field("c") * self.settings.norm)
 
     @property
     def metrics_(self) -> np.ndarray:
         """Distance metrics D in input units, ``(n_fields, n_in, n_in)``, read-only copy:
         ``w = K((x − c)ᵀ D (x − c))`` with x and c in input units."""
-        scale = 1.0 / self._norm
+        scale = 1.0 / self.settings.norm
         return _readonly(self._field("D") * scale[:, None] * scale[None, :])
 
     @property
@@ -224,28 +174,28 @@ class RFWR:
         return _readonly(self._field("trust") > 0.5)
 
     def _field(self, name: str) -> np.ndarray:
-        shape = self._lay.shapes[name]
-        if self._S is None:
-            return np.zeros((0, *shape))
-        return self._S[: self._K, self._lay.slices[name]].reshape((self._K, *shape)).copy()
+        lay, K = self.settings.layout, self.fields.count
+        return self.fields.rows[:K, lay.slices[name]].reshape((K, *lay.shapes[name])).copy()
 
-    def _ensure_state(self) -> None:
-        if self._S is None:
-            self._S = np.zeros((16, self._lay.width))
-            self._rng = np.random.default_rng(self.seed)
-
-    def _kernel_state(self, room: int = 0) -> np.ndarray:
-        """The packed state as the compiled kernels need it: allocated, with room for ``room``
-        more fields, and the fields' activation boxes (columns ``box``, which the kernels use to
-        skip fields that cannot be active) current. The compiled kernels keep the boxes; the
-        NumPy engines and a load do not, and mark them stale."""
-        self._ensure_state()
+    def kernel_state(self, room: int = 0) -> np.ndarray:
+        """The packed rows (``fields.rows``) as the compiled kernels need them: with room for
+        ``room`` more fields, and the fields' activation boxes (columns ``box``, which the
+        kernels use to skip fields that cannot be active) current. The compiled kernels keep the
+        boxes; the NumPy engines and a load do not, and mark them stale. A caller whose compiled
+        kernels learn in these rows reports the result with :meth:`record_compiled_updates`."""
+        fields = self.fields
         if room:
-            grow(self, room)
-        if self._boxes_stale:
-            compiled.refresh_boxes(self._S, self._K, self._packed[0])
-            self._boxes_stale = False
-        return self._S
+            fields.grow(room)
+        if fields.boxes_stale:
+            compiled.refresh_boxes(fields.rows, fields.count, self.settings.packed[0])
+            fields.boxes_stale = False
+        return fields.rows
+
+    def record_compiled_updates(self, count: int, n_updates: int) -> None:
+        """After compiled kernels outside this object (the CTD agent's steps) learned in the
+        rows :meth:`kernel_state` returned, in place: the number of fields they left and the
+        number of samples learned in all (``n_updates_`` from then on)."""
+        self.fields.count, self.fields.n_updates = int(count), int(n_updates)
 
     # ------------------------------------------------------------------ learning
 
@@ -260,8 +210,7 @@ class RFWR:
         """
         x = finite_vector(x, "x", self.n_in, bound=SAMPLE_BOUND)
         y = finite_vector(y, "y", self.n_out, bound=SAMPLE_BOUND)
-        self._ensure_state()
-        return self._step(x / self._norm, y)
+        return self._step(x / self.settings.norm, y)
 
     def update_then_predict(self, x: ArrayLike, y: ArrayLike, x_query: ArrayLike, *,
                             jacobian: bool = False) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -272,15 +221,15 @@ class RFWR:
         x = finite_vector(x, "x", self.n_in, bound=SAMPLE_BOUND)
         y = finite_vector(y, "y", self.n_out, bound=SAMPLE_BOUND)
         x_query = finite_vector(x_query, "x_query", self.n_in)
-        self._ensure_state()
         if self._engine != "compiled":
-            self._step(x / self._norm, y)
+            self._step(x / self.settings.norm, y)
             return self._point(x_query, jacobian=jacobian)
         n, m = self.n_in, self.n_out
         out = np.empty(m + m * n + 1)
-        self._K = compiled.step_then_point(self._kernel_state(room=1), self._K, x / self._norm, y, *self._packed,
-                                           np.empty(m), x_query, out, jacobian)
-        self._n_updates += 1
+        fields = self.fields
+        fields.count = compiled.step_then_point(self.kernel_state(room=1), fields.count, x / self.settings.norm, y,
+                                                *self.settings.packed, np.empty(m), x_query, out, jacobian)
+        fields.n_updates += 1
         return out[:m], out[m : m + m * n].reshape(m, n), bool(out[-1])
 
     def update_batch(self, X: ArrayLike, Y: ArrayLike, *, shuffle: bool = False) -> np.ndarray:
@@ -297,17 +246,18 @@ class RFWR:
         Y = finite_matrix(Y, "Y", self.n_out, allow_1d=self.n_out == 1, bound=SAMPLE_BOUND)
         if X.shape[0] != Y.shape[0]:
             raise ValueError(f"X has {X.shape[0]} rows but Y has {Y.shape[0]}")
-        self._ensure_state()
-        order = self._rng.permutation(X.shape[0]) if shuffle else np.arange(X.shape[0])
-        Xn = X / self._norm
+        order = self.rng_.permutation(X.shape[0]) if shuffle else np.arange(X.shape[0])
+        Xn = X / self.settings.norm
         preds = np.zeros((X.shape[0], self.n_out))
         if self._engine == "compiled":  # the rows in one compiled loop (the same steps in the same order)
             Y = np.ascontiguousarray(Y)
+            fields = self.fields
             done = 0
             while done < len(order):
-                S = self._kernel_state(room=1)
-                self._K, done_now = compiled.step_rows(S, self._K, Xn, Y, order, done, *self._packed, preds)
-                self._n_updates += done_now - done
+                S = self.kernel_state(room=1)
+                fields.count, done_now = compiled.step_rows(S, fields.count, Xn, Y, order, done,
+                                                            *self.settings.packed, preds)
+                fields.n_updates += done_now - done
                 done = done_now
             return preds
         for i in order:
@@ -315,13 +265,15 @@ class RFWR:
         return preds
 
     def _step(self, xn: np.ndarray, y: np.ndarray) -> np.ndarray:
+        fields = self.fields
         if self._engine == "compiled":
             pred = np.empty(self.n_out)
-            self._K = compiled.step(self._kernel_state(room=1), self._K, xn, y, *self._packed, pred)
+            fields.count = compiled.step(self.kernel_state(room=1), fields.count, xn, y, *self.settings.packed, pred)
         else:
-            pred = reference.step(self, xn, y) if self._engine == "reference" else engine.step(self, xn, y)
-            self._boxes_stale = True
-        self._n_updates += 1
+            update = reference.step if self._engine == "reference" else vectorized.step
+            pred = update(self.settings, fields, xn, y)
+            fields.boxes_stale = True
+        fields.n_updates += 1
         return pred
 
     # ------------------------------------------------------------------ prediction
@@ -375,8 +327,8 @@ class RFWR:
             Y, _, J, active = self._evaluate(x[None, :], confidence=False, jacobian=jacobian)
             return Y[0], (J[0] if jacobian else np.zeros((m, n))), bool(active[0])
         out = np.empty(m + m * n + 1)
-        if self._K:
-            compiled.evaluate_point(self._kernel_state(), self._K, x, *self._packed, out, jacobian)
+        if self.fields.count:
+            compiled.evaluate_point(self.kernel_state(), self.fields.count, x, *self.settings.packed, out, jacobian)
         else:
             out[:] = 0.0
         return out[:m], out[m : m + m * n].reshape(m, n), bool(out[-1])
@@ -395,26 +347,27 @@ class RFWR:
         std = np.full((N, m), np.inf) if confidence else None
         J = np.zeros((N, m, n)) if jacobian else None
         active = np.zeros(N, dtype=bool)
-        if self._K == 0:
+        s, K = self.settings, self.fields.count
+        if K == 0:
             return Y, std, J, active
         if self._engine == "compiled":
-            compiled.evaluate(self._kernel_state(), self._K, np.ascontiguousarray(X / self._norm), self._packed[0],
-                              self._norm,
+            compiled.evaluate(self.kernel_state(), K, np.ascontiguousarray(X / s.norm), s.packed[0], s.norm,
                               Y, std if confidence else Y, J if jacobian else _NO_JACOBIAN, active, confidence,
                               jacobian)
             return Y, std, J, active
-        trusted = np.flatnonzero(self._S[: self._K, self._lay.col["trust"]] == 1.0)
+        S = self.fields.rows
+        trusted = np.flatnonzero(S[:K, s.layout.col["trust"]] == 1.0)
         if trusted.size == 0:
             return Y, std, J, active
-        f = self._lay.views(self._S[trusted])
-        Xn = X / self._norm
+        f = s.layout.views(S[trusted])
+        Xn = X / s.norm
         chunk = max(1, PREDICT_CHUNK // trusted.size)
         for start in range(0, N, chunk):
             sl = slice(start, min(N, start + chunk))
             xn = Xn[sl]
             d = xn[:, None, :] - f.c[None]
             Md = np.einsum("kij,pkj->pki", f.M, d)
-            w = kernels.weight(self.kernel, np.einsum("pki,pki->pk", Md, Md))
+            w = kernels.weight(s.kernel, np.einsum("pki,pki->pk", Md, Md))
             w = np.where(w > W_ACTIVE, w, 0.0)
             sw = w.sum(axis=1)
             has = sw > 0
@@ -432,12 +385,12 @@ class RFWR:
                 var = np.einsum("pk,pkm->pm", w, s2[None] * (1.0 + lev)[:, :, None] + dev * dev) / safe[:, None]
                 std[sl] = np.where(has[:, None], np.sqrt(np.maximum(var, 0.0)), np.inf)
             if jacobian:
-                dwdq, _ = kernels.derivatives(self.kernel, w)
+                dwdq, _ = kernels.derivatives(s.kernel, w)
                 # ∂w/∂x = dw/dq · 2 Mᵀ M (x − c); w = 0 below the cut, so its derivative is 0 too.
                 dwdx = 2.0 * dwdq[:, :, None] * np.einsum("kji,pkj->pki", f.M, Md)
                 dev = y_k - y[:, None, :]
                 Jn = np.einsum("pk,kim->pmi", w, f.beta) + np.einsum("pkm,pki->pmi", dev, dwdx)
-                J[sl] = Jn / safe[:, None, None] / self._norm[None, None, :]
+                J[sl] = Jn / safe[:, None, None] / s.norm[None, None, :]
         return Y, std, J, active
 
 
@@ -459,7 +412,7 @@ class RFWR:
         return persistence.load(cls, path)
 
     def __repr__(self) -> str:
-        return f"RFWR(n_in={self.n_in}, n_out={self.n_out}, n_fields={self._K})"
+        return f"RFWR(n_in={self.n_in}, n_out={self.n_out}, n_fields={self.fields.count})"
 
 
 _NO_JACOBIAN = np.zeros((0, 0, 0))  # what the compiled evaluate is handed when no Jacobian is asked for

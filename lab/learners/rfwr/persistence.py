@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lab.atomic_io import atomic_open
+from lab.learners.rfwr.layout import Fields
 
 if TYPE_CHECKING:
     from lab.learners.rfwr.learner import RFWR
@@ -29,10 +30,9 @@ def save(model: RFWR, path: str | os.PathLike[str]) -> Path:
     arrays = {
         "format": np.array(FORMAT),
         "params": np.array(json.dumps(params)),
-        "state": np.zeros((0, model._lay.stored_width)) if model._S is None else
-                 model._S[: model._K, : model._lay.stored_width].copy(),
-        "n_updates": np.array(model._n_updates, dtype=np.int64),
-        "rng": np.array("" if model._rng is None else json.dumps(model._rng.bit_generator.state)),
+        "state": model.fields.rows[: model.n_fields, : model.settings.layout.stored_width].copy(),
+        "n_updates": np.array(model.n_updates_, dtype=np.int64),
+        "rng": np.array(json.dumps(model.rng_.bit_generator.state)),
     }
     with atomic_open(path, "wb") as file:
         np.savez(file, **arrays)
@@ -66,24 +66,25 @@ def _decode(cls: type[RFWR], contents: dict[str, np.ndarray]) -> RFWR:
         raise ValueError(f"parameters {sorted(params)} do not match {sorted(cls.PARAM_NAMES)}")
     n_in, n_out = params.pop("n_in"), params.pop("n_out")
     model = cls(n_in, n_out, **params)
+    layout = model.settings.layout
     state = contents["state"]
-    if state.dtype != np.float64 or state.ndim != 2 or state.shape[1] != model._lay.stored_width:
+    if state.dtype != np.float64 or state.ndim != 2 or state.shape[1] != layout.stored_width:
         raise ValueError(
-            f"state has dtype {state.dtype} and shape {state.shape}; expected float64 (K, {model._lay.stored_width})"
+            f"state has dtype {state.dtype} and shape {state.shape}; expected float64 (K, {layout.stored_width})"
         )
     if not np.all(np.isfinite(state)):
         bad = np.argwhere(~np.isfinite(state))[0]
         raise ValueError(f"state of field {bad[0]} is not finite")
-    model._ensure_state()
     K = state.shape[0]
-    model._S = np.zeros((max(16, K), model._lay.width))
-    model._S[:K, : model._lay.stored_width] = state
-    model._K = K
-    model._boxes_stale = True
-    model._n_updates = int(contents["n_updates"])
+    fields = Fields.empty(layout.width, capacity=max(16, K))
+    fields.rows[:K, : layout.stored_width] = state
+    fields.count = K
+    fields.n_updates = int(contents["n_updates"])
+    fields.boxes_stale = True  # the boxes are not saved
+    model.fields = fields
     rng_state = str(contents["rng"])
-    if rng_state:
-        model._rng.bit_generator.state = json.loads(rng_state)
+    if rng_state:  # files written before the generator was made with the model have none
+        model.rng_.bit_generator.state = json.loads(rng_state)
     return model
 
 

@@ -1,6 +1,7 @@
 """RFWR's update written field by field with plain NumPy, straight from the equations and
 separately from :mod:`lab.learners.rfwr.engine`: the benchmark baseline and an independent
-check of the vectorised engine in the tests (``model._engine = "reference"`` selects it).
+check of the vectorised engine in the tests (``model.engine = "reference"`` selects it). Like
+:mod:`lab.learners.rfwr.engine` it takes the model's settings and fields explicitly.
 """
 
 from __future__ import annotations
@@ -16,23 +17,24 @@ from lab.learners.rfwr.constants import LOG_ALPHA_BOUNDS, MAX_LEVERAGE, P_INIT, 
 from lab.learners.rfwr.layout import create_field, create_or_prune
 
 if TYPE_CHECKING:
-    from lab.learners.rfwr.learner import RFWR
+    from lab.learners.rfwr.layout import Fields
+    from lab.learners.rfwr.settings import Settings
 
 
-def step(model: RFWR, xn: np.ndarray, y: np.ndarray) -> np.ndarray:
+def step(settings: Settings, fields: Fields, xn: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The same update as :func:`lab.learners.rfwr.engine.step`, one field at a time."""
-    K = model._K
-    m = model.n_out
+    K = fields.count
+    m = settings.n_out
     if K == 0:
-        create_field(model, xn, y, None)
+        create_field(settings, fields, xn, y, None)
         return np.zeros(m)
     w_all = np.zeros(K)
     rows = []
     for k in range(K):
-        f = model._lay.row(model._S[k])
+        f = settings.layout.row(fields.rows[k])
         dist = xn - f.c
         Md = f.M @ dist
-        w_all[k] = kernels.weight(model.kernel, np.array(Md @ Md))
+        w_all[k] = kernels.weight(settings.kernel, np.array(Md @ Md))
         rows.append((f, dist, Md))
     num, den = np.zeros(m), 0.0
     for k in range(K):
@@ -44,14 +46,14 @@ def step(model: RFWR, xn: np.ndarray, y: np.ndarray) -> np.ndarray:
     for k in range(K):
         if w_all[k] > W_ACTIVE:
             f, dist, Md = rows[k]
-            _update_field(model, f, float(w_all[k]), dist, Md, xn, y)
-    create_or_prune(model, xn, y, w_all)
+            _update_field(settings, f, float(w_all[k]), dist, Md, xn, y)
+    create_or_prune(settings, fields, xn, y, w_all)
     return pred
 
 
-def _update_field(model: RFWR, f: SimpleNamespace, w: float, dist: np.ndarray, Md: np.ndarray,
+def _update_field(settings: Settings, f: SimpleNamespace, w: float, dist: np.ndarray, Md: np.ndarray,
                   xn: np.ndarray, y: np.ndarray) -> None:
-    n, m = model.n_in, model.n_out
+    n, m = settings.n_in, settings.n_out
     lam = float(f.lam)
     W_old = float(f.W)
     H, R = f.HR[:, :m], f.HR[:, m:]
@@ -79,7 +81,7 @@ def _update_field(model: RFWR, f: SimpleNamespace, w: float, dist: np.ndarray, M
     f.beta[...] = f.beta + np.outer(Px * inv_den, y_t)
     x_c = xn - f.mean
     h = w * (x_c @ f.P @ x_c + 1.0 / W_new)
-    use = W_old >= model._stats_from and h <= MAX_LEVERAGE
+    use = W_old >= settings.stats_from and h <= MAX_LEVERAGE
     H[...] = lam * H
     R[...] = lam * R
     f.E[...] = lam * f.E
@@ -89,49 +91,49 @@ def _update_field(model: RFWR, f: SimpleNamespace, w: float, dist: np.ndarray, M
     if use:
         f.E[...] = f.E + w * e_cv**2
         WJ_new += w
-        if model.update_D and WJ_new >= model._learn_from:
+        if settings.update_D and WJ_new >= settings.learn_from:
             Pz = np.append(f.P @ x_c, 1.0 / W_new)
             r_post = e_cv * (1.0 - h)
             dJdw = (ee - 2.0 * Pz @ H @ r_post - 2.0 * Pz @ R @ Pz - f.E.sum() / WJ_new) / WJ_new
-            _metric_step(model, f, w, dist, Md, dJdw, float(f.E.sum()), ee, WJ_new)
+            _metric_step(settings, f, w, dist, Md, dJdw, float(f.E.sum()), ee, WJ_new)
         H[...] = H + w / (1.0 - h) * np.outer(z, e_cv)
         R[...] = R + w * w * ee / (1.0 - h) * np.outer(z, z)
     f.WJ[...] = WJ_new
-    f.lam[...] = model.tau_lambda * lam + model.lambda_final * (1.0 - model.tau_lambda)
+    f.lam[...] = settings.tau_lambda * lam + settings.lambda_final * (1.0 - settings.tau_lambda)
     f.count[...] = f.count + 1.0
     vif = max(f.P[i, i] * f.S[i] for i in range(n))
     f.trust[...] = float(WJ_new > 0 and vif <= VIF_MAX)
 
 
-def _metric_step(model: RFWR, f: SimpleNamespace, w: float, dist: np.ndarray, Md: np.ndarray,
+def _metric_step(settings: Settings, f: SimpleNamespace, w: float, dist: np.ndarray, Md: np.ndarray,
                  dJdw: float, E_sum: float, e2: float, WJ: float) -> None:
-    n = model.n_in
-    if model.kernel == "gaussian":
+    n = settings.n_in
+    if settings.kernel == "gaussian":
         dwdq, d2wdq2 = -0.5 * w, 0.25 * w
     else:
         dwdq, d2wdq2 = -0.5 * math.sqrt(w), 0.125
-    pen = 4.0 * model.penalty / n * w / WJ
+    pen = 4.0 * settings.penalty / n * w / WJ
     MD = f.M @ f.D
     grad = np.zeros((n, n))
     for r in range(n):
         for col in range(n):
-            if model._mask[r, col]:
+            if settings.mask[r, col]:
                 grad[r, col] = dJdw * dwdq * 2.0 * Md[r] * dist[col] + pen * MD[r, col]
-    if model.meta:
-        f.loga[...] = np.clip(f.loga - model.meta_rate * grad * f.hm, *LOG_ALPHA_BOUNDS)
+    if settings.meta:
+        f.loga[...] = np.clip(f.loga - settings.meta_rate * grad * f.hm, *LOG_ALPHA_BOUNDS)
     step = -np.exp(f.loga) * grad
     if np.max(np.abs(step)) > STEP_GUARD * np.max(np.abs(f.M)):
         f.loga[...] = f.loga - math.log(2.0)
         step[...] = 0.0
     f.M[...] = f.M + step
     f.D[...] = f.M.T @ f.M
-    if model.meta:
+    if settings.meta:
         d2Jdw2 = 2.0 * E_sum / WJ**3 - 2.0 * e2 / WJ**2
         curv = np.zeros((n, n))
         for r in range(n):
             row_sq = float(f.M[r] @ f.M[r])
             for col in range(n):
-                if model._mask[r, col]:
+                if settings.mask[r, col]:
                     dq = 2.0 * Md[r] * dist[col]
                     d2w = d2wdq2 * dq**2 + dwdq * 2.0 * dist[col] ** 2
                     pen2 = f.D[col, col] + row_sq + f.M[r, col] ** 2

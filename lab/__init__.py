@@ -55,6 +55,8 @@ if _platform.machine().lower() in ("x86_64", "amd64") and _has_avx2_fma():
 # NUMBA_CACHE_DIR yourself to override.
 KERNEL_MODULES = ("learners/rfwr/compiled.py", "learners/ctd/compiled.py", "learners/policy_id/subspace.py", "sim/native.py",
                   "domains/arm_pole/servo.py")
+# Plain Python functions the kernel modules compile by reference (lab.angles.wrap_float): hashed too.
+KERNEL_SOURCES = ("angles.py",)
 
 
 def _kernel_cache_dir() -> str:
@@ -62,7 +64,7 @@ def _kernel_cache_dir() -> str:
 
     digest = hashlib.sha256()
     here = _os.path.dirname(_os.path.abspath(__file__))
-    for name in KERNEL_MODULES:
+    for name in KERNEL_MODULES + KERNEL_SOURCES:
         with open(_os.path.join(here, name), "rb") as f:
             digest.update(f.read())
     base = _os.environ.get("XDG_CACHE_HOME") or _os.path.join(_os.path.expanduser("~"), ".cache")

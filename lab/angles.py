@@ -1,4 +1,6 @@
-"""Angles: the one wrap-around convention of the lab."""
+"""Angles: the one wrap-around convention of the lab. ``wrap_float`` is plain Python arithmetic
+so that the compiled kernels compile this very function with numba (in
+``lab.sim.native`` and ``lab.learners.ctd.compiled``) while ``import lab`` loads no numba."""
 
 from __future__ import annotations
 

@@ -129,7 +129,7 @@ def test_n4sid_refuses_an_order_its_horizon_cannot_identify_and_actions_without_
 
 
 def test_a_bandwidth_scale_outside_its_range_is_refused():
-    with pytest.raises(ValueError, match=r"bandwidth_scale must be a number in \[1e-06, 1e\+06\]"):
+    with pytest.raises(ValueError, match=r"bandwidth_scale must be a finite number in \[1e-06, 1e\+06\]"):
         KernelPolicy(bandwidth_scale=1e300).fit(_demos(np.ones((100, 1)) + np.arange(100)[:, None]))
 
 
@@ -147,7 +147,7 @@ def test_cli_out_is_checked_before_any_work(tmp_path):
     (["--seconds", "1", "--out", "/proc/x.npz"], "cannot write '/proc/x.npz': '/proc' is not a writable folder"),
     (["--seconds", "0.01", "--out", "{tmp}/x.npz"], "--seconds 0.01 is under one control step of slotcar"),  # was: steps must be >= 1
     (["--seconds", "1", "--set", "control_rate_hz=NaN", "--out", "{tmp}/x.npz"],  # was: cannot convert float NaN to integer
-     "SlotcarConfig.control_rate_hz must be a finite positive number"),
+     "SlotcarConfig.control_rate_hz must be a finite number > 0, got nan"),
 ])
 def test_lab_demo_refuses_bad_arguments_before_any_work_naming_them(argv, message, tmp_path, capsys):
     from lab.cli import main

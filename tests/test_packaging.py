@@ -56,9 +56,22 @@ def test_numba_cache_is_keyed_by_every_module_with_compiled_kernels():
     import lab
 
     lab_dir = ROOT / "lab"
+    import re
+
+    compiles = re.compile(r"@(njit|cfunc)\b|\bnjit\(")
     with_kernels = sorted(str(p.relative_to(lab_dir)) for p in lab_dir.rglob("*.py")
-                          if "@njit" in p.read_text(encoding="utf-8"))
+                          if compiles.search(p.read_text(encoding="utf-8")))
     assert with_kernels == sorted(lab.KERNEL_MODULES)
+    # Plain functions a kernel module compiles by reference (``njit(...)(wrap_float)``) are
+    # kernels too: their modules are in the hash (KERNEL_SOURCES).
+    by_reference = set()
+    for module in lab.KERNEL_MODULES:
+        text = (lab_dir / module).read_text(encoding="utf-8")
+        for name in re.findall(r"njit\([^)]*\)\((\w+)\)", text):
+            source = re.search(rf"^from lab\.([\w.]+) import .*\b{name}\b", text, re.M)
+            assert source, f"{module} compiles {name}, imported from outside lab or not at all"
+            by_reference.add(source.group(1).replace(".", "/") + ".py")
+    assert by_reference == set(lab.KERNEL_SOURCES)
     if "NUMBA_CACHE_DIR" in os.environ and os.environ["NUMBA_CACHE_DIR"].startswith(lab._kernel_cache_dir()[:-17]):
         assert os.environ["NUMBA_CACHE_DIR"] == lab._kernel_cache_dir()
 

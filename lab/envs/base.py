@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from lab.checks import check_number
 from lab.envs.channels import Camera, Sensors
 from lab.envs.task import Task
 from lab.sim import ActuatorNoise, ForceDisturbance, Renderer, SensorNoise, Simulation, load_model
@@ -489,16 +490,14 @@ def _json_form(value: Any, name: str) -> Any:
 
 
 def _check_number(where: str, value: Any, kind: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{where} must be a number, got {value!r}")
     if kind == "angle-spread":
-        if not (math.isfinite(value) and 0 <= value <= math.pi):
-            raise ValueError(f"{where} must be an angle from 0 to pi (the half-width of a uniform start on the circle), "
-                             f"got {value!r}")
+        try:
+            check_number(value, where, lower=0, upper=math.pi)
+        except ValueError:
+            raise ValueError(f"{where} must be an angle from 0 to pi (the half-width of a uniform start on the "
+                             f"circle), got {value!r}") from None
         return
-    ok = math.isfinite(value) and (kind == "finite" or value > 0 or (kind == "non-negative" and value == 0))
-    if not ok:
-        raise ValueError(f"{where} must be a finite {'' if kind == 'finite' else kind + ' '}number, got {value!r}")
+    check_number(value, where, lower=None if kind == "finite" else 0, lower_open=kind == "positive")
 
 
 def _from_json_form(config: EnvConfig, overrides: Mapping[str, Any]) -> dict[str, Any]:

@@ -125,3 +125,29 @@ def load_model(
         raise ModelError(f"{path}: <option timestep> must be a finite positive number of seconds, "
                          f"got {model.opt.timestep}")
     return model
+
+
+def generate_main(folder: Path, outputs: Callable[[], Mapping[str, bytes]], doc: str, argv=None) -> int:
+    """The command line of a procedural model's ``generate.py`` (``models/<name>/``): write the
+    files ``outputs()`` returns (``{name: bytes}``) into ``folder``, or with ``--check`` exit 1
+    naming the committed files that differ from them."""
+    import argparse
+    import sys
+
+    parser = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    parser.add_argument("--check", action="store_true", help="compare with the committed files instead of writing")
+    args = parser.parse_args(argv)
+    stale = []
+    for name, data in outputs().items():
+        path = folder / name
+        if args.check:
+            if not path.is_file() or path.read_bytes() != data:
+                stale.append(name)
+            continue
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    if stale:
+        where = f"models/{folder.name}"
+        print(f"{where}: {stale} differ from what generate.py writes; run python {where}/generate.py", file=sys.stderr)
+        return 1
+    return 0

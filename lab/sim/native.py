@@ -39,6 +39,7 @@ from numba import carray, cfunc, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from lab.angles import wrap_float
 from lab.sim.errors import SimulationError
 
 
@@ -101,9 +102,8 @@ def struct_address(struct) -> int:
     return int(struct._address)
 
 
-@njit(cache=True)
-def _wrap(theta):
-    return (theta + math.pi) % (2.0 * math.pi) - math.pi  # lab.angles.wrap_angle, bit for bit
+# The lab's one wrap to [-pi, pi) (lab.angles.wrap_float), compiled here.
+_wrap = njit(cache=True)(wrap_float)
 
 
 @cfunc(PLANT_STEP_SIGNATURE, cache=True)

@@ -12,8 +12,6 @@ cylinders, and no contact solver in a model that needs none).
 
 from __future__ import annotations
 
-import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -130,22 +128,10 @@ def outputs() -> dict[str, bytes]:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--check", action="store_true", help="compare with the committed files instead of writing")
-    args = parser.parse_args(argv)
-    stale = []
-    for name, data in outputs().items():
-        path = HERE / name
-        if args.check:
-            if not path.is_file() or path.read_bytes() != data:
-                stale.append(name)
-            continue
-        path.write_bytes(data)
-    if stale:
-        print(f"models/moth_arena: {stale} differ from what generate.py writes; run python models/moth_arena/generate.py",
-              file=sys.stderr)
-        return 1
-    return 0
+    sys.path.insert(0, str(HERE.parent.parent))
+    from lab.sim.model import generate_main
+
+    return generate_main(HERE, outputs, __doc__, argv)
 
 
 if __name__ == "__main__":

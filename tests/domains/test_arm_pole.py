@@ -65,7 +65,7 @@ def test_reset_from_a_state_places_the_fingertip_and_the_pole():
     ({"mass_error": 1.0}, "mass_error must be below 1"),
     ({"observation_delay": 0.1}, "vision_delay"),
     ({"disturbance_std": {"elbow": 0.1}}, "do not apply"),
-    ({"pole_length": -1.0}, "pole_length must be a finite positive"),
+    ({"pole_length": -1.0}, "pole_length must be a finite number > 0, got -1.0"),
     ({"pole_length": 1e-9}, "pole_length must be from 0.2 to 1.25 m"),  # NaN tilts before the bound
     ({"pole_length": 2.0}, "pole_length must be from 0.2 to 1.25 m"),
     ({"pole_mass": 5.0}, "pole_mass must be from 0.01 to 1.0 kg"),

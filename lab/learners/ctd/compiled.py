@@ -31,6 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
+from lab.angles import wrap_float
 from lab.learners.rfwr.compiled import evaluate_point, step_then_point
 
 CRITIC_RFWR, CRITIC_RBF = 0, 1
@@ -43,13 +44,8 @@ N_PARAMS = 11
 # out: u, r, δ, V(x), K of the model, K of the actor, whether the model and the actor learned.
 OUT_SIZE = 8
 
-_TWO_PI = 2.0 * math.pi
-
-
-@njit(cache=True, inline="always")
-def _wrap(theta):
-    """``theta`` wrapped to [-pi, pi): ``lab.angles.wrap_angle``'s operations, bit for bit."""
-    return (theta + math.pi) % _TWO_PI - math.pi
+# ``theta`` wrapped to [-pi, pi): the lab's one wrap (lab.angles.wrap_float), compiled here.
+_wrap = njit(cache=True, inline="always")(wrap_float)
 
 
 @njit(cache=True)

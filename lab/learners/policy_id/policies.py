@@ -27,6 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 import scipy.linalg
 
+from lab.checks import check_number
 from lab.data import Demonstrations, Trajectory
 from lab.policy import Policy
 
@@ -413,15 +414,11 @@ def check_positive(value: Any, name: str, *, integer: bool = False, allow_zero: 
     ``allow_auto``; with ``within``, also inside that closed range."""
     if allow_auto and isinstance(value, str) and value == AUTO:
         return
-    ok_type = isinstance(value, (int, np.integer)) if integer else isinstance(value, (int, float, np.integer, np.floating))
-    ok = not isinstance(value, bool) and ok_type and np.isfinite(value) and value >= 0 and (value > 0 or allow_zero)
-    if not ok or (within is not None and not within[0] <= value <= within[1]):
-        kind = "an integer" if integer else "a number"
-        bound = ">= 0" if allow_zero else "> 0"
-        if within is not None:
-            bound = f"in [{within[0]:g}, {within[1]:g}]"
-        extra = ' or "auto"' if allow_auto else ""
-        raise ValueError(f"{name} must be {kind} {bound}{extra}, got {value!r}")
+    alternative = '"auto"' if allow_auto else ""
+    if within is not None:
+        check_number(value, name, integer=integer, lower=within[0], upper=within[1], alternative=alternative)
+    else:
+        check_number(value, name, integer=integer, lower=0, lower_open=not allow_zero, alternative=alternative)
 
 
 # Bandwidth scales multiply a median-heuristic bandwidth of standardised data (about 1):

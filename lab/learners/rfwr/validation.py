@@ -9,24 +9,20 @@ from typing import Any
 
 import numpy as np
 
+from lab.checks import check_number
+
 
 def positive_int(value: Any, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive int, got {value!r}")
+    check_number(value, name, integer=True, lower=1)
     return int(value)
 
 
 def check_open_unit(value: Any, name: str, *, upper_closed: bool) -> None:
-    ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
-    ok = ok and 0 < value and (value <= 1 if upper_closed else value < 1)
-    if not ok:
-        raise ValueError(f"{name} must be in (0, 1{']' if upper_closed else ')'}, got {value!r}")
+    check_number(value, name, lower=0, upper=1, lower_open=True, upper_open=not upper_closed)
 
 
 def check_nonneg(value: Any, name: str) -> None:
-    ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
-    if not ok or not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    check_number(value, name, lower=0)
 
 
 def float_array(value: Any, name: str) -> np.ndarray:

@@ -143,8 +143,8 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
     agent = CTDAgent(dt=DT, u_max=MAX_TORQUE, critic=value, model=dynamics, control=control, seed=int(seeds[1]),
                      **agent_kwargs)
     if prime_actor or prime_model:
-        agent.prime(teacher_demonstrations() if demonstrations is None else demonstrations,
-                    actor=prime_actor, model=prime_model)
+        agent.fit(teacher_demonstrations() if demonstrations is None else demonstrations,
+                  actor=prime_actor, model=prime_model)
     return agent
 
 

@@ -145,7 +145,7 @@ def test_priming_refuses_demonstrations_of_the_wrong_shape():
     demos = Demonstrations(trajectories=(traj,), observation_names=("theta",), action_names=("tau",),
                            state_names=("theta",), units={}, rate_hz=60.0)
     with pytest.raises(ValueError, match="bad-one"):
-        CTDAgent(**PENDULUM, seed=0).prime(demos, actor=True)
+        CTDAgent(**PENDULUM, seed=0).fit(demos, model=False)
 
 
 def test_learning_run_is_deterministic_and_seeded():

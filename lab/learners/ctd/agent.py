@@ -498,13 +498,15 @@ class CTDAgent(Policy):
             self._compiled_trial.memory[U_PREV] = self._u_prev[0]
 
     # Priming from demonstrations (the experiments' conditions b-d of 001 §2.1.1).
-    def prime(self, demonstrations, *, actor: bool = False, model: bool = False) -> CTDAgent:
-        """Prime the actor and/or the model from a ``lab.data.Demonstrations`` set, one pass
-        over each trajectory in time order (the way an incremental learner watching the teacher
-        would see it; 001 says only "initial training"). Uses what was recorded, the
-        observations ``(θ, θ̇)`` and the executed torque (001: "data vectors (θ, θ̇, τ)"), not the
-        simulator's state; the model never learns across the seam between two trajectories."""
-        for i, traj in enumerate(demonstrations.trajectories):
+    def fit(self, demos, *, actor: bool = True, model: bool = True) -> CTDAgent:
+        """Prime the actor and/or the model (001: "initial training") from demonstrations (a
+        ``lab.data.Demonstrations``, or a list of ``Trajectory``), one pass over each trajectory
+        in time order (the way an incremental learner watching the teacher would see it). Uses
+        what was recorded, the observations ``(θ, θ̇)`` and the executed torque (001: "data
+        vectors (θ, θ̇, τ)"), not the simulator's state; the model never learns across the seam
+        between two trajectories. The critic learns online only. Returns self."""
+        trajectories = demos.trajectories if hasattr(demos, "trajectories") else list(demos)
+        for i, traj in enumerate(trajectories):
             if traj.observations.shape[1] != 2 or traj.actions.shape[1] != 1:
                 raise ValueError(f"demonstration {i} ({traj.name!r}): need observations (T, 2) = (θ, θ̇) and "
                                  f"actions (T, 1) = (τ,), got {traj.observations.shape} and {traj.actions.shape}")

@@ -172,36 +172,7 @@ class MujocoEnv(gym.Env):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.config.control_rate_hz}
 
-        cfg = self.config  # its values were checked when it was made (EnvConfig.LIMITS)
-        delays = {name: cfg.observation_delay for name in self.observation_sensors} if cfg.observation_delay else {}
-        try:
-            model = load_model(self.model_name, sensor_delays=delays)
-        except ModelError as error:
-            raise ModelError(f"{type(cfg).__name__}.observation_delay = {cfg.observation_delay:g} s: {error}"
-                             if delays else str(error)) from None
-        if model.nq != model.nv:
-            raise NotImplementedError("MujocoEnv assumes qpos and qvel have the same size (no free/ball joints)")
-        try:
-            sim = Simulation(model, 1.0 / cfg.control_rate_hz)
-        except ValueError as error:  # the rate does not divide the physics rate
-            raise ValueError(f"{type(cfg).__name__}.control_rate_hz: {error}") from None
-        cameras = [sim.model.camera(i).name for i in range(sim.model.ncam)]
-        if cfg.render_camera and cfg.render_camera not in cameras:
-            raise ValueError(f"{type(cfg).__name__}.render_camera {cfg.render_camera!r} is not a camera of "
-                             f"{self.model_name}; cameras: {cameras}")
-        n_actuators = model.nu
-        if np.size(cfg.actuator_noise_std) not in (1, n_actuators):
-            raise ValueError(f"{type(cfg).__name__}.actuator_noise_std has {np.size(cfg.actuator_noise_std)} entries; "
-                             f"give one number or one per actuator ({n_actuators})")
-        unknown_noise = sorted(set(cfg.sensor_noise_std) - set(self.observation_sensors))
-        if unknown_noise:
-            raise ValueError(f"sensor_noise_std names {unknown_noise}; observation sensors: {list(self.observation_sensors)}")
-        if any(s > 0 for s in cfg.sensor_noise_std.values()):
-            sim = SensorNoise(sim, cfg.sensor_noise_std)
-        if np.any(np.asarray(cfg.actuator_noise_std) > 0):
-            sim = ActuatorNoise(sim, cfg.actuator_noise_std)
-        if any(s > 0 for s in cfg.disturbance_std.values()):
-            sim = ForceDisturbance(sim, cfg.disturbance_std)
+        model, sim = self._simulation_of(self.config)
         self.sim = sim
         self._simulation = sim.unwrapped  # noise-free physics, for the true state
         self.physics = self.task_class.physics_class(self._simulation)
@@ -239,6 +210,40 @@ class MujocoEnv(gym.Env):
         self._read_sensors = sim.sensor_reader(self.observation_sensors)
         self._action_shape = self.action_space.shape
         self._mjdata = self._simulation.data
+
+    def _simulation_of(self, cfg: EnvConfig):
+        """The model (sensor delays applied) and the simulation with the config's noise
+        wrappers, after checking what the config names against the model."""
+        delays = {name: cfg.observation_delay for name in self.observation_sensors} if cfg.observation_delay else {}
+        try:
+            model = load_model(self.model_name, sensor_delays=delays)
+        except ModelError as error:
+            raise ModelError(f"{type(cfg).__name__}.observation_delay = {cfg.observation_delay:g} s: {error}"
+                             if delays else str(error)) from None
+        if model.nq != model.nv:
+            raise NotImplementedError("MujocoEnv assumes qpos and qvel have the same size (no free/ball joints)")
+        try:
+            sim = Simulation(model, 1.0 / cfg.control_rate_hz)
+        except ValueError as error:  # the rate does not divide the physics rate
+            raise ValueError(f"{type(cfg).__name__}.control_rate_hz: {error}") from None
+        cameras = [sim.model.camera(i).name for i in range(sim.model.ncam)]
+        if cfg.render_camera and cfg.render_camera not in cameras:
+            raise ValueError(f"{type(cfg).__name__}.render_camera {cfg.render_camera!r} is not a camera of "
+                             f"{self.model_name}; cameras: {cameras}")
+        n_actuators = model.nu
+        if np.size(cfg.actuator_noise_std) not in (1, n_actuators):
+            raise ValueError(f"{type(cfg).__name__}.actuator_noise_std has {np.size(cfg.actuator_noise_std)} entries; "
+                             f"give one number or one per actuator ({n_actuators})")
+        unknown_noise = sorted(set(cfg.sensor_noise_std) - set(self.observation_sensors))
+        if unknown_noise:
+            raise ValueError(f"sensor_noise_std names {unknown_noise}; observation sensors: {list(self.observation_sensors)}")
+        if any(s > 0 for s in cfg.sensor_noise_std.values()):
+            sim = SensorNoise(sim, cfg.sensor_noise_std)
+        if np.any(np.asarray(cfg.actuator_noise_std) > 0):
+            sim = ActuatorNoise(sim, cfg.actuator_noise_std)
+        if any(s > 0 for s in cfg.disturbance_std.values()):
+            sim = ForceDisturbance(sim, cfg.disturbance_std)
+        return model, sim
 
     def _camera_frame_intervals(self, model) -> tuple[int, ...]:
         """Control steps per frame of each camera channel, after checking the camera exists,

@@ -83,64 +83,72 @@ def n4sid_vs_nfoursid(quick: bool) -> dict:
     the lab's defaults (CVA weighting, prediction-error refinement) for the headline, and for
     comparison with N4SID's unit weighting (the one nfoursid's unweighted SVD matches) and
     without the refinement (the subspace estimate alone)."""
+    system, eig = _system(np.random.default_rng(0))
+    N = 600 if quick else 4000  # nfoursid's SVD keeps an N x N factor: it cannot go far beyond this
+    rounds = repeats_for(quick)
+    # Round 0 warms up (imports, BLAS, caches) and is not kept.
+    rows = [_n4sid_round(system, eig, N, r) for r in range(rounds + 1)][1:]
+    return _n4sid_summary(rows, N, rounds)
+
+
+def _n4sid_round(system, eig, N: int, r: int) -> dict:
+    """Round ``r`` of ``n4sid_vs_nfoursid``: a fresh data set, every fit (the default pair timed,
+    in alternating order) and their held-out errors."""
     import pandas as pd
     from nfoursid.nfoursid import NFourSID
 
-    system, eig = _system(np.random.default_rng(0))
     truth = markov_parameters(*system[:4], 20)
-    N = 600 if quick else 4000  # nfoursid's SVD keeps an N x N factor: it cannot go far beyond this
-    rounds = repeats_for(quick)
     rel = lambda a, b: float(np.linalg.norm(a - b) / np.linalg.norm(b))  # noqa: E731
-    rows: list[dict] = []
-    for r in range(rounds + 1):  # round 0 warms up (imports, BLAS, caches) and is not kept
-        u, y = _simulate(system, 2 * N, np.random.default_rng(1000 + r))
-        (u_fit, y_fit), (u_test, y_test) = (u[:N], y[:N]), (u[N:], y[N:])
-        train = Trajectory(t=np.arange(N) * 0.01, observations=u_fit, actions=y_fit)
-        # nfoursid assumes zero-mean data; ours centres its own. Both see the same data: the
-        # training half centred by its means (the test half centred the same way below).
-        u_mean, y_mean = u_fit.mean(axis=0), y_fit.mean(axis=0)
-        frame = pd.DataFrame(np.hstack([u_fit - u_mean, y_fit - y_mean]), columns=["u0", "u1", "y0", "y1"])
-        raw_frame = pd.DataFrame(np.hstack([u_fit, y_fit]), columns=["u0", "u1", "y0", "y1"])
-        fitted, seconds = {}, {}
+    u, y = _simulate(system, 2 * N, np.random.default_rng(1000 + r))
+    (u_fit, y_fit), (u_test, y_test) = (u[:N], y[:N]), (u[N:], y[N:])
+    train = Trajectory(t=np.arange(N) * 0.01, observations=u_fit, actions=y_fit)
+    # nfoursid assumes zero-mean data; ours centres its own. Both see the same data: the
+    # training half centred by its means (the test half centred the same way below).
+    u_mean, y_mean = u_fit.mean(axis=0), y_fit.mean(axis=0)
+    frame = pd.DataFrame(np.hstack([u_fit - u_mean, y_fit - y_mean]), columns=["u0", "u1", "y0", "y1"])
+    raw_frame = pd.DataFrame(np.hstack([u_fit, y_fit]), columns=["u0", "u1", "y0", "y1"])
+    fitted, seconds = {}, {}
 
-        def ours(weighting="cva", refine=True):
-            fitted["ours"] = N4SIDPolicy(order=ORDER, horizon=HORIZON, method="n4sid", weighting=weighting,
-                                         refine=refine).fit(train)
+    def ours(weighting="cva", refine=True):
+        fitted["ours"] = N4SIDPolicy(order=ORDER, horizon=HORIZON, method="n4sid", weighting=weighting,
+                                     refine=refine).fit(train)
 
-        def theirs(data=frame, key="nfoursid"):
-            peer = NFourSID(data, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=HORIZON)
-            peer.subspace_identification()
-            fitted[key] = peer.system_identification(rank=ORDER)
+    def theirs(data=frame, key="nfoursid"):
+        peer = NFourSID(data, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=HORIZON)
+        peer.subspace_identification()
+        fitted[key] = peer.system_identification(rank=ORDER)
 
-        for name, fn in (("ours", ours), ("nfoursid", theirs))[:: 1 if r % 2 else -1]:
-            start = time.perf_counter()
-            fn()
-            seconds[name] = time.perf_counter() - start
-        ours(weighting="n4sid")
-        fitted["ours_n4sid_weighting"] = fitted["ours"]
-        ours(refine=False)
-        fitted["ours_subspace_only"] = fitted["ours"]
-        theirs(raw_frame, "nfoursid_uncentred")
-        ours()  # fitted["ours"] back to the timed default fit (deterministic)
+    for name, fn in (("ours", ours), ("nfoursid", theirs))[:: 1 if r % 2 else -1]:
+        start = time.perf_counter()
+        fn()
+        seconds[name] = time.perf_counter() - start
+    ours(weighting="n4sid")
+    fitted["ours_n4sid_weighting"] = fitted["ours"]
+    ours(refine=False)
+    fitted["ours_subspace_only"] = fitted["ours"]
+    theirs(raw_frame, "nfoursid_uncentred")
+    ours()  # fitted["ours"] back to the timed default fit (deterministic)
 
-        rms, markov, eigs = {}, {}, {}
-        for name in ("ours", "ours_n4sid_weighting", "ours_subspace_only"):
-            p = fitted[name]
-            errors = _one_step_errors(p.A_, p.B_, p.C_, p.D_, p.K_, u_test - p.observation_mean_, y_test - p.action_mean_)
-            rms[name], markov[name], eigs[name] = _rms(errors, BURN_IN), rel(p.markov_parameters(20), truth), _eig_error(eig, p.eigenvalues_)
-        for name, (u_off, y_off) in (("nfoursid", (u_mean, y_mean)), ("nfoursid_uncentred", (0.0, 0.0))):
-            model, cov = fitted[name]
-            l = model.c.shape[0]
-            K = _steady_state_gain(model.a, model.c, cov[l:, l:], cov[:l, :l], cov[l:, :l])
-            errors = _one_step_errors(model.a, model.b, model.c, model.d, K, u_test - u_off, y_test - y_off)
-            rms[name] = _rms(errors, BURN_IN)
-            markov[name] = rel(markov_parameters(model.a, model.b, model.c, model.d, 20), truth)
-            eigs[name] = _eig_error(eig, np.linalg.eigvals(model.a))
-        A, B, C, D, Ktrue = system
-        rms["true_system"] = _rms(_one_step_errors(A, B, C, D, Ktrue, u_test, y_test), BURN_IN)
-        if r > 0:
-            rows.append({"fit_s": seconds, "rms_error": rms, "markov_error": markov, "eigenvalue_error": eigs})
+    rms, markov, eigs = {}, {}, {}
+    for name in ("ours", "ours_n4sid_weighting", "ours_subspace_only"):
+        p = fitted[name]
+        errors = _one_step_errors(p.A_, p.B_, p.C_, p.D_, p.K_, u_test - p.observation_mean_, y_test - p.action_mean_)
+        rms[name], markov[name], eigs[name] = _rms(errors, BURN_IN), rel(p.markov_parameters(20), truth), _eig_error(eig, p.eigenvalues_)
+    for name, (u_off, y_off) in (("nfoursid", (u_mean, y_mean)), ("nfoursid_uncentred", (0.0, 0.0))):
+        model, cov = fitted[name]
+        l = model.c.shape[0]
+        K = _steady_state_gain(model.a, model.c, cov[l:, l:], cov[:l, :l], cov[l:, :l])
+        errors = _one_step_errors(model.a, model.b, model.c, model.d, K, u_test - u_off, y_test - y_off)
+        rms[name] = _rms(errors, BURN_IN)
+        markov[name] = rel(markov_parameters(model.a, model.b, model.c, model.d, 20), truth)
+        eigs[name] = _eig_error(eig, np.linalg.eigvals(model.a))
+    A, B, C, D, Ktrue = system
+    rms["true_system"] = _rms(_one_step_errors(A, B, C, D, Ktrue, u_test, y_test), BURN_IN)
+    return {"fit_s": seconds, "rms_error": rms, "markov_error": markov, "eigenvalue_error": eigs}
 
+
+def _n4sid_summary(rows: list[dict], N: int, rounds: int) -> dict:
+    """``n4sid_vs_nfoursid``'s entry from its kept rounds: the ratios per round and their spread."""
     def per_round(key, name, ref="nfoursid"):
         return [row[key][name] / row[key][ref] for row in rows]
 

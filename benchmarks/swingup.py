@@ -165,14 +165,32 @@ def swingup_trial(quick: bool) -> dict:
         if baseline is not None:
             baseline.close()
     times = timing["times_s"]
+
     def speedups(fast: str, slow: str) -> list[float]:  # paired within each round
         return [b / a for a, b in zip(times[fast], times[slow])]
 
-    engine_speedups = speedups("real_trial", "real_trial_numpy_engine")
     per_second = {k: v / seconds for k, v in timing["median_s"].items()}
     timing["agent_fields"] = {"critic": warm.critic.rfwr_.n_fields, "model": warm.model.rfwr_.n_fields,
                               "actor": warm.actor.rfwr_.n_fields}
     timing["cpu_s_per_simulated_s"] = per_second
+    timing["full_scale_estimate"] = _full_scale_estimate(per_second)
+    timing["note"] = ("estimate at the benchmark agent's field count; a learning run grows fields, so later "
+                      "trials cost more (the sweep's job_time_s in metrics.json is the measured total)")
+    headline = _trial_headline(speedups, times, seconds)
+    if baseline is not None:
+        timing["baseline"] = {"commit": BASELINE_COMMIT, "agent_fields": baseline.fields}
+        headline["ctd_trial_speedup"] = headline_entry(
+            speedups("real_trial", "real_trial_baseline_commit"), target=">= 10", unit="ratio",
+            note=f"a real {seconds:.0f} s trial + end-of-trial fit, the code at {BASELINE_COMMIT} (before this "
+                 f"work) over this code, interleaved; each trial timed in its own process without imports")
+    else:
+        timing["baseline"] = {"commit": BASELINE_COMMIT, "skipped": baseline_error}
+    timing["headline"] = headline
+    return timing
+
+
+def _full_scale_estimate(per_second: dict) -> dict:
+    """The swing-up experiments' full-scale CPU time at the measured cost per simulated second."""
     estimates = {}
     for name in ("swingup-ctd", "swingup-dyna", "swingup-ablation", "swingup-rbf-learner"):
         experiment = get_experiment(name)
@@ -184,12 +202,14 @@ def swingup_trial(quick: bool) -> dict:
             cpu += full.seeds * full.trials * per_trial
         estimates[name] = {"cpu_hours": cpu / 3600.0, "wall_hours_on_2_workers": cpu / 7200.0,
                            "seeds": full.seeds, "trials": full.trials}
-    timing["full_scale_estimate"] = estimates
-    timing["note"] = ("estimate at the benchmark agent's field count; a learning run grows fields, so later "
-                      "trials cost more (the sweep's job_time_s in metrics.json is the measured total)")
+    return estimates
+
+
+def _trial_headline(speedups, times: dict, seconds: float) -> dict:
+    """The benchmark's headline ratios and times (``speedups(fast, slow)``: paired per round)."""
     headline = {
         "ctd_trial_speedup_engine_only": headline_entry(
-            engine_speedups, target=None, unit="ratio",
+            speedups("real_trial", "real_trial_numpy_engine"), target=None, unit="ratio",
             note=f"a real {seconds:.0f} s trial + end-of-trial fit, this code with the NumPy RFWR engine over the "
                  "compiled one (same agent, seed and env: the engine's share of the speed-up)"),
         "ctd_native_rollout_speedup": headline_entry(
@@ -210,13 +230,4 @@ def swingup_trial(quick: bool) -> dict:
             note=f"a real {seconds:.0f} s trial with Doya's RBF critic (the ablation's), the Python agent step over "
                  "the compiled one"),
     }
-    if baseline is not None:
-        timing["baseline"] = {"commit": BASELINE_COMMIT, "agent_fields": baseline.fields}
-        headline["ctd_trial_speedup"] = headline_entry(
-            speedups("real_trial", "real_trial_baseline_commit"), target=">= 10", unit="ratio",
-            note=f"a real {seconds:.0f} s trial + end-of-trial fit, the code at {BASELINE_COMMIT} (before this "
-                 f"work) over this code, interleaved; each trial timed in its own process without imports")
-    else:
-        timing["baseline"] = {"commit": BASELINE_COMMIT, "skipped": baseline_error}
-    timing["headline"] = headline
-    return timing
+    return headline

@@ -103,15 +103,6 @@ def learning_trial(condition: Condition, seed: int, scale: Scale) -> dict:
     dt = base.dt
     errors = [gain_error(it.K) for it in learner.history_]
     iteration_steps = [it.step for it in learner.history_]
-    theta = trial.states[:, 2]
-    dropped = bool(trial.info["terminated"]) or trial.T < steps
-    # The state that ended an episode is not a row of the trajectory (rows are states acted on).
-    final = trial_env.unwrapped.state()
-    pole_fell = bool(abs(final[2]) > base.config.fail_angle)
-    left_rails = bool(abs(final[0]) > base.config.rail_limit)
-    cost = np.einsum("ij,j,ij->i", trial.states, np.diag(Q), trial.states) + R[0, 0] * trial.actions[:, 0] ** 2
-    per_second = int(round(1 / dt))
-    n_seconds = len(cost) // per_second
     if condition.learner == "q" and condition.start == "demo" and len(learner.history_) > 1:
         # The first evaluation's bias, directly: its greedy gain against the exact improvement of
         # K0 on the linearisation (a biased Q estimate shows here before any feedback compounds it).
@@ -120,25 +111,37 @@ def learning_trial(condition: Condition, seed: int, scale: Scale) -> dict:
         metrics["first_improvement_error"] = float(np.linalg.norm(K1 - K1_exact) / np.linalg.norm(K1_exact))
     reached = [k for k, e in enumerate(errors) if e < GAIN_TOLERANCE]
     first = reached[0] if reached else None
+    outcome, cost_per_second = _trial_outcome(trial, trial_env, steps, Q, R)
     metrics.update(
-        dropped=float(dropped),  # the episode failed: pole past 12 degrees or cart off the rails
-        pole_fell=float(pole_fell),
-        left_rails=float(left_rails),
-        seconds_balanced=trial.T * dt,
-        max_abs_theta_deg=float(np.degrees(np.max(np.abs(theta)))),
-        max_abs_x=float(np.max(np.abs(trial.states[:, 0]))),
+        **outcome,
         pi_steps_to_5pct=float(first) if first is not None else float("nan"),
         seconds_to_5pct=iteration_steps[first] * dt if first is not None else float("nan"),
         final_gain_error=errors[-1],
         min_gain_error=min(errors),
     )
-    return {
-        "curves": {
-            "gain_error": errors,
-            "cost_per_second": cost[: n_seconds * per_second].reshape(n_seconds, per_second).mean(axis=1),
-        },
-        "metrics": metrics,
-    }
+    return {"curves": {"gain_error": errors, "cost_per_second": cost_per_second}, "metrics": metrics}
+
+
+def _trial_outcome(trial, trial_env, steps: int, Q: np.ndarray, R: np.ndarray) -> tuple[dict, np.ndarray]:
+    """How the learning trial ended (failed, how, seconds balanced, the largest excursions) and
+    its one-step cost averaged per second."""
+    base = trial_env.unwrapped
+    theta = trial.states[:, 2]
+    dropped = bool(trial.info["terminated"]) or trial.T < steps
+    # The state that ended an episode is not a row of the trajectory (rows are states acted on).
+    final = base.state()
+    cost = np.einsum("ij,j,ij->i", trial.states, np.diag(Q), trial.states) + R[0, 0] * trial.actions[:, 0] ** 2
+    per_second = int(round(1 / base.dt))
+    n_seconds = len(cost) // per_second
+    outcome = dict(
+        dropped=float(dropped),  # the episode failed: pole past 12 degrees or cart off the rails
+        pole_fell=float(bool(abs(final[2]) > base.config.fail_angle)),
+        left_rails=float(bool(abs(final[0]) > base.config.rail_limit)),
+        seconds_balanced=trial.T * base.dt,
+        max_abs_theta_deg=float(np.degrees(np.max(np.abs(theta)))),
+        max_abs_x=float(np.max(np.abs(trial.states[:, 0]))),
+    )
+    return outcome, cost[: n_seconds * per_second].reshape(n_seconds, per_second).mean(axis=1)
 
 
 def one_shot_runs(records: Records, condition: str) -> np.ndarray:

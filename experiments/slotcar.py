@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import functools
 import sys
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np

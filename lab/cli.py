@@ -379,25 +379,30 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lab", description="lfd-lab: learning from demonstration in MuJoCo")
     parser.add_argument("--version", action="version", version=f"lfd-lab {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_tool_commands(sub)
+    _add_recording_commands(sub)
+    _add_experiment_commands(sub)
+    return parser
 
-    p = sub.add_parser("list", help="domains (models, tasks, experts), experiments and benchmarks")
-    p.set_defaults(func=cmd_list)
 
-    def add_rollout_arguments(p: argparse.ArgumentParser, seconds: float, suffix: str, out_help: str) -> None:
-        p.add_argument("env", help="env id or domain name, e.g. cartpole")
-        p.add_argument("--seconds", type=_POSITIVE_SECONDS, default=seconds)
-        p.add_argument("--seed", type=_SEED, default=0)
-        p.add_argument("--out", type=_output_file(suffix), required=True, help=out_help)
-        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                       help="override an env config field, e.g. --set actuator_noise_std=0.5 (JSON values)")
+def _add_rollout_arguments(p: argparse.ArgumentParser, seconds: float, suffix: str, out_help: str) -> None:
+    p.add_argument("env", help="env id or domain name, e.g. cartpole")
+    p.add_argument("--seconds", type=_POSITIVE_SECONDS, default=seconds)
+    p.add_argument("--seed", type=_SEED, default=0)
+    p.add_argument("--out", type=_output_file(suffix), required=True, help=out_help)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override an env config field, e.g. --set actuator_noise_std=0.5 (JSON values)")
 
+
+def _add_recording_commands(sub) -> None:
+    """``demo`` and ``render``: an env's rollouts written to .npz or .mp4."""
     p = sub.add_parser("demo", help="record expert demonstrations to .npz")
-    add_rollout_arguments(p, 30.0, ".npz", "the .npz file to write")
+    _add_rollout_arguments(p, 30.0, ".npz", "the .npz file to write")
     p.add_argument("--episodes", type=_POSITIVE_INT, default=1)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("render", help="render a policy's rollout to MP4 (off-screen)")
-    add_rollout_arguments(p, 10.0, ".mp4", "the .mp4 file to write")
+    _add_rollout_arguments(p, 10.0, ".mp4", "the .mp4 file to write")
     p.add_argument("--policy", choices=["expert", "random", "zero", *_learner_names()], default="expert",
                    help="the domain's expert, random or zero commands, or a learner fitted on --demo")
     p.add_argument("--demo", type=Path, default=None, help="the .npz demonstrations a learner fits on (lab demo)")
@@ -410,6 +415,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frame height (default: the env's render_height)")
     p.set_defaults(func=cmd_render)
 
+
+def _add_experiment_commands(sub) -> None:
+    """``run``, ``status``, ``verify``, ``reproduce``, ``golden`` and ``readme``: experiments and their records."""
     from lab.harness.runner import add_run_arguments
 
     p = sub.add_parser("run", help="run an experiment's sweep (resumable) and write its outputs")
@@ -456,6 +464,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="check: compare at rtol 0 instead of the experiment's tolerance (a change meant to be neutral)")
     p.set_defaults(func=cmd_golden)
 
+    p = sub.add_parser("readme", help="rewrite README's results block from the experiments' metrics.json (runs nothing)")
+    p.add_argument("--out", type=Path, default=Path("full_results"), help="the folder of NAME/metrics.json (default full_results)")
+    p.add_argument("--readme", type=Path, default=Path("README.md"), help="the README to rewrite (default README.md)")
+    p.set_defaults(func=cmd_readme)
+
+
+def _add_tool_commands(sub) -> None:
+    """``list``, ``compile`` and ``bench``."""
+    p = sub.add_parser("list", help="domains (models, tasks, experts), experiments and benchmarks")
+    p.set_defaults(func=cmd_list)
+
     p = sub.add_parser("compile", help="compile the numba kernels into their on-disk cache (make install runs it)",
                        description="Compile, or load if cached, every numba kernel the experiments use, in this one "
                                    "process, so that sweep workers load them instead of each compiling them.")
@@ -469,12 +488,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run nothing: rewrite README's Performance section (between <!-- bench:start --> and "
                         "<!-- bench:end -->) from OUT/bench/metrics.json")
     p.set_defaults(func=cmd_bench)
-
-    p = sub.add_parser("readme", help="rewrite README's results block from the experiments' metrics.json (runs nothing)")
-    p.add_argument("--out", type=Path, default=Path("full_results"), help="the folder of NAME/metrics.json (default full_results)")
-    p.add_argument("--readme", type=Path, default=Path("README.md"), help="the README to rewrite (default README.md)")
-    p.set_defaults(func=cmd_readme)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

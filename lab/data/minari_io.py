@@ -224,8 +224,28 @@ def to_minari(
     """
     import minari
     from minari.dataset._storages import get_minari_storage
-    from minari.dataset.minari_storage import MinariStorage
 
+    _check_writable(demos, dataset_id)
+    env_spec = _env_spec(demos)
+    observation_space, action_space = _resolve_spaces(demos, env_spec, observation_space, action_space)
+    # Fail on a missing back end before anything is created on disk.
+    get_minari_storage(DATA_FORMAT)
+    final = _dataset_folder(_datasets_root(data_path) / dataset_id, dataset_id, overwrite)
+
+    # A hidden sibling, skipped by minari.list_local_datasets, renamed into place when complete.
+    staging = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.", suffix=".tmp"))
+    try:
+        _write_storage(staging / "data", demos, dataset_id, env_spec, observation_space, action_space)
+        _replace_dir(staging, final)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    _mark_namespaces(_datasets_root(data_path), dataset_id)
+    return minari.MinariDataset(final / "data")
+
+
+def _check_writable(demos: Demonstrations, dataset_id: str) -> None:
+    """``demos`` can be a Minari dataset named ``dataset_id``: valid, every episode a step long."""
     if not isinstance(demos, Demonstrations):
         raise DemonstrationError(f"expected Demonstrations, got {type(demos).__name__}")
     demos.validate()
@@ -241,7 +261,11 @@ def to_minari(
             f"camera {DEFAULT_GROUP!r} would collide with the observation vector's Dict entry; declare "
             "sensor_groups or rename the camera"
         )
-    env_spec = _env_spec(demos)
+
+
+def _resolve_spaces(demos: Demonstrations, env_spec, observation_space, action_space):
+    """The dataset's spaces: those given, else the env's (from its spec), else the data's; each
+    checked to hold the data."""
     data_observations, data_actions = _data_spaces(demos)
     if env_spec is not None and (observation_space is None or action_space is None):
         env_observations, env_actions = _env_spaces(env_spec)
@@ -251,10 +275,12 @@ def to_minari(
     action_space = data_actions if action_space is None else action_space
     _check_space(observation_space, data_observations, "observation_space")
     _check_space(action_space, data_actions, "action_space")
-    # Fail on a missing back end before anything is created on disk.
-    get_minari_storage(DATA_FORMAT)
+    return observation_space, action_space
 
-    final = _datasets_root(data_path) / dataset_id
+
+def _dataset_folder(final: Path, dataset_id: str, overwrite: bool) -> Path:
+    """``final``, its parent made, after refusing an existing dataset (unless ``overwrite``) or
+    an existing folder that is not a dataset."""
     if final.exists():
         if not overwrite:
             raise DemonstrationError(
@@ -266,39 +292,38 @@ def to_minari(
                 f"{final} exists but is not a Minari dataset; refusing to delete it"
             )
     final.parent.mkdir(parents=True, exist_ok=True)
+    return final
 
-    # A hidden sibling, skipped by minari.list_local_datasets, renamed into place when complete.
-    staging = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.", suffix=".tmp"))
-    try:
-        storage = MinariStorage.new(
-            staging / "data",
-            observation_space=observation_space,
-            action_space=action_space,
-            env_spec=env_spec,
-            data_format=DATA_FORMAT,
-            jpeg_encoding=False,  # lossless, whatever the spaces look like
-        )
-        description = f"{len(demos)} demonstrations"
-        if demos.env_id:
-            description += f" of {demos.env_id}"
-        if demos.source:
-            description += f" by {demos.source}"
-        metadata: dict[str, Any] = {
-            "dataset_id": dataset_id,
-            "minari_version": minari.__version__,
-            "description": description + ", written by lab.data.to_minari",
-            METADATA_KEY: _meta.encode(demos),
-        }
-        if demos.source:
-            metadata["algorithm_name"] = demos.source
-        storage.update_metadata(metadata)
-        storage.update_episodes([_episode(traj, demos, observation_space, action_space) for traj in demos])
-        _replace_dir(staging, final)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    _mark_namespaces(_datasets_root(data_path), dataset_id)
-    return minari.MinariDataset(final / "data")
+
+def _write_storage(folder: Path, demos: Demonstrations, dataset_id: str, env_spec, observation_space,
+                   action_space) -> None:
+    """The dataset's storage in ``folder``: its metadata and one episode per trajectory."""
+    import minari
+    from minari.dataset.minari_storage import MinariStorage
+
+    storage = MinariStorage.new(
+        folder,
+        observation_space=observation_space,
+        action_space=action_space,
+        env_spec=env_spec,
+        data_format=DATA_FORMAT,
+        jpeg_encoding=False,  # lossless, whatever the spaces look like
+    )
+    description = f"{len(demos)} demonstrations"
+    if demos.env_id:
+        description += f" of {demos.env_id}"
+    if demos.source:
+        description += f" by {demos.source}"
+    metadata: dict[str, Any] = {
+        "dataset_id": dataset_id,
+        "minari_version": minari.__version__,
+        "description": description + ", written by lab.data.to_minari",
+        METADATA_KEY: _meta.encode(demos),
+    }
+    if demos.source:
+        metadata["algorithm_name"] = demos.source
+    storage.update_metadata(metadata)
+    storage.update_episodes([_episode(traj, demos, observation_space, action_space) for traj in demos])
 
 
 def _replace_dir(new: Path, final: Path) -> None:

@@ -21,7 +21,6 @@ import sys
 import tarfile
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 

@@ -43,7 +43,7 @@ mutants: $(STAMP)
 	$(BIN)/python tools/mutants/run.py
 
 # mutmut's generated mutants of the scope in pyproject.toml's [tool.mutmut]; the score is
-# killed / all of `mutmut results` (a few minutes for the first scope).
+# killed / all of `mutmut results` (about 2 h on 2 cores for the learners' scope).
 mutation-score: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,mutation]'
 	rm -rf mutants

@@ -186,3 +186,16 @@ def test_offline_policy_iteration_reports_non_convergence():
     A = np.array([[1.1, 0.1], [0.0, 1.05]])
     with pytest.raises(ValueError, match="did not converge"):
         offline_policy_iteration(A, np.array([[0.0], [0.1]]), np.eye(2), np.eye(1), max_iterations=3)
+
+
+def test_q_learning_is_the_same_whatever_the_feature_scale(known_problem):
+    """The features are scaled to unit size for the estimator and its Q matrix is scaled back:
+    a learner given other scales reaches the same Riccati gain, and its Q matrix is the exact
+    Q function of the optimal policy, [[Q + A'SA, A'SB], [B'SA, R + B'SB]]."""
+    A, B, Q, R, K_opt, S, K0 = known_problem
+    learner = QLearningLQR(Q, R, K0, estimator="lstd", exploration_std=1.0, steps_per_iteration=200, seed=1,
+                           feature_scale=np.array([3.0, 0.5, 2.0, 1.5]))
+    _drive(learner, A, B, steps=200 * 10)
+    assert np.max(np.abs(learner.history_[-1].K - K_opt)) < 1e-6
+    H = np.block([[Q + A.T @ S @ A, A.T @ S @ B], [B.T @ S @ A, R + B.T @ S @ B]])
+    np.testing.assert_allclose(learner.q_matrix(), H, rtol=1e-6, atol=1e-8)

@@ -36,6 +36,7 @@ import sys
 import numpy as np
 
 from lab.harness import Condition, Experiment, Records, Scale, claim
+from lab.harness.readme import and_list
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import save_figure
 from lab_experiments._cartpole import LEARNING_TRIAL_GOLDEN, learning_trial, one_shot_runs
@@ -60,7 +61,6 @@ CONDITIONS = tuple(
               {"learner": "q", "estimator": estimator, "start": "demo", "kind": kind, "level": level, **params(level)})
     for estimator in ESTIMATORS for kind, (levels, params) in LEVELS.items() for level in levels
 )
-
 
 
 def _first_error(records: Records, estimator: str, kind: str, level: float) -> np.ndarray:
@@ -191,13 +191,9 @@ def _level(kind: str, level: float) -> str:
     return f"{level:g}x" if UNITS[kind].startswith("x") else f"{level:g} {UNITS[kind]}"
 
 
-def _and(items: list[str]) -> str:
-    return items[0] if len(items) == 1 else f"{', '.join(items[:-1])} and {items[-1]}"
-
-
 def _levels(kind: str, levels: list[float]) -> str:
     """``levels`` with the unit once, at the end: "0.1 and 0.2 N"."""
-    return _and([f"{v:g}" for v in levels[:-1]] + [_level(kind, levels[-1])])
+    return and_list([f"{v:g}" for v in levels[:-1]] + [_level(kind, levels[-1])])
 
 
 def _where_one_shot(counts: dict[float, int], kind: str, runs: int, unit_note: str = "") -> str:
@@ -220,7 +216,7 @@ def _where_one_shot(counts: dict[float, int], kind: str, runs: int, unit_note: s
         text = f"up to {_level(kind, most[-1])}"
     else:
         text = f"at {_levels(kind, most)}"
-    return f"{text} ({_and([str(counts[v]) for v in most])} of {runs}" + (f"; {minor})" if minor else ")")
+    return f"{text} ({and_list([str(counts[v]) for v in most])} of {runs}" + (f"; {minor})" if minor else ")")
 
 
 def readme_paragraph(metrics: dict) -> str:

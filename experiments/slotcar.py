@@ -39,6 +39,7 @@ from lab.domains.slotcar.constants import CONTROL_RATE_HZ, TRACK, TRACK_LENGTH
 from lab.domains.slotcar.experts import camera_driver
 from lab.envs.selection import select_observations
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.readme import number_word
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse
@@ -453,11 +454,6 @@ def figure_track(records: Records, out_dir):
 
 _LABEL = {"n4sid": "N4SID", "hsepsr": "HSE-PSR"}  # the rest are named as they are
 _PROSE = {"kernel": "the kernel regressor"}  # a learner's name inside a sentence, where it differs
-_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
-
-
-def _word(n: int) -> str:
-    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
 
 
 def _count(fraction: str) -> tuple[int, int]:
@@ -503,10 +499,10 @@ def readme_paragraph(metrics: dict) -> str:
     slower = sorted((n for n in others if mean(n, "closed_lap_time_ratio") > mean(best, "closed_lap_time_ratio")),
                     key=lambda n: -mean(n, "closed_lap_time_ratio"))
     slower_paces = ", ".join(f"{prose(n)} ({mean(n, 'closed_lap_time_ratio'):.2f}x)" for n in slower)
-    pace = f"slower than all but {slower_paces}" if slower else f"the slowest of the {_word(len(learned))}"
+    pace = f"slower than all but {slower_paces}" if slower else f"the slowest of the {number_word(len(learned))}"
     worse = [n for n in others if mean(n, "closed_command_rmse") > mean(best, "closed_command_rmse")]
     worse_names = " and ".join(f"{prose(n)}'s" for n in worse)
-    error = f"the largest after {worse_names}" if worse else f"the largest of the {_word(len(learned))}"
+    error = f"the largest after {worse_names}" if worse else f"the largest of the {number_word(len(learned))}"
     rest = ", ".join(f"{label(n)} {mean(n, 'closed_command_rmse'):.0f}"
                      for n in sorted(others, key=lambda n: -mean(n, "closed_command_rmse")))
     rho = block["one_step_vs_closed_loop"]["spearman_rmse_vs_command_rmse"]
@@ -523,10 +519,10 @@ def readme_paragraph(metrics: dict) -> str:
                      + " times a lap")
     return (
         f"**`{metrics['experiment']}`** ({metrics['figure']}): the overhead-camera expert's speed policy learned "
-        f"from the yaw rate and the previous command by 000's {_word(len(LEARNERS))} learners; beyond the paper, "
+        f"from the yaw rate and the previous command by 000's {number_word(len(LEARNERS))} learners; beyond the paper, "
         f"every learned policy drives the car (a de-slotted car is put back and drives on) and DAgger relabels its "
         f"rollouts. Over {runs} runs of {scale['steps']} steps "
-        + (f"all {_word(n_claims)} of 000's claims hold" if held == n_claims
+        + (f"all {number_word(n_claims)} of 000's claims hold" if held == n_claims
            else f"{held} of 000's {n_claims} claims {'holds' if held == 1 else 'hold'}")
         + f": test RMSE of the expected command relative to the mean baseline's is {scores}, "
         f"{'each pair separated by its 95 % CI' if separated else 'not every pair separated by its 95 % CI'}; "

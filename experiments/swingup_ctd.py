@@ -28,6 +28,7 @@ import numpy as np
 from scipy import stats
 
 from lab.harness import Condition, Experiment, Records, Scale, claim, mean_ci
+from lab.harness.readme import and_list, number_word
 from lab.harness.aggregate import median_ci
 from lab.harness.plots import learning_curves
 from lab_experiments._swingup import (EARLY_TRIALS, FINAL_TRIALS, GOLDEN, GOOD_TIME_UP, N_DEMONSTRATIONS, critic_figure,
@@ -113,20 +114,11 @@ def figure_td_error(records: Records, out_dir):
                             title="CTD swing-up: mean |TD error| per trial", ylabel="mean |δ| (1/s)")]
 
 
-_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
 _ORDINALS = ("first", "second", "third", "fourth", "fifth")
-
-
-def _word(n: int) -> str:
-    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
 
 
 def _p(p: float) -> str:
     return "p < 0.0001" if p < 1e-4 else f"p = {p:.1g}"
-
-
-def _and(items: list[str]) -> str:
-    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
 def readme_paragraph(metrics: dict) -> str:
@@ -165,13 +157,13 @@ def readme_paragraph(metrics: dict) -> str:
     holding = [named[i] for i in order if claims[i]["holds"]]
     failing = [why_not[i] for i in order if not claims[i]["holds"]]
     if not failing:
-        verdict = f"all {_word(total)} CTD claims hold: {_and(holding)}"
+        verdict = f"all {number_word(total)} CTD claims hold: {and_list(holding)}"
     elif not holding:
-        verdict = f"none of the {_word(total)} CTD claims holds, because {'; and because '.join(failing)}"
+        verdict = f"none of the {number_word(total)} CTD claims holds, because {'; and because '.join(failing)}"
     else:
         rest = f"the {_ORDINALS[held]} does not" if len(failing) == 1 else "the others do not"
-        verdict = (f"{_word(held)} of the {_word(total)} CTD claims {'holds' if held == 1 else 'hold'}: "
-                   f"{_and(holding)}; {rest}, because {'; and because '.join(failing)}")
+        verdict = (f"{number_word(held)} of the {number_word(total)} CTD claims {'holds' if held == 1 else 'hold'}: "
+                   f"{and_list(holding)}; {rest}, because {'; and because '.join(failing)}")
     horizon = (
         f" The horizon is not what stops them: lengthening the runs to {trials} trials (issue 13) barely changed the "
         f"counts, which stand at {scratch} of {runs['scratch']} from scratch, {model} with a primed model, {actor} "
@@ -180,7 +172,7 @@ def readme_paragraph(metrics: dict) -> str:
     return (
         f"**`swingup-ctd`** ({metrics['figure']}): the pendulum swing-up learned by CTD with RFWR value function, "
         f"model and actor, in {metrics['scale']['trial_seconds']:.0f} s trials from hanging, from scratch or with the "
-        f"actor, the model or both primed from the CasADi teacher's {_word(N_DEMONSTRATIONS)} demonstrations. At full "
+        f"actor, the model or both primed from the CasADi teacher's {number_word(N_DEMONSTRATIONS)} demonstrations. At full "
         f"scale ({n} runs per condition, {trials} trials) {verdict}.{horizon}"
     )
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import sys
 
 from lab.harness import Condition, Experiment, Records, Scale, claim
+from lab.harness.readme import number_word
 from lab.harness.aggregate import median_ci
 from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, LEARNING_RUNS, MENTAL_TRIALS, N_DEMONSTRATIONS,
                                       TRIAL_SECONDS, critic_figure, make_run, time_up_figure)
@@ -56,13 +57,6 @@ figure_time_up = time_up_figure("fig3_time_up.png", "001 Fig. 3: DYNA-CTD swing-
                                 xlabel="real trial")
 
 
-_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
-
-
-def _word(n: int) -> str:
-    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
-
-
 def readme_paragraph(metrics: dict) -> str:
     """README's swingup-dyna paragraph, every number read from ``metrics`` (metrics.json)."""
     claims = {c["id"]: c for c in metrics["claims"]}
@@ -77,11 +71,11 @@ def readme_paragraph(metrics: dict) -> str:
         named = {"dyna_primed_model_2_3_trials": "a primed model's 2-3 trials",
                  "dyna_scratch_faster_than_ctd": "DYNA from scratch being faster than CTD"}
         which = " and ".join(named.get(i, f"`{i}`") for i, c in claims.items() if c["holds"])
-        verdict = f"{_word(held)} of the {_word(total)} DYNA claims {'holds' if held == 1 else 'hold'} ({which})"
+        verdict = f"{number_word(held)} of the {number_word(total)} DYNA claims {'holds' if held == 1 else 'hold'} ({which})"
     return (
-        f"**`swingup-dyna`** ({metrics['figure']}): the learner of `swingup-ctd` with DYNA's {_word(MENTAL_TRIALS)} "
+        f"**`swingup-dyna`** ({metrics['figure']}): the learner of `swingup-ctd` with DYNA's {number_word(MENTAL_TRIALS)} "
         f"mental trials in its learned model after every real trial, from scratch or with the model primed from the "
-        f"teacher's {_word(N_DEMONSTRATIONS)} demonstrations, and plain CTD from scratch beside them on the same "
+        f"teacher's {number_word(N_DEMONSTRATIONS)} demonstrations, and plain CTD from scratch beside them on the same "
         f"seeds. "
         f"With DYNA, {reached['primed_model']} of {runs['primed_model']} runs with a primed model and "
         f"{reached['scratch']} of {runs['scratch']} from scratch reach {GOOD_TIME_UP:.0f} s within {trials} real "

@@ -81,8 +81,13 @@ def recipe_learner(env, seed: int, command_source: str = "observed", delay_handl
                          seed=seed_for(seed, 3))
 
 
-def recipe_from_demonstration(env, seed: int, recording, pole_length: float) -> PredictiveLQR:
-    """001's recipe learned from a recording of the person (a ``lab.data.Trajectory`` of blob
-    measurements and commands, ``_arm_pole_demonstrations.record_demonstration``'s)."""
+def measured_view(recording, pole_length: float, name: str = "") -> Trajectory:
+    """A recording of the person (a ``lab.data.Trajectory`` of blob measurements and commands)
+    as the learners see it: each observation ``measured``, the commands as recorded."""
     view = np.array([measured(o, pole_length) for o in recording.observations])
-    return recipe_learner(env, seed).fit(Trajectory(t=recording.t, observations=view, actions=recording.actions))
+    return Trajectory(t=recording.t, observations=view, actions=recording.actions, name=name)
+
+
+def recipe_from_demonstration(env, seed: int, recording, pole_length: float) -> PredictiveLQR:
+    """001's recipe learned from a recording of the person (``_arm_pole_demonstrations.record_demonstration``'s)."""
+    return recipe_learner(env, seed).fit(measured_view(recording, pole_length))

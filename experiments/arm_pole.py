@@ -43,8 +43,8 @@ from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, 
 from lab.harness.plots import learning_curves
 from lab.learners.lqr.lagged_policy import LaggedLinearPolicy
 from lab.rollout import rollout
-from lab_experiments._arm_pole import (BALANCED_SECONDS, DEMO_SECONDS, make_env, measured, recipe_learner, run_setup,
-                                       seed_for, trial)
+from lab_experiments._arm_pole import (BALANCED_SECONDS, DEMO_SECONDS, make_env, measured_view, recipe_learner,
+                                       run_setup, seed_for, trial)
 
 ONE_TRIAL_FRACTION = 0.9  # issue 17: ">= 90 % of learning runs"
 SCRATCH_MIN_TRIALS = 5  # issue 17: "the median run needs >= 5 trials"
@@ -79,8 +79,7 @@ def demonstration(setup: dict, seed: int, vision: str = "fast") -> tuple[Traject
                             seed=seed_for(seed, 100 + attempt))
         if not recording.info["terminated"]:
             env.close()
-            view = np.array([measured(o, setup["pole_length"]) for o in recording.observations])
-            return Trajectory(t=recording.t, observations=view, actions=recording.actions, name="person"), attempt
+            return measured_view(recording, setup["pole_length"], name="person"), attempt
     raise RuntimeError(f"run {seed}: the person dropped the pole in {MAX_DEMO_ATTEMPTS} demonstrations")
 
 

@@ -80,8 +80,12 @@ class MothTask(Task):
         """Fly in ``forest`` from now on (``TREE_COUNT`` trunks; the config's seed planted the
         first): the model's trunks move to it, and collisions and the eye's culling follow it."""
         self._trunk_ids = _place_trunks(self.physics.model, forest)
-        self.forest = forest
         self.physics.forest = forest
+
+    @property
+    def forest(self) -> Forest:
+        """The forest flown in (the physics' own: its accessors measure against it)."""
+        return self.physics.forest
 
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         """At the ring's centre, heading U(-spread, spread), not turning."""

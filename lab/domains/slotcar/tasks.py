@@ -48,7 +48,6 @@ class SlotcarTask(Task):
     model_name = "slotcar"
     config_class = SlotcarConfig
     physics_class = SlotcarPhysics
-    track = constants.TRACK
     observation_channels = (
         Sensors("imu", sensors=("gyro", "accelerometer"),
                 labels=("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"),
@@ -58,6 +57,11 @@ class SlotcarTask(Task):
     action_units = ("counts",)
     state_names = JOINTS + tuple(f"{name}_dot" for name in JOINTS)
     state_index = tuple(range(2 * len(JOINTS)))
+
+    @property
+    def track(self):
+        """The track raced on (the physics' own)."""
+        return self.physics.track
 
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         """At rest on the slot at arc position U(0, start_spread), heading along it."""

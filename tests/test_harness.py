@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from lab.harness import Records, get_experiment, run_sweep
-from lab.harness.aggregate import mean_ci, median_ci, proportion_ci
+from lab.harness.stats import mean_ci, median_ci, proportion_ci
 from lab.harness.bench import side_by_side
 from lab.harness.fingerprint import code_text
 from lab.harness.golden import compare
-from lab.harness.report import duration, write_report
+from lab.harness.report import claims_cell, decision_cell, duration, write_report
 from lab.harness.runner import reproduce, run_experiment
 from lab.harness.store import RecordError, RunStore
 from lab.harness.sweep import ScaleMismatchError
@@ -465,10 +465,14 @@ def test_claims_are_computed_from_the_records(toy_experiments):
     (claim,) = experiment.claims
     holds = claim.evaluate(_fake_records(experiment, {"flat": [0.0, 1.0], "up": [5.0, 6.0]}))
     fails = claim.evaluate(_fake_records(experiment, {"flat": [5.0, 6.0], "up": [0.0, 1.0]}))
-    assert holds["holds"] is True and fails["holds"] is False
+    assert (holds["verdict"], holds["holds"]) == ("holds", True) and (fails["verdict"], fails["holds"]) == ("fails", False)
     assert fails["measured"] == {"up": 0.5, "flat": 5.5}
+    assert fails["decision"]["interval"][1] < 0 and "Welch" in fails["decision"]["test"]
+    # Means apart by less than their spread: the data cannot decide, whichever mean is higher.
+    close = claim.evaluate(_fake_records(experiment, {"flat": [0.0, 3.0], "up": [1.0, 4.0]}))
+    assert (close["verdict"], close["holds"]) == ("undecided", None)
     missing = claim.evaluate(_fake_records(experiment, {"flat": [1.0]}))  # 'up' never ran
-    assert missing["holds"] is False and "no successful runs" in missing["error"]
+    assert missing["verdict"] == "undecided" and "no successful runs" in missing["error"]
 
 
 def test_cartpole_noise_claims_fail_on_records_that_contradict_them():
@@ -485,6 +489,32 @@ def test_cartpole_noise_claims_fail_on_records_that_contradict_them():
     assert results["steady_cost_quadratic_in_noise"]["measured"]["slope"] < 1.5
 
 
+def test_the_report_counts_the_three_verdicts_apart_and_shows_what_decided_each():
+    def entry(verdict, **decision):
+        return {"id": verdict, "verdict": verdict, "holds": {"holds": True, "fails": False}.get(verdict),
+                "decision": {"test": "Barnard's exact test, 9/10 vs 10/10", "statistic": -0.1, "p_value": None,
+                             "interval": None, "level": 0.05, **decision}}
+
+    claims = [entry("holds", p_value=0.0123), entry("fails", interval=[-0.4, -0.1]), entry("undecided", p_value=0.5),
+              {"id": "broken", "verdict": "undecided", "holds": None, "decision": None, "error": "ValueError: no runs"}]
+    assert claims_cell(claims) == "1 / 1 / 2 of 4"
+    assert decision_cell(claims[0]) == ("Barnard's exact test, 9/10 vs 10/10; statistic -0.1; p = 0.0123; level 0.05")
+    assert decision_cell(claims[1]).endswith("interval [-0.4, -0.1]; level 0.05")
+    assert decision_cell(claims[3]) == "not computable: ValueError: no runs"
+
+
+def test_a_quick_run_writes_every_claims_verdict_and_test_into_metrics_and_report(tmp_path, toy_experiments):
+    path, ok = reproduce(quick=True, out_dir=tmp_path, progress=False, names=["toy-sweep"])
+    (claim,) = json.loads((tmp_path / "toy-sweep" / "metrics.json").read_text())["claims"]
+    assert ok and claim["verdict"] in ("holds", "fails", "undecided") and "Welch" in claim["decision"]["test"]
+    assert claim["holds"] == {"holds": True, "fails": False, "undecided": None}[claim["verdict"]]
+    report = path.read_text()
+    assert "| claims: holds / fails / undecided |" in report and claims_cell([claim]) in report
+    row = next(line for line in report.splitlines() if "`up_beats_flat`" in line)
+    assert {"holds": "✓ holds", "fails": "✗ fails", "undecided": "? undecided"}[claim["verdict"]] in row
+    assert decision_cell(claim).replace("|", "\\|") in row
+
+
 def test_reproduce_quick_writes_a_report_whose_figures_exist(tmp_path):
     path, ok = reproduce(quick=True, out_dir=tmp_path, progress=False, names=["cartpole-noise"])  # the report, not the runs
     assert ok
@@ -495,7 +525,7 @@ def test_reproduce_quick_writes_a_report_whose_figures_exist(tmp_path):
     assert images and all((tmp_path / image).is_file() for image in images)
     metrics = json.loads((tmp_path / "cartpole-noise" / "metrics.json").read_text())
     assert {"lab", "mujoco", "numpy", "python"} <= set(metrics["versions"])
-    assert all(isinstance(c["holds"], bool) for c in metrics["claims"])
+    assert all(c["verdict"] in ("holds", "fails", "undecided") and c["decision"]["test"] for c in metrics["claims"])
     cond = metrics["metrics"]["noise_x1"]["steady_cost"]
     assert cond["ci_low"] <= cond["mean"] <= cond["ci_high"] and cond["n"] == 3
 
@@ -505,7 +535,7 @@ def test_experiment_module_runs_as_a_script(tmp_path):
                              str(tmp_path), "--no-progress"], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "cartpole-noise" / "curves.csv").is_file()
-    assert "claims holding" in result.stdout
+    assert "claims (holds / fails / undecided)" in result.stdout
 
 
 def test_golden_compare_names_what_moved(tmp_path):
@@ -600,14 +630,14 @@ def test_bench_quick_writes_metrics(tmp_path):
     assert ratio > 0
 
 
-def test_claims_do_not_hold_when_a_job_failed(toy_experiments):
+def test_claims_are_undecided_when_a_job_failed(toy_experiments):
     experiment = get_experiment("toy-sweep")
     (claim,) = experiment.claims
     rows = [{"condition": c, "seed": s, "status": "ok", "metrics": {"final": v}, "curves": {"value": [v]}}
             for c, v in (("flat", 0.0), ("up", 5.0)) for s in range(2)]
     rows.append({"condition": "up", "seed": 2, "status": "failed", "error": "boom"})
     result = claim.evaluate(Records(experiment, rows))
-    assert result["holds"] is False and "incomplete" in result["error"]
+    assert result["verdict"] == "undecided" and result["holds"] is None and "incomplete" in result["error"]
 
 
 def test_cartpole_lqr_claims_fail_on_records_that_contradict_them():

@@ -12,8 +12,10 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from lab.harness.stats import (Decision, bootstrap_interval, compare_by_interval, compare_counts, compare_means,
-                               equivalent_means, proportion_interval)
+from lab.harness.stats import (Decision, all_of, bootstrap_interval, compare_by_interval, compare_counts,
+                               compare_mean_to, compare_means, compare_median_to, compare_medians, compare_rate,
+                               compare_within, equivalent_means, equivalent_medians, median_ci,
+                               median_difference_interval, observed, proportion_ci, proportion_interval)
 
 
 def test_nine_of_ten_against_ten_of_ten_is_undecided_and_two_of_ten_is_decided():
@@ -103,3 +105,87 @@ def test_an_interval_that_holds_the_threshold_is_undecided():
     assert compare_by_interval((-0.4, -0.1), 0.0, claim="greater", test="t", statistic=-0.2).verdict == "fails"
     with pytest.raises(ValueError, match="verdict must be one of"):
         Decision("maybe", "t", 0.0)
+
+
+def test_a_rate_against_a_share_is_read_off_clopper_pearsons_interval():
+    # 10 of 10 cannot show a rate above 0.9 (the interval reaches down to 0.69); 36 of 36 can.
+    ten = compare_rate(10, 10, 0.9, claim="greater")
+    assert ten.verdict == "undecided" and ten.interval == pytest.approx((0.025 ** 0.1, 1.0), rel=1e-10)
+    assert ten.p_value == sps.binomtest(10, 10, 0.9).pvalue
+    assert compare_rate(36, 36, 0.9, claim="greater").verdict == "holds"
+    assert compare_rate(1, 10, 0.9, claim="greater").verdict == "fails"
+    # "It happens at all" (a rate above 0): one case shows it, none cannot.
+    assert compare_rate(1, 50, 0.0, claim="greater").verdict == "holds"
+    assert compare_rate(0, 50, 0.0, claim="greater").verdict == "undecided"
+    # "Never": no case in 72 trials puts the rate below 5 %; in 50 it does not.
+    assert compare_rate(0, 72, 0.05, claim="less").verdict == "holds"
+    assert compare_rate(0, 50, 0.05, claim="less").verdict == "undecided"
+
+
+def test_a_mean_and_a_median_against_a_threshold():
+    x = np.array([0.52, 0.55, 0.49, 0.58, 0.51, 0.54])
+    below = compare_mean_to(x, 1.0, claim="less")
+    ci = sps.ttest_1samp(x, 1.0).confidence_interval(0.95)
+    assert below.verdict == "holds" and below.interval == (ci.low, ci.high) and below.statistic == x.mean()
+    assert compare_mean_to(x, 0.53, claim="less").verdict == "undecided"
+    trials = [2, 3, 2, 3, 2, 3, 3, 2, 2, 3]  # order statistics 2 and 9 of 10: [2, 3]
+    assert compare_median_to(trials, 4.5, claim="greater").verdict == "fails"
+    assert compare_median_to(trials, 3.5, claim="less").verdict == "holds"
+    never = [5, 6, np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, 7, 8]  # most never got there
+    assert compare_median_to(never, 3.5, claim="less").verdict == "fails"
+    assert compare_median_to(never, 3.5, claim="less").interval[1] == np.inf
+
+
+def test_two_medians_combine_their_intervals_by_bonferronis_bound():
+    a = [30.0, 31, 32, 33, 34, 35, 36, 37, 38, 39]
+    b = [10.0, 11, 12, 13, 14, 15, 16, 17, 18, 19]
+    ma, mb = median_ci(a, 0.975), median_ci(b, 0.975)  # each at 97.5 %: both cover with >= 95 %
+    assert median_difference_interval(a, b) == (ma["median_ci_low"] - mb["median_ci_high"],
+                                                ma["median_ci_high"] - mb["median_ci_low"])
+    assert compare_medians(a, b, claim="greater").verdict == "holds"
+    assert compare_medians(b, a, claim="greater").verdict == "fails"
+    # Non-inferiority: b is faster than a by far more than 5, so "a is not slower by more than 5" fails.
+    assert compare_medians(b, a, claim="greater", threshold=-5.0).verdict == "fails"
+    assert compare_medians(a, a, claim="greater", threshold=-15.0).verdict == "holds"
+    # Both never reaching the criterion: the difference is unknown, not 0.
+    never = [np.inf] * 10
+    assert median_difference_interval(never, never) == (-np.inf, np.inf)
+    assert compare_medians(never, a, claim="greater").verdict == "holds"  # later than every run of a
+    assert compare_medians(never, never, claim="greater").verdict == "undecided"
+
+
+def test_equivalent_medians_need_the_difference_inside_the_margin():
+    a = [20.0, 21, 21, 22, 22, 22, 23, 23, 24, 24]
+    assert equivalent_medians(a, [x + 1 for x in a], margin=5.0).verdict == "holds"
+    assert equivalent_medians(a, [x + 20 for x in a], margin=5.0).verdict == "fails"
+    wide = [5.0, 10, 20, 30, 40, 50, 60, 70, 80, np.inf]
+    assert equivalent_medians(a, wide, margin=5.0).verdict == "undecided"
+    with pytest.raises(ValueError, match="margin must be > 0"):
+        equivalent_medians(a, a, margin=0.0)
+
+
+def test_an_interval_inside_bounds_holds_outside_fails_across_is_undecided():
+    def verdict(interval):
+        return compare_within(interval, (1.8, 2.2), test="slope", statistic=sum(interval) / 2).verdict
+
+    assert (verdict((1.9, 2.1)), verdict((2.3, 2.6)), verdict((1.7, 2.1))) == ("holds", "fails", "undecided")
+
+
+def test_a_claim_of_several_parts_holds_only_when_each_does():
+    yes, no = compare_rate(10, 10, 0.5, claim="greater"), compare_rate(0, 10, 0.5, claim="greater")
+    maybe = compare_rate(7, 10, 0.5, claim="greater")
+    assert all_of({"a": yes, "b": yes}).verdict == "holds"
+    mixed = all_of({"a": yes, "b": maybe, "c": no})
+    assert mixed.verdict == "fails" and mixed.test.startswith("each of 3 (c:") and mixed.interval == no.interval
+    assert all_of({"a": yes, "b": maybe}).verdict == "undecided"
+    assert set(mixed.detail["parts"]) == {"a", "b", "c"}
+    assert observed(True, test="one hour", statistic=3600.0).verdict == "holds"
+    assert observed(False, test="one hour", statistic=12.0).verdict == "fails"
+    with pytest.raises(ValueError, match="at least one part"):
+        all_of({})
+
+
+def test_a_rate_summary_is_wilsons_interval_clamped_where_it_is_exact():
+    assert proportion_ci(0, 10)["ci_low"] == 0.0 and proportion_ci(10, 10)["ci_high"] == 1.0
+    low, high = proportion_interval(3, 10)
+    assert (proportion_ci(3, 10)["ci_low"], proportion_ci(3, 10)["ci_high"]) == (low, high)

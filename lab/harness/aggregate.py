@@ -19,70 +19,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from lab.harness.experiment import Experiment, Scale
 from lab.atomic_io import write_text_atomic
+from lab.harness.stats import mean_ci, median_ci, proportion_ci
 from lab.harness.store import is_restamped, write_json_atomic
 
 CURVE_COLUMNS = ("condition", "seed", "trial", "metric", "value")
-
-
-def mean_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
-    """Mean and Student-t confidence interval over the finite values (NaN bounds if n < 2)."""
-    x = np.asarray(values, dtype=np.float64)
-    x = x[np.isfinite(x)]
-    n = int(x.size)
-    if n == 0:
-        return {"mean": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "n": 0}
-    mean = float(np.mean(x))
-    if n < 2:
-        return {"mean": mean, "ci_low": float("nan"), "ci_high": float("nan"), "n": n}
-    half = float(stats.t.ppf(0.5 + level / 2, n - 1) * np.std(x, ddof=1) / np.sqrt(n))
-    return {"mean": mean, "ci_low": mean - half, "ci_high": mean + half, "n": n}
-
-
-def proportion_ci(successes: int, trials: int, level: float = 0.95) -> dict[str, float]:
-    """A rate ``successes / trials`` with its Wilson score interval, which stays inside [0, 1]
-    and is not degenerate at 0 or ``trials`` successes (a Student-t interval of 0/1 values is
-    both: it crosses 0 and has zero width when every run agrees). Keys as ``mean_ci``'s, so a
-    rate reads like any other mean; ``successes`` and ``trials`` are the counts."""
-    if trials < 0 or not 0 <= successes <= trials:
-        raise ValueError(f"proportion_ci needs 0 <= successes <= trials, got {successes} of {trials}")
-    if trials == 0:
-        return {"mean": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "n": 0,
-                "successes": 0, "trials": 0}
-    z = float(stats.norm.ppf(0.5 + level / 2))
-    p = successes / trials
-    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
-    half = z / (1 + z * z / trials) * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
-    low = 0.0 if successes == 0 else float(max(0.0, centre - half))  # exact there; rounding is not
-    high = 1.0 if successes == trials else float(min(1.0, centre + half))
-    return {"mean": p, "ci_low": low, "ci_high": high,
-            "n": int(trials), "successes": int(successes), "trials": int(trials)}
-
-
-def median_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
-    """Median with a distribution-free order-statistic confidence interval (binomial, no
-    resampling, so no random draws). ``+inf`` values count as larger than every finite one (a
-    right-censored "not reached"), NaN values are dropped. The interval is the narrowest
-    ``[x_(k), x_(n-k+1)]`` whose coverage reaches ``level``; below 6 values none does and it
-    is ``[min, max]``. ``coverage`` is the interval's actual coverage; ``finite`` and
-    ``infinite`` count the values (for a trials-to-criterion metric: the runs that got there and
-    those that did not). In metrics.json (strict JSON) an infinite median or bound is written
-    as null; ``infinite`` tells it from missing data."""
-    x = np.sort(np.asarray(values, dtype=np.float64))
-    x = x[~np.isnan(x)]
-    n = int(x.size)
-    if n == 0:
-        return {"median": float("nan"), "median_ci_low": float("nan"), "median_ci_high": float("nan"),
-                "coverage": float("nan"), "finite": 0, "infinite": 0}
-    k = 1
-    while k + 1 <= (n + 1) // 2 and 1.0 - 2.0 * stats.binom.cdf(k, n, 0.5) >= level:
-        k += 1
-    return {"median": float(np.median(x)), "median_ci_low": float(x[k - 1]), "median_ci_high": float(x[n - k]),
-            "coverage": float(1.0 - 2.0 * stats.binom.cdf(k - 1, n, 0.5)), "finite": int(np.isfinite(x).sum()),
-            "infinite": int(np.isinf(x).sum())}
 
 
 class Records:

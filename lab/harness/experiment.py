@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lab.harness.stats import VERDICTS, Decision
+
 
 def _param(obj: Any, key: str, kind: str) -> Any:
     """Attribute access to ``obj.params`` (called only for names that are not fields)."""
@@ -64,37 +66,54 @@ class SettingError(ValueError):
 
 @dataclass(frozen=True)
 class Claim:
-    """A statement from a paper, checked against the collected records.
+    """A statement from a paper, decided by a stated test on the collected records.
 
-    ``check(records)`` returns ``(holds, measured)``: whether the statement holds in these
-    runs, and what was measured (a number, a string, or a small dict).
+    ``check(records)`` returns ``(decision, measured)``: a ``lab.harness.stats.Decision`` (the
+    verdict, ``holds``, ``fails`` or ``undecided``, with the test, its statistic and its p-value
+    or interval) and what was measured (a number, a string, or a small dict). ``expected``
+    states the rule: the test, its level, and any margin with its reason.
     """
 
     id: str
     statement: str
     expected: str
-    check: Callable[[Any], tuple[bool, Any]]
+    check: Callable[[Any], tuple[Decision, Any]]
 
     def evaluate(self, records) -> dict[str, Any]:
+        """The claim's entry in metrics.json. Records that cannot decide it (a failed job, a
+        check that raised) make it ``undecided``, with the reason in ``error``: a claim on the
+        seeds that happened to succeed is not a claim on the sweep."""
         result = {"id": self.id, "statement": self.statement, "expected": self.expected}
         failed = getattr(records, "failed", [])
-        if failed:  # a claim on the seeds that happened to succeed is not a claim on the sweep
-            return {**result, "holds": False, "measured": None,
+        if failed:
+            return {**result, **_undecided(), "measured": None,
                     "error": f"incomplete: {len(failed)} job(s) failed; claims need every job"}
         try:
-            holds, measured = self.check(records)
-        except Exception as exc:  # a claim that cannot be computed does not hold
-            return {**result, "holds": False, "measured": None, "error": f"{type(exc).__name__}: {exc}"}
-        return {**result, "holds": bool(holds), "measured": measured}
+            decision, measured = self.check(records)
+        except Exception as exc:
+            return {**result, **_undecided(), "measured": None, "error": f"{type(exc).__name__}: {exc}"}
+        if not isinstance(decision, Decision):
+            raise TypeError(f"claim {self.id!r}: check must return (Decision, measured), got {type(decision).__name__}")
+        return {**result, "verdict": decision.verdict, "holds": decision.holds, "decision": decision.as_dict(),
+                "measured": measured}
+
+
+def _undecided() -> dict[str, Any]:
+    return {"verdict": "undecided", "holds": None, "decision": None}
 
 
 def claim(id: str, statement: str, *, expected: str) -> Callable[[Callable], Claim]:
-    """Decorator: turn ``check(records) -> (holds, measured)`` into a ``Claim``."""
+    """Decorator: turn ``check(records) -> (decision, measured)`` into a ``Claim``."""
 
     def wrap(check: Callable) -> Claim:
         return Claim(id=id, statement=statement, expected=expected, check=check)
 
     return wrap
+
+
+def verdict_counts(claims: Sequence[Mapping[str, Any]]) -> dict[str, int]:
+    """How many of a metrics.json's claims hold, fail and are undecided."""
+    return {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from lab.harness.experiment import verdict_counts
 from lab.harness.registry import list_experiments
 from lab.harness.store import write_text_atomic
 
@@ -98,3 +99,14 @@ def rewrite_readme(readme: Path, out_dir: Path) -> None:
 def committed_block(readme: Path) -> str:
     """The results block as ``readme`` holds it now."""
     return marked_block(readme.read_text(encoding="utf-8"), START, END)
+
+
+def claims_tally(claims: list[dict], *, owner: str = "its", noun: str = "claims") -> str:
+    """How a paragraph counts its claims: "3 of its 4 claims hold", with "and 1 is undecided"
+    when the data leave some undecided (``owner``: "its", "000's", ...)."""
+    counts = verdict_counts(claims)
+    held, undecided = counts["holds"], counts["undecided"]
+    text = f"{held} of {owner} {len(claims)} {noun} {'holds' if held == 1 else 'hold'}".replace("  ", " ")
+    if undecided:
+        text += f" and {undecided} {'is' if undecided == 1 else 'are'} undecided"
+    return text

@@ -8,6 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from lab.atomic_io import write_text_atomic
+from lab.harness.experiment import verdict_counts
+
+VERDICT_MARKS = {"holds": "✓ holds", "fails": "✗ fails", "undecided": "? undecided"}
 
 
 def format_value(value: Any) -> str:
@@ -53,6 +56,27 @@ def runs_cell(r: dict[str, Any]) -> str:
     return f"**{cell}, --seeds {runs['seeds']}**" if runs["reduced"] else cell
 
 
+def claims_cell(claims: Sequence[dict[str, Any]]) -> str:
+    """The summary table's claims: "3 / 1 / 0 of 4" (holds / fails / undecided)."""
+    counts = verdict_counts(claims)
+    return f"{counts['holds']} / {counts['fails']} / {counts['undecided']} of {len(claims)}"
+
+
+def decision_cell(claim: dict[str, Any]) -> str:
+    """What decided a claim: the test, its statistic, and its p-value and interval."""
+    decision = claim.get("decision")
+    if decision is None:
+        return f"not computable: {claim.get('error', 'no decision')}"
+    parts = [decision["test"], f"statistic {format_value(decision['statistic'])}"]
+    if decision.get("p_value") is not None:
+        parts.append(f"p = {decision['p_value']:.3g}")
+    if decision.get("interval") is not None:
+        parts.append(f"interval {format_value(list(decision['interval']))}")
+    if decision["level"]:
+        parts.append(f"level {decision['level']:g}")
+    return "; ".join(parts)
+
+
 def provenance_cell(r: dict[str, Any]) -> str:
     """How many ok records the current code computed and how many were re-stamped after
     verification (``lab verify --restamp``); "—" for metrics written before this was kept."""
@@ -75,17 +99,16 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
     # job time, not this run's wall time: a resumed sweep (or one with nothing left to run) keeps its records,
     # and the sum of their jobs' times is what the experiment costs
     # The reproduce wall time is that of the last sweep that ran every job (a reproduction from scratch).
-    lines += ["| experiment | reproduces | claims holding | failed jobs | runs per condition | records computed "
+    lines += ["| experiment | reproduces | claims: holds / fails / undecided | failed jobs | runs per condition | records computed "
               "/ re-stamped | job time (sum) | reproduce wall time | peak RSS per worker |",
               "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
-        held = sum(c["holds"] for c in r["claims"])
         reproduce_wall = r.get("reproduce_wall_s")
         wall = (duration(reproduce_wall) if reproduce_wall is not None
                 else f"- ({r.get('jobs_run', '?')} of {r['jobs']['total']} jobs run)")
         peak = f"{r['peak_rss_mb']:.0f} MB" if r.get("peak_rss_mb") else "-"
         lines.append(
-            f"| [{r['experiment']}](#{r['experiment']}) | {_cell(r['figure'])} | {held}/{len(r['claims'])} "
+            f"| [{r['experiment']}](#{r['experiment']}) | {_cell(r['figure'])} | {claims_cell(r['claims'])} "
             f"| {r['jobs']['failed']}/{r['jobs']['total']} | {runs_cell(r)} | {provenance_cell(r)} "
             f"| {duration(r['job_time_s'])} "
             f"| {wall} | {peak} |"
@@ -104,11 +127,11 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
         if r.get("description"):
             lines += [r["description"], ""]
         if r["claims"]:
-            lines += ["| | claim | expected (paper) | measured |", "|---|---|---|---|"]
+            lines += ["| verdict | claim | rule | test and statistic | measured |", "|---|---|---|---|---|"]
             for c in r["claims"]:
-                measured = format_value(c["measured"]) if "error" not in c else f"not computable: {c['error']}"
-                mark = "✓" if c["holds"] else "✗"
-                lines.append(f"| {mark} | `{c['id']}`: {_cell(c['statement'])} | {_cell(c['expected'])} | {_cell(measured)} |")
+                measured = format_value(c["measured"]) if "error" not in c else "—"
+                lines.append(f"| {VERDICT_MARKS[c['verdict']]} | `{c['id']}`: {_cell(c['statement'])} "
+                             f"| {_cell(c['expected'])} | {_cell(decision_cell(c))} | {_cell(measured)} |")
             lines.append("")
         if r["failed_jobs"]:
             lines += [f"**{len(r['failed_jobs'])} job(s) failed** (tracebacks in `{name}/runs/<condition>/<seed>.json`):", ""]

@@ -11,7 +11,7 @@ from typing import Any
 from lab.harness.aggregate import write_outputs
 from lab.harness.experiment import Experiment, SettingError
 from lab.harness.registry import get_experiment, list_experiments
-from lab.harness.report import write_report
+from lab.harness.report import VERDICT_MARKS, claims_cell, decision_cell, write_report
 from lab.harness.store import folder_lock
 from lab.harness.sweep import SweepResult, run_sweep
 
@@ -42,10 +42,9 @@ def run_experiment(
 
 
 def summary_line(metrics: dict[str, Any], result: SweepResult, out_dir: Path) -> str:
-    held = sum(c["holds"] for c in metrics["claims"])
     return (
         f"{metrics['experiment']}: ran {result.ran} job(s), kept {result.skipped} recorded, "
-        f"{len(result.failed)} failed; claims holding {held}/{len(metrics['claims'])}; "
+        f"{len(result.failed)} failed; claims (holds / fails / undecided) {claims_cell(metrics['claims'])}; "
         f"outputs in {Path(out_dir) / metrics['experiment']}"
     )
 
@@ -94,7 +93,7 @@ def cli_run(name: str, args: argparse.Namespace) -> int:
         raise SystemExit(f"lab run: {error}") from None
     print(summary_line(metrics, result, args.out))
     for claim in metrics["claims"]:
-        print(f"  {'✓' if claim['holds'] else '✗'} {claim['id']}: measured {claim['measured']}")
+        print(f"  {VERDICT_MARKS[claim['verdict']]} {claim['id']}: {decision_cell(claim)}; measured {claim['measured']}")
     for failure in result.failed:
         print(f"  FAILED {failure['condition']} seed {failure['seed']}: {failure.get('error')}", file=sys.stderr)
     return 1 if result.failed else 0

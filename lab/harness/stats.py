@@ -1,19 +1,34 @@
 """The tests a claim is decided by, each on ``scipy.stats`` (no distribution written by hand),
 each returning a ``Decision``: the verdict at a stated level, the test's name, its statistic,
-and its p-value or interval.
+and its p-value or interval; and the summary intervals the aggregates report.
 
 A claim's data can decide it or not: ``holds`` and ``fails`` need the test to reject at the
 level (the claim's direction for ``holds``, the opposite for ``fails``, where a claim names
 one), and anything else is ``undecided``, a third verdict that REPORT.md counts apart; a point
 comparison that chance alone could produce (9 of 10 against 10 of 10) is never a verdict.
 
-- two counts: ``compare_counts`` (Barnard's exact test of two binomial proportions; Fisher's
-  on request), and ``proportion_interval`` (Wilson's score interval, or Clopper-Pearson's);
-- two means: ``compare_means`` (Welch's interval of the difference, or a paired one);
+One convention for every directional rule: the two-sided ``1 - level`` interval (95 %) must lie
+wholly on the claim's side of its threshold for ``holds``, wholly on the other side for
+``fails`` (each a one-sided test at ``level / 2``). Equivalence ("no difference") is the two
+one-sided tests at ``level`` each, that is, the ``1 - 2 level`` interval (90 %) inside the
+stated margin.
+
+- counts: ``compare_counts`` (Barnard's exact test of two binomial proportions; Fisher's
+  on request), ``compare_rate`` (one rate against a stated share, by Clopper-Pearson's
+  interval), ``proportion_interval`` and ``proportion_ci`` (Wilson's score interval);
+- means: ``compare_means`` (Welch's interval of the difference, or a paired one),
+  ``compare_mean_to`` (a one-sample t interval against a threshold), ``mean_ci``;
 - "no difference": ``equivalent_means`` (two one-sided tests within a stated margin, in the
-  claim's units);
-- medians, ratios and rank correlations: ``bootstrap_interval`` (seeded, BCa) and
-  ``compare_by_interval`` (an interval's position against a threshold).
+  claim's units) and ``equivalent_medians``;
+- medians: ``median_ci`` (the order-statistic interval: distribution-free, exact, and it
+  handles a censored "never reached" as larger than every value reached, which a bootstrap
+  of the median does not), ``compare_median_to``, ``compare_medians`` and
+  ``median_difference_interval`` (two medians' intervals combined by Bonferroni's bound);
+- ratios, slopes and rank correlations: ``bootstrap_interval`` (seeded, BCa or percentile)
+  with ``compare_by_interval`` (an interval against a threshold) or ``compare_within`` (an
+  interval inside stated bounds);
+- ``all_of`` (a claim over several comparisons, each at the level: an intersection-union test)
+  and ``observed`` (an existence claim one run shows, as the paper's own one run did).
 """
 
 from __future__ import annotations
@@ -25,8 +40,10 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-__all__ = ["Decision", "VERDICTS", "bootstrap_interval", "compare_by_interval", "compare_counts", "compare_means",
-           "equivalent_means", "proportion_interval"]
+__all__ = ["Decision", "LEVEL", "VERDICTS", "all_of", "bootstrap_interval", "compare_by_interval", "compare_counts",
+           "compare_mean_to", "compare_means", "compare_median_to", "compare_medians", "compare_rate", "compare_within",
+           "equivalent_means", "equivalent_medians", "mean_ci", "median_ci", "median_difference_interval", "observed",
+           "proportion_ci", "proportion_interval"]
 
 VERDICTS = ("holds", "fails", "undecided")
 LEVEL = 0.05  # the default significance level, as issue 40 states it (a paper's own, where it gives one)
@@ -171,7 +188,7 @@ def bootstrap_interval(data: Sequence[Sequence[float]], statistic: Callable[...,
 
 
 def compare_by_interval(interval: tuple[float, float], threshold: float, *, claim: str, test: str, statistic: float,
-                        level: float = LEVEL) -> Decision:
+                        level: float = LEVEL, p_value: float | None = None) -> Decision:
     """Whether a statistic is above (``claim="greater"``) or below (``"less"``) ``threshold``,
     by its two-sided ``1 - level`` interval: holds when the interval lies wholly on the
     claim's side, fails when it lies wholly on the other, undecided when it holds the threshold."""
@@ -180,8 +197,8 @@ def compare_by_interval(interval: tuple[float, float], threshold: float, *, clai
         raise ValueError(f"claim must be 'greater' or 'less', got {claim!r}")
     above, below = low > threshold, high < threshold
     verdict = _verdict(above if claim == "greater" else below, below if claim == "greater" else above)
-    return Decision(verdict, test, statistic=float(statistic), interval=(float(low), float(high)), level=level,
-                    detail={"threshold": threshold})
+    return Decision(verdict, test, statistic=float(statistic), p_value=p_value, interval=(float(low), float(high)),
+                    level=level, detail={"threshold": threshold})
 
 
 def _finite(values: Sequence[float]) -> np.ndarray:
@@ -201,3 +218,185 @@ def _pairs(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, np.ndarr
     if keep.sum() < 2:
         raise ValueError(f"a paired comparison needs at least 2 finite pairs, got {int(keep.sum())}")
     return a[keep], b[keep]
+
+
+# --- summary intervals (the aggregates' and the claims' shared numbers) ---------------------------
+
+def mean_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
+    """Mean and Student-t confidence interval over the finite values (NaN bounds if n < 2)."""
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    n = int(x.size)
+    if n == 0:
+        return {"mean": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "n": 0}
+    mean = float(np.mean(x))
+    if n < 2:
+        return {"mean": mean, "ci_low": float("nan"), "ci_high": float("nan"), "n": n}
+    half = float(stats.t.ppf(0.5 + level / 2, n - 1) * np.std(x, ddof=1) / np.sqrt(n))
+    return {"mean": mean, "ci_low": mean - half, "ci_high": mean + half, "n": n}
+
+
+def proportion_ci(successes: int, trials: int, level: float = 0.95) -> dict[str, float]:
+    """A rate ``successes / trials`` with its Wilson score interval, which stays inside [0, 1]
+    and is not degenerate at 0 or ``trials`` successes (a Student-t interval of 0/1 values is
+    both: it crosses 0 and has zero width when every run agrees). Keys as ``mean_ci``'s, so a
+    rate reads like any other mean; ``successes`` and ``trials`` are the counts."""
+    if trials < 0 or not 0 <= successes <= trials:
+        raise ValueError(f"proportion_ci needs 0 <= successes <= trials, got {successes} of {trials}")
+    if trials == 0:
+        return {"mean": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "n": 0,
+                "successes": 0, "trials": 0}
+    low, high = proportion_interval(successes, trials, level, method="wilson")
+    low = 0.0 if successes == 0 else max(0.0, low)  # exact there; rounding is not
+    high = 1.0 if successes == trials else min(1.0, high)
+    return {"mean": successes / trials, "ci_low": low, "ci_high": high,
+            "n": int(trials), "successes": int(successes), "trials": int(trials)}
+
+
+def median_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
+    """Median with a distribution-free order-statistic confidence interval (binomial, no
+    resampling, so no random draws). ``+inf`` values count as larger than every finite one (a
+    right-censored "not reached"), NaN values are dropped. The interval is the narrowest
+    ``[x_(k), x_(n-k+1)]`` whose coverage reaches ``level``; below 6 values none does and it
+    is ``[min, max]``. ``coverage`` is the interval's actual coverage; ``finite`` and
+    ``infinite`` count the values (for a trials-to-criterion metric: the runs that got there and
+    those that did not). In metrics.json (strict JSON) an infinite median or bound is written
+    as null; ``infinite`` tells it from missing data."""
+    x = np.sort(np.asarray(values, dtype=np.float64))
+    x = x[~np.isnan(x)]
+    n = int(x.size)
+    if n == 0:
+        return {"median": float("nan"), "median_ci_low": float("nan"), "median_ci_high": float("nan"),
+                "coverage": float("nan"), "finite": 0, "infinite": 0}
+    k = 1
+    while k + 1 <= (n + 1) // 2 and 1.0 - 2.0 * stats.binom.cdf(k, n, 0.5) >= level:
+        k += 1
+    return {"median": float(np.median(x)), "median_ci_low": float(x[k - 1]), "median_ci_high": float(x[n - k]),
+            "coverage": float(1.0 - 2.0 * stats.binom.cdf(k - 1, n, 0.5)), "finite": int(np.isfinite(x).sum()),
+            "infinite": int(np.isinf(x).sum())}
+
+
+# --- one sample against a stated threshold --------------------------------------------------------
+
+def compare_rate(successes: int, trials: int, threshold: float, *, claim: str, level: float = LEVEL) -> Decision:
+    """Whether a rate is above (``claim="greater"``) or below (``"less"``) a stated share, by
+    Clopper-Pearson's exact ``1 - level`` interval; ``threshold=0`` with ``"greater"`` is "it
+    happens at all", which one success shows. The p-value is the exact two-sided binomial test
+    of ``rate = threshold`` (None at a threshold of 0 or 1, where that test is degenerate)."""
+    interval = proportion_interval(successes, trials, 1.0 - level, method="exact")
+    p_value = (float(stats.binomtest(int(successes), int(trials), threshold).pvalue) if 0 < threshold < 1 else None)
+    return compare_by_interval(interval, threshold, claim=claim, statistic=successes / trials, level=level,
+                               p_value=p_value,
+                               test=f"Clopper-Pearson {1 - level:.0%} interval of {successes}/{trials} "
+                                    f"against {threshold:g}")
+
+
+def compare_mean_to(values: Sequence[float], threshold: float, *, claim: str, level: float = LEVEL) -> Decision:
+    """Whether the mean of ``values`` (the finite ones) is above or below ``threshold``, by the
+    one-sample t interval at ``1 - level``."""
+    x = _finite(values)
+    result = stats.ttest_1samp(x, threshold)
+    ci = result.confidence_interval(1.0 - level)
+    return compare_by_interval((float(ci.low), float(ci.high)), threshold, claim=claim, statistic=float(np.mean(x)),
+                               level=level, p_value=float(result.pvalue),
+                               test=f"t interval of the mean (n = {x.size}) against {threshold:g}")
+
+
+def compare_median_to(values: Sequence[float], threshold: float, *, claim: str, level: float = LEVEL) -> Decision:
+    """Whether the median of ``values`` is above or below ``threshold``, by its order-statistic
+    interval at ``1 - level`` (``+inf``, a run that never got there, ranks above every value)."""
+    m = median_ci(values, 1.0 - level)
+    return compare_by_interval((m["median_ci_low"], m["median_ci_high"]), threshold, claim=claim,
+                               statistic=m["median"], level=level,
+                               test=f"order-statistic interval of the median (n = {m['finite'] + m['infinite']}, "
+                                    f"coverage {m['coverage']:.3f}) against {threshold:g}")
+
+
+def compare_within(interval: tuple[float, float], bounds: tuple[float, float], *, test: str, statistic: float,
+                   level: float = LEVEL) -> Decision:
+    """Whether a statistic lies inside ``bounds`` (an equivalence claim: "about 2", "the same
+    within a margin"), by its ``1 - 2 level`` interval: holds when the interval lies inside,
+    fails when it lies wholly outside, undecided when it straddles a bound."""
+    (low, high), (lo_bound, hi_bound) = interval, bounds
+    inside = lo_bound < low and high < hi_bound
+    outside = low > hi_bound or high < lo_bound
+    return Decision(_verdict(inside, outside), test, statistic=float(statistic), interval=(float(low), float(high)),
+                    level=level, detail={"bounds": [float(lo_bound), float(hi_bound)]})
+
+
+# --- two medians (censored trials-to-criterion) ----------------------------------------------------
+
+def median_difference_interval(a: Sequence[float], b: Sequence[float], level: float = 0.95) -> tuple[float, float]:
+    """An interval of median(a) - median(b) with coverage at least ``level``: each median's
+    order-statistic interval at ``1 - (1 - level) / 2`` (Bonferroni: both cover together with
+    probability >= ``level``), combined as ``[low_a - high_b, high_a - low_b]``. A bound that
+    is ``inf - inf`` (both unbounded: runs never reached the criterion) is unknown and taken
+    as the widest, ``-inf`` for the lower and ``+inf`` for the upper."""
+    each = 1.0 - (1.0 - level) / 2
+    ma, mb = median_ci(a, each), median_ci(b, each)
+    with np.errstate(invalid="ignore"):
+        low = ma["median_ci_low"] - mb["median_ci_high"]
+        high = ma["median_ci_high"] - mb["median_ci_low"]
+    return (-np.inf if np.isnan(low) else float(low)), (np.inf if np.isnan(high) else float(high))
+
+
+def _median_difference(a: Sequence[float], b: Sequence[float]) -> float:
+    with np.errstate(invalid="ignore"):
+        d = float(np.median(_not_nan(a)) - np.median(_not_nan(b)))
+    return d
+
+
+def compare_medians(a: Sequence[float], b: Sequence[float], *, claim: str, threshold: float = 0.0,
+                    level: float = LEVEL) -> Decision:
+    """Whether median(a) - median(b) is above (``claim="greater"``) or below (``"less"``)
+    ``threshold`` (0: a difference; ``-margin`` with ``"greater"``: a is not below b by more
+    than the margin, a non-inferiority claim), by ``median_difference_interval`` at ``1 - level``."""
+    interval = median_difference_interval(a, b, 1.0 - level)
+    return compare_by_interval(interval, threshold, claim=claim, statistic=_median_difference(a, b), level=level,
+                               test=f"interval of the difference of medians (n = {_not_nan(a).size}, "
+                                    f"{_not_nan(b).size}; order statistics, Bonferroni) against {threshold:g}")
+
+
+def equivalent_medians(a: Sequence[float], b: Sequence[float], *, margin: float, level: float = LEVEL) -> Decision:
+    """Whether median(a) and median(b) are the same within ``±margin``: the ``1 - 2 level``
+    ``median_difference_interval`` inside the margin (two one-sided tests at ``level``)."""
+    if not margin > 0:
+        raise ValueError(f"margin must be > 0, got {margin!r}")
+    interval = median_difference_interval(a, b, 1.0 - 2 * level)
+    decision = compare_within(interval, (-margin, margin), statistic=_median_difference(a, b), level=level,
+                              test=f"equivalence of medians within ±{margin:g} (n = {_not_nan(a).size}, "
+                                   f"{_not_nan(b).size}; {1 - 2 * level:.0%} order-statistic interval of the difference)")
+    return Decision(decision.verdict, decision.test, decision.statistic, interval=decision.interval, level=level,
+                    detail={"margin": margin})
+
+
+# --- claims of several parts, and what one run shows ---------------------------------------------
+
+def all_of(parts: dict[str, Decision]) -> Decision:
+    """A claim that every part holds (each reaching the level, the whole does: an
+    intersection-union test): holds when every part holds, fails when any part fails,
+    undecided otherwise. Its test, statistic and interval are those of the part that decides
+    it (the first failing, else the first undecided, else the weakest by p-value)."""
+    if not parts:
+        raise ValueError("all_of needs at least one part")
+    verdicts = [d.verdict for d in parts.values()]
+    verdict = "fails" if "fails" in verdicts else "undecided" if "undecided" in verdicts else "holds"
+    if verdict == "holds":
+        name = max(parts, key=lambda k: -1.0 if parts[k].p_value is None else parts[k].p_value)
+    else:
+        name = next(k for k, d in parts.items() if d.verdict == verdict)
+    decisive = parts[name]
+    return Decision(verdict, f"each of {len(parts)} ({name}: {decisive.test})", statistic=decisive.statistic,
+                    p_value=decisive.p_value, interval=decisive.interval, level=decisive.level,
+                    detail={"parts": {k: d.as_dict() for k, d in parts.items()}})
+
+
+def observed(holds: bool, *, test: str, statistic: float) -> Decision:
+    """An existence claim that one run decides ("balanced for over an hour": one such run shows
+    it, as the paper's one run did); ``test`` says what was observed."""
+    return Decision("holds" if holds else "fails", f"observed: {test}", statistic=float(statistic), level=0.0)
+
+
+def _not_nan(values: Sequence[float]) -> np.ndarray:
+    x = np.asarray(values, dtype=np.float64)
+    return x[~np.isnan(x)]

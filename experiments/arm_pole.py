@@ -41,6 +41,8 @@ from lab.data import Trajectory
 from lab.domains.arm_pole import ArmPoleConfig, constants, person
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
 from lab.harness.plots import learning_curves
+from lab.harness.readme import claims_tally
+from lab.harness.stats import compare_counts, compare_means, compare_median_to, compare_rate, observed
 from lab.learners.lqr.lagged_policy import LaggedLinearPolicy
 from lab.rollout import rollout
 from lab_experiments._arm_pole import (BALANCED_SECONDS, DEMO_SECONDS, make_env, measured_view, recipe_learner,
@@ -143,62 +145,88 @@ def _runs_balanced(records: Records, condition: str) -> int:
     return int(np.sum(records.metric(condition, "balanced_trials") > 0))
 
 
+def _mean_balance_by_seed(records: Records, condition: str) -> dict[int, float]:
+    """Each run's mean balance time over its trials, by seed."""
+    return {r["seed"]: float(np.mean(r["curves"]["balance_s"])) for r in records.of(condition)}
+
+
 @claim("arm_demo_one_trial", "With a 30 s demonstration the robot learns to balance in one single trial (001 §2.3).",
-       expected=f">= {ONE_TRIAL_FRACTION:.0%} of learning runs balance the whole first trial")
+       expected=f"the share of `demo` runs that balance the whole first trial above {ONE_TRIAL_FRACTION:g} (issue "
+                f"17: '>= {ONE_TRIAL_FRACTION:.0%} of learning runs'): its two-sided 95 % Clopper-Pearson interval "
+                "wholly above (level 5 %)")
 def demo_one_trial(records: Records):
+    balanced = records.metric("demo", "first_trial_balanced")
     fraction = _fraction_first(records, "demo")
-    return fraction >= ONE_TRIAL_FRACTION, {"fraction": fraction, "runs": len(records.of("demo"))}
+    decision = compare_rate(int(np.sum(balanced)), int(balanced.size), ONE_TRIAL_FRACTION, claim="greater")
+    return decision, {"fraction": fraction, "runs": len(records.of("demo"))}
 
 
 @claim("arm_scratch_many_trials", "Without a demonstration it takes about 10-20 trials to balance reliably (001 §2.3).",
-       expected=f"the median run needs >= {SCRATCH_MIN_TRIALS} trials to first balance a whole trial")
+       expected=f"the median `scratch` run needs at least {SCRATCH_MIN_TRIALS} trials (issue 17) to first balance a "
+                f"whole trial: the two-sided 95 % order-statistic interval of the median wholly above "
+                f"{SCRATCH_MIN_TRIALS - 0.5:g} (trials are integers; a run that never balances counts as one trial "
+                "more than its run had; level 5 %)")
 def scratch_many_trials(records: Records):
     trials = records.metric("scratch", "trials_to_balance")
     n_trials = len(records.curve("scratch", "balance_s")[0])
     censored = np.where(np.isfinite(trials), trials, n_trials + 1)  # never: beyond the last trial
     median = float(np.median(censored))
-    return median >= SCRATCH_MIN_TRIALS, {"median": median, "min": float(censored.min()), "max": float(censored.max()),
-                                          "never": int(np.sum(~np.isfinite(trials))), "trials": n_trials}
+    decision = compare_median_to(censored, SCRATCH_MIN_TRIALS - 0.5, claim="greater")
+    return decision, {"median": median, "min": float(censored.min()), "max": float(censored.max()),
+                      "never": int(np.sum(~np.isfinite(trials))), "trials": n_trials}
 
 
 @claim("arm_hour_long", "The learned controller balanced for over an hour without a drop (001 Fig. 6 caption).",
-       expected="run 0 of `demo` balances hour_seconds (3600 s at full scale) without a drop")
+       expected="observed: run 0 of `demo` balances hour_seconds (3600 s at full scale) without a drop (an "
+                "existence claim one run shows, as 001's one run did)")
 def hour_long(records: Records):
     seconds = records.metric("demo", "hour_balanced_s")
     dropped = records.metric("demo", "hour_dropped")
     finite = np.isfinite(seconds)
     if not finite.any():
-        return False, "no hour-long run recorded"
-    return bool(dropped[finite][0] == 0), {"balanced_s": float(seconds[finite][0])}
+        raise ValueError("no hour-long run recorded")
+    balanced_s, held = float(seconds[finite][0]), bool(dropped[finite][0] == 0)
+    test = (f"run 0 of demo balanced {balanced_s:g} s without a drop" if held
+            else f"run 0 of demo dropped the pole after {balanced_s:g} s")
+    return observed(held, test=test, statistic=balanced_s), {"balanced_s": balanced_s}
 
 
 @claim("arm_delay_needs_prediction", "Delayed vision needs a state-predictive controller (001 §2.3).",
-       expected="without the Kalman predictor the same recipe balances clearly less: mean balance time's 95 % CIs apart")
+       expected="without the Kalman predictor the same recipe balances less: the two-sided 95 % paired t interval of "
+                "mean balance time (`demo` - `demo_no_predictor`, a run's mean over its trials) wholly above 0 "
+                "(level 5 %); paired, because a seed gives both conditions the same pole, robot, person, "
+                "demonstration and trial seeds")
 def delay_needs_prediction(records: Records):
-    with_ = mean_ci(records.curve("demo", "balance_s").mean(axis=1))
-    without = mean_ci(records.curve("demo_no_predictor", "balance_s").mean(axis=1))
-    holds = bool(without["ci_high"] < with_["ci_low"])
-    return holds, {"predict_mean_s": with_["mean"], "no_predictor_mean_s": without["mean"],
-                   "predict_ci": [with_["ci_low"], with_["ci_high"]], "no_predictor_ci": [without["ci_low"], without["ci_high"]]}
+    with_, without = _mean_balance_by_seed(records, "demo"), _mean_balance_by_seed(records, "demo_no_predictor")
+    seeds = sorted(set(with_) & set(without))
+    decision = compare_means([with_[s] for s in seeds], [without[s] for s in seeds], claim="greater", paired=True)
+    with_ci, without_ci = mean_ci(list(with_.values())), mean_ci(list(without.values()))
+    return decision, {"predict_mean_s": with_ci["mean"], "no_predictor_mean_s": without_ci["mean"],
+                      "predict_ci": [with_ci["ci_low"], with_ci["ci_high"]],
+                      "no_predictor_ci": [without_ci["ci_low"], without_ci["ci_high"]]}
 
 
 @claim("arm_policy_regression_unreliable",
        "A policy regressed from a teacher with internal state is easily non-stabilising (001 §2.3).",
-       expected="fewer runs of `demo_policy_regression` than of `demo` ever balance a whole trial")
+       expected="fewer runs of `demo_policy_regression` than of `demo` ever balance a whole trial: Barnard's exact "
+                "test of the two counts, two-sided at level 5 %, the rates' order giving the direction")
 def policy_regression_unreliable(records: Records):
     regression, recipe = _runs_balanced(records, "demo_policy_regression"), _runs_balanced(records, "demo")
-    return regression < recipe, {"regression_runs": regression, "recipe_runs": recipe,
-                                 "runs": len(records.of("demo"))}
+    decision = compare_counts(regression, len(records.of("demo_policy_regression")), recipe, len(records.of("demo")),
+                              claim="less")
+    return decision, {"regression_runs": regression, "recipe_runs": recipe, "runs": len(records.of("demo"))}
 
 
 @claim("arm_observed_command_needed",
        "A model learned with the commanded u could not be learned reliably; u = x_dd observed from vision remedied it (001 §2.3).",
-       expected="fewer runs of `demo_commanded_u` than of `demo` balance the whole first trial")
+       expected="fewer runs of `demo_commanded_u` than of `demo` balance the whole first trial: Barnard's exact test "
+                "of the two counts, two-sided at level 5 %, the rates' order giving the direction")
 def observed_command_needed(records: Records):
     commanded = int(np.sum(records.metric("demo_commanded_u", "first_trial_balanced")))
-    observed = int(np.sum(records.metric("demo", "first_trial_balanced")))
-    return commanded < observed, {"commanded_u_runs": commanded, "observed_u_runs": observed,
-                                  "runs": len(records.of("demo"))}
+    observed_u = int(np.sum(records.metric("demo", "first_trial_balanced")))
+    decision = compare_counts(commanded, len(records.of("demo_commanded_u")), observed_u, len(records.of("demo")),
+                              claim="less")
+    return decision, {"commanded_u_runs": commanded, "observed_u_runs": observed_u, "runs": len(records.of("demo"))}
 
 
 def aggregates(records: Records) -> dict:
@@ -277,26 +305,20 @@ def _every_run(stat: dict) -> bool:
 def readme_paragraph(metrics: dict) -> str:
     """README's arm-pole paragraph, every number read from ``metrics`` (metrics.json)."""
     claims = {c["id"]: c for c in metrics["claims"]}
-    held = sum(c["holds"] for c in metrics["claims"])
+    tally = claims_tally(metrics["claims"], owner="001's", noun="claims")
     scale, block = metrics["scale"], metrics["metrics"]
     runs = metrics["runs"]["per_condition"]["demo"]
     first, ever = block["runs_balancing_first_trial"], block["runs_ever_balancing"]
     hour = claims["arm_hour_long"]
     delay = claims["arm_delay_needs_prediction"]["measured"]
-    regression, commanded = claims["arm_policy_regression_unreliable"], claims["arm_observed_command_needed"]
     scratch = claims["arm_scratch_many_trials"]
-    # Claims held by one run: one run more of the compared condition balancing would make them fail.
-    margins = {"the regressed policy's": (regression["holds"], regression["measured"]["recipe_runs"]
-                                          - regression["measured"]["regression_runs"]),
-               "the commanded u's": (commanded["holds"], commanded["measured"]["observed_u_runs"]
-                                     - commanded["measured"]["commanded_u_runs"])}
-    by_one = [name for name, (holds, margin) in margins.items() if holds and margin == 1]
-    narrow = f", {' and '.join(by_one)} by one run of {runs}{' each' if len(by_one) > 1 else ''}" if by_one else ""
+    scratch_verdict = "is undecided" if scratch["verdict"] == "undecided" else scratch["verdict"]
     later = block["demo"]["balanced_trials"]
     later_text = (" and every later trial" if _every_run(later) and later["mean"] == scale["trials"]
                   else f", {later['mean']:.1f} of its {scale['trials']} trials on average")
-    hour_text = (f"run 0 balances on for {hour['measured']['balanced_s']:.0f} s without a drop" if hour["holds"]
-                 else "run 0 does not balance on for the hour without a drop")
+    hour_text = {"holds": lambda: f"run 0 balances on for {hour['measured']['balanced_s']:.0f} s without a drop",
+                 "fails": lambda: "run 0 does not balance on for the hour without a drop",
+                 "undecided": lambda: "run 0's hour-long trial is not recorded"}[hour["verdict"]]()
     lag, past = (block["demo_policy_regression"][k] for k in ("regression_lag", "regression_past_commands"))
     alignment = (("no lag" if lag["median"] == 0 else f"a lag of {lag['median']:.0f} steps")
                  + f", the last {past['median']:.0f} commands")
@@ -313,18 +335,17 @@ def readme_paragraph(metrics: dict) -> str:
         f"RFWR from a person's {DEMO_SECONDS:g} s demonstration, u = x_dd observed from vision, the Riccati policy, a "
         f"Kalman predictor across the delay), from scratch, and against a regressed policy, no predictor, a "
         f"delay-augmented state and a model learned with the commanded u. On {runs} runs per condition (each its own "
-        f"pole, robot and person; {scale['trials']} trials of up to {scale['trial_seconds']:g} s) {held} of 001's "
-        f"{len(metrics['claims'])} claims {'holds' if held == 1 else 'hold'} as the issue words them{narrow}. After "
-        f"the person's {DEMO_SECONDS:g} s demonstration 001's recipe balances the whole first trial in "
-        f"{first['demo']} of {runs} runs{later_text}, and {hour_text}; without the Kalman predictor the same model "
+        f"pole, robot and person; {scale['trials']} trials of up to {scale['trial_seconds']:g} s), tested as the issue "
+        f"words them, {tally}. After the person's {DEMO_SECONDS:g} s demonstration 001's recipe balances the whole "
+        f"first trial in {first['demo']} of {runs} runs{later_text}, and {hour_text}; without the Kalman predictor the same model "
         f"balances {delay['no_predictor_mean_s']:.2f} s [{delay['no_predictor_ci'][0]:.2f}, "
         f"{delay['no_predictor_ci'][1]:.2f}] on average. The regressed policy ({first['demo_policy_regression']} of "
         f"{runs}) and the model learned with the commanded u ({first['demo_commanded_u']} of {runs}) balance the "
         f"first trial nearly as well: the regression's validation chooses {alignment}, and the commanded-u model has "
         f"{'the wrong' if theta * true < 0 else 'the right'} sign of theta_dd / theta on the x axis ({theta:+.1f} "
         f"against {true:+.1f}) {stabilising}. From scratch the robot learns in {learns} trials (001: 10-20): the "
-        f"claim {'holds' if scratch['holds'] else 'fails'}, on a simulated arm far kinder than 001's robot and a model "
-        f"with Eq. (7)'s three inputs; with 001's listed five inputs the first trial balances "
+        f"claim {scratch_verdict}, on a simulated arm far kinder than 001's robot and a model with Eq. (7)'s three "
+        f"inputs; with 001's listed five inputs the first trial balances "
         f"{full_model['mean']:.0f} s on average (the whole {scale['trial_seconds']:g} s in "
         f"{first['demo_full_state_model']} of {runs} runs)."
     )
@@ -344,7 +365,9 @@ EXPERIMENT = Experiment(
     scales={
         "quick": Scale("quick", seeds=1, params={"trials": 2, "trial_seconds": 5.0, "hour_seconds": 10.0,
                                                  "video_seconds": 1.0}),
-        "full": Scale("full", seeds=10, params={"trials": 15, "trial_seconds": BALANCED_SECONDS, "hour_seconds": 3600.0}),
+        # 40 seeds, not 001's 10 curves (issue 40): ">= 90 % of runs" needs at least 36 of 36 to be shown by
+        # Clopper-Pearson's 95 % interval, and 9 of 10 against 10 of 10 is no evidence of a difference.
+        "full": Scale("full", seeds=40, params={"trials": 15, "trial_seconds": BALANCED_SECONDS, "hour_seconds": 3600.0}),
     },
     run=run,
     figures=(figure_balance, video),

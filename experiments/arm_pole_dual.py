@@ -56,15 +56,17 @@ from __future__ import annotations
 
 import copy
 import sys
+import warnings
 
 import numpy as np
-from scipy.stats import spearmanr
+from scipy.stats import ConstantInputWarning, spearmanr
 
 from lab.data import Trajectory
 from lab.domains.arm_pole import person
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
-from lab.harness.aggregate import median_ci
 from lab.harness.plots import ci_error_bars, save_figure
+from lab.harness.readme import claims_tally
+from lab.harness.stats import all_of, bootstrap_interval, compare_by_interval, compare_means, median_ci
 from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import expected_action_rmse, free_run_rmse, normalised_rmse
 from lab.learners.policy_id.registry import DYNAMIC, REACTIVE, make_policy_learner
@@ -185,16 +187,26 @@ def _best(records: Records, conditions: list[str]) -> tuple[str, dict]:
     return name, stats[name]
 
 
+def _paired_by_seed(records: Records, a: str, b: str, metric: str = "balance_s") -> tuple[np.ndarray, np.ndarray]:
+    """``metric`` of conditions ``a`` and ``b`` over the seeds both ran, in seed order."""
+    va, vb = (dict(zip(records.seeds(c), records.metric(c, metric))) for c in (a, b))
+    seeds = sorted(set(va) & set(vb))
+    return np.array([va[s] for s in seeds]), np.array([vb[s] for s in seeds])
+
+
 @claim("dual_dynamic_beats_reactive_closed_loop",
        "A dynamic policy (000) identifies the internal state 001's person uses, so it balances where a reactive one cannot.",
-       expected="the best dynamic policy's mean closed-loop balance time (after the dagger_demo_seconds demonstration) "
-                "is above the best reactive one's, 95 % CIs apart")
+       expected="the best dynamic and the best reactive policy (highest mean closed-loop balance time after the "
+                "dagger_demo_seconds demonstration): the two-sided 95 % paired t interval over runs of the best "
+                "dynamic's balance time minus the best reactive's above 0 (level 5 %; paired by seed: a seed's "
+                "conditions learn from the same demonstration, the same person labelling and the same evaluation "
+                "trials)")
 def dynamic_beats_reactive(records: Records):
     dynamic, d = _best(records, _policy_conditions(learners=DYNAMIC))
     reactive, r = _best(records, _policy_conditions(learners=REACTIVE))
-    return bool(d["ci_low"] > r["ci_high"]), {"best_dynamic": dynamic, "dynamic_mean_s": d["mean"],
-                                              "dynamic_ci": [d["ci_low"], d["ci_high"]], "best_reactive": reactive,
-                                              "reactive_mean_s": r["mean"], "reactive_ci": [r["ci_low"], r["ci_high"]]}
+    decision = compare_means(*_paired_by_seed(records, dynamic, reactive), claim="greater", paired=True)
+    return decision, {"best_dynamic": dynamic, "dynamic_mean_s": d["mean"], "dynamic_ci": [d["ci_low"], d["ci_high"]],
+                      "best_reactive": reactive, "reactive_mean_s": r["mean"], "reactive_ci": [r["ci_low"], r["ci_high"]]}
 
 
 def _dagger_gain(records: Records, condition: str) -> dict:
@@ -203,12 +215,15 @@ def _dagger_gain(records: Records, condition: str) -> dict:
 
 
 @claim("dual_dagger_improves", "DAgger (Ross et al. 2011) corrects a reactive policy's compounding errors in closed loop.",
-       expected="for each reactive learner the last DAgger round balances longer than round 0: the paired difference's "
-                "95 % CI above 0")
+       expected="for each reactive learner, the two-sided 95 % paired t interval over runs of the last DAgger round's "
+                "balance time minus round 0's above 0 (level 5 % each; all must hold)")
 def dagger_improves(records: Records):
-    gains = {c: _dagger_gain(records, c) for c in _policy_conditions(learners=REACTIVE)}
-    return all(g["ci_low"] > 0 for g in gains.values()), {
-        c: {"mean_gain_s": g["mean"], "ci": [g["ci_low"], g["ci_high"]]} for c, g in gains.items()}
+    conditions = _policy_conditions(learners=REACTIVE)
+    gains = {c: _dagger_gain(records, c) for c in conditions}
+    curves = {c: records.curve(c, "dagger_balance_s") for c in conditions}
+    decision = all_of({c: compare_means(curve[:, -1], curve[:, 0], claim="greater", paired=True)
+                       for c, curve in curves.items()})
+    return decision, {c: {"mean_gain_s": g["mean"], "ci": [g["ci_low"], g["ci_high"]]} for c, g in gains.items()}
 
 
 def rmse_vs_closed_loop(records: Records, channel: str = "observed", score: str = "rmse") -> dict:
@@ -228,13 +243,32 @@ def rmse_vs_closed_loop(records: Records, channel: str = "observed", score: str 
     return {"rho": rho, "points": len(points), "rmse": dict(zip(points, rmse)), "balance_s": dict(zip(points, balance))}
 
 
+def _spearman(x: np.ndarray, y: np.ndarray) -> float:
+    """Spearman's rho of one resample: NaN (undefined) for a resample whose values are all tied,
+    which makes the bootstrap interval NaN and the claim undecided, not decided on the rest."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConstantInputWarning)
+        return float(spearmanr(x, y).statistic)
+
+
 @claim("dual_rmse_predicts_closed_loop",
        "000's one-step score ranks the policies as closed-loop control does (000 scores policies by held-out RMSE).",
-       expected=f"Spearman rho between minus the held-out RMSE and the closed-loop balance time over learners x "
-                f"demonstration lengths > {SPEARMAN_MIN}")
+       expected=f"Spearman rho between minus the held-out RMSE and the closed-loop balance time over the points "
+                f"learner x demonstration length: its two-sided 95 % interval (seeded paired bootstrap over the "
+                f"points, 9999 resamples, percentile (BCa's jackknife degenerates for a rank correlation), seed 0) "
+                f"above {SPEARMAN_MIN} (level 5 %; {SPEARMAN_MIN}: issue 18's 'Spearman rho > 0.5')")
 def rmse_predicts_closed_loop(records: Records):
     result = rmse_vs_closed_loop(records)
-    return bool(np.isfinite(result["rho"]) and result["rho"] > SPEARMAN_MIN), result
+    if not np.isfinite(result["rho"]):
+        raise ValueError("Spearman rho is undefined: the held-out RMSE or the balance time is the same at every point")
+    points = list(result["rmse"])
+    minus_rmse = -np.array([result["rmse"][p] for p in points])
+    balance = np.array([result["balance_s"][p] for p in points])
+    interval = bootstrap_interval((minus_rmse, balance), _spearman, seed=0, paired=True, method="percentile")
+    decision = compare_by_interval(interval, SPEARMAN_MIN, claim="greater", statistic=result["rho"],
+                                   test=f"seeded paired bootstrap (9999 resamples, percentile, seed 0) 95 % interval "
+                                        f"of Spearman rho over {len(points)} points against {SPEARMAN_MIN:g}")
+    return decision, result
 
 
 def aggregates(records: Records) -> dict:
@@ -415,7 +449,7 @@ def _balance_text(stat: dict, seconds: float) -> str:
 def readme_paragraph(metrics: dict) -> str:
     """README's arm-pole-dual paragraph, every number read from ``metrics`` (metrics.json)."""
     claims = {c["id"]: c for c in metrics["claims"]}
-    held = sum(c["holds"] for c in metrics["claims"])
+    tally = claims_tally(metrics["claims"], owner="")
     scale, jobs, block = metrics["scale"], metrics["jobs"], metrics["metrics"]
     by_condition = block["by_condition"]
     complete = jobs["ok"] == jobs["total"] and not jobs["failed"] and not metrics["runs"]["reduced"]
@@ -440,8 +474,15 @@ def readme_paragraph(metrics: dict) -> str:
     dagger_reactive = (f", while it lowers {' and '.join(label.get(n, n) for n in lowered)}'s balance" if lowered else
                        ", and it lowers no reactive learner's balance")
     rounds, gain = len(dagger_d["dagger_balance_s"]) - 1, dagger_d["dagger_gain_s"]
-    rho = claims["dual_rmse_predicts_closed_loop"]["measured"]["rho"]
-    ranks = "ranks" if claims["dual_rmse_predicts_closed_loop"]["holds"] else "does not rank"
+    ranking = claims["dual_rmse_predicts_closed_loop"]
+    rho = ranking["measured"]["rho"]
+    interval = ranking["decision"]["interval"] if ranking["decision"] else None
+    held_at = (f", its 95 % bootstrap interval [{interval[0]:.2f}, {interval[1]:.2f}] holding {SPEARMAN_MIN:g}"
+               if interval else "")
+    ranks = {"holds": f"000's held-out RMSE ranks the policies as the closed loop does (Spearman rho {rho:.2f})",
+             "fails": f"000's held-out RMSE does not rank the policies as the closed loop does (Spearman rho {rho:.2f})",
+             "undecided": f"Whether 000's held-out RMSE ranks the policies as the closed loop does is undecided "
+                          f"(Spearman rho {rho:.2f}{held_at})"}[ranking["verdict"]]
     trial = scale["trial_seconds"]
     commanded = by_condition["n4sid_commanded"]["balance_s"]
     references = [by_condition[c]["balance_s"] for c in ("recipe", "demonstrator")]
@@ -457,13 +498,13 @@ def readme_paragraph(metrics: dict) -> str:
         f"as the action): held-out RMSE, teacher-forced and free-running, closed-loop balance time, DAgger with the "
         f"person labelling, and demonstrations of {min(scale['demo_seconds']):g}-{max(scale['demo_seconds']):g} s; "
         f"001's recipe and the person as references, and each learner on the commanded actions as an investigation. "
-        f"{records}; {held} of {len(metrics['claims'])} claims {'holds' if held == 1 else 'hold'}. From the vision "
+        f"{records}; {tally}. From the vision "
         f"channel the best policy is {label.get(best, best)}'s, {kind} one: {_interval(best_d, 1)} s per trial "
         f"after {demo:g} s of demonstration, against the best reactive one's {_interval(best_r, 2)} s "
         f"({label.get(dynamic['best_reactive'], dynamic['best_reactive'])}), and DAgger takes its mean to "
         f"{dagger_d['dagger_balance_s'][-1]:.1f} s by round {rounds} (its paired gain over round 0, "
-        f"{_interval(gain, 1)} s, {'is' if gain['ci_low'] > 0 else 'is not'} clear of 0){dagger_reactive}. 000's "
-        f"held-out RMSE {ranks} the policies as the closed loop does (Spearman rho {rho:.2f}). {tail}. "
+        f"{_interval(gain, 1)} s, {'is' if gain['ci_low'] > 0 else 'is not'} clear of 0){dagger_reactive}. "
+        f"{ranks}. {tail}. "
         f"`arm-pole-gain-margin` below measures why the vision channel's copy does not."
     )
 

@@ -41,12 +41,13 @@ import numpy as np
 import scipy.signal
 
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
-from lab.harness.aggregate import median_ci
 from lab.harness.plots import ci_error_bars, save_figure
+from lab.harness.readme import claims_tally
+from lab.harness.stats import compare_rate, median_ci
 from lab.learners.policy_id.registry import make_policy_learner
 from lab.policy import Policy
-from lab_experiments._arm_pole import (BALANCED_SECONDS, make_env, measured, recipe_from_demonstration, run_setup,
-                                       seed_for, trial)
+from lab_experiments._arm_pole import (BALANCED_SECONDS, make_env, recipe_from_demonstration, run_setup, seed_for,
+                                       trial)
 from lab_experiments._arm_pole_demonstrations import (CHANNELS, closed_loop, evaluation_seeds, person_labeller,
                                                       person_parameters, record_demonstration, vision_view)
 
@@ -55,6 +56,8 @@ BAND_HZ = (0.5, 3.0)  # where the person's corrections live (the channel's gain 
 WELCH_SEGMENT = 256  # samples per Welch segment at 60 Hz: 0.23 Hz resolution
 FREQUENCIES_HZ = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # where the channel's gain is recorded
 RUNS_BEYOND = 0.8  # "in most runs": the share of runs a comparison must hold in
+_RATE_RULE = (f"the share of runs above {RUNS_BEYOND:g} ('in most runs'): its two-sided 95 % Clopper-Pearson "
+              "interval wholly above (level 5 %; wholly below: fails)")
 
 
 class GainError(Policy):
@@ -153,47 +156,51 @@ def _lowest(record: dict) -> float:
 @claim("gain_recipe_wider_margin_than_copy",
        "001's recipe designs its own Riccati controller on a learned model, so it keeps balancing under gain errors "
        "that break a policy copied from the person's commands.",
-       expected=f"in at least {RUNS_BEYOND:.0%} of runs the recipe's window reaches a lower gain than the N4SID policy "
-                "copied from the commands (a copy that does not balance at gain 1 counts against the copy)")
+       expected="runs in which the recipe's window reaches a lower gain than the N4SID policy copied from the "
+                "commands (a copy that does not balance at gain 1 counts against the copy): " + _RATE_RULE)
 def recipe_wider_margin(records: Records):
     copied, recipe = _paired_lowest(records, "n4sid_commanded", "recipe")
     wider = np.where(np.isnan(copied), np.isfinite(recipe), recipe < copied)
     share = float(np.mean(wider))
-    return share >= RUNS_BEYOND, {"share_of_runs": share, "runs": int(wider.size),
-                                  "median_lowest_gain_copy": float(np.nanmedian(copied)) if np.isfinite(copied).any() else None,
-                                  "median_lowest_gain_recipe": float(np.nanmedian(recipe)) if np.isfinite(recipe).any() else None}
+    decision = compare_rate(int(np.sum(wider)), int(wider.size), RUNS_BEYOND, claim="greater")
+    return decision, {"share_of_runs": share, "runs": int(wider.size),
+                      "median_lowest_gain_copy": float(np.nanmedian(copied)) if np.isfinite(copied).any() else None,
+                      "median_lowest_gain_recipe": float(np.nanmedian(recipe)) if np.isfinite(recipe).any() else None}
 
 
 @claim("gain_channel_below_copy_window",
        "The vision channel scales the person's corrections by less than a copied policy tolerates, so a policy "
        "learned from the observed accelerations inherits a gain outside its window.",
-       expected=f"in at least {RUNS_BEYOND:.0%} of runs the channel's mean gain over {BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz "
-                "is below the lowest gain at which the N4SID policy copied from the commands still balances")
+       expected=f"runs in which the channel's mean gain over {BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz is below the lowest "
+                "gain at which the N4SID policy copied from the commands still balances (a copy that does not balance "
+                "at gain 1 counts against the claim): " + _RATE_RULE)
 def channel_below_window(records: Records):
     rows = records.of("n4sid_commanded")
     channel = np.array([r["metrics"]["channel_gain_in_band"] for r in rows])
     lowest = np.array([_lowest(r) for r in rows])
     below = np.isfinite(lowest) & (channel < lowest)
     share = float(np.mean(below))
-    return share >= RUNS_BEYOND, {"share_of_runs": share, "runs": len(rows),
-                                  "channel_gain_in_band": mean_ci(channel),
-                                  "copy_lowest_gain_median": float(np.nanmedian(lowest)) if np.isfinite(lowest).any() else None,
-                                  "copy_balances_at_gain_1": int(np.isfinite(lowest).sum())}
+    decision = compare_rate(int(np.sum(below)), int(below.size), RUNS_BEYOND, claim="greater")
+    return decision, {"share_of_runs": share, "runs": len(rows),
+                      "channel_gain_in_band": mean_ci(channel),
+                      "copy_lowest_gain_median": float(np.nanmedian(lowest)) if np.isfinite(lowest).any() else None,
+                      "copy_balances_at_gain_1": int(np.isfinite(lowest).sum())}
 
 
 @claim("gain_does_not_rescue_the_observed_policy",
        "The channel is not a gain alone (it also smooths away the corrections above ~4 Hz), so no gain makes the "
        "policy learned from the observed accelerations balance.",
-       expected=f"the N4SID policy learned from the observed accelerations balances at no gain of the grid in at "
-                f"least {RUNS_BEYOND:.0%} of runs")
+       expected="runs in which the N4SID policy learned from the observed accelerations balances at no gain of the "
+                "grid: " + _RATE_RULE)
 def gain_does_not_rescue(records: Records):
     rescued = records.metric("n4sid_observed", "balances_at_some_gain")
     share = float(np.mean(rescued == 0))
+    decision = compare_rate(int(np.sum(rescued == 0)), int(rescued.size), RUNS_BEYOND, claim="greater")
     best = records.curve("n4sid_observed", "balance_s").max(axis=1)
     # The best balance time is bounded below by 0 and most runs sit near it: its median with the
     # order-statistic interval (a t interval crossed 0: [-1.3, 34.1]).
-    return share >= RUNS_BEYOND, {"share_of_runs_never_balanced": share, "runs": int(rescued.size),
-                                  "best_balance_s": median_ci(best)}
+    return decision, {"share_of_runs_never_balanced": share, "runs": int(rescued.size),
+                      "best_balance_s": median_ci(best)}
 
 
 def aggregates(records: Records) -> dict:
@@ -270,7 +277,7 @@ def _gain_range(gains: list[float]) -> str:
 def readme_paragraph(metrics: dict) -> str:
     """README's arm-pole-gain-margin paragraph, every number read from ``metrics`` (metrics.json)."""
     claims = {c["id"]: c for c in metrics["claims"]}
-    held = sum(c["holds"] for c in metrics["claims"])
+    tally = claims_tally(metrics["claims"], owner="its", noun="claims")
     scale, block = metrics["scale"], metrics["metrics"]
     runs = metrics["runs"]["per_condition"]["n4sid_commanded"]
     trial = scale["trial_seconds"]
@@ -300,10 +307,12 @@ def readme_paragraph(metrics: dict) -> str:
     recipe_runs = block["recipe"]["lowest_gain"]["finite"]
     lower = round(recipe["measured"]["share_of_runs"] * recipe["measured"]["runs"])
     copy_low = channel["measured"]["copy_lowest_gain_median"]
+    hypothesis = {"holds": "supported", "fails": "not supported",
+                  "undecided": "neither supported nor contradicted"}[recipe["verdict"]]
     return (
         f"**`arm-pole-gain-margin`** (a lab investigation, issue 18's follow-up): why a policy copied from the "
         f"arm-held pole's demonstration does not balance, on runs {SEED_OFFSET}-{SEED_OFFSET + runs - 1} (apart from "
-        f"arm-pole-dual's); {held} of its {len(metrics['claims'])} claims {'holds' if held == 1 else 'hold'}. Every "
+        f"arm-pole-dual's); {tally}. Every "
         f"command is multiplied by a gain error on its way to the arm. The N4SID policy copied from the commands "
         f"balances the full {trial:g} s only in a narrow window of gains: in every run at "
         f"{_gain_range(copy_every)}, in no run below {min(copy_some):g} or above {max(copy_some):g}, the window's "
@@ -314,10 +323,10 @@ def readme_paragraph(metrics: dict) -> str:
         + f". It lies below the copy's window in {below} of {channel['measured']['runs']} runs. The same N4SID "
         f"learned from the observed accelerations balances at no gain in {never} of {rescue['measured']['runs']} "
         f"runs{rescued}. Our hypothesis that 001's recipe tolerates wider gain errors is "
-        f"{'supported' if recipe['holds'] else 'not supported'}: its lowest balancing gain is "
+        f"{hypothesis}: its lowest balancing gain is "
         f"{recipe['measured']['median_lowest_gain_recipe']:g} (median of the {recipe_runs} runs it balances at gain 1 "
         f"in), against the copy's {recipe['measured']['median_lowest_gain_copy']:g}, and it is lower in "
-        f"{'' if recipe['holds'] else 'only '}{lower} of {recipe['measured']['runs']} runs."
+        f"{'only ' if recipe['verdict'] == 'fails' else ''}{lower} of {recipe['measured']['runs']} runs."
     )
 
 

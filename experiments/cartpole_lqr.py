@@ -32,10 +32,14 @@ import numpy as np
 
 from lab.harness import Condition, Experiment, Records, Scale, claim, mean_ci
 from lab.harness.plots import learning_curves
+from lab.harness.readme import claims_tally
+from lab.harness.stats import all_of, compare_rate, observed
 from lab_experiments._cartpole import (DEMO_SECONDS, GAIN_TOLERANCE, LEARNING_TRIAL_GOLDEN, PROCESS_NOISE_N,
                                        learning_trial, one_shot_runs)
 
 SUCCESS_FRACTION = 0.9  # a claim over seeds holds in at least 90 % of them
+RATE_RULE = (f"the share of seeds above {SUCCESS_FRACTION:g} ('in >= {SUCCESS_FRACTION:.0%} of seeds'): its "
+             "two-sided 95 % Clopper-Pearson interval wholly above (level 5 %; wholly below: fails)")
 
 CONDITIONS = (
     Condition("q_learning", {"learner": "q", "estimator": "rls", "start": "demo"}),
@@ -55,7 +59,7 @@ def _one_shot(records: Records, condition: str):
     final = records.metric(condition, "final_gain_error")
     ok = one_shot_runs(records, condition)
     seconds = records.metric(condition, "seconds_to_5pct")
-    return bool(np.mean(ok) >= SUCCESS_FRACTION), {
+    return compare_rate(int(ok.sum()), int(ok.size), SUCCESS_FRACTION, claim="greater"), {
         "seeds_one_shot": f"{int(ok.sum())}/{ok.size}",
         "seeds_dropped": f"{int(dropped.sum())}/{dropped.size}",
         "seeds_pole_fell": f"{int(records.metric(condition, 'pole_fell').sum())}/{dropped.size}",
@@ -66,8 +70,8 @@ def _one_shot(records: Records, condition: str):
     }
 
 
-ONE_SHOT_EXPECTED = ("no failure (pole past 12 deg or cart off the rails), gain error below 5 % and still below "
-                     "it at the end, in >= 90 % of seeds; 001: about 12 policy-iteration steps in 120 s")
+ONE_SHOT_EXPECTED = ("seeds one-shot (no failure: pole past 12 deg or cart off the rails; gain error below 5 % and "
+                     "still below it at the end; 001: about 12 policy-iteration steps in 120 s): " + RATE_RULE)
 
 
 @claim("q_one_shot", "Q-learning (RLS) from K_demo learns balancing in one trial without dropping the pole",
@@ -90,17 +94,17 @@ def q_one_shot_without_process_noise(records):
 
 
 @claim("v_one_shot", "Model-based V-learning from K_demo and f_demo learns in one trial without dropping the pole",
-       expected="001: qualitatively indistinguishable from Figure 4 (same criterion as q_one_shot)")
+       expected="001: qualitatively indistinguishable from Figure 4; the same rule as q_one_shot: " + ONE_SHOT_EXPECTED)
 def v_one_shot(records):
     return _one_shot(records, "v_model_online")
 
 
 @claim("offline_from_identity", "Off-line policy iteration from H = I on f_demo reaches the optimal gain with no "
-       "stabilising initial policy", expected="gain error < 5 % in >= 90 % of seeds")
+       "stabilising initial policy", expected="seeds with off-line gain error below 5 %: " + RATE_RULE)
 def offline_from_identity(records):
     errors = records.metric("v_model_offline", "offline_gain_error")
     ok = errors < GAIN_TOLERANCE
-    return bool(np.mean(ok) >= SUCCESS_FRACTION), {
+    return compare_rate(int(ok.sum()), int(ok.size), SUCCESS_FRACTION, claim="greater"), {
         "seeds_below_5pct": f"{int(ok.sum())}/{ok.size}",
         "median_gain_error": float(np.median(errors)),
         "median_iterations": float(np.median(records.metric("v_model_offline", "offline_iterations"))),
@@ -108,12 +112,21 @@ def offline_from_identity(records):
 
 
 @claim("q_needs_stabilising_policy", "Q-learning from a non-stabilising gain drops the pole or diverges",
-       expected="start gain unstable (closed-loop spectral radius > 1) in every seed and a failure in >= 90 % of "
-                "seeds (001: 'cannot learn without a stabilizing initial policy')")
+       expected="both of: observed, the start gain unstable (closed-loop spectral radius > 1) in every seed; and "
+                "seeds with a failure (pole past 12 deg or cart off the rails): " + RATE_RULE + " (001: 'cannot "
+                "learn without a stabilizing initial policy')")
 def q_needs_stabilising_policy(records):
     dropped = records.metric("q_from_unstable", "dropped")
     radius = records.metric("q_from_unstable", "initial_closed_loop_radius")
-    return bool(np.all(radius > 1) and np.mean(dropped) >= SUCCESS_FRACTION), {
+    unstable = int(np.sum(radius > 1))
+    decision = all_of({
+        "start gain unstable in every seed": observed(
+            unstable == radius.size, test=f"start gain unstable in {unstable} of {radius.size} seeds (smallest "
+                                          f"closed-loop spectral radius {np.min(radius):.4g})",
+            statistic=float(np.min(radius))),
+        "failures": compare_rate(int(dropped.sum()), int(dropped.size), SUCCESS_FRACTION, claim="greater"),
+    })
+    return decision, {
         "min_initial_radius": float(np.min(radius)),
         "seeds_dropped": f"{int(dropped.sum())}/{dropped.size}",
         "seeds_pole_fell": f"{int(records.metric('q_from_unstable', 'pole_fell').sum())}/{dropped.size}",
@@ -163,7 +176,7 @@ def _percent(value: float) -> str:
 def readme_paragraph(metrics: dict) -> str:
     """README's paragraph on 001 Fig. 4, every number read from ``metrics``."""
     claims = {c["id"]: c for c in metrics["claims"]}
-    held, total = sum(c["holds"] for c in metrics["claims"]), len(metrics["claims"])
+    tally = claims_tally(metrics["claims"], owner="its", noun="claims")
     block, runs = metrics["metrics"], metrics["runs"]["per_condition"]
     q, lstd, quiet, v, offline, unstable = (claims[k]["measured"] for k in (
         "q_one_shot", "q_lstd_one_shot", "q_one_shot_without_process_noise", "v_one_shot", "offline_from_identity",
@@ -183,16 +196,17 @@ def readme_paragraph(metrics: dict) -> str:
         fell, rails = (round(block[condition][k]["mean"] * runs[condition]) for k in ("pole_fell", "left_rails"))
         return f"the pole fell in {fell}, the cart left the rails in {rails}"
 
-    q_claims = [claims[k]["holds"] for k in ("q_one_shot", "q_lstd_one_shot")]
-    q_verdict = ("both claims hold" if all(q_claims) else "both claims fail" if not any(q_claims)
-                 else f"the {'RLS' if q_claims[0] else 'LSTD-Q'} claim holds")
+    rls, lstd_verdict = (claims[k]["verdict"] for k in ("q_one_shot", "q_lstd_one_shot"))
+    verb = {"holds": "holds", "fails": "fails", "undecided": "is undecided"}
+    q_verdict = ({"holds": "both claims hold", "fails": "both claims fail",
+                  "undecided": "both claims are undecided"}[rls] if rls == lstd_verdict
+                 else f"the RLS claim {verb[rls]}, the LSTD-Q claim {verb[lstd_verdict]}")
     return (
         f"**`cartpole-lqr`** (001 Fig. 4): K_demo and f_demo from a {DEMO_SECONDS:g} s demonstration by a modelled "
         f"human (K_demo {_percent(block['q_learning']['demo_gain_error']['mean'])} from the optimal gain), then one "
         f"{metrics['scale']['trial_seconds']:g} s trial of Q-learning (Bradtke's RLS and LSTD-Q), model-based "
         f"V-learning and off-line policy iteration from H = I, under an unmeasured {PROCESS_NOISE_N:g} N random force "
-        f"on the cart, {max(runs.values())} runs each; {held} of its {total} claims "
-        f"{'holds' if held == 1 else 'hold'}. "
+        f"on the cart, {max(runs.values())} runs each; {tally}. "
         f"Model-based V-learning is {one_shot(v, '; 001: about 12 steps in 120 s')} and ends "
         f"{_percent(v['median_final_gain_error'])} from the optimal gain (median). Off-line policy iteration from "
         f"H = I on f_demo, with no stabilising policy, comes within {tolerance} in "
@@ -220,7 +234,9 @@ EXPERIMENT = Experiment(
     conditions=CONDITIONS,
     scales={
         "quick": Scale("quick", seeds=3, params={"trial_seconds": 150.0}),
-        "full": Scale("full", seeds=10, params={"trial_seconds": 150.0}),
+        # 40 seeds (issue 40): "in >= 90 % of seeds" needs at least 36 of 36 to be shown by Clopper-Pearson's
+        # 95 % interval; 10 of 10 leave it undecided whatever happens.
+        "full": Scale("full", seeds=40, params={"trial_seconds": 150.0}),
     },
     run=learning_trial,
     figures=(figure_cost, figure_gain),

@@ -18,7 +18,10 @@ import numpy as np
 import lab
 from lab.domains import make_expert
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim
+from lab.harness.experiment import verdict_counts
 from lab.harness.plots import bars
+from lab.harness.readme import claims_tally
+from lab.harness.stats import all_of, bootstrap_interval, compare_rate, compare_within
 from lab.domains.cartpole.constants import NOMINAL_SENSOR_STD
 from lab.rollout import rollout
 
@@ -61,36 +64,74 @@ def _name(scale: float) -> str:
 CONDITIONS = tuple(Condition(_name(s), {"noise_scale": s}) for s in NOISE_SCALES)
 
 
+def _dropped_trials(records: Records, condition: str) -> tuple[int, int]:
+    """Trials that dropped the pole and trials in all of ``condition``'s runs (each trial its own
+    noise draw and start): a run's balanced fraction times its trials, summed over runs."""
+    dropped = trials = 0
+    for record in records.of(condition):
+        n = len(record["curves"]["balance_seconds"])
+        dropped += round((1.0 - record["metrics"]["balanced_fraction"]) * n)
+        trials += n
+    return dropped, trials
+
+
+MODERATE_SCALES = (0.0, 1.0, 4.0)
+DROP_RATE_MAX = 0.05  # "never" tested as a drop rate below 1 in 20 trials
+SLOPE_BOUNDS = (1.8, 2.2)  # ±0.2 around 2, the 10 % the claim allowed before
+COST_SCALES = (1.0, 4.0, 16.0)
+
+
 @claim(
     "expert_balances_at_moderate_noise",
     "Up to 4x the nominal sensor noise the LQR expert never drops the pole",
-    expected="every trial balanced for its whole length",
+    expected=f"at each of {', '.join(f'{s:g}x' for s in MODERATE_SCALES)} the share of trials (over all runs, each "
+             f"trial its own noise draw) that drop the pole below {DROP_RATE_MAX:g}: its two-sided 95 % "
+             f"Clopper-Pearson interval wholly below (level 5 % each; {DROP_RATE_MAX:.0%}: the claim 'never' tested "
+             "as a drop rate below 1 in 20 trials)",
 )
 def balances_at_moderate_noise(records: Records):
-    fractions = {c: float(np.mean(records.metric(c, "balanced_fraction"))) for c in map(_name, (0.0, 1.0, 4.0))}
-    return all(f == 1.0 for f in fractions.values()), fractions
+    fractions = {c: float(np.mean(records.metric(c, "balanced_fraction"))) for c in map(_name, MODERATE_SCALES)}
+    decision = all_of({c: compare_rate(*_dropped_trials(records, c), DROP_RATE_MAX, claim="less") for c in fractions})
+    return decision, fractions
+
+
+def _slope(*costs: np.ndarray) -> float:
+    """The log-log slope of the mean steady cost against the noise scale (``COST_SCALES``)."""
+    means = [np.mean(c) for c in costs]
+    return float(np.polyfit(np.log(COST_SCALES), np.log(means), 1)[0])
 
 
 @claim(
     "steady_cost_quadratic_in_noise",
     "Steady-state cost grows as the square of the sensor noise while the pole stays up (linear closed loop)",
-    expected="log-log slope of cost vs noise between 1.8 and 2.2 over 1x..16x",
+    expected=f"the log-log slope of mean steady cost vs noise over {COST_SCALES[0]:g}x..{COST_SCALES[-1]:g}x inside "
+             f"{SLOPE_BOUNDS[0]:g}-{SLOPE_BOUNDS[1]:g} (±0.2 around 2, the 10 % the claim allowed before): its 90 % "
+             "interval wholly inside (equivalence at level 5 %; wholly outside: fails); seeded bootstrap (seed 0, "
+             "9999 resamples, percentile), runs resampled within each noise level independently",
 )
 def cost_quadratic(records: Records):
-    scales = np.array([1.0, 4.0, 16.0])
-    costs = np.array([np.nanmean(records.metric(_name(s), "steady_cost")) for s in scales])
-    slope = float(np.polyfit(np.log(scales), np.log(costs), 1)[0])
-    return 1.8 <= slope <= 2.2, {"slope": slope, **{_name(s): float(c) for s, c in zip(scales, costs)}}
+    scales = np.array(COST_SCALES)
+    runs = [records.metric(_name(s), "steady_cost") for s in scales]
+    runs = [c[np.isfinite(c)] for c in runs]  # a run with no balanced trial has no steady cost
+    costs = np.array([np.mean(c) for c in runs])
+    slope = _slope(*runs)
+    interval = bootstrap_interval(runs, _slope, seed=0, level=0.90, method="percentile")
+    decision = compare_within(interval, SLOPE_BOUNDS, statistic=slope,
+                              test="seeded percentile bootstrap 90 % interval of the log-log slope (runs resampled "
+                                   f"within each noise level; n = {', '.join(str(c.size) for c in runs)})")
+    return decision, {"slope": slope, **{_name(s): float(c) for s, c in zip(scales, costs)}}
 
 
 @claim(
     "noise_eventually_defeats_expert",
     "At 32x the nominal noise the expert drops the pole in some trials (its robustness is finite)",
-    expected="balanced fraction < 1",
+    expected="the share of trials at 32x (over all runs) that drop the pole above 0: its two-sided 95 % "
+             "Clopper-Pearson interval wholly above (level 5 %: one drop shows it)",
 )
 def eventually_fails(records: Records):
     fraction = float(np.mean(records.metric(_name(32.0), "balanced_fraction")))
-    return fraction < 1.0, {"balanced_fraction": fraction}
+    decision = compare_rate(*_dropped_trials(records, _name(32.0)), 0.0, claim="greater")
+    return decision, {"balanced_fraction": fraction}
 
 
 def figure_cost(records: Records, out_dir):
@@ -106,7 +147,7 @@ def figure_balance(records: Records, out_dir):
 def readme_paragraph(metrics: dict) -> str:
     """README's paragraph on the expert under sensor noise, every number read from ``metrics``."""
     claims = {c["id"]: c for c in metrics["claims"]}
-    held, total = sum(c["holds"] for c in metrics["claims"]), len(metrics["claims"])
+    counts, total = verdict_counts(metrics["claims"]), len(metrics["claims"])
     block = metrics["metrics"]
     runs, trials = metrics["runs"]["per_condition"], metrics["scale"]["trials"]
     balanced = {s: round(block[_name(s)]["balanced_fraction"]["mean"] * runs[_name(s)] * trials) for s in NOISE_SCALES}
@@ -117,8 +158,11 @@ def readme_paragraph(metrics: dict) -> str:
     costs = [(float(k[len("noise_x"):]), v) for k, v in quadratic.items() if k.startswith("noise_x")]
     nominal = (f"{NOMINAL_SENSOR_STD['cart_position'] * 1e3:g} mm, {NOMINAL_SENSOR_STD['cart_velocity'] * 1e2:g} cm/s, "
                f"{NOMINAL_SENSOR_STD['pole_angle'] * 1e3:g} mrad, {NOMINAL_SENSOR_STD['pole_angular_velocity'] * 1e3:g} mrad/s")
-    verdict = (f"all {total} of its claims hold" if held == total
-               else f"{held} of its {total} claims {'holds' if held == 1 else 'hold'}")
+    verdict = (f"all {total} of its claims hold" if counts["holds"] == total
+               else claims_tally(metrics["claims"], owner="its", noun="claims"))
+    grows = {"holds": "as the square of the noise", "fails": "with the noise",
+             "undecided": "with the noise (whether as its square is undecided)"}[
+        claims["steady_cost_quadratic_in_noise"]["verdict"]]
     seconds = block[_name(worst)]["balance_seconds"]
     return (
         f"**`cartpole-noise`** (a lab baseline, no paper figure): the LQR expert behind every cart-pole demonstration, "
@@ -127,7 +171,7 @@ def readme_paragraph(metrics: dict) -> str:
         f"level; {verdict}. "
         + (f"It balances every trial up to {up_to:g}x the nominal noise. " if up_to is not None else "")
         + f"While the pole stays up its steady-state cost grows "
-        f"{'as the square of the noise' if claims['steady_cost_quadratic_in_noise']['holds'] else 'with the noise'} "
+        f"{grows} "
         f"(log-log slope {quadratic['slope']:.2f} over {costs[0][0]:g}x-{costs[-1][0]:g}x: "
         + ", ".join(f"{c:.3g} at {s:g}x" for s, c in costs)
         + f"), as the linear closed loop predicts; at {worst:g}x it balances {balanced[worst]} of its "

@@ -36,8 +36,8 @@ import sys
 import numpy as np
 
 from lab.harness import Condition, Experiment, Records, Scale, claim
-from lab.harness.readme import and_list
-from lab.harness.aggregate import median_ci
+from lab.harness.readme import and_list, claims_tally
+from lab.harness.stats import compare_median_to, compare_medians, median_ci
 from lab.harness.plots import save_figure
 from lab_experiments._cartpole import LEARNING_TRIAL_GOLDEN, learning_trial, one_shot_runs
 
@@ -71,50 +71,53 @@ def _one_shot_fraction(records: Records, condition: str) -> float:
     return float(np.mean(one_shot_runs(records, condition)))
 
 
-def _apart(high: dict, low: dict) -> bool:
-    return bool(high["median_ci_low"] > low["median_ci_high"])
+_MEDIANS_TEST = ("two-sided 95 % interval of the difference of medians above 0 (each median's 97.5 % "
+                 "order-statistic interval, Bonferroni; level 5 %)")
+_PAIRED_TEST = "its two-sided 95 % order-statistic interval above 0 (level 5 %)"
 
 
 @claim("q_rls_biased_by_unmeasured_noise",
        "RLS Q-learning's policy evaluation is biased by noise it does not measure (errors in variables), so its "
        "failure under process noise is the estimator's",
-       expected="RLS's first-improvement error at the highest process-noise level above its noise-free "
-                "reference (exploration 2 N, no noise): median 95 % CIs apart")
+       expected="median(RLS's first-improvement error at the highest process-noise level) - median(at its noise-free "
+                f"reference, exploration 2 N without noise): {_MEDIANS_TEST}")
 def rls_biased(records: Records):
-    reference = median_ci(_first_error(records, "rls", *REFERENCE))
-    high = median_ci(_first_error(records, "rls", "process", LEVELS["process"][0][-1]))
-    return _apart(high, reference), {"reference": reference, "process": high}
+    reference = _first_error(records, "rls", *REFERENCE)
+    high = _first_error(records, "rls", "process", LEVELS["process"][0][-1])
+    return (compare_medians(high, reference, claim="greater"),
+            {"reference": median_ci(reference), "process": median_ci(high)})
 
 
 @claim("q_measured_noise_does_not_bias_rls",
        "The same force error, measured, does not bias RLS: the bias comes from what the learner does not see",
-       expected="at the highest level, the paired per-run difference of RLS's first-improvement error, process noise "
-                "(unmeasured) minus actuator noise (measured), has its median 95 % CI above 0")
+       expected="the median of the paired per-run differences of RLS's first-improvement error at the highest level, "
+                f"process noise (unmeasured) minus actuator noise (measured): {_PAIRED_TEST}")
 def measured_noise_unbiased(records: Records):
     level = LEVELS["process"][0][-1]
-    gap = median_ci(_first_error(records, "rls", "process", level) - _first_error(records, "rls", "actuator", level))
-    return bool(gap["median_ci_low"] > 0), {"process_minus_actuator": gap}
+    gap = _first_error(records, "rls", "process", level) - _first_error(records, "rls", "actuator", level)
+    return compare_median_to(gap, 0.0, claim="greater"), {"process_minus_actuator": median_ci(gap)}
 
 
 @claim("q_lstd_unbiased_where_rls_is_not",
        "LSTD-Q's instrument removes that bias: under process noise its first improvement is closer to the exact "
        "one than RLS's",
-       expected="at the highest process-noise level, the paired per-run difference RLS - LSTD of the "
-                "first-improvement error has its median 95 % CI above 0")
+       expected="the median of the paired per-run differences RLS - LSTD-Q of the first-improvement error at the "
+                f"highest process-noise level: {_PAIRED_TEST}")
 def lstd_unbiased(records: Records):
     level = LEVELS["process"][0][-1]
-    gap = median_ci(_first_error(records, "rls", "process", level) - _first_error(records, "lstd", "process", level))
-    return bool(gap["median_ci_low"] > 0), {"rls_minus_lstd": gap}
+    gap = _first_error(records, "rls", "process", level) - _first_error(records, "lstd", "process", level)
+    return compare_median_to(gap, 0.0, claim="greater"), {"rls_minus_lstd": median_ci(gap)}
 
 
 @claim("q_sensor_noise_biases_lstd_too",
        "Sensor noise enters the instrument as well as the regressor, so LSTD-Q is biased by it too",
-       expected="LSTD-Q's first-improvement error at the highest sensor level above its noise-free reference: "
-                "median 95 % CIs apart")
+       expected="median(LSTD-Q's first-improvement error at the highest sensor level) - median(at its noise-free "
+                f"reference): {_MEDIANS_TEST}")
 def sensor_biases_lstd(records: Records):
-    reference = median_ci(_first_error(records, "lstd", *REFERENCE))
-    high = median_ci(_first_error(records, "lstd", "sensor", LEVELS["sensor"][0][-1]))
-    return _apart(high, reference), {"reference": reference, "sensor": high}
+    reference = _first_error(records, "lstd", *REFERENCE)
+    high = _first_error(records, "lstd", "sensor", LEVELS["sensor"][0][-1])
+    return (compare_medians(high, reference, claim="greater"),
+            {"reference": median_ci(reference), "sensor": median_ci(high)})
 
 
 def aggregates(records: Records) -> dict:
@@ -224,7 +227,6 @@ def readme_paragraph(metrics: dict) -> str:
     table = metrics["metrics"]["map"]
     runs = metrics["runs"]["per_condition"]
     measured = {c["id"]: c["measured"] for c in metrics["claims"]}
-    held, total = sum(c["holds"] for c in metrics["claims"]), len(metrics["claims"])
     label = {"rls": "RLS", "lstd": "LSTD-Q"}
 
     def counts(estimator: str, kind: str) -> dict[float, int]:
@@ -261,12 +263,15 @@ def readme_paragraph(metrics: dict) -> str:
         return float(np.log(rise) / np.log(process[1] / process[0]))
 
     sensor = measured["q_sensor_noise_biases_lstd_too"]
-    holds = {c["id"]: c["holds"] for c in metrics["claims"]}
-    unmeasured = ("errors in variables; " if holds["q_rls_biased_by_unmeasured_noise"]
-                  and holds["q_measured_noise_does_not_bias_rls"] else "")
-    sensor_bias = "biases LSTD-Q too" if holds["q_sensor_noise_biases_lstd_too"] else "is not shown to bias LSTD-Q"
-    verdict = (f"all {total} of its claims on the bias hold" if held == total
-               else f"{held} of its {total} claims on the bias {'holds' if held == 1 else 'hold'}")
+    verdicts = {c["id"]: c["verdict"] for c in metrics["claims"]}
+    unmeasured = ("errors in variables; " if verdicts["q_rls_biased_by_unmeasured_noise"] == "holds"
+                  and verdicts["q_measured_noise_does_not_bias_rls"] == "holds" else "")
+    sensor_bias = {"holds": "biases LSTD-Q too", "fails": "does not bias LSTD-Q",
+                   "undecided": "is not shown to bias LSTD-Q, its claim undecided",
+                   }[verdicts["q_sensor_noise_biases_lstd_too"]]
+    total = len(metrics["claims"])
+    verdict = (f"all {total} of its claims on the bias hold" if all(v == "holds" for v in verdicts.values())
+               else claims_tally(metrics["claims"], owner="its", noun="claims on the bias"))
     return (
         f"**`cartpole-q-noise`** (a lab investigation, issue 19): where 001 Fig. 4's Q-learning is one-shot, by kind "
         f"and level of noise in the trial; {verdict}. {clean}; under the unmeasured process force "

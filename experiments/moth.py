@@ -36,6 +36,8 @@ from lab.domains.moth import constants as moth_constants
 from lab.domains.moth.experts import hawkmoth
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci, proportion_ci
 from lab.harness.plots import ci_error_bars, save_figure
+from lab.harness.readme import claims_tally
+from lab.harness.stats import InsufficientData, bootstrap_interval, compare_by_interval, compare_means
 from lab.learners.features import PCA, ColumnLuminance, Concat, FeaturePolicy, HorizontalMotion, Pipeline, Standardize
 from lab.learners.policy_id.evaluation import expected_action_rmse
 from lab.learners.policy_id.registry import POLICY_LEARNERS, make_policy_learner
@@ -161,10 +163,19 @@ def _best_learner(records: Records) -> str:
     return min((n for n in LEARNERS if n != "mean"), key=lambda n: float(np.mean(records.metric(CONDITION, f"rmse_{n}"))))
 
 
+HSEPSR_MARGIN = 0.8  # the claim's "at least 20 % below the next best"
+
+
+def _mean_ratio(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.mean(a) / np.mean(b))
+
+
 @claim("moth_hsepsr_best",
        "HSE-PSR has the lowest test RMSE of all learners, at least 20 % below the next best (000: \"The "
        "nonparametric HSE-PSR model is the only approach that is able to learn a reasonably good policy\")",
-       expected="mean test RMSE over runs: HSE-PSR's <= 0.8 x the lowest of the other learners'")
+       expected=f"mean test RMSE over runs, HSE-PSR's over the runner-up's (the other learner of lowest mean): its "
+                f"two-sided 95 % interval (seeded paired bootstrap over runs, 9999 resamples, BCa, seed 0) below "
+                f"{HSEPSR_MARGIN} (level 5 %; 0.8: the claim's 'at least 20 % below the next best')")
 def hsepsr_best(records: Records):
     means = {n: float(np.mean(records.metric(CONDITION, f"rmse_{n}"))) for n in LEARNERS}
     others = {n: m for n, m in means.items() if n != "hsepsr"}
@@ -172,27 +183,35 @@ def hsepsr_best(records: Records):
     ratio = means["hsepsr"] / others[runner_up]
     wins = int(np.sum(records.metric(CONDITION, "rmse_hsepsr")
                       < np.min([records.metric(CONDITION, f"rmse_{n}") for n in others], axis=0)))
-    return bool(ratio <= 0.8), {"mean_rmse": means, "runner_up": runner_up, "hsepsr_over_runner_up": ratio,
-                                "runs_hsepsr_lowest": f"{wins}/{records.metric(CONDITION, 'rmse_mean').size}"}
+    hsepsr, second = records.metric(CONDITION, "rmse_hsepsr"), records.metric(CONDITION, f"rmse_{runner_up}")
+    interval = bootstrap_interval((hsepsr, second), _mean_ratio, seed=0, paired=True)
+    decision = compare_by_interval(interval, HSEPSR_MARGIN, claim="less", statistic=ratio,
+                                   test=f"seeded paired bootstrap (9999 resamples, BCa, seed 0) 95 % interval of "
+                                        f"mean RMSE(hsepsr) / mean RMSE({runner_up}) over {hsepsr.size} runs "
+                                        f"against {HSEPSR_MARGIN:g}")
+    return decision, {"mean_rmse": means, "runner_up": runner_up, "hsepsr_over_runner_up": ratio,
+                      "runs_hsepsr_lowest": f"{wins}/{records.metric(CONDITION, 'rmse_mean').size}"}
 
 
 @claim("moth_harder_than_slotcar",
        "The moth's policy is harder to learn than the slotcar's: the best learner's RMSE over the mean baseline's "
        "is higher here than on the slotcar (000 Figs 2D and 3E)",
-       expected="mean over runs of the best learner's normalised RMSE: moth > slotcar (the slotcar experiment's "
-                "records in the same results folder)")
+       expected="the best learner's (lowest mean test RMSE) normalised RMSE over runs, moth's minus slotcar's: "
+                "Welch's two-sided 95 % interval of the difference of means above 0 (level 5 %; independent "
+                "experiments; the slotcar experiment's records in the same results folder)")
 def harder_than_slotcar(records: Records):
-    slotcar = records.sibling("slotcar")
     best = _best_learner(records)
-    moth = float(np.mean(records.metric(CONDITION, f"nrmse_{best}")))
+    moth_nrmse = records.metric(CONDITION, f"nrmse_{best}")
+    slotcar = records.sibling("slotcar")
     if slotcar is None:
-        return False, {"moth_best": best, "moth_best_nrmse": moth,
-                       "slotcar": "no slotcar records in this results folder: run `lab run slotcar` there first"}
+        raise InsufficientData("no slotcar records in this results folder: run `lab run slotcar` there first")
     slot_best = min((n for n in LEARNERS if n != "mean"),
                     key=lambda n: float(np.mean(slotcar.metric(CONDITION, f"rmse_{n}"))))
-    slot = float(np.mean(slotcar.metric(CONDITION, f"nrmse_{slot_best}")))
-    return bool(moth > slot), {"moth_best": best, "moth_best_nrmse": moth, "slotcar_best": slot_best,
-                               "slotcar_best_nrmse": slot, "slotcar_runs": slotcar.metric(CONDITION, "rmse_mean").size}
+    slot_nrmse = slotcar.metric(CONDITION, f"nrmse_{slot_best}")
+    decision = compare_means(moth_nrmse, slot_nrmse, claim="greater")
+    return decision, {"moth_best": best, "moth_best_nrmse": float(np.mean(moth_nrmse)), "slotcar_best": slot_best,
+                      "slotcar_best_nrmse": float(np.mean(slot_nrmse)),
+                      "slotcar_runs": slotcar.metric(CONDITION, "rmse_mean").size}
 
 
 def aggregates(records: Records) -> dict:
@@ -490,8 +509,8 @@ def dataset(records: Records, out_dir):
 
 def readme_paragraph(metrics: dict) -> str:
     """README's moth paragraph, every number read from ``metrics`` (metrics.json)."""
-    held = sum(c["holds"] for c in metrics["claims"])
     claims = {c["id"]: c["measured"] for c in metrics["claims"]}
+    verdicts = {c["id"]: c["verdict"] for c in metrics["claims"]}
     runs = metrics["runs"]["per_condition"][CONDITION]
     block = metrics["metrics"][CONDITION]
     harder, hsepsr = claims["moth_harder_than_slotcar"], claims["moth_hsepsr_best"]
@@ -511,12 +530,16 @@ def readme_paragraph(metrics: dict) -> str:
     order = ", ".join(f"{label.get(n, n)} {nrmse(n, n in (ranked[0], ranked[-1]))}" for n in ranked)
     flown = sorted(learned, key=lambda n: -flights[n])
     seconds = f"{metrics['scale']['trial_seconds']:g} s"
+    harder_text = {"holds": "The moth's policy is harder to learn than the slotcar's",
+                   "fails": "The moth's policy is not harder to learn than the slotcar's",
+                   "undecided": "Whether the moth's policy is harder to learn than the slotcar's is undecided"
+                   }[verdicts["moth_harder_than_slotcar"]]
+    tally = claims_tally(metrics["claims"], owner="000's")
     return (
         f"**`{metrics['experiment']}`** ({metrics['figure']}): the modelled hawkmoth's rotation learned from image "
         f"features of its view by 000's {len(LEARNERS)} learners ({TRIALS - 1} trials of {seconds} train, one tests, "
         f"per forest); beyond the paper, every learned policy flies the moth from the test trial's start, seeing "
-        f"only frames. Over {runs} forests {held} of 000's {len(metrics['claims'])} claims "
-        f"{'holds' if held == 1 else 'hold'}. The moth's policy is harder to learn than the slotcar's (the best "
+        f"only frames. Over {runs} forests {tally}. {harder_text} (the best "
         f"learner, {label.get(harder['moth_best'], harder['moth_best'])}, at {harder['moth_best_nrmse']:.3f} of the mean baseline's test RMSE "
         f"against the slotcar's {harder['slotcar_best_nrmse']:.3f}), but HSE-PSR is not the best learner: {order}; "
         f"HSE-PSR is lowest in {hsepsr['runs_hsepsr_lowest'].replace('/', ' of ')} runs. Where the error lies says why "

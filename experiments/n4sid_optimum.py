@@ -35,8 +35,9 @@ import numpy as np
 
 from lab.data import Trajectory
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
-from lab.harness.aggregate import median_ci
 from lab.harness.plots import save_figure
+from lab.harness.readme import claims_tally
+from lab.harness.stats import all_of, compare_median_to, median_ci
 from lab.learners.policy_id.known_systems import (closed_loop, lqg_controller, random_innovation_policy,
                                                   random_plant, simulate_policy, slow_observations)
 from lab.learners.policy_id.n4sid import N4SIDPolicy
@@ -49,6 +50,7 @@ HORIZON = 10  # N4SIDPolicy's default, and nfoursid's block rows
 NOISE = 0.1  # the innovation's (action noise's) standard deviation: the optimum
 ESTIMATORS = ("lab", "subspace", "refined_from_z0", "n4sid", "nfoursid", "true")
 NEAR_OPTIMUM = 1.03  # median RMSE over the optimum's; 23-30 parameters on 2500 samples cost ~0.5 %
+NOT_WORSE_MARGIN = 0.01  # 1 %: a third of the 3 % from the optimum the near-optimum claims allow
 
 CONDITIONS = (
     Condition("open_loop", {"loop": "open", "observation_scale": 3.0}),
@@ -131,16 +133,21 @@ def _ratios(records: Records, condition: str, estimator: str) -> np.ndarray:
 
 
 def _near_optimum(records: Records, condition: str):
-    summary = median_ci(_ratios(records, condition, "lab"))
-    return bool(summary["median"] < NEAR_OPTIMUM), {"lab_rmse_over_optimum": summary,
-                                                    "true_rmse_over_optimum": median_ci(_ratios(records, condition, "true"))}
+    ratios = _ratios(records, condition, "lab")
+    return compare_median_to(ratios, NEAR_OPTIMUM, claim="less"), {
+        "lab_rmse_over_optimum": median_ci(ratios), "true_rmse_over_optimum": median_ci(_ratios(records, condition, "true"))}
+
+
+def _near_rule(condition: str, optimum: str) -> str:
+    return (f"median over systems of the held-out one-step RMSE over {optimum}: its two-sided 95 % "
+            f"order-statistic interval below {NEAR_OPTIMUM} (level 5 %; {NEAR_OPTIMUM}: 3 % from the optimum, where "
+            f"23-30 parameters on 2500 samples cost about 0.5 %) ({condition})")
 
 
 @claim("n4sid_open_loop_near_optimum",
        "The lab's N4SID policy predicts held-out actions of a known open-loop policy almost as well as its Kalman "
        "predictor (issue 19, item 6).",
-       expected=f"median over systems of the held-out one-step RMSE over the innovation's standard deviation < "
-                f"{NEAR_OPTIMUM} (open_loop)")
+       expected=_near_rule("open_loop", "the innovation's standard deviation"))
 def open_loop_near_optimum(records: Records):
     return _near_optimum(records, "open_loop")
 
@@ -148,18 +155,20 @@ def open_loop_near_optimum(records: Records):
 @claim("n4sid_closed_loop_near_optimum",
        "In closed loop, the LfD case, the lab's N4SID policy predicts a known LQG controller's actions almost as well "
        "as its Kalman predictor.",
-       expected=f"median over systems of the held-out one-step RMSE over the action noise's standard deviation < "
-                f"{NEAR_OPTIMUM} (closed_loop)")
+       expected=_near_rule("closed_loop", "the action noise's standard deviation"))
 def closed_loop_near_optimum(records: Records):
     return _near_optimum(records, "closed_loop")
 
 
 @claim("n4sid_not_worse_than_nfoursid",
        "The lab's N4SID policy predicts at least as well as the nfoursid package's estimate on the same data.",
-       expected="in every condition, the median over systems of the paired RMSE ratio lab / nfoursid <= 1")
+       expected=f"non-inferiority, in every condition: the two-sided 95 % order-statistic interval of the median over "
+                f"systems of the paired RMSE ratio lab / nfoursid below {1 + NOT_WORSE_MARGIN:g} (level 5 % each; "
+                f"margin {100 * NOT_WORSE_MARGIN:g} %: a third of the 3 % from the optimum the near-optimum claims allow)")
 def not_worse_than_nfoursid(records: Records):
-    paired = {c: median_ci(_ratios(records, c, "lab") / _ratios(records, c, "nfoursid")) for c in records.conditions}
-    return all(p["median"] <= 1.0 for p in paired.values()), {f"{c}_lab_over_nfoursid": p for c, p in paired.items()}
+    ratios = {c: _ratios(records, c, "lab") / _ratios(records, c, "nfoursid") for c in records.conditions}
+    decision = all_of({c: compare_median_to(r, 1.0 + NOT_WORSE_MARGIN, claim="less") for c, r in ratios.items()})
+    return decision, {f"{c}_lab_over_nfoursid": median_ci(r) for c, r in ratios.items()}
 
 
 def aggregates(records: Records) -> dict:
@@ -205,7 +214,7 @@ def figure_ratios(records: Records, out_dir):
 def readme_paragraph(metrics: dict) -> str:
     """README's paragraph on N4SID against the optimum, every number read from ``metrics``."""
     table = metrics["metrics"]["rmse_over_optimum"]
-    claims = {c["id"]: c["holds"] for c in metrics["claims"]}
+    claims = {c["id"]: c["verdict"] for c in metrics["claims"]}
     runs = metrics["runs"]["per_condition"].values()
     systems = f"{min(runs)}" if min(runs) == max(runs) else f"{min(runs)}-{max(runs)}"
     scale = {c.name: c.params.get("observation_scale") for c in CONDITIONS}
@@ -216,15 +225,21 @@ def readme_paragraph(metrics: dict) -> str:
     def worst(condition: str, estimator: str = "lab") -> str:
         return f"(worst {table[condition][estimator]['worst']:.2f})"
 
-    near = [loop for loop in ("open", "closed") if claims[f"n4sid_{loop}_loop_near_optimum"]]
-    far = [loop for loop in ("open", "closed") if not claims[f"n4sid_{loop}_loop_near_optimum"]]
-    readings = ([f"the lab's median below {NEAR_OPTIMUM:g} in {' and '.join(near)} loop"] if near else []) + \
-               ([f"not below {NEAR_OPTIMUM:g} in {' and '.join(far)} loop"] if far else []) + \
-               ["not above nfoursid's, paired, in any condition" if claims["n4sid_not_worse_than_nfoursid"]
-                else "above nfoursid's, paired, in some condition"]
-    held = sum(claims.values())
+    def loops(verdict: str) -> str:
+        return " and ".join(loop for loop in ("open", "closed") if claims[f"n4sid_{loop}_loop_near_optimum"] == verdict)
+
+    near, far, open_question = loops("holds"), loops("fails"), loops("undecided")
+    margin = f"{100 * NOT_WORSE_MARGIN:g} %"
+    readings = ([f"the lab's median below {NEAR_OPTIMUM:g} in {near} loop"] if near else []) + \
+               ([f"not below {NEAR_OPTIMUM:g} in {far} loop"] if far else []) + \
+               ([f"undecided against {NEAR_OPTIMUM:g} in {open_question} loop"] if open_question else []) + \
+               [{"holds": f"within {margin} of nfoursid's, paired, in every condition",
+                 "fails": f"more than {margin} above nfoursid's, paired, in some condition",
+                 "undecided": f"undecided whether within {margin} of nfoursid's, paired, in every condition"
+                 }[claims["n4sid_not_worse_than_nfoursid"]]]
+    held = sum(v == "holds" for v in claims.values())
     verdict = (f"all {len(claims)} of its claims hold" if held == len(claims)
-               else f"{held} of its {len(claims)} claims {'holds' if held == 1 else 'hold'}")
+               else claims_tally(metrics["claims"], owner="its"))
     peer = " / ".join(median(c, "nfoursid") for c in ("open_loop", "open_loop_strong", "closed_loop"))
     return (
         f"**`n4sid-optimum`** (a lab investigation, issue 19): the N4SID policy learner against the optimal predictor "

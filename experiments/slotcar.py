@@ -39,8 +39,10 @@ from lab.domains.slotcar.constants import CONTROL_RATE_HZ, TRACK, TRACK_LENGTH
 from lab.domains.slotcar.experts import camera_driver
 from lab.envs.selection import select_observations
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
-from lab.harness.readme import number_word
+from lab.harness.experiment import verdict_counts
+from lab.harness.readme import claims_tally, number_word
 from lab.harness.plots import ci_error_bars, save_figure
+from lab.harness.stats import Decision, all_of, compare_mean_to, compare_means, compare_rate
 from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse
 from lab.learners.policy_id.registry import DYNAMIC, POLICY_LEARNERS, REACTIVE, make_policy_learner
@@ -207,44 +209,57 @@ def _paired_lower(records: Records, worse: str, better: str) -> dict:
     return mean_ci(records.metric(CONDITION, f"rmse_{worse}") - records.metric(CONDITION, f"rmse_{better}"))
 
 
+def _rmse_greater(records: Records, worse: str, better: str) -> Decision:
+    """Whether ``worse``'s test RMSE is above ``better``'s: the paired t interval over runs (both
+    learners are fitted and scored on each run's same demonstration)."""
+    return compare_means(records.metric(CONDITION, f"rmse_{worse}"), records.metric(CONDITION, f"rmse_{better}"),
+                         claim="greater", paired=True)
+
+
 @claim("slotcar_dynamic_beat_reactive",
        "Both dynamic policies (N4SID, HSE-PSR) predict the expert's action on the test half better than both "
        "reactive ones (ridge, kernel regression)",
-       expected="for each reactive-dynamic pair, the 95 % CI over runs of the paired RMSE difference is above 0")
+       expected="for each of the 4 reactive-dynamic pairs, the two-sided 95 % paired t interval over runs of "
+                "RMSE(reactive) - RMSE(dynamic) above 0 (level 5 % each; all four must hold)")
 def dynamic_beat_reactive(records: Records):
     pairs = {f"{r}-{d}": _paired_lower(records, r, d) for r in REACTIVE for d in DYNAMIC}
-    return all(p["ci_low"] > 0 for p in pairs.values()), {k: {"mean": p["mean"], "ci_low": p["ci_low"]}
-                                                          for k, p in pairs.items()}
+    decision = all_of({f"{r}-{d}": _rmse_greater(records, r, d) for r in REACTIVE for d in DYNAMIC})
+    return decision, {k: {"mean": p["mean"], "ci_low": p["ci_low"]} for k, p in pairs.items()}
 
 
 @claim("slotcar_hsepsr_beats_n4sid", "HSE-PSR's test RMSE is lower than N4SID's",
-       expected="95 % CI over runs of RMSE(N4SID) - RMSE(HSE-PSR) above 0")
+       expected="two-sided 95 % paired t interval over runs of RMSE(N4SID) - RMSE(HSE-PSR) above 0 (level 5 %)")
 def hsepsr_beats_n4sid(records: Records):
-    p = _paired_lower(records, "n4sid", "hsepsr")
-    return p["ci_low"] > 0, p
+    return _rmse_greater(records, "n4sid", "hsepsr"), _paired_lower(records, "n4sid", "hsepsr")
 
 
 @claim("slotcar_all_beat_mean", "Every learner beats the mean baseline",
-       expected="95 % CI over runs of each learner's RMSE / the mean baseline's below 1")
+       expected="for each learner, the two-sided 95 % t interval over runs of its RMSE / the mean baseline's below "
+                "1 (level 5 % each; all must hold)")
 def all_beat_mean(records: Records):
-    ratios = {name: mean_ci(records.metric(CONDITION, f"nrmse_{name}")) for name in LEARNERS if name != "mean"}
-    return all(r["ci_high"] < 1 for r in ratios.values()), ratios
+    learned = [name for name in LEARNERS if name != "mean"]
+    ratios = {name: mean_ci(records.metric(CONDITION, f"nrmse_{name}")) for name in learned}
+    decision = all_of({name: compare_mean_to(records.metric(CONDITION, f"nrmse_{name}"), 1.0, claim="less")
+                       for name in learned})
+    return decision, ratios
 
 
 @claim("slotcar_replay_drifts",
        "Replaying the expert's commands open loop loses phase with the expert's run (000 Fig. 2B)",
-       expected="in most runs the 10 s-window correlation of arc position falls below 0.5 (or the replay de-slots) "
-                "within the run")
+       expected="most runs drift (the 10 s-window correlation of arc position falls below 0.5, or the replay "
+                "de-slots, within the run): the two-sided 95 % Clopper-Pearson interval of the share of runs that "
+                "drift above 0.5 (level 5 %)")
 def replay_drifts(records: Records):
     drift = records.metric(CONDITION, "replay_drift_s")
     drifted = np.isfinite(drift)
     # How each run lost phase: its arc positions decorrelated, or the replay came off first.
     decorrelated = sum(min(r["arrays"]["replay_correlation"], default=1.0) < DRIFT_CORRELATION
                        for r in records.of(CONDITION))
-    return bool(drifted.mean() > 0.5), {"runs_drifted": f"{int(drifted.sum())}/{drift.size}",
-                                        "median_drift_s": float(np.median(drift)) if drifted.any() else None,
-                                        "runs_decorrelated_before_deslot": f"{decorrelated}/{drift.size}",
-                                        "runs_replay_deslotted": f"{int(records.metric(CONDITION, 'replay_deslotted').sum())}/{drift.size}"}
+    decision = compare_rate(int(drifted.sum()), int(drift.size), 0.5, claim="greater")
+    return decision, {"runs_drifted": f"{int(drifted.sum())}/{drift.size}",
+                      "median_drift_s": float(np.median(drift)) if drifted.any() else None,
+                      "runs_decorrelated_before_deslot": f"{decorrelated}/{drift.size}",
+                      "runs_replay_deslotted": f"{int(records.metric(CONDITION, 'replay_deslotted').sum())}/{drift.size}"}
 
 
 def aggregates(records: Records) -> dict:
@@ -468,7 +483,7 @@ def _runs(k: int, n: int) -> str:
 
 def readme_paragraph(metrics: dict) -> str:
     """README's slotcar paragraph, every number read from ``metrics`` (metrics.json)."""
-    held, n_claims = sum(c["holds"] for c in metrics["claims"]), len(metrics["claims"])
+    held, n_claims = verdict_counts(metrics["claims"])["holds"], len(metrics["claims"])
     claims = {c["id"]: c["measured"] for c in metrics["claims"]}
     runs, scale = metrics["runs"]["per_condition"][CONDITION], metrics["scale"]
     block = metrics["metrics"]
@@ -523,7 +538,7 @@ def readme_paragraph(metrics: dict) -> str:
         f"every learned policy drives the car (a de-slotted car is put back and drives on) and DAgger relabels its "
         f"rollouts. Over {runs} runs of {scale['steps']} steps "
         + (f"all {number_word(n_claims)} of 000's claims hold" if held == n_claims
-           else f"{held} of 000's {n_claims} claims {'holds' if held == 1 else 'hold'}")
+           else claims_tally(metrics["claims"], owner="000's"))
         + f": test RMSE of the expected command relative to the mean baseline's is {scores}, "
         f"{'each pair separated by its 95 % CI' if separated else 'not every pair separated by its 95 % CI'}; "
         f"replaying the expert's commands open loop loses phase in {_runs(drifted, n_replays)} (median "

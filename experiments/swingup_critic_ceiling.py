@@ -34,6 +34,8 @@ import lab
 from lab.domains.pendulum.constants import CONTROL_RATE_HZ, MAX_TORQUE, TRIAL_SECONDS
 from lab.domains.pendulum.optimal_value import GreedyPolicy
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.readme import claims_tally
+from lab.harness.stats import compare_means
 from lab.harness.plots import learning_curves, save_figure
 from lab.learners.ctd.actor import LowPassNoise
 from lab.learners.ctd.agent import DEFAULT_KAPPA, DEFAULT_TAU
@@ -141,21 +143,23 @@ def _final(records: Records, condition: str, name: str) -> dict:
 
 @claim("critic_rfwr_represents_v_star",
        "RFWR's representation is not what keeps the critic from V*: fitted to V* itself it comes far closer",
-       expected="supervised_region's final grid error below the learner critic's: 95 % CIs apart")
+       expected="two-sided 95 % Welch interval of the final grid error against V*, learner's critic - "
+                "supervised_region's, above 0 (level 5 %)")
 def represents(records: Records):
-    ceiling, learner = _final(records, "supervised_region", "critic_error_grid"), _final(records, "learner",
-                                                                                          "critic_error_grid")
-    return bool(ceiling["ci_high"] < learner["ci_low"]), {"supervised_region": ceiling, "learner": learner}
+    ceiling, learner = (records.metric(c, "critic_error_grid_final") for c in ("supervised_region", "learner"))
+    return (compare_means(learner, ceiling, claim="greater"),
+            {"supervised_region": mean_ci(ceiling), "learner": mean_ci(learner)})
 
 
 @claim("critic_targets_cost_more_than_coverage",
        "On the states the learner visits, V* could be learned far better than the learner's critic learns it: its "
        "targets, not its exploration, keep it from V*",
-       expected="the learner's final error on its visited states above its shadow's (fitted to V* on the same "
-                "states): 95 % CIs apart")
+       expected="two-sided 95 % paired t interval (the same runs) of the final error on the learner's visited states, "
+                "its critic - its shadow (fitted to V* on the same states), above 0 (level 5 %)")
 def targets_cost(records: Records):
-    own, shadow = _final(records, "learner", "critic_error_visited"), _final(records, "learner", "shadow_error_visited")
-    return bool(own["ci_low"] > shadow["ci_high"]), {"learner_critic": own, "shadow": shadow}
+    own, shadow = (records.metric("learner", f"{kind}_error_visited_final") for kind in ("critic", "shadow"))
+    return (compare_means(own, shadow, claim="greater", paired=True),
+            {"learner_critic": mean_ci(own), "shadow": mean_ci(shadow)})
 
 
 def aggregates(records: Records) -> dict:
@@ -212,31 +216,31 @@ def figure_time_up(records: Records, out_dir):
                             title="swingup-critic-ceiling: the learner's T_up (for reference)", ylabel="T_up (s)")]
 
 
-def _claims_verdict(held: int, total: int) -> str:
-    if held == total:
-        return "both its claims hold" if total == 2 else f"all {total} of its claims hold"
-    return f"{held} of its {total} claims {'holds' if held == 1 else 'hold'}"
+def _claims_verdict(claims: list[dict]) -> str:
+    if all(c["verdict"] == "holds" for c in claims):
+        return "both its claims hold" if len(claims) == 2 else f"all {len(claims)} of its claims hold"
+    return claims_tally(claims, owner="its", noun="claims")
 
 
 def readme_paragraph(metrics: dict) -> str:
     """README's paragraph on where the critic's error comes from, every number read from ``metrics``."""
     claims = {c["id"]: c for c in metrics["claims"]}
-    held = sum(c["holds"] for c in metrics["claims"])
     final = metrics["metrics"]["final"]
     learner, own = final["learner"], final["optimal_behaviour"]
     represents, targets = claims["critic_rfwr_represents_v_star"], claims["critic_targets_cost_more_than_coverage"]
     ceiling = represents["measured"]["supervised_region"]["mean"]
     shadow = targets["measured"]["shadow"]["mean"]
     visited = targets["measured"]["learner_critic"]["mean"]
-    if represents["holds"] and targets["holds"]:
+    if represents["verdict"] == "holds" and targets["verdict"] == "holds":
         reading = "neither the representation nor the coverage limits it, its targets do"
-    else:
-        reading = (f"the representation {'does not limit' if represents['holds'] else 'may limit'} it, and its "
-                   f"targets {'cost more' if targets['holds'] else 'are not shown to cost more'} than its coverage")
+    else:  # "may limit" and "not shown": a claim that fails or is undecided says no more than that
+        reading = (f"the representation {'does not limit' if represents['verdict'] == 'holds' else 'may limit'} it, "
+                   f"and its targets {'cost more' if targets['verdict'] == 'holds' else 'are not shown to cost more'} "
+                   "than its coverage")
     return (
         f"**`swingup-critic-ceiling`** (a lab investigation, issue 19): the settings sweep's critic error against V* "
         f"taken apart, on the critic's default settings, {metrics['runs']['per_condition']['learner']} runs "
-        f"of {metrics['scale']['trials']} trials per source; {_claims_verdict(held, len(metrics['claims']))}. "
+        f"of {metrics['scale']['trials']} trials per source; {_claims_verdict(metrics['claims'])}. "
         f"The same RFWR fitted to V* itself reaches {ceiling:.3f} on the grid, and "
         f"fitted to V* on exactly the states the learner visits {shadow:.3f} on those states, against the learner "
         f"critic's {visited:.3f} ({learner['critic_error_grid']['mean']:.3f} on the grid): {reading} (a critic on "

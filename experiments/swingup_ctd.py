@@ -28,8 +28,9 @@ import numpy as np
 from scipy import stats
 
 from lab.harness import Condition, Experiment, Records, Scale, claim, mean_ci
+from lab.harness.experiment import verdict_counts
 from lab.harness.readme import and_list, number_word
-from lab.harness.aggregate import median_ci
+from lab.harness.stats import compare_means, compare_medians, equivalent_medians, median_ci
 from lab.harness.plots import learning_curves
 from lab_experiments._swingup import (EARLY_TRIALS, FINAL_TRIALS, GOLDEN, GOOD_TIME_UP, N_DEMONSTRATIONS, critic_figure,
                                       make_run, time_up_figure)
@@ -45,44 +46,44 @@ CONDITIONS = (
 )
 
 
-def trials_to_good(records: Records, condition: str) -> dict:
-    """Median trials to T_up > 45 s with its interval (see the module docstring)."""
-    return median_ci(records.metric(condition, "trials_to_45s"))
-
-
-def intervals_overlap(a: dict, b: dict) -> bool:
-    return a["median_ci_low"] <= b["median_ci_high"] and b["median_ci_low"] <= a["median_ci_high"]
+# "The same" number of trials, within: 001 reads "the same" off averaged curves of 10 runs; a
+# smaller difference is inside its 3-trial criterion and the curves' 3-trial smoothing.
+SWING_MARGIN = 5
 
 
 @claim("ctd_primed_model_no_speedup",
        "Priming the model from the demonstration does not speed up CTD learning (001 Fig. 2, a vs c)",
-       expected="trials to T_up > 45 s with primed_model not fewer than with scratch beyond the interval "
-                "overlap; scratch must reach 45 s in most runs for the comparison to exist")
+       expected=f"non-inferiority: two-sided 95 % interval of median(primed_model trials_to_45s) - median(scratch's) "
+                f"above -{SWING_MARGIN} trials (each median's 97.5 % order-statistic interval, Bonferroni; a run "
+                f"never reaching 45 s ranks above every run that does; level 5 %). {SWING_MARGIN} trials: 001 reads "
+                "'the same' off averaged curves of 10 runs; a smaller difference is inside its 3-trial criterion "
+                "and the curves' 3-trial smoothing")
 def primed_model_no_speedup(records: Records):
-    scratch, primed = trials_to_good(records, "scratch"), trials_to_good(records, "primed_model")
-    decided = np.isfinite(scratch["median"])
-    faster = primed["median_ci_high"] < scratch["median_ci_low"]
-    return bool(decided and not faster), {"scratch": scratch, "primed_model": primed}
+    scratch, primed = (records.metric(c, "trials_to_45s") for c in ("scratch", "primed_model"))
+    decision = compare_medians(primed, scratch, claim="greater", threshold=-SWING_MARGIN)
+    return decision, {"scratch": median_ci(scratch), "primed_model": median_ci(primed)}
 
 
 @claim("ctd_primed_actor_early_boost",
        "Priming the actor raises the initial performance: it knows right away how to pump (001 Fig. 2, a vs b)",
-       expected=f"mean T_up over the first {EARLY_TRIALS} trials higher with primed_actor than with scratch "
-                "(one-sided Welch t-test, p < 0.05)")
+       expected=f"two-sided 95 % Welch interval of mean T_up over the first {EARLY_TRIALS} trials, primed_actor - "
+                "scratch, above 0 (level 5 %)")
 def primed_actor_early_boost(records: Records):
     scratch, primed = records.metric("scratch", "early_time_up"), records.metric("primed_actor", "early_time_up")
-    p = float(stats.ttest_ind(primed, scratch, equal_var=False, alternative="greater").pvalue) if len(scratch) > 1 else 1.0
-    holds = bool(np.mean(primed) > np.mean(scratch) and p < 0.05)
-    return holds, {"scratch_mean_s": float(np.mean(scratch)), "primed_actor_mean_s": float(np.mean(primed)), "p": p}
+    decision = compare_means(primed, scratch, claim="greater")
+    return decision, {"scratch_mean_s": float(np.mean(scratch)), "primed_actor_mean_s": float(np.mean(primed))}
 
 
 @claim("ctd_primed_actor_same_finish",
        "With a primed actor, learning to balance takes as many trials as from scratch (001 Fig. 2, a vs b)",
-       expected="intervals of the median trials to T_up > 45 s overlap; both conditions reach it in most runs")
+       expected=f"equivalence (two one-sided tests at 5 %): the 90 % interval of median(primed_actor trials_to_45s) "
+                f"- median(scratch's) inside ±{SWING_MARGIN} trials (each median's 95 % order-statistic interval, "
+                f"Bonferroni; a run never reaching 45 s ranks above every run that does). {SWING_MARGIN} trials: as "
+                "for ctd_primed_model_no_speedup")
 def primed_actor_same_finish(records: Records):
-    scratch, primed = trials_to_good(records, "scratch"), trials_to_good(records, "primed_actor")
-    decided = bool(np.isfinite(scratch["median"]) and np.isfinite(primed["median"]))
-    return decided and intervals_overlap(scratch, primed), {"scratch": scratch, "primed_actor": primed}
+    scratch, primed = (records.metric(c, "trials_to_45s") for c in ("scratch", "primed_actor"))
+    decision = equivalent_medians(primed, scratch, margin=SWING_MARGIN)
+    return decision, {"scratch": median_ci(scratch), "primed_actor": median_ci(primed)}
 
 
 def aggregates(records: Records) -> dict:
@@ -121,54 +122,91 @@ def _p(p: float) -> str:
     return "p < 0.0001" if p < 1e-4 else f"p = {p:.1g}"
 
 
+def _unbounded(decision: dict | None) -> bool:
+    """Whether a decision's interval is open on a side (runs that never reached 45 s; metrics.json
+    writes an infinite bound as null)."""
+    interval = (decision or {}).get("interval") or (None, None)
+    return any(v is None or not np.isfinite(v) for v in interval)
+
+
 def readme_paragraph(metrics: dict) -> str:
     """README's swingup-ctd paragraph, every number read from ``metrics`` (metrics.json)."""
     claims = {c["id"]: c for c in metrics["claims"]}
     order = ("ctd_primed_actor_early_boost", "ctd_primed_model_no_speedup", "ctd_primed_actor_same_finish")
-    held, total = sum(claims[i]["holds"] for i in order), len(order)
+    verdicts = {i: claims[i]["verdict"] for i in order}
+    counts, total = verdict_counts([claims[i] for i in order]), len(order)
+    held = counts["holds"]
     runs, trials = metrics["runs"]["per_condition"], int(metrics["scale"]["trials"])
     block = metrics["metrics"]
     reached = {c: block[c]["trials_to_45s"]["finite"] for c in runs}
     n, good = min(runs.values()), f"T_up > {GOOD_TIME_UP:.0f} s"
-    boost = claims["ctd_primed_actor_early_boost"]["measured"]
+    boost, boost_test = claims["ctd_primed_actor_early_boost"]["measured"], claims["ctd_primed_actor_early_boost"]["decision"]
     early = (f"T_up over trials 1-{EARLY_TRIALS}: {boost['primed_actor_mean_s']:.1f} s against "
-             f"{boost['scratch_mean_s']:.1f} s from scratch, {_p(boost['p'])}")
+             f"{boost['scratch_mean_s']:.1f} s from scratch, Welch's {_p(boost_test['p_value'])}")
     final = (f"T_up over trials {trials - FINAL_TRIALS + 1}-{trials} "
              f"{block['primed_actor']['final_time_up']['mean']:.0f} s against "
              f"{block['scratch']['final_time_up']['mean']:.0f} s")
     actor, scratch, model = reached["primed_actor"], reached["scratch"], reached["primed_model"]
     against = f"against {scratch} of {runs['scratch']} from scratch"
+    model_runs = f"{model} of {runs['primed_model']} primed-model runs reach {good}, {against}"
+    actor_runs = f"{actor} of {runs['primed_actor']} primed-actor runs reach {good}, {against}"
     named = {  # each claim as the paragraph names it when it holds
         "ctd_primed_actor_early_boost": f"the primed actor's early boost ({early})",
         "ctd_primed_model_no_speedup": "a primed model giving no speed-up",
         "ctd_primed_actor_same_finish": (f"a primed actor learning to balance as soon as scratch ({actor} of "
                                          f"{runs['primed_actor']} runs reach {good}, {against})"),
     }
-    why_not = {  # and why it fails when it does not
+    why_not = {  # why it fails when it does
         "ctd_primed_actor_early_boost": f"the primed actor starts no better ({early})",
-        "ctd_primed_model_no_speedup": (
-            (f"scratch does not reach {good} in most runs" if block["scratch"]["trials_to_45s"]["median"] is None
-             else f"a primed model reaches {good} sooner") + f" ({model} of {runs['primed_model']}, {against})"),
+        "ctd_primed_model_no_speedup": (f"a primed model reaches {good} more than {SWING_MARGIN} trials sooner "
+                                        f"({model} of {runs['primed_model']}, {against})"),
         "ctd_primed_actor_same_finish": (
             (f"primed-actor runs never reach {good}" if actor == 0 else
-             f"primed-actor runs do not reach {good} as soon as scratch runs do")
+             f"primed-actor runs do not reach {good} within {SWING_MARGIN} trials of scratch runs")
             + f" ({actor} of {runs['primed_actor']}, {against}; {final})"),
     }
-    holding = [named[i] for i in order if claims[i]["holds"]]
-    failing = [why_not[i] for i in order if not claims[i]["holds"]]
-    if not failing:
+
+    def open_reason(i: str) -> str:
+        """Why the data leave a trials claim undecided."""
+        if _unbounded(claims[i]["decision"]):
+            return "the runs that never get there leave the interval of the medians' difference unbounded"
+        low, high = claims[i]["decision"]["interval"]
+        return f"the interval of the medians' difference, {low:+.0f} to {high:+.0f} trials, straddles the margin"
+
+    undecided = {  # and what is undecided when the data cannot tell
+        "ctd_primed_actor_early_boost": f"whether priming the actor raises the initial performance ({early})",
+        "ctd_primed_model_no_speedup": (f"whether a primed model gives no speed-up ({model_runs}: "
+                                        f"{open_reason('ctd_primed_model_no_speedup')})"),
+        "ctd_primed_actor_same_finish": (f"whether a primed actor learns to balance as soon as scratch ({actor_runs}, "
+                                         f"{final}: {open_reason('ctd_primed_actor_same_finish')})"),
+    }
+    holding = [named[i] for i in order if verdicts[i] == "holds"]
+    failing = [why_not[i] for i in order if verdicts[i] == "fails"]
+    open_ = [undecided[i] for i in order if verdicts[i] == "undecided"]
+    if not failing and not open_:
         verdict = f"all {number_word(total)} CTD claims hold: {and_list(holding)}"
-    elif not holding:
-        verdict = f"none of the {number_word(total)} CTD claims holds, because {'; and because '.join(failing)}"
+    elif not open_:
+        if not holding:
+            verdict = f"none of the {number_word(total)} CTD claims holds, because {'; and because '.join(failing)}"
+        else:
+            rest = f"the {_ORDINALS[held]} does not" if len(failing) == 1 else "the others do not"
+            verdict = (f"{number_word(held)} of the {number_word(total)} CTD claims "
+                       f"{'holds' if held == 1 else 'hold'}: {and_list(holding)}; {rest}, because "
+                       f"{'; and because '.join(failing)}")
     else:
-        rest = f"the {_ORDINALS[held]} does not" if len(failing) == 1 else "the others do not"
-        verdict = (f"{number_word(held)} of the {number_word(total)} CTD claims {'holds' if held == 1 else 'hold'}: "
-                   f"{and_list(holding)}; {rest}, because {'; and because '.join(failing)}")
+        k = len(open_)
+        parts = [f"{number_word(held)} of the {number_word(total)} CTD claims {'holds' if held == 1 else 'hold'}, "
+                 f"{and_list(holding)}" if holding else f"none of the {number_word(total)} CTD claims holds"]
+        if failing:
+            parts.append(f"{number_word(len(failing))} {'fails' if len(failing) == 1 else 'fail'}, because "
+                         f"{'; and because '.join(failing)}")
+        parts.append(f"{number_word(k)} {'is' if k == 1 else 'are'} undecided: {'; and '.join(open_)}")
+        verdict = "; ".join(parts)
     horizon = (
         f" The horizon is not what stops them: lengthening the runs to {trials} trials (issue 13) barely changed the "
         f"counts, which stand at {scratch} of {runs['scratch']} from scratch, {model} with a primed model, {actor} "
         f"with a primed actor and {reached['primed_actor_model']} with both primed."
-        if not claims["ctd_primed_actor_same_finish"]["holds"] else "")
+        if verdicts["ctd_primed_actor_same_finish"] != "holds" else "")
     return (
         f"**`swingup-ctd`** ({metrics['figure']}): the pendulum swing-up learned by CTD with RFWR value function, "
         f"model and actor, in {metrics['scale']['trial_seconds']:.0f} s trials from hanging, from scratch or with the "

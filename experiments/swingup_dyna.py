@@ -18,8 +18,9 @@ from __future__ import annotations
 import sys
 
 from lab.harness import Condition, Experiment, Records, Scale, claim
-from lab.harness.readme import number_word
-from lab.harness.aggregate import median_ci
+from lab.harness.experiment import verdict_counts
+from lab.harness.readme import and_list, number_word
+from lab.harness.stats import compare_median_to, compare_medians, median_ci
 from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, LEARNING_RUNS, MENTAL_TRIALS, N_DEMONSTRATIONS,
                                       TRIAL_SECONDS, critic_figure, make_run, time_up_figure)
 
@@ -36,21 +37,23 @@ CONDITIONS = (
 @claim("dyna_primed_model_2_3_trials",
        "With DYNA and the model primed from the demonstration, a good swing-up with stable balancing "
        "takes about 2-3 trials (001 Fig. 3 b)",
-       expected="median over runs of trials_to_45s at most 3: good (3 consecutive real trials averaging "
-                "T_up > 45 s) from the third real trial on")
+       expected="two-sided 95 % order-statistic interval of the median of primed_model's trials_to_45s (good: 3 "
+                "consecutive real trials averaging T_up > 45 s; a run never good ranks above every run that is) "
+                "below 3.5, i.e. 'at most 3' for a whole number of trials (level 5 %)")
 def primed_model_2_3_trials(records: Records):
-    m = median_ci(records.metric("primed_model", "trials_to_45s"))
-    return bool(m["median"] <= 3), m
+    trials = records.metric("primed_model", "trials_to_45s")
+    return compare_median_to(trials, 3.5, claim="less"), median_ci(trials)
 
 
 @claim("dyna_scratch_faster_than_ctd",
        "DYNA-CTD from scratch needs fewer real trials than CTD from scratch (001: 'also learning from scratch "
        "is significantly faster than in Figure 2')",
-       expected="the interval of the median real trials to good (trials_to_45s) lies wholly below ctd_scratch's, "
-                "within the scale's trials (a run that never gets there counts as more than every run that does)")
+       expected="two-sided 95 % interval of median(scratch trials_to_45s) - median(ctd_scratch's), in real trials, "
+                "below 0 (each median's 97.5 % order-statistic interval, Bonferroni; a run that never gets there "
+                "within the scale's trials ranks above every run that does; level 5 %)")
 def scratch_faster(records: Records):
-    dyna, ctd = (median_ci(records.metric(c, "trials_to_45s")) for c in ("scratch", "ctd_scratch"))
-    return bool(dyna["median_ci_high"] < ctd["median_ci_low"]), {"scratch": dyna, "ctd_scratch": ctd}
+    dyna, ctd = (records.metric(c, "trials_to_45s") for c in ("scratch", "ctd_scratch"))
+    return compare_medians(dyna, ctd, claim="less"), {"scratch": median_ci(dyna), "ctd_scratch": median_ci(ctd)}
 
 
 figure_time_up = time_up_figure("fig3_time_up.png", "001 Fig. 3: DYNA-CTD swing-up, T_up per real 60 s trial",
@@ -60,18 +63,28 @@ figure_time_up = time_up_figure("fig3_time_up.png", "001 Fig. 3: DYNA-CTD swing-
 def readme_paragraph(metrics: dict) -> str:
     """README's swingup-dyna paragraph, every number read from ``metrics`` (metrics.json)."""
     claims = {c["id"]: c for c in metrics["claims"]}
-    held, total = sum(c["holds"] for c in claims.values()), len(claims)
+    counts, total = verdict_counts(metrics["claims"]), len(claims)
+    held = counts["holds"]
     runs, trials = metrics["runs"]["per_condition"], int(metrics["scale"]["trials"])
     reached = {c: metrics["metrics"][c]["trials_to_45s"]["finite"] for c in runs}
-    if held == 0:
-        verdict = f"{'neither' if total == 2 else 'no'} DYNA claim holds"
-    elif held == total:
+    named = {"dyna_primed_model_2_3_trials": "a primed model's 2-3 trials",
+             "dyna_scratch_faster_than_ctd": "DYNA from scratch being faster than CTD"}
+
+    def which(verdict: str) -> str:
+        return and_list([named.get(i, f"`{i}`") for i, c in claims.items() if c["verdict"] == verdict])
+
+    if held == total:
         verdict = f"{'both' if total == 2 else 'all'} DYNA claims hold"
+    elif held == 0:
+        verdict = f"{'neither' if total == 2 else 'no'} DYNA claim holds"
     else:
-        named = {"dyna_primed_model_2_3_trials": "a primed model's 2-3 trials",
-                 "dyna_scratch_faster_than_ctd": "DYNA from scratch being faster than CTD"}
-        which = " and ".join(named.get(i, f"`{i}`") for i, c in claims.items() if c["holds"])
-        verdict = f"{number_word(held)} of the {number_word(total)} DYNA claims {'holds' if held == 1 else 'hold'} ({which})"
+        verdict = f"{number_word(held)} of the {number_word(total)} DYNA claims {'holds' if held == 1 else 'hold'}"
+    if counts["undecided"]:  # say which claim has which verdict
+        groups = [(v, counts[v], word) for v, word in (("holds", ("holds", "hold")), ("fails", ("fails", "fail")),
+                                                       ("undecided", ("is undecided", "are undecided")))]
+        verdict += " (" + "; ".join(f"{which(v)} {word[0] if k == 1 else word[1]}" for v, k, word in groups if k) + ")"
+    elif 0 < held < total:
+        verdict += f" ({which('holds')})"
     return (
         f"**`swingup-dyna`** ({metrics['figure']}): the learner of `swingup-ctd` with DYNA's {number_word(MENTAL_TRIALS)} "
         f"mental trials in its learned model after every real trial, from scratch or with the model primed from the "

@@ -53,11 +53,14 @@ def test_claims_are_computed_from_the_records():
         rows.append(_record("demo_policy_regression", seed, [60.0, 60.0, 60.0] if seed < 2 else [2.0, 2.0, 2.0]))
         rows.append(_record("demo_commanded_u", seed, [60.0] * 3))
     results = {c.id: c.evaluate(Records(EXPERIMENT, rows)) for c in EXPERIMENT.claims}
-    assert results["arm_demo_one_trial"]["holds"]
-    # Scratch needs 1, 2, 3, 4 (never within 3 trials: counted as 4) trials: median 2.5 < 5.
-    assert not results["arm_scratch_many_trials"]["holds"]
+    verdicts = {k: r["verdict"] for k, r in results.items()}
+    # 4 of 4 first trials balanced: the 95 % Clopper-Pearson interval [0.40, 1] holds 0.9.
+    assert verdicts["arm_demo_one_trial"] == "undecided"
+    # Scratch needs 1, 2, 3 and never within 3 trials (counted as 4): the median's interval of 4 runs is
+    # [1, 4], wholly below 4.5; its median is 2.5.
+    assert verdicts["arm_scratch_many_trials"] == "fails"
     assert results["arm_scratch_many_trials"]["measured"]["median"] == pytest.approx(2.5)
-    assert results["arm_hour_long"]["holds"]
-    assert results["arm_delay_needs_prediction"]["holds"]
-    assert results["arm_policy_regression_unreliable"]["holds"]  # 2 of 4 against 4 of 4
-    assert not results["arm_observed_command_needed"]["holds"]  # 4 of 4 either way
+    assert verdicts["arm_hour_long"] == "holds"
+    assert verdicts["arm_delay_needs_prediction"] == "holds"  # 60 s against 0.7 s in every run (paired)
+    assert verdicts["arm_policy_regression_unreliable"] == "undecided"  # 2 of 4 against 4 of 4: Barnard p = 0.12
+    assert verdicts["arm_observed_command_needed"] == "undecided"  # 4 of 4 either way

@@ -108,11 +108,13 @@ def _record(condition, seed, balance, rmse=None, dagger=None):
 def _rows(dynamic_balance, reactive_dagger_gain):
     rows = []
     for seed in range(4):
-        jitter = 0.1 * seed
-        for name in dual.LEARNERS:
+        for i, name in enumerate(dual.LEARNERS):
+            # Each learner its own points and its own spread over the runs, so that paired
+            # differences vary from run to run and no two points of the ranking coincide.
+            jitter = 0.1 * seed * (1 + 0.5 * i)
             dynamic = name in ("n4sid", "hsepsr")
-            balance = [b + jitter for b in (dynamic_balance if dynamic else (0.5, 0.6))]
-            rmse = [0.2, 0.1] if dynamic else [0.4, 0.3]  # lower RMSE where the balance is longer
+            balance = [b + 0.01 * i + jitter for b in (dynamic_balance if dynamic else (0.5, 0.6))]
+            rmse = [r - 0.01 * i for r in ([0.2, 0.1] if dynamic else [0.4, 0.3])]  # lower where the balance is longer
             gain = 0.0 if dynamic else reactive_dagger_gain + jitter
             for channel in dual.CHANNELS:
                 rows.append(_record(dual._condition_name(name, channel), seed, balance, rmse, [balance[1], balance[1] + gain]))
@@ -123,15 +125,18 @@ def _rows(dynamic_balance, reactive_dagger_gain):
 
 def test_claims_are_computed_from_the_records():
     results = {c.id: c.evaluate(Records(EXPERIMENT, _rows((20.0, 40.0), 5.0))) for c in EXPERIMENT.claims}
-    assert results["dual_dynamic_beats_reactive_closed_loop"]["holds"]
-    assert results["dual_dagger_improves"]["holds"]
-    assert results["dual_rmse_predicts_closed_loop"]["holds"]
+    assert results["dual_dynamic_beats_reactive_closed_loop"]["verdict"] == "holds"
+    assert results["dual_dagger_improves"]["verdict"] == "holds"
+    assert results["dual_rmse_predicts_closed_loop"]["verdict"] == "holds"
     assert results["dual_rmse_predicts_closed_loop"]["measured"]["points"] == 8
-    # Dynamic policies that balance no longer, DAgger that changes nothing: the same claims fail.
-    results = {c.id: c.evaluate(Records(EXPERIMENT, _rows((0.6, 0.5), 0.0))) for c in EXPERIMENT.claims}
-    assert not results["dual_dynamic_beats_reactive_closed_loop"]["holds"]
-    assert not results["dual_dagger_improves"]["holds"]
-    assert not results["dual_rmse_predicts_closed_loop"]["holds"]
+    # Dynamic policies that balance shorter and DAgger that lowers the balance: those claims fail.
+    results = {c.id: c.evaluate(Records(EXPERIMENT, _rows((0.1, 0.05), -1.0))) for c in EXPERIMENT.claims}
+    assert results["dual_dynamic_beats_reactive_closed_loop"]["verdict"] == "fails"
+    assert results["dual_dagger_improves"]["verdict"] == "fails"
+    assert results["dual_rmse_predicts_closed_loop"]["verdict"] != "holds"
+    # DAgger that changes nothing, beyond the runs' spread: the data leave its claim undecided, not failed.
+    results = {c.id: c.evaluate(Records(EXPERIMENT, _rows((20.0, 40.0), -0.15))) for c in EXPERIMENT.claims}
+    assert results["dual_dagger_improves"]["verdict"] == "undecided"
 
 
 def test_the_observed_channel_is_smooth_enough_to_reward_copying_the_previous_action():

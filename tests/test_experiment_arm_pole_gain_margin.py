@@ -76,13 +76,20 @@ def _rows(copy_lowest, recipe_lowest, channel, observed_rescued):
 
 def test_claims_are_computed_from_the_records():
     ids = [c.id for c in EXPERIMENT.claims]
+
+    def verdicts(rows):
+        return {c.id: c.evaluate(Records(EXPERIMENT, rows))["verdict"] for c in EXPERIMENT.claims}
+
+    # Every one of 5 runs for each claim: the 95 % Clopper-Pearson interval of 5/5, [0.48, 1], holds 0.8.
     holding = _rows([0.9] * 5, [0.5] * 5, [0.8] * 5, [0.0] * 5)
-    assert all(c.evaluate(Records(EXPERIMENT, holding))["holds"] for c in EXPERIMENT.claims), ids
-    # A copy as tolerant as the recipe, a channel inside the copy's window, a gain that rescues: all fail.
+    assert set(verdicts(holding).values()) == {"undecided"}, ids
+    # A copy as tolerant as the recipe, a channel inside the copy's window, a gain that rescues: 0 of 5
+    # runs each, an interval [0, 0.52] wholly below 0.8: all fail.
     failing = _rows([0.5] * 5, [0.5] * 5, [0.95] * 5, [1.0] * 5)
-    assert not any(c.evaluate(Records(EXPERIMENT, failing))["holds"] for c in EXPERIMENT.claims), ids
+    assert set(verdicts(failing).values()) == {"fails"}, ids
     # A copy that does not balance even at gain 1 counts against it, never for it.
-    unbalanced = _rows([None] * 5, [0.5] * 5, [0.8] * 5, [0.0] * 5)
-    results = {c.id: c.evaluate(Records(EXPERIMENT, unbalanced)) for c in EXPERIMENT.claims}
-    assert results["gain_recipe_wider_margin_than_copy"]["holds"]
-    assert not results["gain_channel_below_copy_window"]["holds"]
+    unbalanced = verdicts(_rows([None] * 5, [0.5] * 5, [0.8] * 5, [0.0] * 5))
+    assert unbalanced["gain_recipe_wider_margin_than_copy"] == "undecided"  # 5 of 5 runs
+    assert unbalanced["gain_channel_below_copy_window"] == "fails"  # 0 of 5 runs
+    # 20 of 20 runs decide it: the interval [0.83, 1] lies above 0.8.
+    assert set(verdicts(_rows([0.9] * 20, [0.5] * 20, [0.8] * 20, [0.0] * 20)).values()) == {"holds"}, ids

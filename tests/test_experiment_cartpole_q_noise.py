@@ -1,8 +1,8 @@
 """The cartpole-q-noise experiment (experiments/cartpole_q_noise.py) and the exact policy
 improvement it measures the first evaluation against (experiments/_cartpole.py): the
 improvement is policy iteration's (it converges to the Riccati gain), and the claims are
-computed from the records and fail where they should. The quick scale is checked against
-golden curves (test_golden.py)."""
+computed from the records, fail where they should and are undecided where the records cannot
+tell. The quick scale is checked against golden curves (test_golden.py)."""
 
 from __future__ import annotations
 
@@ -52,13 +52,17 @@ def _rows(rls_process_error: float, lstd_sensor_error: float):
 
 
 def test_claims_are_computed_from_the_records_and_can_fail():
-    def holds(rls_process_error, lstd_sensor_error):
+    def verdicts(rls_process_error, lstd_sensor_error):
         records = Records(EXPERIMENT, _rows(rls_process_error, lstd_sensor_error))
-        return {c.id: c.evaluate(records)["holds"] for c in EXPERIMENT.claims}
+        return {c.id: c.evaluate(records)["verdict"] for c in EXPERIMENT.claims}
 
-    assert all(holds(0.5, 0.5).values())
-    unbiased = holds(0.01, 0.01)  # noise that biases nothing: every bias claim fails
-    assert not any(unbiased.values()), unbiased
+    assert set(verdicts(0.5, 0.5).values()) == {"holds"}
+    # Noise that biases nothing: the high-noise errors equal the reference, and no bias claim is decided.
+    unbiased = verdicts(0.01, 0.01)
+    assert set(unbiased.values()) == {"undecided"}, unbiased
+    # Noise that lowers the error: every bias claim fails.
+    lowered = verdicts(0.001, 0.001)
+    assert set(lowered.values()) == {"fails"}, lowered
     records = Records(EXPERIMENT, _rows(0.5, 0.5))
     cell = EXPERIMENT.aggregates(records)["map"]["rls"]["process"]["0.4"]
     assert cell["one_shot_fraction"] == 1.0 and np.isclose(cell["first_improvement_error"]["median"], 0.5025)

@@ -40,34 +40,43 @@ def _row(seed: int, rmse: dict[str, float], experiment: str = "moth") -> dict:
 MOTH_RMSE = {"mean": 1.0, "ridge": 0.7, "kernel": 0.65, "n4sid": 0.8, "hsepsr": 0.5}
 
 
+def _jittered(seed: int, rmse: dict[str, float], runs: int = 6) -> dict[str, float]:
+    """``rmse`` for run ``seed`` of ``runs``, HSE-PSR's and the kernel's moved apart by a little
+    that sums to 0 over the runs (the means stay ``rmse``'s): a test needs runs that vary."""
+    step = 0.005 * (seed - (runs - 1) / 2)
+    return {**rmse, "hsepsr": rmse["hsepsr"] + step, "kernel": rmse["kernel"] - step}
+
+
 def _claims(rows, out_dir=None) -> dict:
     records = Records(EXPERIMENT, rows, out_dir=out_dir)
     return {c.id: c.evaluate(records) for c in EXPERIMENT.claims}
 
 
 def test_hsepsr_best_needs_a_fifth_below_the_runner_up():
-    holds = _claims([_row(s, MOTH_RMSE) for s in range(3)])["moth_hsepsr_best"]
-    assert holds["holds"] is True and holds["measured"]["runner_up"] == "kernel"
+    holds = _claims([_row(s, _jittered(s, MOTH_RMSE)) for s in range(6)])["moth_hsepsr_best"]
+    assert holds["verdict"] == "holds" and holds["measured"]["runner_up"] == "kernel"
     assert holds["measured"]["hsepsr_over_runner_up"] == pytest.approx(0.5 / 0.65)
-    close = _claims([_row(s, {**MOTH_RMSE, "hsepsr": 0.6}) for s in range(3)])["moth_hsepsr_best"]
-    assert close["holds"] is False  # lowest, but only 8 % below kernel
+    assert holds["decision"]["interval"][1] < 0.8  # the bootstrap interval of the ratio, below the margin
+    close = _claims([_row(s, _jittered(s, {**MOTH_RMSE, "hsepsr": 0.6})) for s in range(6)])["moth_hsepsr_best"]
+    assert close["verdict"] == "fails"  # lowest, but only 8 % below kernel: the interval lies above 0.8
 
 
 def test_harder_than_slotcar_reads_the_slotcar_records_beside_them(tmp_path):
-    rows = [_row(s, MOTH_RMSE) for s in range(3)]
+    rows = [_row(s, _jittered(s, MOTH_RMSE)) for s in range(6)]
     absent = _claims(rows, out_dir=tmp_path)["moth_harder_than_slotcar"]
-    assert absent["holds"] is False and "no slotcar records" in absent["measured"]["slotcar"]
+    assert absent["verdict"] == "undecided" and absent["holds"] is None and "no slotcar records" in absent["error"]
     runs = tmp_path / "slotcar" / "runs" / "demonstration"
     runs.mkdir(parents=True)
-    for seed in range(2):  # the slotcar's best learner at 0.4 of its mean baseline
+    for seed in range(3):  # the slotcar's best learner at 0.4 of its mean baseline (0.39-0.41)
         (runs / f"{seed}.json").write_text(json.dumps(
-            _row(seed, {"mean": 10.0, "ridge": 6.0, "kernel": 5.5, "n4sid": 4.5, "hsepsr": 4.0}, "slotcar")))
+            _row(seed, {"mean": 10.0, "ridge": 6.0, "kernel": 5.5, "n4sid": 4.5, "hsepsr": 3.9 + 0.1 * seed},
+                 "slotcar")))
     found = _claims(rows, out_dir=tmp_path)["moth_harder_than_slotcar"]
-    assert found["holds"] is True  # the moth's best (hsepsr) at 0.5 of its baseline
+    assert found["verdict"] == "holds"  # the moth's best (hsepsr) at 0.5 of its baseline
     assert found["measured"]["slotcar_best"] == "hsepsr" and found["measured"]["slotcar_best_nrmse"] == pytest.approx(0.4)
-    assert found["measured"]["slotcar_runs"] == 2
-    easier = _claims([_row(s, {**MOTH_RMSE, "hsepsr": 0.3}) for s in range(3)], out_dir=tmp_path)
-    assert easier["moth_harder_than_slotcar"]["holds"] is False
+    assert found["measured"]["slotcar_runs"] == 3
+    easier = _claims([_row(s, _jittered(s, {**MOTH_RMSE, "hsepsr": 0.3})) for s in range(6)], out_dir=tmp_path)
+    assert easier["moth_harder_than_slotcar"]["verdict"] == "fails"
 
 
 def test_saccade_phases_mark_the_edges_where_the_command_jumps():

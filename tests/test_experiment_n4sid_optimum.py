@@ -39,13 +39,14 @@ def _rows(lab_ratio: float, peer_ratio: float):
 
 
 def test_claims_are_computed_from_the_records_and_can_fail():
-    def holds(lab_ratio, peer_ratio):
+    def verdicts(lab_ratio, peer_ratio):
         records = Records(EXPERIMENT, _rows(lab_ratio, peer_ratio))
-        return {c.id: c.evaluate(records)["holds"] for c in EXPERIMENT.claims}
+        return {c.id: c.evaluate(records)["verdict"] for c in EXPERIMENT.claims}
 
-    assert all(holds(1.01, 1.02).values())
-    failing = holds(1.2, 1.1)
-    assert not failing["n4sid_open_loop_near_optimum"] and not failing["n4sid_closed_loop_near_optimum"]
-    assert not failing["n4sid_not_worse_than_nfoursid"]
+    assert set(verdicts(1.01, 1.02).values()) == {"holds"}
+    assert set(verdicts(1.2, 1.1).values()) == {"fails"}
+    # The lab 0.5 % above nfoursid: inside the 1 % non-inferiority margin; 2 % above: outside it.
+    assert verdicts(1.01, 1.005)["n4sid_not_worse_than_nfoursid"] == "holds"
+    assert verdicts(1.02, 1.0)["n4sid_not_worse_than_nfoursid"] == "fails"
     aggregates = EXPERIMENT.aggregates(Records(EXPERIMENT, _rows(1.01, 1.02)))
     assert np.isclose(aggregates["rmse_over_optimum"]["open_loop"]["lab"]["worst"], 1.015)

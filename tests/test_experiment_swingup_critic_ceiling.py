@@ -1,7 +1,8 @@
 """The swingup-critic-ceiling experiment (experiments/swingup_critic_ceiling.py): V*'s noisy
 greedy policy still swings the pendulum up (so its trials show the critic near-optimal
-behaviour), and the claims are computed from the records and fail where they should. The quick
-scale is checked against golden curves (test_golden.py)."""
+behaviour), and the claims are computed from the records, fail where they should and are
+undecided where the records cannot tell. The quick scale is checked against golden curves
+(test_golden.py)."""
 
 from __future__ import annotations
 
@@ -36,17 +37,18 @@ def _rows(learner_grid: float, shadow_visited: float):
         rows.append({"status": "ok", "condition": "learner", "seed": seed, "curves": {},
                      "metrics": {**common, "critic_error_grid_final": learner_grid + jitter,
                                  "shadow_error_grid_final": 0.2 + jitter, "shadow_error_visited_final":
-                                 shadow_visited + jitter, "time_up_final": 10.0}})
+                                 shadow_visited + 1.5 * jitter, "time_up_final": 10.0}})
         for condition in ("supervised_region", "optimal_behaviour"):
             rows.append({"status": "ok", "condition": condition, "seed": seed, "curves": {},
-                         "metrics": {**common, "critic_error_grid_final": 0.05 + jitter}})
+                         "metrics": {**common, "critic_error_grid_final": 0.05 + 2 * jitter}})
     return rows
 
 
 def test_claims_are_computed_from_the_records_and_can_fail():
-    def holds(learner_grid, shadow_visited):
+    def verdicts(learner_grid, shadow_visited):
         records = Records(EXPERIMENT, _rows(learner_grid, shadow_visited))
-        return {c.id: c.evaluate(records)["holds"] for c in EXPERIMENT.claims}
+        return {c.id: c.evaluate(records)["verdict"] for c in EXPERIMENT.claims}
 
-    assert all(holds(0.45, 0.02).values())
-    assert not any(holds(0.05, 0.3).values())
+    assert set(verdicts(0.45, 0.02).values()) == {"holds"}
+    assert set(verdicts(0.01, 0.5).values()) == {"fails"}  # the learner's critic the closer to V*
+    assert set(verdicts(0.0525, 0.29875).values()) == {"undecided"}  # no difference on average

@@ -14,6 +14,7 @@ import pytest
 
 from lab.harness import list_experiments
 from lab.harness.golden import check, golden_path, records_from_golden
+from lab.harness.stats import InsufficientData
 
 EXPERIMENTS = [e for e in list_experiments()]
 
@@ -33,11 +34,15 @@ def test_quick_curves_match_golden(experiment):
 def test_the_claims_and_aggregates_read_only_what_the_golden_file_holds(experiment):
     """Computed from the golden file's records (curves, metrics, the named arrays, nothing
     else), every claim and the aggregates run: a number they read that the golden file lacked
-    would raise here (a KeyError naming it), so a regression in it cannot pass the golden test."""
+    would raise here (a KeyError naming it), so a regression in it cannot pass the golden test.
+    A claim whose test needs more runs than the quick scale has (one seed) raises
+    InsufficientData after reading what it tests, and is undecided there."""
     records = records_from_golden(experiment, golden_path(experiment.name))
     for claim in experiment.claims:
         try:
             claim.check(records)
+        except InsufficientData:
+            pass
         except (KeyError, IndexError) as missing:
             pytest.fail(f"{experiment.name}: claim {claim.id} reads {missing}, which the golden file does not hold "
                         "(add it to the records, or the array to golden_arrays)")

@@ -146,7 +146,7 @@ def test_a_failing_job_is_recorded_the_rest_finish_and_the_exit_code_says_so(tmp
     assert metrics["jobs"] == {"total": 6, "ok": 3, "failed": 3}
 
     report = write_report([metrics], tmp_path).read_text()  # what `lab reproduce` writes
-    assert "| [toy-failing](#toy-failing) | none (harness test) | 0/0 | 3/6 | " in report
+    assert "| [toy-failing](#toy-failing) | none (harness test) | 0 / 0 / 0 of 0 | 3/6 | " in report
     assert "3 job(s) failed" in report and "deliberate failure in seed 0" in report
 
 
@@ -660,7 +660,7 @@ def test_cartpole_lqr_claims_fail_on_records_that_contradict_them():
 def _swingup_records(experiment, metrics_by_condition, seeds=10):
     rows = [{"condition": c.name, "seed": s, "status": "ok", "metrics": metrics_by_condition[c.name](s)}
             for c in experiment.conditions for s in range(seeds)]
-    return {cl.id: cl.evaluate(Records(experiment, rows))["holds"] for cl in experiment.claims}
+    return {cl.id: cl.evaluate(Records(experiment, rows))["verdict"] for cl in experiment.claims}
 
 
 def test_swingup_claims_follow_the_records():
@@ -669,26 +669,33 @@ def test_swingup_claims_follow_the_records():
     def run(trials, early):
         return lambda s: {"trials_to_45s": float(trials + s % 3), "early_time_up": early + s, "final_time_up": 50.0}
 
-    # 001's story: the model does not help, the actor helps early and finishes with scratch.
+    # 001's story: the model does not help, the actor helps early and finishes with scratch (within 5 trials).
     paper = {"scratch": run(20, 5.0), "primed_actor": run(21, 30.0), "primed_model": run(20, 5.0),
              "primed_actor_model": run(21, 30.0)}
-    assert _swingup_records(ctd, paper) == {"ctd_primed_model_no_speedup": True, "ctd_primed_actor_early_boost": True,
-                                            "ctd_primed_actor_same_finish": True}
-    # The opposite: a primed model halves the trials, the actor gives no boost and finishes much later.
+    assert _swingup_records(ctd, paper) == {"ctd_primed_model_no_speedup": "holds", "ctd_primed_actor_early_boost": "holds",
+                                            "ctd_primed_actor_same_finish": "holds"}
+    # The opposite: a primed model saves 12 trials, the actor finishes 20 later and its 1 s lower start is
+    # inside the runs' spread (undecided, not shown either way).
     opposite = {"scratch": run(20, 5.0), "primed_actor": run(40, 4.0), "primed_model": run(8, 5.0),
                 "primed_actor_model": run(8, 5.0)}
-    assert not any(_swingup_records(ctd, opposite).values())
-    # Scratch never reaching 45 s leaves "no speedup" and "same finish" undecided: they do not hold.
+    assert _swingup_records(ctd, opposite) == {"ctd_primed_model_no_speedup": "fails",
+                                               "ctd_primed_actor_early_boost": "undecided",
+                                               "ctd_primed_actor_same_finish": "fails"}
+    # Scratch never reaching 45 s while the primed conditions do: priming is shown to help, both claims fail.
     never = {**paper, "scratch": lambda s: {"trials_to_45s": np.inf, "early_time_up": 5.0 + s, "final_time_up": 20.0}}
     results = _swingup_records(ctd, never)
-    assert not results["ctd_primed_model_no_speedup"] and not results["ctd_primed_actor_same_finish"]
+    assert results["ctd_primed_model_no_speedup"] == results["ctd_primed_actor_same_finish"] == "fails"
+    # Neither reaching it: whether they differ is unknown, and both are undecided.
+    nobody = {name: never["scratch"] for name in paper}
+    results = _swingup_records(ctd, nobody)
+    assert results["ctd_primed_model_no_speedup"] == results["ctd_primed_actor_same_finish"] == "undecided"
 
     dyna = get_experiment("swingup-dyna")
-    fast = {"scratch": run(6, 5.0), "primed_model": run(2, 5.0), "ctd_scratch": run(20, 5.0)}
-    assert all(_swingup_records(dyna, fast).values())
+    fast = {"scratch": run(6, 5.0), "primed_model": run(1, 5.0), "ctd_scratch": run(20, 5.0)}
+    assert set(_swingup_records(dyna, fast).values()) == {"holds"}
     slow = {"scratch": lambda s: {"trials_to_45s": np.inf, "early_time_up": 5.0, "final_time_up": 5.0},
             "primed_model": run(6, 5.0), "ctd_scratch": run(20, 5.0)}
-    assert not any(_swingup_records(dyna, slow).values())
+    assert set(_swingup_records(dyna, slow).values()) == {"fails"}
 
 
 def test_spot_check_recomputes_stored_records_and_names_a_one_ulp_difference(tmp_path, toy_experiments):

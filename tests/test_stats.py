@@ -30,12 +30,16 @@ def test_nine_of_ten_against_ten_of_ten_is_undecided_and_two_of_ten_is_decided()
 
 def test_count_tests_are_scipys_exact_tests():
     table = [[2, 8], [10, 0]]
-    assert compare_counts(2, 10, 10, 10, claim="less").p_value == sps.barnard_exact(table, alternative="less").pvalue
-    assert compare_counts(2, 10, 10, 10, claim="less", test="fisher").p_value == sps.fisher_exact(table, "less")[1]
+    assert compare_counts(2, 10, 10, 10, claim="less").p_value == sps.barnard_exact(table).pvalue
+    assert compare_counts(2, 10, 10, 10, claim="less", test="fisher").p_value == sps.fisher_exact(table)[1]
     assert compare_counts(2, 10, 10, 10, claim="different").p_value == sps.barnard_exact(table).pvalue
-    # Fisher's one-sided p of 2/10 vs 10/10 by its definition: the hypergeometric tail.
+    # Fisher's two-sided p of 2/10 vs 10/10 by its definition: the tables no likelier than this one.
+    hypergeom = sps.hypergeom(20, 12, 10)
+    likely = hypergeom.pmf(np.arange(11))
     assert compare_counts(2, 10, 10, 10, claim="less", test="fisher").p_value == pytest.approx(
-        sps.hypergeom(20, 12, 10).cdf(2), rel=1e-12)
+        likely[likely <= hypergeom.pmf(2) * (1 + 1e-7)].sum(), rel=1e-12)
+    # The direction comes from the rates: the same two-sided p decides "less" for and "greater" against.
+    assert compare_counts(2, 10, 10, 10, claim="greater").verdict == "fails"
     with pytest.raises(ValueError, match="claim must be"):
         compare_counts(1, 2, 1, 2, claim="bigger")
 
@@ -137,11 +141,11 @@ def test_a_mean_and_a_median_against_a_threshold():
 
 
 def test_two_medians_combine_their_intervals_by_bonferronis_bound():
-    a = [30.0, 31, 32, 33, 34, 35, 36, 37, 38, 39]
-    b = [10.0, 11, 12, 13, 14, 15, 16, 17, 18, 19]
+    a, b = list(np.arange(30.0, 50.0)), list(np.arange(10.0, 30.0))  # 20 runs each
     ma, mb = median_ci(a, 0.975), median_ci(b, 0.975)  # each at 97.5 %: both cover with >= 95 %
     assert median_difference_interval(a, b) == (ma["median_ci_low"] - mb["median_ci_high"],
-                                                ma["median_ci_high"] - mb["median_ci_low"])
+                                                ma["median_ci_high"] - mb["median_ci_low"]) == (9.0, 31.0)
+    assert median_ci(a, 0.95)["median_ci_low"] > ma["median_ci_low"]  # at 20 runs the 95 % interval is narrower
     assert compare_medians(a, b, claim="greater").verdict == "holds"
     assert compare_medians(b, a, claim="greater").verdict == "fails"
     # Non-inferiority: b is faster than a by far more than 5, so "a is not slower by more than 5" fails.

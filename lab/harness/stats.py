@@ -40,12 +40,18 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-__all__ = ["Decision", "LEVEL", "VERDICTS", "all_of", "bootstrap_interval", "compare_by_interval", "compare_counts",
+__all__ = ["Decision", "InsufficientData", "LEVEL", "VERDICTS", "all_of", "bootstrap_interval", "compare_by_interval", "compare_counts",
            "compare_mean_to", "compare_means", "compare_median_to", "compare_medians", "compare_rate", "compare_within",
            "equivalent_means", "equivalent_medians", "mean_ci", "median_ci", "median_difference_interval", "observed",
            "proportion_ci", "proportion_interval"]
 
 VERDICTS = ("holds", "fails", "undecided")
+
+
+class InsufficientData(ValueError):
+    """The runs cannot be tested as the rule needs: too few finite values or pairs, or the
+    records a comparison needs are not there. ``Claim.evaluate`` makes the claim undecided."""
+
 LEVEL = 0.05  # the default significance level, as issue 40 states it (a paper's own, where it gives one)
 
 
@@ -93,32 +99,29 @@ def proportion_interval(successes: int, trials: int, level: float = 0.95, method
 def compare_counts(k1: int, n1: int, k2: int, n2: int, *, claim: str, level: float = LEVEL,
                    test: str = "barnard") -> Decision:
     """Whether the first rate ``k1/n1`` is above (``claim="greater"``), below (``"less"``) or
-    unlike (``"different"``) the second ``k2/n2``: an exact test of the 2x2 table at ``level``.
-    A directional claim fails when the opposite one-sided test rejects; otherwise it is
-    undecided. Barnard's test (unconditional, more powerful for small counts) by default;
-    ``test="fisher"`` for Fisher's."""
+    unlike (``"different"``) the second ``k2/n2``: an exact two-sided test of the 2x2 table at
+    ``level``, read as every directional rule here is: rejecting with the rates in the claim's
+    direction holds, in the other direction fails, not rejecting is undecided. Barnard's test
+    (unconditional, more powerful for small counts) by default; ``test="fisher"`` for Fisher's."""
     table = [[int(k1), int(n1) - int(k1)], [int(k2), int(n2) - int(k2)]]
     if min(table[0] + table[1]) < 0:
         raise ValueError(f"counts must satisfy 0 <= k <= n, got {k1}/{n1} and {k2}/{n2}")
-
-    def p(alternative: str) -> float:
-        if test == "barnard":
-            return float(stats.barnard_exact(table, alternative=alternative).pvalue)
-        if test == "fisher":
-            return float(stats.fisher_exact(table, alternative=alternative)[1])
-        raise ValueError(f"test must be 'barnard' or 'fisher', got {test!r}")
-
-    rate1, rate2 = k1 / n1, k2 / n2
-    name = f"{'Barnard' if test == 'barnard' else 'Fisher'}'s exact test, {k1}/{n1} vs {k2}/{n2}"
-    if claim == "different":
-        p_value = p("two-sided")
-        verdict = "holds" if p_value < level else "undecided"
-    elif claim in ("greater", "less"):
-        opposite = "less" if claim == "greater" else "greater"
-        p_value, p_against = p(claim), p(opposite)
-        verdict = _verdict(p_value < level, p_against < level)
-    else:
+    if claim not in ("greater", "less", "different"):
         raise ValueError(f"claim must be 'greater', 'less' or 'different', got {claim!r}")
+    if test == "barnard":
+        p_value = float(stats.barnard_exact(table, alternative="two-sided").pvalue)
+    elif test == "fisher":
+        p_value = float(stats.fisher_exact(table, alternative="two-sided")[1])
+    else:
+        raise ValueError(f"test must be 'barnard' or 'fisher', got {test!r}")
+    rate1, rate2 = k1 / n1, k2 / n2
+    rejects = p_value < level
+    if claim == "different":
+        verdict = "holds" if rejects else "undecided"
+    else:
+        toward = rate1 > rate2 if claim == "greater" else rate1 < rate2
+        verdict = _verdict(rejects and toward, rejects and not toward)
+    name = f"{'Barnard' if test == 'barnard' else 'Fisher'}'s exact test (two-sided), {k1}/{n1} vs {k2}/{n2}"
     return Decision(verdict, name, statistic=rate1 - rate2, p_value=p_value, level=level,
                     detail={"rates": [rate1, rate2]})
 
@@ -205,7 +208,7 @@ def _finite(values: Sequence[float]) -> np.ndarray:
     x = np.asarray(values, dtype=np.float64)
     x = x[np.isfinite(x)]
     if x.size < 2:
-        raise ValueError(f"a comparison of means needs at least 2 finite values, got {x.size}")
+        raise InsufficientData(f"a comparison of means needs at least 2 finite values, got {x.size}")
     return x
 
 
@@ -216,7 +219,7 @@ def _pairs(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, np.ndarr
         raise ValueError(f"a paired comparison needs as many values in a as in b, got {a.size} and {b.size}")
     keep = np.isfinite(a) & np.isfinite(b)
     if keep.sum() < 2:
-        raise ValueError(f"a paired comparison needs at least 2 finite pairs, got {int(keep.sum())}")
+        raise InsufficientData(f"a paired comparison needs at least 2 finite pairs, got {int(keep.sum())}")
     return a[keep], b[keep]
 
 

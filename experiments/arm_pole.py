@@ -50,7 +50,9 @@ from lab_experiments._arm_pole import (BALANCED_SECONDS, DEMO_SECONDS, make_env,
 
 ONE_TRIAL_FRACTION = 0.9  # issue 17: ">= 90 % of learning runs"
 SCRATCH_MIN_TRIALS = 5  # issue 17: "the median run needs >= 5 trials"
-MAX_DEMO_ATTEMPTS = 5  # a person who drops the pole demonstrates again, up to this often
+# A person who drops the pole demonstrates again (001's people gave 30 s of balancing); the cap only stops one
+# who cannot. 5 stopped run 22's person, who needs 7, once the full scale went to 40 runs (issue 40).
+MAX_DEMO_ATTEMPTS = 20
 SMOOTHING = 3  # trials in the figure's moving average (001: "smoothed average")
 
 CONDITIONS = (

@@ -332,6 +332,18 @@ def readme_paragraph(metrics: dict) -> str:
     trials = scratch["measured"]
     learns = f"{trials['min']:.0f}-{trials['max']:.0f}" if trials["min"] != trials["max"] else f"{trials['min']:.0f}"
     full_model = block["demo_full_state_model"]["first_trial_balance_s"]
+
+    def against_recipe(claim_id: str, fewer: str) -> str:
+        """How a count claim came out: fewer than the recipe by Barnard's test, more, or no clear difference."""
+        c = claims[claim_id]
+        p = f"Barnard's p = {c['decision']['p_value']:.2g}" if c["decision"] else "not computable"
+        return {"holds": f"{fewer} than the recipe, {p}", "fails": f"more than the recipe, {p}",
+                "undecided": f"not clearly fewer than the recipe, {p}"}[c["verdict"]]
+
+    regressed = (f"The regressed policy ever balances a whole trial in {ever['demo_policy_regression']} of {runs} runs "
+                 f"({against_recipe('arm_policy_regression_unreliable', 'fewer')}) and the model learned with the "
+                 f"commanded u balances the first trial in {first['demo_commanded_u']} of {runs} "
+                 f"({against_recipe('arm_observed_command_needed', 'fewer')})")
     return (
         f"**`arm-pole`** (001 Fig. 6): the pole balanced on the arm by 001's recipe (the pole's model learned with "
         f"RFWR from a person's {DEMO_SECONDS:g} s demonstration, u = x_dd observed from vision, the Riccati policy, a "
@@ -341,9 +353,7 @@ def readme_paragraph(metrics: dict) -> str:
         f"words them, {tally}. After the person's {DEMO_SECONDS:g} s demonstration 001's recipe balances the whole "
         f"first trial in {first['demo']} of {runs} runs{later_text}, and {hour_text}; without the Kalman predictor the same model "
         f"balances {delay['no_predictor_mean_s']:.2f} s [{delay['no_predictor_ci'][0]:.2f}, "
-        f"{delay['no_predictor_ci'][1]:.2f}] on average. The regressed policy ({first['demo_policy_regression']} of "
-        f"{runs}) and the model learned with the commanded u ({first['demo_commanded_u']} of {runs}) balance the "
-        f"first trial nearly as well: the regression's validation chooses {alignment}, and the commanded-u model has "
+        f"{delay['no_predictor_ci'][1]:.2f}] on average. {regressed}: the regression's validation chooses {alignment}, and the commanded-u model has "
         f"{'the wrong' if theta * true < 0 else 'the right'} sign of theta_dd / theta on the x axis ({theta:+.1f} "
         f"against {true:+.1f}) {stabilising}. From scratch the robot learns in {learns} trials (001: 10-20): the "
         f"claim {scratch_verdict}, on a simulated arm far kinder than 001's robot and a model with Eq. (7)'s three "

@@ -66,7 +66,7 @@ from lab.domains.arm_pole import person
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.harness.readme import claims_tally
-from lab.harness.stats import all_of, bootstrap_interval, compare_by_interval, compare_means, median_ci
+from lab.harness.stats import LEVEL, all_of, any_of, bootstrap_interval, compare_by_interval, compare_means, median_ci
 from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import expected_action_rmse, free_run_rmse, normalised_rmse
 from lab.learners.policy_id.registry import DYNAMIC, REACTIVE, make_policy_learner
@@ -196,15 +196,20 @@ def _paired_by_seed(records: Records, a: str, b: str, metric: str = "balance_s")
 
 @claim("dual_dynamic_beats_reactive_closed_loop",
        "A dynamic policy (000) identifies the internal state 001's person uses, so it balances where a reactive one cannot.",
-       expected="the best dynamic and the best reactive policy (highest mean closed-loop balance time after the "
-                "dagger_demo_seconds demonstration): the two-sided 95 % paired t interval over runs of the best "
-                "dynamic's balance time minus the best reactive's above 0 (level 5 %; paired by seed: a seed's "
+       expected="some dynamic policy balances longer in closed loop (after the dagger_demo_seconds demonstration) than "
+                "every reactive one: for each dynamic learner, the two-sided paired t interval over runs of its balance "
+                "time minus each reactive learner's wholly above 0, each at level 5 % / the number of dynamic "
+                "learners (Bonferroni, so that none is chosen by its sample mean); paired by seed: a seed's "
                 "conditions learn from the same demonstration, the same person labelling and the same evaluation "
-                "trials)")
+                "trials")
 def dynamic_beats_reactive(records: Records):
     dynamic, d = _best(records, _policy_conditions(learners=DYNAMIC))
     reactive, r = _best(records, _policy_conditions(learners=REACTIVE))
-    decision = compare_means(*_paired_by_seed(records, dynamic, reactive), claim="greater", paired=True)
+    level = LEVEL / len(DYNAMIC)
+    decision = any_of({
+        dyn: all_of({rea: compare_means(*_paired_by_seed(records, dyn, rea), claim="greater", paired=True, level=level)
+                     for rea in _policy_conditions(learners=REACTIVE)})
+        for dyn in _policy_conditions(learners=DYNAMIC)})
     return decision, {"best_dynamic": dynamic, "dynamic_mean_s": d["mean"], "dynamic_ci": [d["ci_low"], d["ci_high"]],
                       "best_reactive": reactive, "reactive_mean_s": r["mean"], "reactive_ci": [r["ci_low"], r["ci_high"]]}
 
@@ -231,21 +236,33 @@ def rmse_vs_closed_loop(records: Records, channel: str = "observed", score: str 
     (the median over runs: a policy whose filter diverged has an infinite RMSE) and the mean
     closed-loop balance time (a positive rho: a lower RMSE, a longer balance). ``score``: 000's
     ``"rmse"`` (teacher forcing) or ``"free_run_rmse"``."""
+    return _rank_points(_score_curves(records, channel, score))
+
+
+def _score_curves(records: Records, channel: str, score: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per policy condition, its (runs, demonstration lengths) score and balance-time curves."""
+    return {c: (records.curve(c, score), records.curve(c, "balance_s")) for c in _policy_conditions(channel)}
+
+
+def _rank_points(curves: dict[str, tuple[np.ndarray, np.ndarray]], runs: np.ndarray | None = None) -> dict:
+    """``rmse_vs_closed_loop`` of the given curves, over the rows ``runs`` (a bootstrap
+    resample, with repeats; every run by default)."""
     rmse, balance, points = [], [], []
-    for condition in _policy_conditions(channel):
-        for k, (r, b) in enumerate(zip(np.median(records.curve(condition, score), axis=0),
-                                       records.curve(condition, "balance_s").mean(axis=0))):
+    for condition, (scores, balances) in curves.items():
+        if runs is not None:
+            scores, balances = scores[runs], balances[runs]
+        for k, (r, b) in enumerate(zip(np.median(scores, axis=0), balances.mean(axis=0))):
             rmse.append(float(r))
             balance.append(float(b))
             points.append(f"{condition}@{k}")
     varied = len(set(rmse)) > 1 and len(set(balance)) > 1
-    rho = float(spearmanr(-np.asarray(rmse), balance).statistic) if varied else float("nan")
+    rho = _spearman(-np.asarray(rmse), np.asarray(balance)) if varied else float("nan")
     return {"rho": rho, "points": len(points), "rmse": dict(zip(points, rmse)), "balance_s": dict(zip(points, balance))}
 
 
 def _spearman(x: np.ndarray, y: np.ndarray) -> float:
-    """Spearman's rho of one resample: NaN (undefined) for a resample whose values are all tied,
-    which makes the bootstrap interval NaN and the claim undecided, not decided on the rest."""
+    """Spearman's rho; NaN (undefined) when the values are all tied, which makes a bootstrap
+    interval NaN and the claim undecided, not decided on the rest."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConstantInputWarning)
         return float(spearmanr(x, y).statistic)
@@ -254,20 +271,24 @@ def _spearman(x: np.ndarray, y: np.ndarray) -> float:
 @claim("dual_rmse_predicts_closed_loop",
        "000's one-step score ranks the policies as closed-loop control does (000 scores policies by held-out RMSE).",
        expected=f"Spearman rho between minus the held-out RMSE and the closed-loop balance time over the points "
-                f"learner x demonstration length: its two-sided 95 % interval (seeded paired bootstrap over the "
-                f"points, 9999 resamples, percentile (BCa's jackknife degenerates for a rank correlation), seed 0) "
-                f"above {SPEARMAN_MIN} (level 5 %; {SPEARMAN_MIN}: issue 18's 'Spearman rho > 0.5')")
+                f"learner x demonstration length: its two-sided 95 % interval (seeded bootstrap over the runs, each "
+                f"resample's points recomputed from its runs, 9999 resamples, percentile (BCa's jackknife "
+                f"degenerates for a rank correlation), seed 0) above {SPEARMAN_MIN} (level 5 %; {SPEARMAN_MIN}: "
+                f"issue 18's 'Spearman rho > 0.5')")
 def rmse_predicts_closed_loop(records: Records):
     result = rmse_vs_closed_loop(records)
     if not np.isfinite(result["rho"]):
         raise ValueError("Spearman rho is undefined: the held-out RMSE or the balance time is the same at every point")
-    points = list(result["rmse"])
-    minus_rmse = -np.array([result["rmse"][p] for p in points])
-    balance = np.array([result["balance_s"][p] for p in points])
-    interval = bootstrap_interval((minus_rmse, balance), _spearman, seed=0, paired=True, method="percentile")
+    # The runs are the sampling unit (the points are their medians and means); a seed's conditions share
+    # its demonstration, so a resample keeps each run's row across every condition.
+    curves = _score_curves(records, "observed", "rmse")
+    n_runs = len(next(iter(curves.values()))[0])
+    interval = bootstrap_interval((np.arange(n_runs),), lambda rows: _rank_points(curves, rows.astype(int))["rho"],
+                                  seed=0, method="percentile")
     decision = compare_by_interval(interval, SPEARMAN_MIN, claim="greater", statistic=result["rho"],
-                                   test=f"seeded paired bootstrap (9999 resamples, percentile, seed 0) 95 % interval "
-                                        f"of Spearman rho over {len(points)} points against {SPEARMAN_MIN:g}")
+                                   test=f"seeded bootstrap over {n_runs} runs (9999 resamples, percentile, seed 0) "
+                                        f"95 % interval of Spearman rho over {result['points']} points against "
+                                        f"{SPEARMAN_MIN:g}")
     return decision, result
 
 
@@ -478,7 +499,7 @@ def readme_paragraph(metrics: dict) -> str:
     rho = ranking["measured"]["rho"]
     interval = ranking["decision"]["interval"] if ranking["decision"] else None
     held_at = (f", its 95 % bootstrap interval [{interval[0]:.2f}, {interval[1]:.2f}] holding {SPEARMAN_MIN:g}"
-               if interval else "")
+               if interval and None not in interval else "")
     ranks = {"holds": f"000's held-out RMSE ranks the policies as the closed loop does (Spearman rho {rho:.2f})",
              "fails": f"000's held-out RMSE does not rank the policies as the closed loop does (Spearman rho {rho:.2f})",
              "undecided": f"Whether 000's held-out RMSE ranks the policies as the closed loop does is undecided "

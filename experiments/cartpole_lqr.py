@@ -201,6 +201,16 @@ def readme_paragraph(metrics: dict) -> str:
     q_verdict = ({"holds": "both claims hold", "fails": "both claims fail",
                   "undecided": "both claims are undecided"}[rls] if rls == lstd_verdict
                  else f"the RLS claim {verb[rls]}, the LSTD-Q claim {verb[lstd_verdict]}")
+    quiet_reading = {
+        "holds": "so its failure is the estimator's bias under process noise (`cartpole-q-noise`)",
+        "fails": "so its failure is not the process noise's alone",
+        "undecided": "too few to show that it is one-shot in 90 % of runs, so whether its failure is the estimator's "
+                     "bias alone is left to `cartpole-q-noise`"}[claims["q_one_shot_without_process_noise"]["verdict"]]
+    unstable_reading = {
+        "holds": "as 001 says it must without a stabilising initial policy",
+        "fails": "not as reliably as 001 says it must without a stabilising initial policy",
+        "undecided": "001's 'cannot learn without a stabilizing initial policy' is undecided at these runs (failures in "
+                     "90 % of runs not shown)"}[claims["q_needs_stabilising_policy"]["verdict"]]
     return (
         f"**`cartpole-lqr`** (001 Fig. 4): K_demo and f_demo from a {DEMO_SECONDS:g} s demonstration by a modelled "
         f"human (K_demo {_percent(block['q_learning']['demo_gain_error']['mean'])} from the optimal gain), then one "
@@ -215,11 +225,10 @@ def readme_paragraph(metrics: dict) -> str:
         f"{failures('q_learning')}; median final gain error {_percent(q['median_final_gain_error'])}) and with "
         f"LSTD-Q {one_shot(lstd)} (failed in {_of(lstd['seeds_dropped'])}; median gain error "
         f"{_percent(lstd['median_min_gain_error'])} at its closest, {_percent(lstd['median_final_gain_error'])} at "
-        f"the end): {q_verdict}. With the force switched off RLS is {one_shot(quiet)}, so its failure is the "
-        f"estimator's bias under process noise (`cartpole-q-noise`). From a non-stabilising gain (closed-loop "
-        f"spectral radius {unstable['min_initial_radius']:.3f} or more) Q-learning fails in "
-        f"{_of(unstable['seeds_dropped'])} runs ({failures('q_from_unstable')}) after a median "
-        f"{unstable['median_seconds_balanced']:.1f} s, as 001 says it must without a stabilising initial policy."
+        f"the end): {q_verdict}. With the force switched off RLS is {one_shot(quiet)}, {quiet_reading}. From a "
+        f"non-stabilising gain (closed-loop spectral radius {unstable['min_initial_radius']:.3f} or more) Q-learning "
+        f"fails in {_of(unstable['seeds_dropped'])} runs ({failures('q_from_unstable')}) after a median "
+        f"{unstable['median_seconds_balanced']:.1f} s: {unstable_reading}."
     )
 
 EXPERIMENT = Experiment(

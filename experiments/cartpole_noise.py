@@ -193,7 +193,9 @@ EXPERIMENT = Experiment(
     conditions=CONDITIONS,
     scales={
         "quick": Scale("quick", seeds=3, params={"trials": 2, "trial_seconds": 10.0}),
-        "full": Scale("full", seeds=10, params={"trials": 5, "trial_seconds": 60.0}),
+        # 15 seeds (issue 40): "never drops" is tested as a drop rate below 5 %, which 0 drops in 72 trials or
+        # more show (Clopper-Pearson); 10 runs of 5 trials could not.
+        "full": Scale("full", seeds=15, params={"trials": 5, "trial_seconds": 60.0}),
     },
     run=run,
     figures=(figure_cost, figure_balance),

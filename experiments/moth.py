@@ -37,7 +37,7 @@ from lab.domains.moth.experts import hawkmoth
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci, proportion_ci
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.harness.readme import claims_tally
-from lab.harness.stats import InsufficientData, bootstrap_interval, compare_by_interval, compare_means
+from lab.harness.stats import InsufficientData, all_of, bootstrap_interval, compare_by_interval, compare_means
 from lab.learners.features import PCA, ColumnLuminance, Concat, FeaturePolicy, HorizontalMotion, Pipeline, Standardize
 from lab.learners.policy_id.evaluation import expected_action_rmse
 from lab.learners.policy_id.registry import POLICY_LEARNERS, make_policy_learner
@@ -173,9 +173,10 @@ def _mean_ratio(a: np.ndarray, b: np.ndarray) -> float:
 @claim("moth_hsepsr_best",
        "HSE-PSR has the lowest test RMSE of all learners, at least 20 % below the next best (000: \"The "
        "nonparametric HSE-PSR model is the only approach that is able to learn a reasonably good policy\")",
-       expected=f"mean test RMSE over runs, HSE-PSR's over the runner-up's (the other learner of lowest mean): its "
-                f"two-sided 95 % interval (seeded paired bootstrap over runs, 9999 resamples, BCa, seed 0) below "
-                f"{HSEPSR_MARGIN} (level 5 %; 0.8: the claim's 'at least 20 % below the next best')")
+       expected=f"mean test RMSE over runs, HSE-PSR's over each other learner's: every ratio's two-sided 95 % "
+                f"interval (seeded paired bootstrap over runs, 9999 resamples, BCa, seed 0) below {HSEPSR_MARGIN} "
+                f"(level 5 %, an intersection-union test, so no runner-up is chosen by its sample mean; 0.8: the "
+                f"claim's 'at least 20 % below the next best')")
 def hsepsr_best(records: Records):
     means = {n: float(np.mean(records.metric(CONDITION, f"rmse_{n}"))) for n in LEARNERS}
     others = {n: m for n, m in means.items() if n != "hsepsr"}
@@ -183,12 +184,17 @@ def hsepsr_best(records: Records):
     ratio = means["hsepsr"] / others[runner_up]
     wins = int(np.sum(records.metric(CONDITION, "rmse_hsepsr")
                       < np.min([records.metric(CONDITION, f"rmse_{n}") for n in others], axis=0)))
-    hsepsr, second = records.metric(CONDITION, "rmse_hsepsr"), records.metric(CONDITION, f"rmse_{runner_up}")
-    interval = bootstrap_interval((hsepsr, second), _mean_ratio, seed=0, paired=True)
-    decision = compare_by_interval(interval, HSEPSR_MARGIN, claim="less", statistic=ratio,
+    hsepsr = records.metric(CONDITION, "rmse_hsepsr")
+
+    def below(other: str):
+        rival = records.metric(CONDITION, f"rmse_{other}")
+        interval = bootstrap_interval((hsepsr, rival), _mean_ratio, seed=0, paired=True)
+        return compare_by_interval(interval, HSEPSR_MARGIN, claim="less", statistic=means["hsepsr"] / means[other],
                                    test=f"seeded paired bootstrap (9999 resamples, BCa, seed 0) 95 % interval of "
-                                        f"mean RMSE(hsepsr) / mean RMSE({runner_up}) over {hsepsr.size} runs "
+                                        f"mean RMSE(hsepsr) / mean RMSE({other}) over {hsepsr.size} runs "
                                         f"against {HSEPSR_MARGIN:g}")
+
+    decision = all_of({other: below(other) for other in others})
     return decision, {"mean_rmse": means, "runner_up": runner_up, "hsepsr_over_runner_up": ratio,
                       "runs_hsepsr_lowest": f"{wins}/{records.metric(CONDITION, 'rmse_mean').size}"}
 
@@ -205,6 +211,8 @@ def harder_than_slotcar(records: Records):
     slotcar = records.sibling("slotcar")
     if slotcar is None:
         raise InsufficientData("no slotcar records in this results folder: run `lab run slotcar` there first")
+    if slotcar.failed:  # as for the moth's own records: a claim needs every job
+        raise InsufficientData(f"{len(slotcar.failed)} slotcar job(s) failed in this results folder")
     slot_best = min((n for n in LEARNERS if n != "mean"),
                     key=lambda n: float(np.mean(slotcar.metric(CONDITION, f"rmse_{n}"))))
     slot_nrmse = slotcar.metric(CONDITION, f"nrmse_{slot_best}")

@@ -233,9 +233,10 @@ def readme_paragraph(metrics: dict) -> str:
     readings = ([f"the lab's median below {NEAR_OPTIMUM:g} in {near} loop"] if near else []) + \
                ([f"not below {NEAR_OPTIMUM:g} in {far} loop"] if far else []) + \
                ([f"undecided against {NEAR_OPTIMUM:g} in {open_question} loop"] if open_question else []) + \
-               [{"holds": f"within {margin} of nfoursid's, paired, in every condition",
-                 "fails": f"more than {margin} above nfoursid's, paired, in some condition",
-                 "undecided": f"undecided whether within {margin} of nfoursid's, paired, in every condition"
+               [{"holds": f"not more than {margin} worse than nfoursid's, paired, in every condition",
+                 "fails": f"more than {margin} worse than nfoursid's, paired, in some condition",
+                 "undecided": f"undecided whether it is not more than {margin} worse than nfoursid's, paired, in "
+                              "every condition"
                  }[claims["n4sid_not_worse_than_nfoursid"]]]
     held = sum(v == "holds" for v in claims.values())
     verdict = (f"all {len(claims)} of its claims hold" if held == len(claims)

@@ -119,7 +119,7 @@ _ORDINALS = ("first", "second", "third", "fourth", "fifth")
 
 
 def _p(p: float) -> str:
-    return "p < 0.0001" if p < 1e-4 else f"p = {p:.1g}"
+    return "Welch's p < 0.0001" if p < 1e-4 else f"Welch's p = {p:.1g}"
 
 
 def _unbounded(decision: dict | None) -> bool:
@@ -142,7 +142,8 @@ def readme_paragraph(metrics: dict) -> str:
     n, good = min(runs.values()), f"T_up > {GOOD_TIME_UP:.0f} s"
     boost, boost_test = claims["ctd_primed_actor_early_boost"]["measured"], claims["ctd_primed_actor_early_boost"]["decision"]
     early = (f"T_up over trials 1-{EARLY_TRIALS}: {boost['primed_actor_mean_s']:.1f} s against "
-             f"{boost['scratch_mean_s']:.1f} s from scratch, Welch's {_p(boost_test['p_value'])}")
+             f"{boost['scratch_mean_s']:.1f} s from scratch, "
+             f"{_p(boost_test['p_value']) if boost_test else 'no test computable'}")
     final = (f"T_up over trials {trials - FINAL_TRIALS + 1}-{trials} "
              f"{block['primed_actor']['final_time_up']['mean']:.0f} s against "
              f"{block['scratch']['final_time_up']['mean']:.0f} s")

@@ -481,11 +481,20 @@ def test_cartpole_noise_claims_fail_on_records_that_contradict_them():
     for c in experiment.conditions:
         scale = c.params["noise_scale"]
         # Cost linear (not quadratic) in noise, drops at low noise, none at high noise.
+        # 20 runs of 4 trials: half of them dropped at low noise, none at high noise.
         rows += [{"condition": c.name, "seed": s, "status": "ok",
-                  "metrics": {"balanced_fraction": 0.5 if scale <= 4 else 1.0, "steady_cost": 0.01 * (scale + 1),
-                              "balance_seconds": 5.0}} for s in range(3)]
+                  "curves": {"balance_seconds": [5.0, 60.0, 5.0, 60.0] if scale <= 4 else [60.0] * 4},
+                  "metrics": {"balanced_fraction": 0.5 if scale <= 4 else 1.0,
+                              "steady_cost": 0.01 * (scale + 1) * (1 + 0.01 * s), "balance_seconds": 5.0}}
+                 for s in range(20)]
     results = {cl.id: cl.evaluate(Records(experiment, rows)) for cl in experiment.claims}
-    assert not any(r["holds"] for r in results.values()), results
+    assert not any("error" in r for r in results.values()), results
+    assert results["expert_balances_at_moderate_noise"]["verdict"] == "fails", results
+    assert results["steady_cost_quadratic_in_noise"]["verdict"] == "fails", results
+    # No drop at 32x cannot show the drop rate is 0 (it stays open); one drop shows the robustness is finite.
+    assert results["noise_eventually_defeats_expert"]["verdict"] == "undecided", results
+    rows[-1]["metrics"]["balanced_fraction"] = 0.75
+    assert experiment.claims[2].evaluate(Records(experiment, rows))["verdict"] == "holds"
     assert results["steady_cost_quadratic_in_noise"]["measured"]["slope"] < 1.5
 
 

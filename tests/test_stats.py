@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from lab.harness.stats import (Decision, all_of, bootstrap_interval, compare_by_interval, compare_counts,
+from lab.harness.stats import (Decision, all_of, any_of, bootstrap_interval, compare_by_interval, compare_counts,
                                compare_mean_to, compare_means, compare_median_to, compare_medians, compare_rate,
                                compare_within, equivalent_means, equivalent_medians, median_ci,
                                median_difference_interval, observed, proportion_ci, proportion_interval)
@@ -115,7 +115,7 @@ def test_a_rate_against_a_share_is_read_off_clopper_pearsons_interval():
     # 10 of 10 cannot show a rate above 0.9 (the interval reaches down to 0.69); 36 of 36 can.
     ten = compare_rate(10, 10, 0.9, claim="greater")
     assert ten.verdict == "undecided" and ten.interval == pytest.approx((0.025 ** 0.1, 1.0), rel=1e-10)
-    assert ten.p_value == sps.binomtest(10, 10, 0.9).pvalue
+    assert ten.p_value == pytest.approx(2 * 0.9 ** 10, rel=1e-12)  # equal-tailed: twice P(X >= 10)
     assert compare_rate(36, 36, 0.9, claim="greater").verdict == "holds"
     assert compare_rate(1, 10, 0.9, claim="greater").verdict == "fails"
     # "It happens at all" (a rate above 0): one case shows it, none cannot.
@@ -183,10 +183,55 @@ def test_a_claim_of_several_parts_holds_only_when_each_does():
     assert mixed.verdict == "fails" and mixed.test.startswith("each of 3 (c:") and mixed.interval == no.interval
     assert all_of({"a": yes, "b": maybe}).verdict == "undecided"
     assert set(mixed.detail["parts"]) == {"a", "b", "c"}
+    # Holding, the part reported is the weakest: the interval nearest its threshold.
+    near, far = compare_rate(9, 10, 0.3, claim="greater"), compare_rate(10, 10, 0.1, claim="greater")
+    assert all_of({"far": far, "near": near}).test.startswith("each of 2 (near:")
+    # An existence claim one run shows; a run that does not show it leaves it open.
     assert observed(True, test="one hour", statistic=3600.0).verdict == "holds"
-    assert observed(False, test="one hour", statistic=12.0).verdict == "fails"
+    assert observed(False, test="one hour", statistic=12.0).verdict == "undecided"
     with pytest.raises(ValueError, match="at least one part"):
         all_of({})
+
+
+def test_some_part_holding_is_tested_at_the_level_over_the_parts():
+    strong, weak = compare_rate(10, 10, 0.5, claim="greater"), compare_rate(7, 10, 0.5, claim="greater")
+    assert any_of({"a": weak, "b": strong}).verdict == "holds" and "(b:" in any_of({"a": weak, "b": strong}).test
+    no = compare_rate(0, 10, 0.5, claim="greater")
+    assert any_of({"a": no, "b": no}).verdict == "fails" and any_of({"a": no, "b": weak}).verdict == "undecided"
+    # Bonferroni is the caller's: five parts each at 1 %; 9 of 10 above 0.5 holds at 5 % but not at 1 %.
+    assert compare_rate(9, 10, 0.5, claim="greater").verdict == "holds"
+    assert compare_rate(9, 10, 0.5, claim="greater", level=0.01).verdict == "undecided"
+    parts = {str(i): compare_rate(9, 10, 0.5, claim="greater", level=0.01) for i in range(5)}
+    assert any_of(parts).level == pytest.approx(0.05) and any_of(parts).verdict == "undecided"
+
+
+def test_too_few_runs_for_the_stated_coverage_leave_a_median_claim_undecided():
+    # One run, or five all above the threshold (chance 1/32 > 2.5 % under a median at it), decide nothing.
+    assert compare_median_to([10.0], 4.5, claim="greater").verdict == "undecided"
+    assert compare_median_to([6.0, 7, 8, 9, 10], 4.5, claim="greater").verdict == "undecided"
+    assert compare_median_to([6.0, 7, 8, 9, 10, 11], 4.5, claim="greater").verdict == "holds"
+    # Two medians need 7 runs each at 97.5 %; the equivalence's 95 % each needs 6.
+    assert compare_medians([10.0] * 6, [1.0] * 6, claim="greater").verdict == "undecided"
+    assert compare_medians([10.0] * 7, [1.0] * 7, claim="greater").verdict == "holds"
+    assert equivalent_medians([3.0], [3.1], margin=5.0).verdict == "undecided"
+
+
+def test_a_rates_p_value_is_the_exact_test_its_interval_inverts():
+    # Undecided by Clopper-Pearson's interval, and so by its p (binomtest's likelihood p would be 0.033).
+    decision = compare_rate(5, 10, 0.8, claim="less")
+    assert decision.verdict == "undecided" and decision.p_value > 0.05
+    assert decision.p_value == pytest.approx(2 * sps.binom.cdf(5, 10, 0.8), rel=1e-12)
+    for k in range(11):
+        for share in (0.2, 0.5, 0.8):
+            d = compare_rate(k, 10, share, claim="greater")
+            assert (d.verdict != "undecided") == (d.p_value < 0.05), (k, share)
+
+
+def test_a_mean_refuses_runs_that_never_reached_the_criterion():
+    with pytest.raises(ValueError, match="infinite"):
+        compare_means([1.0, 2.0, np.inf], [5.0, 6.0, 7.0], claim="less")
+    with pytest.raises(ValueError, match="infinite"):
+        compare_means([1.0, 2.0, np.inf], [5.0, 6.0, 7.0], claim="less", paired=True)
 
 
 def test_a_rate_summary_is_wilsons_interval_clamped_where_it_is_exact():

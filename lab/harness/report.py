@@ -70,8 +70,10 @@ def decision_cell(claim: dict[str, Any]) -> str:
     parts = [decision["test"], f"statistic {format_value(decision['statistic'])}"]
     if decision.get("p_value") is not None:
         parts.append(f"p = {decision['p_value']:.3g}")
-    if decision.get("interval") is not None:
-        parts.append(f"interval {format_value(list(decision['interval']))}")
+    if decision.get("interval") is not None:  # metrics.json writes an infinite bound as null: unbounded there
+        low, high = decision["interval"]
+        parts.append(f"interval [{'-∞' if low is None else format_value(low)}, "
+                     f"{'∞' if high is None else format_value(high)}]")
     if decision["level"]:
         parts.append(f"level {decision['level']:g}")
     return "; ".join(parts)

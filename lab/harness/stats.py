@@ -27,8 +27,8 @@ stated margin.
 - ratios, slopes and rank correlations: ``bootstrap_interval`` (seeded, BCa or percentile)
   with ``compare_by_interval`` (an interval against a threshold) or ``compare_within`` (an
   interval inside stated bounds);
-- ``all_of`` (a claim over several comparisons, each at the level: an intersection-union test)
-  and ``observed`` (an existence claim one run shows, as the paper's own one run did).
+- ``all_of`` (a claim over several comparisons, each at the level: an intersection-union test),
+  ``any_of`` (some comparison holds, each at the level over their number: Bonferroni) and ``observed`` (an existence claim one run shows, as the paper's own one run did).
 """
 
 from __future__ import annotations
@@ -40,10 +40,10 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-__all__ = ["Decision", "InsufficientData", "LEVEL", "VERDICTS", "all_of", "bootstrap_interval", "compare_by_interval", "compare_counts",
-           "compare_mean_to", "compare_means", "compare_median_to", "compare_medians", "compare_rate", "compare_within",
-           "equivalent_means", "equivalent_medians", "mean_ci", "median_ci", "median_difference_interval", "observed",
-           "proportion_ci", "proportion_interval"]
+__all__ = ["Decision", "InsufficientData", "LEVEL", "VERDICTS", "all_of", "any_of", "bootstrap_interval",
+           "compare_by_interval", "compare_counts", "compare_mean_to", "compare_means", "compare_median_to",
+           "compare_medians", "compare_rate", "compare_within", "equivalent_means", "equivalent_medians", "mean_ci",
+           "median_ci", "median_difference_interval", "observed", "proportion_ci", "proportion_interval"]
 
 VERDICTS = ("holds", "fails", "undecided")
 
@@ -205,8 +205,12 @@ def compare_by_interval(interval: tuple[float, float], threshold: float, *, clai
 
 
 def _finite(values: Sequence[float]) -> np.ndarray:
+    """The values without NaN ("not computed"); an infinite one (a criterion never reached) is
+    refused: a mean of the runs that got there would hide the others (use the median tests)."""
     x = np.asarray(values, dtype=np.float64)
-    x = x[np.isfinite(x)]
+    if np.isinf(x).any():
+        raise ValueError(f"{int(np.isinf(x).sum())} infinite value(s): a mean cannot carry them; compare medians")
+    x = x[~np.isnan(x)]
     if x.size < 2:
         raise InsufficientData(f"a comparison of means needs at least 2 finite values, got {x.size}")
     return x
@@ -217,7 +221,9 @@ def _pairs(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, np.ndarr
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     if a.shape != b.shape:
         raise ValueError(f"a paired comparison needs as many values in a as in b, got {a.size} and {b.size}")
-    keep = np.isfinite(a) & np.isfinite(b)
+    if np.isinf(a).any() or np.isinf(b).any():
+        raise ValueError("infinite value(s): a mean of paired differences cannot carry them; compare medians")
+    keep = ~np.isnan(a) & ~np.isnan(b)
     if keep.sum() < 2:
         raise InsufficientData(f"a paired comparison needs at least 2 finite pairs, got {int(keep.sum())}")
     return a[keep], b[keep]
@@ -284,10 +290,13 @@ def median_ci(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
 def compare_rate(successes: int, trials: int, threshold: float, *, claim: str, level: float = LEVEL) -> Decision:
     """Whether a rate is above (``claim="greater"``) or below (``"less"``) a stated share, by
     Clopper-Pearson's exact ``1 - level`` interval; ``threshold=0`` with ``"greater"`` is "it
-    happens at all", which one success shows. The p-value is the exact two-sided binomial test
-    of ``rate = threshold`` (None at a threshold of 0 or 1, where that test is degenerate)."""
+    happens at all", which one success shows. The p-value is the exact equal-tailed binomial test
+    of ``rate = threshold`` that the interval inverts (None at a threshold of 0 or 1)."""
     interval = proportion_interval(successes, trials, 1.0 - level, method="exact")
-    p_value = (float(stats.binomtest(int(successes), int(trials), threshold).pvalue) if 0 < threshold < 1 else None)
+    # The equal-tailed exact p-value, the test Clopper-Pearson's interval inverts (binomtest's default
+    # two-sided p, by likelihood ordering, can disagree with the interval).
+    tails = stats.binom.cdf(successes, trials, threshold), stats.binom.sf(successes - 1, trials, threshold)
+    p_value = float(min(1.0, 2.0 * min(tails))) if 0 < threshold < 1 else None
     return compare_by_interval(interval, threshold, claim=claim, statistic=successes / trials, level=level,
                                p_value=p_value,
                                test=f"Clopper-Pearson {1 - level:.0%} interval of {successes}/{trials} "
@@ -305,11 +314,22 @@ def compare_mean_to(values: Sequence[float], threshold: float, *, claim: str, le
                                test=f"t interval of the mean (n = {x.size}) against {threshold:g}")
 
 
+def _median_bounds(values: Sequence[float], confidence: float) -> tuple[tuple[float, float], dict[str, float]]:
+    """The order-statistic interval of the median for a test at ``confidence``, unbounded when
+    too few runs give no interval that reaches it (below 6 at 95 %: ``median_ci``'s [min, max]
+    would decide on less coverage than stated, on one run at none)."""
+    m = median_ci(values, confidence)
+    if not m["coverage"] >= confidence:
+        return (-np.inf, np.inf), m
+    return (m["median_ci_low"], m["median_ci_high"]), m
+
+
 def compare_median_to(values: Sequence[float], threshold: float, *, claim: str, level: float = LEVEL) -> Decision:
     """Whether the median of ``values`` is above or below ``threshold``, by its order-statistic
-    interval at ``1 - level`` (``+inf``, a run that never got there, ranks above every value)."""
-    m = median_ci(values, 1.0 - level)
-    return compare_by_interval((m["median_ci_low"], m["median_ci_high"]), threshold, claim=claim,
+    interval at ``1 - level`` (``+inf``, a run that never got there, ranks above every value;
+    too few runs for that coverage leave it undecided)."""
+    bounds, m = _median_bounds(values, 1.0 - level)
+    return compare_by_interval(bounds, threshold, claim=claim,
                                statistic=m["median"], level=level,
                                test=f"order-statistic interval of the median (n = {m['finite'] + m['infinite']}, "
                                     f"coverage {m['coverage']:.3f}) against {threshold:g}")
@@ -334,12 +354,13 @@ def median_difference_interval(a: Sequence[float], b: Sequence[float], level: fl
     order-statistic interval at ``1 - (1 - level) / 2`` (Bonferroni: both cover together with
     probability >= ``level``), combined as ``[low_a - high_b, high_a - low_b]``. A bound that
     is ``inf - inf`` (both unbounded: runs never reached the criterion) is unknown and taken
-    as the widest, ``-inf`` for the lower and ``+inf`` for the upper."""
+    as the widest, ``-inf`` for the lower and ``+inf`` for the upper; so is every bound of a
+    median with too few runs for that coverage (fewer than 7 at 95 %)."""
     each = 1.0 - (1.0 - level) / 2
-    ma, mb = median_ci(a, each), median_ci(b, each)
+    (low_a, high_a), _ = _median_bounds(a, each)
+    (low_b, high_b), _ = _median_bounds(b, each)
     with np.errstate(invalid="ignore"):
-        low = ma["median_ci_low"] - mb["median_ci_high"]
-        high = ma["median_ci_high"] - mb["median_ci_low"]
+        low, high = low_a - high_b, high_a - low_b
     return (-np.inf if np.isnan(low) else float(low)), (np.inf if np.isnan(high) else float(high))
 
 
@@ -379,13 +400,14 @@ def all_of(parts: dict[str, Decision]) -> Decision:
     """A claim that every part holds (each reaching the level, the whole does: an
     intersection-union test): holds when every part holds, fails when any part fails,
     undecided otherwise. Its test, statistic and interval are those of the part that decides
-    it (the first failing, else the first undecided, else the weakest by p-value)."""
+    it (the first failing, else the first undecided, else the weakest: the largest p-value, or
+    for interval rules the interval nearest its threshold or bounds)."""
     if not parts:
         raise ValueError("all_of needs at least one part")
     verdicts = [d.verdict for d in parts.values()]
     verdict = "fails" if "fails" in verdicts else "undecided" if "undecided" in verdicts else "holds"
     if verdict == "holds":
-        name = max(parts, key=lambda k: -1.0 if parts[k].p_value is None else parts[k].p_value)
+        name = min(parts, key=lambda k: _strength(parts[k]))
     else:
         name = next(k for k, d in parts.items() if d.verdict == verdict)
     decisive = parts[name]
@@ -394,10 +416,43 @@ def all_of(parts: dict[str, Decision]) -> Decision:
                     detail={"parts": {k: d.as_dict() for k, d in parts.items()}})
 
 
-def observed(holds: bool, *, test: str, statistic: float) -> Decision:
-    """An existence claim that one run decides ("balanced for over an hour": one such run shows
-    it, as the paper's one run did); ``test`` says what was observed."""
-    return Decision("holds" if holds else "fails", f"observed: {test}", statistic=float(statistic), level=0.0)
+def any_of(parts: dict[str, Decision]) -> Decision:
+    """A claim that some part holds ("a dynamic policy beats every reactive one"), each part
+    decided at the claim's level divided by the number of parts (Bonferroni: the caller passes
+    ``level=LEVEL / len(parts)`` to each, so that choosing the best part costs nothing): holds
+    when any part holds, fails when every part fails, undecided otherwise."""
+    if not parts:
+        raise ValueError("any_of needs at least one part")
+    verdicts = [d.verdict for d in parts.values()]
+    verdict = "holds" if "holds" in verdicts else "fails" if set(verdicts) == {"fails"} else "undecided"
+    if verdict == "fails":
+        name = max(parts, key=lambda k: _strength(parts[k]))
+    else:
+        name = next(k for k, d in parts.items() if d.verdict == verdict)
+    decisive = parts[name]
+    return Decision(verdict, f"any of {len(parts)}, Bonferroni ({name}: {decisive.test})",
+                    statistic=decisive.statistic, p_value=decisive.p_value, interval=decisive.interval,
+                    level=decisive.level * len(parts), detail={"parts": {k: d.as_dict() for k, d in parts.items()}})
+
+
+def _strength(decision: Decision) -> float:
+    """How clearly a decision is decided: minus its p-value, or its interval's distance from the
+    threshold or bounds (for ranking parts of one claim, which share a kind of rule)."""
+    if decision.p_value is not None:
+        return -decision.p_value
+    if decision.interval is None:
+        return 0.0
+    low, high = decision.interval
+    edges = decision.detail.get("bounds") or [decision.detail.get("threshold", 0.0)]
+    return float(min(min(abs(low - e), abs(high - e)) for e in edges))
+
+
+def observed(shown: bool, *, test: str, statistic: float) -> Decision:
+    """An existence claim one run shows ("balanced for over an hour", as the paper's one run did):
+    holds when observed; undecided when not, since a run that did not show it does not show that
+    none could (and a precondition not met leaves a claim untested, not false). ``test`` says
+    what was observed."""
+    return Decision("holds" if shown else "undecided", f"observed: {test}", statistic=float(statistic), level=0.0)
 
 
 def _not_nan(values: Sequence[float]) -> np.ndarray:

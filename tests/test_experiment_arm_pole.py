@@ -56,9 +56,9 @@ def test_claims_are_computed_from_the_records():
     verdicts = {k: r["verdict"] for k, r in results.items()}
     # 4 of 4 first trials balanced: the 95 % Clopper-Pearson interval [0.40, 1] holds 0.9.
     assert verdicts["arm_demo_one_trial"] == "undecided"
-    # Scratch needs 1, 2, 3 and never within 3 trials (counted as 4): the median's interval of 4 runs is
-    # [1, 4], wholly below 4.5; its median is 2.5.
-    assert verdicts["arm_scratch_many_trials"] == "fails"
+    # Scratch needs 1, 2, 3 and never within 3 trials (counted as 4): median 2.5, but 4 runs give no interval
+    # of the median with 95 % coverage ([1, 4] covers 88 %), so the claim is undecided, not failed.
+    assert verdicts["arm_scratch_many_trials"] == "undecided"
     assert results["arm_scratch_many_trials"]["measured"]["median"] == pytest.approx(2.5)
     assert verdicts["arm_hour_long"] == "holds"
     assert verdicts["arm_delay_needs_prediction"] == "holds"  # 60 s against 0.7 s in every run (paired)

@@ -39,7 +39,7 @@ def test_exact_improvement_is_policy_iteration():
 def _rows(rls_process_error: float, lstd_sensor_error: float):
     rows = []
     for condition in EXPERIMENT.conditions:
-        for seed in range(6):
+        for seed in range(8):  # two medians' 97.5 % order-statistic intervals need at least 7 runs each
             error = 0.01 + 0.001 * seed
             if condition.kind == "process" and condition.estimator == "rls":
                 error = rls_process_error + 0.001 * seed
@@ -65,4 +65,4 @@ def test_claims_are_computed_from_the_records_and_can_fail():
     assert set(lowered.values()) == {"fails"}, lowered
     records = Records(EXPERIMENT, _rows(0.5, 0.5))
     cell = EXPERIMENT.aggregates(records)["map"]["rls"]["process"]["0.4"]
-    assert cell["one_shot_fraction"] == 1.0 and np.isclose(cell["first_improvement_error"]["median"], 0.5025)
+    assert cell["one_shot_fraction"] == 1.0 and np.isclose(cell["first_improvement_error"]["median"], 0.5035)

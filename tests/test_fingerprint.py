@@ -66,6 +66,7 @@ TREE = {
         import numpy as np
         from lab.harness import Condition, Experiment, Scale, claim
         from lab.harness.plots import draw
+        from lab.harness.stats import compare_mean_to
         from lab.learners.ctd import Agent as Learner
         from lab_experiments._helper import seconds
 
@@ -82,9 +83,9 @@ TREE = {
             lab.make()
             return {"metrics": {"final": Learner().learn(seed) * _steps(scale) + seconds(1)}}
 
-        @claim("positive", "It ends above zero", expected="final > 0")
+        @claim("positive", "It ends above zero", expected="t interval of the mean final above 0")
         def positive(records):
-            return records.metric("a", "final").min() > 0, None
+            return compare_mean_to(records.metric("a", "final"), 0.0, claim="greater"), None
 
         def figure(records, out_dir):
             return [draw(np.convolve(records.curve("a", "final"), np.ones(SMOOTHING)))]
@@ -183,8 +184,9 @@ def test_a_change_to_the_jobs_code_makes_its_records_stale(tmp_path, path, old, 
 @pytest.mark.parametrize("path, old, new", [
     ("experiments/toy.py", "SMOOTHING = 5", "SMOOTHING = 7"),  # a figure's constant
     ("experiments/toy.py", "np.ones(SMOOTHING)", "np.ones(SMOOTHING) / SMOOTHING"),  # a figure function
-    ("experiments/toy.py", '.min() > 0', '.min() >= 0'),  # a claim
-    ("experiments/toy.py", 'expected="final > 0"', 'expected="final >= 0"'),  # a claim's statement
+    ("experiments/toy.py", '0.0, claim="greater"', '0.5, claim="greater"'),  # a claim
+    ("experiments/toy.py", 'expected="t interval of the mean final above 0"',
+     'expected="t interval of the mean final above 0.5"'),  # a claim's statement
     ("experiments/toy.py", 'description="A toy."', 'description="A toy, reworded."'),  # the EXPERIMENT definition
     ("experiments/toy.py", "UNUSED = 1", "UNUSED = 2"),  # a constant nothing in the job uses
     ("experiments/toy.py", '"""The job."""', '"""The job, documented at length."""'),  # a docstring
@@ -213,6 +215,7 @@ JOB = '''
 from __future__ import annotations
 
 from lab.harness import Condition, Experiment, Scale, claim
+from lab.harness.stats import compare_means
 from lab_experiments._toy_learner import learn
 
 OFFSET = 1.0
@@ -223,9 +226,9 @@ def run(condition, seed, scale):
             "metrics": {"final": learn(seed) + condition.drift + OFFSET}}
 
 
-@claim("up_beats_flat", "up ends higher", expected="final(up) > final(flat)")
+@claim("up_beats_flat", "up ends higher", expected="Welch's 95 % interval of final(up) - final(flat) above 0")
 def up_beats_flat(records):
-    return records.metric("up", "final").mean() > records.metric("flat", "final").mean(), None
+    return compare_means(records.metric("up", "final"), records.metric("flat", "final"), claim="greater"), None
 
 
 EXPERIMENT = Experiment(
@@ -299,7 +302,7 @@ def test_a_change_to_a_learner_module_makes_records_stale_and_lab_run_recomputes
         "all": {"fresh": 4, "stale": 0, "missing": 2, "failed": 0},
     }
     # Analysis and prose: still fresh.
-    _edit(toy_folder / "toy_stale.py", ".mean() > records", ".mean() >= records")
+    _edit(toy_folder / "toy_stale.py", 'claim="greater"), None', 'claim="less"), None')
     _edit(toy_folder / "_toy_learner.py", '"""The toy learner."""', '"""The toy learner, explained."""\n# why')
     assert _counts(status(experiment, quick=True, out_dir=out))["all"] == {"fresh": 4, "stale": 0, "missing": 2,
                                                                            "failed": 0}

@@ -185,6 +185,8 @@ def bootstrap_interval(data: Sequence[Sequence[float]], statistic: Callable[...,
     for a statistic whose jackknife is degenerate (a rank correlation near ±1: BCa's
     acceleration is then 0/0)."""
     samples = tuple(np.asarray(d, dtype=np.float64) for d in data)
+    if min(s.size for s in samples) < 2:
+        raise InsufficientData(f"a bootstrap needs at least 2 values per sample, got {[s.size for s in samples]}")
     result = stats.bootstrap(samples, statistic, paired=paired, vectorized=False, n_resamples=n_resamples,
                              confidence_level=level, method=method, rng=np.random.default_rng(seed))
     return float(result.confidence_interval.low), float(result.confidence_interval.high)

@@ -330,7 +330,15 @@ def readme_paragraph(metrics: dict) -> str:
     stabilising = ("yet a stabilising policy" if ever["demo_commanded_u"] == runs
                    else f"and a policy that stabilises in {ever['demo_commanded_u']} of {runs} runs")
     trials = scratch["measured"]
-    learns = f"{trials['min']:.0f}-{trials['max']:.0f}" if trials["min"] != trials["max"] else f"{trials['min']:.0f}"
+    scratch_runs = metrics["runs"]["per_condition"]["scratch"]
+    # A run that never balances is counted as one trial past the last: name it, not the count.
+    most = trials["max"] if not trials["never"] else max(trials["min"], trials["trials"])
+    learns = f"{trials['min']:.0f}-{most:.0f}" if trials["min"] != most else f"{trials['min']:.0f}"
+    if trials["never"]:
+        learns += f" trials when it learns ({trials['never']} of {scratch_runs} runs never balance a whole trial in " \
+                  f"{trials['trials']}), a median {trials['median']:.0f}"
+    else:
+        learns += " trials"
     full_model = block["demo_full_state_model"]["first_trial_balance_s"]
 
     def against_recipe(claim_id: str, fewer: str) -> str:
@@ -355,7 +363,7 @@ def readme_paragraph(metrics: dict) -> str:
         f"balances {delay['no_predictor_mean_s']:.2f} s [{delay['no_predictor_ci'][0]:.2f}, "
         f"{delay['no_predictor_ci'][1]:.2f}] on average. {regressed}: the regression's validation chooses {alignment}, and the commanded-u model has "
         f"{'the wrong' if theta * true < 0 else 'the right'} sign of theta_dd / theta on the x axis ({theta:+.1f} "
-        f"against {true:+.1f}) {stabilising}. From scratch the robot learns in {learns} trials (001: 10-20): the "
+        f"against {true:+.1f}) {stabilising}. From scratch the robot learns in {learns} (001: 10-20): the "
         f"claim {scratch_verdict}, on a simulated arm far kinder than 001's robot and a model with Eq. (7)'s three "
         f"inputs; with 001's listed five inputs the first trial balances "
         f"{full_model['mean']:.0f} s on average (the whole {scale['trial_seconds']:g} s in "

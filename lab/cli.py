@@ -227,6 +227,22 @@ def cmd_status(args: argparse.Namespace) -> int:
     return cli_status(args.name, args)
 
 
+def cmd_results(args: argparse.Namespace) -> int:
+    import lab.results
+
+    if args.csv:
+        print(f"wrote {lab.results.write_csv(args.out, args.name, quick=args.quick, seeds=args.seeds)} "
+              f"(the curves: {args.out / args.name / 'curves.csv'})")
+        return 0
+    table = lab.results.load(args.out, args.name, quick=args.quick, seeds=args.seeds)
+    if table.empty:
+        raise ValueError(f"{args.out / args.name}: no records of {args.name}; run `lab run {args.name} --out {args.out}`")
+    print(table.to_string(max_rows=20, max_cols=12))
+    print(f"{len(table)} record(s), {table.shape[1]} columns; `lab results {args.name} --out {args.out} --csv` "
+          "writes them all as records.csv")
+    return 0
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     from lab.harness.registry import get_experiment
     from lab.harness.verify import restamp, spot_check
@@ -432,6 +448,16 @@ def _add_experiment_commands(sub) -> None:
     p.add_argument("name", help="experiment name (see lab list)")
     add_status_arguments(p)
     p.set_defaults(func=cmd_status)
+
+    p = sub.add_parser("results", help="an experiment's records as a table: one row per record (runs nothing)",
+                       description="One row per record of NAME in DIR/NAME/runs: condition, seed, status, state "
+                                   "against the current code (fresh, restamped, stale, failed), every scalar metric, "
+                                   "wall time and peak memory (lab.results.load; the curves: lab.results.curves, "
+                                   "the rows of DIR/NAME/curves.csv). --csv writes DIR/NAME/records.csv.")
+    p.add_argument("name", help="experiment name (see lab list)")
+    add_status_arguments(p)
+    p.add_argument("--csv", action="store_true", help="write the table as DIR/NAME/records.csv instead of printing it")
+    p.set_defaults(func=cmd_results)
 
     p = sub.add_parser("verify", help="recompute a sample of stored records, compare them bit for bit; --restamp re-stamps the rest",
                        description="Spot check: recompute stored records at the scale they were stored at and "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import lab  # first: it pins NumPy's and OpenBLAS's CPU kernels before NumPy loads
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -32,6 +33,15 @@ def noisy_config(env_id: str) -> dict:
         "sensor_noise_std": {s: ENCODER_NOISE.get(u, 0.01) for s, u in zip(base.observation_sensors, units)},
         "actuator_noise_std": 0.01 * half_range,
     }
+
+
+TOY_EXPERIMENTS = Path(__file__).parent / "fixtures" / "experiments"  # toy-sweep and friends, for harness tests
+
+
+@pytest.fixture
+def toy_experiments(monkeypatch):
+    """The registry finds the toy experiments of tests/fixtures/experiments (and only those)."""
+    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(TOY_EXPERIMENTS))
 
 
 @pytest.fixture(params=lab.list_envs())

@@ -29,11 +29,6 @@ FIXTURES = Path(__file__).parent / "fixtures" / "experiments"
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.fixture
-def toy_experiments(monkeypatch):
-    monkeypatch.setenv("LAB_EXPERIMENTS_PATH", str(FIXTURES))
-
-
 def _lab(*args, env=None, **kwargs):
     return subprocess.run([sys.executable, "-m", "lab.cli", *args], capture_output=True, text=True,
                           env={**os.environ, **(env or {})}, **kwargs)

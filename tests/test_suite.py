@@ -138,6 +138,38 @@ def test_every_env_is_registered_with_lab_and_gymnasium(env_id):
     assert gym.make(env_id).unwrapped.__class__ is lab.make(env_id).unwrapped.__class__
 
 
+def test_gymnasium_vector_envs_and_standard_wrappers_work_on_every_id(env_id):
+    """What a Gymnasium user does first: a vector env of two, and the usual wrappers (episode
+    statistics, clipped and rescaled actions, a flat observation for the Dict-observation tasks)."""
+    from gymnasium.wrappers import ClipAction, FlattenObservation, RecordEpisodeStatistics, RescaleAction
+
+    envs = gym.make_vec(env_id, num_envs=2, vectorization_mode="sync")
+    observations, _ = envs.reset(seed=[0, 1])
+    assert envs.single_observation_space.contains(_entry(observations, envs.single_observation_space, 0))
+    actions = np.stack([envs.single_action_space.sample() for _ in range(2)])
+    observations, rewards, terminated, truncated, _ = envs.step(actions)
+    assert rewards.shape == (2,) and terminated.shape == truncated.shape == (2,)
+    envs.close()
+
+    env = RecordEpisodeStatistics(ClipAction(RescaleAction(gym.make(env_id), -1.0, 1.0)))  # ClipAction unbounds
+    if isinstance(env.observation_space, gym.spaces.Dict):
+        env = FlattenObservation(env)
+    observation, _ = env.reset(seed=0)
+    assert env.observation_space.contains(observation)
+    for _ in range(3):
+        observation, *_ = env.step(np.full(env.action_space.shape, 2.0))  # clipped to 1: the top of the range
+        assert env.observation_space.contains(observation)
+    assert gym.make(env_id).spec.max_episode_steps == lab.make(env_id).spec.max_episode_steps
+    env.close()
+
+
+def _entry(batch, space, i):
+    """Entry ``i`` of a batched observation (a Dict of arrays, or an array)."""
+    if isinstance(space, gym.spaces.Dict):
+        return {k: batch[k][i] for k in space.spaces}
+    return batch[i]
+
+
 # The lab's spaces are in physical units (N, N m; unbounded readings under noise) on purpose,
 # so Gymnasium's advice to normalise them is expected; everything else must pass.
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")

@@ -119,11 +119,12 @@ def q_needs_stabilising_policy(records):
     dropped = records.metric("q_from_unstable", "dropped")
     radius = records.metric("q_from_unstable", "initial_closed_loop_radius")
     unstable = int(np.sum(radius > 1))
-    decision = all_of({
-        "start gain unstable in every seed": observed(
-            unstable == radius.size, test=f"start gain unstable in {unstable} of {radius.size} seeds (smallest "
-                                          f"closed-loop spectral radius {np.min(radius):.4g})",
-            statistic=float(np.min(radius))),
+    precondition = observed(unstable == radius.size, statistic=float(np.min(radius)),
+                            test=f"start gain unstable in {unstable} of {radius.size} seeds (smallest closed-loop "
+                                 f"spectral radius {np.min(radius):.4g})")
+    # A start that is not unstable leaves the claim untested (undecided), whatever the failures.
+    decision = precondition if precondition.verdict != "holds" else all_of({
+        "start gain unstable in every seed": precondition,
         "failures": compare_rate(int(dropped.sum()), int(dropped.size), SUCCESS_FRACTION, claim="greater"),
     })
     return decision, {

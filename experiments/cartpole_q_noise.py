@@ -67,6 +67,14 @@ def _first_error(records: Records, estimator: str, kind: str, level: float) -> n
     return records.metric(condition_name(estimator, kind, level), "first_improvement_error")
 
 
+def _paired_gap(records: Records, a: tuple[str, str, float], b: tuple[str, str, float]) -> np.ndarray:
+    """Run by run (matched by seed: a seed's conditions share its system draw and trial seeds),
+    the first-improvement error of condition ``a`` minus that of ``b``."""
+    (ca, cb) = (condition_name(*a), condition_name(*b))
+    va, vb = (dict(zip(records.seeds(c), records.metric(c, "first_improvement_error"))) for c in (ca, cb))
+    return np.array([va[s] - vb[s] for s in sorted(set(va) & set(vb))])
+
+
 def _one_shot_fraction(records: Records, condition: str) -> float:
     return float(np.mean(one_shot_runs(records, condition)))
 
@@ -94,7 +102,7 @@ def rls_biased(records: Records):
                 f"process noise (unmeasured) minus actuator noise (measured): {_PAIRED_TEST}")
 def measured_noise_unbiased(records: Records):
     level = LEVELS["process"][0][-1]
-    gap = _first_error(records, "rls", "process", level) - _first_error(records, "rls", "actuator", level)
+    gap = _paired_gap(records, ("rls", "process", level), ("rls", "actuator", level))
     return compare_median_to(gap, 0.0, claim="greater"), {"process_minus_actuator": median_ci(gap)}
 
 
@@ -105,7 +113,7 @@ def measured_noise_unbiased(records: Records):
                 f"highest process-noise level: {_PAIRED_TEST}")
 def lstd_unbiased(records: Records):
     level = LEVELS["process"][0][-1]
-    gap = _first_error(records, "rls", "process", level) - _first_error(records, "lstd", "process", level)
+    gap = _paired_gap(records, ("rls", "process", level), ("lstd", "process", level))
     return compare_median_to(gap, 0.0, claim="greater"), {"rls_minus_lstd": median_ci(gap)}
 
 

@@ -653,7 +653,11 @@ def test_cartpole_lqr_claims_fail_on_records_that_contradict_them():
              "metrics": bad | ({"dropped": 0.0, "pole_fell": 0.0} if c.name == "q_from_unstable" else {})}
             for c in experiment.conditions for s in range(3)]
     results = {cl.id: cl.evaluate(Records(experiment, rows)) for cl in experiment.claims}
-    assert not any(r["holds"] for r in results.values()), results
+    assert not any("error" in r for r in results.values()), results
+    verdicts = {k: r["verdict"] for k, r in results.items()}
+    # Every one-shot share is 0 of 3 (shown below 0.9); the unstable start is not (radius 0.9), so its claim
+    # is untested, not false.
+    assert verdicts == {**dict.fromkeys(verdicts, "fails"), "q_needs_stabilising_policy": "undecided"}, verdicts
     # A learner that touches 5 % but drifts away again has not learned.
     drifted = bad | {"dropped": 0.0, "pi_steps_to_5pct": 3.0, "seconds_to_5pct": 30.0, "final_gain_error": 0.2}
     rows = [{"condition": c.name, "seed": s, "status": "ok", "metrics": drifted}

@@ -131,6 +131,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
     total = sum(t.T for t in trajectories)
     print(f"wrote {args.out}: {len(trajectories)} trajectories, {total} steps at {demos.rate_hz:g} Hz "
           f"({total / demos.rate_hz:.1f} s) of {task.env_id}, channels {demos.observation_names} -> {demos.action_names}")
+    if args.minari is not None:
+        from lab.data import to_minari
+
+        dataset = to_minari(demos, args.minari, data_path=args.minari_path)
+        print(f"wrote Minari dataset {args.minari} ({dataset.total_episodes} episodes, {dataset.total_steps} steps): "
+              f"minari.load_dataset({args.minari!r}) reads it")
     return 0
 
 
@@ -412,9 +418,14 @@ def _add_rollout_arguments(p: argparse.ArgumentParser, seconds: float, suffix: s
 
 def _add_recording_commands(sub) -> None:
     """``demo`` and ``render``: an env's rollouts written to .npz or .mp4."""
-    p = sub.add_parser("demo", help="record expert demonstrations to .npz")
+    p = sub.add_parser("demo", help="record expert demonstrations to .npz (and, with --minari, a Minari dataset)")
     _add_rollout_arguments(p, 30.0, ".npz", "the .npz file to write")
     p.add_argument("--episodes", type=_POSITIVE_INT, default=1)
+    p.add_argument("--minari", metavar="ID", default=None,
+                   help="also write the demonstrations as the local Minari dataset ID ('[namespace/]name-vN'), "
+                        "readable by minari.load_dataset(ID), whose recover_environment() rebuilds the env")
+    p.add_argument("--minari-path", type=Path, default=None, metavar="DIR",
+                   help="the root of local Minari datasets (default Minari's: MINARI_DATASETS_PATH or ~/.minari)")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("render", help="render a policy's rollout to MP4 (off-screen)")

@@ -161,3 +161,25 @@ def test_bad_numbers_on_the_command_line_are_refused_in_one_line_before_any_work
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
     assert not list(tmp_path.iterdir())  # nothing written, not even a temp file
+
+
+@pytest.mark.parametrize("domain", [d.name for d in suite.domains()])
+def test_every_domains_demo_exports_to_minari_and_minari_alone_reads_it_back(domain, tmp_path, monkeypatch, capsys):
+    """`lab demo NAME --minari ID`: Minari's own load_dataset reads the demonstration back bit for
+    bit, and its recover_environment() rebuilds the env it was recorded in."""
+    import minari
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    dataset_id = f"lab/{domain.replace('_', '-')}-demo-v0"
+    out = tmp_path / "demo.npz"
+    assert main(["demo", domain, "--seconds", "1", "--out", str(out), "--minari", dataset_id]) == 0
+    assert f"wrote Minari dataset {dataset_id}" in capsys.readouterr().out
+    dataset = minari.load_dataset(dataset_id)
+    demos = load_npz(out)
+    assert equal(from_minari(dataset), demos)
+    env = dataset.recover_environment()
+    assert env.spec.id == demos.env_id and env.observation_space == dataset.observation_space
+    env.close()
+    # The same id again is refused by name, and the .npz written before it stays whole.
+    assert main(["demo", domain, "--seconds", "1", "--out", str(out), "--minari", dataset_id]) == 2
+    assert "already exists" in capsys.readouterr().err and equal(load_npz(out), demos)

@@ -21,12 +21,12 @@ import pandas as pd
 
 from lab.harness.aggregate import CURVE_COLUMNS, curve_rows
 from lab.harness.registry import get_experiment
+from lab.harness.status import RESTAMPED
 from lab.harness.store import RunStore, is_restamped
 from lab.harness.sweep import FRESH, MISSING, UNREADABLE, job_states
 
 RECORD_COLUMNS = ("experiment", "condition", "seed", "status", "state", "code_fingerprint", "wall_time_s",
                   "peak_rss_mb")
-RESTAMPED = "restamped"  # the state of a fresh record that holds its fingerprint by verification
 
 
 def load(out: str | Path, name: str, *, quick: bool = False, seeds: int | None = None) -> pd.DataFrame:

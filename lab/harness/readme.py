@@ -106,7 +106,8 @@ def claims_tally(claims: list[dict], *, owner: str = "its", noun: str = "claims"
     when the data leave some undecided (``owner``: "its", "000's", ...)."""
     counts = verdict_counts(claims)
     held, undecided = counts["holds"], counts["undecided"]
-    text = f"{held} of {owner} {len(claims)} {noun} {'holds' if held == 1 else 'hold'}".replace("  ", " ")
+    whose = f"{owner} " if owner else ""
+    text = f"{held} of {whose}{len(claims)} {noun} {'holds' if held == 1 else 'hold'}"
     if undecided:
         text += f" and {undecided} {'is' if undecided == 1 else 'are'} undecided"
     return text

@@ -34,7 +34,7 @@ stated margin.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -140,13 +140,9 @@ def compare_means(a: Sequence[float], b: Sequence[float], *, claim: str, level: 
         result = stats.ttest_ind(a, b, equal_var=False)
         name = f"Welch's interval of the difference of means (n = {a.size}, {b.size})"
     ci = result.confidence_interval(1.0 - level)
-    low, high = float(ci.low), float(ci.high)
-    if claim not in ("greater", "less"):
-        raise ValueError(f"claim must be 'greater' or 'less', got {claim!r}")
-    above, below = low > 0, high < 0
-    verdict = _verdict(above if claim == "greater" else below, below if claim == "greater" else above)
-    return Decision(verdict, name, statistic=float(np.mean(a - b) if paired else np.mean(a) - np.mean(b)),
-                    p_value=float(result.pvalue), interval=(low, high), level=level)
+    return compare_by_interval((float(ci.low), float(ci.high)), 0.0, claim=claim, test=name, level=level,
+                               statistic=float(np.mean(a - b) if paired else np.mean(a) - np.mean(b)),
+                               p_value=float(result.pvalue))
 
 
 def equivalent_means(a: Sequence[float], b: Sequence[float], *, margin: float, level: float = LEVEL,
@@ -367,9 +363,8 @@ def median_difference_interval(a: Sequence[float], b: Sequence[float], level: fl
 
 
 def _median_difference(a: Sequence[float], b: Sequence[float]) -> float:
-    with np.errstate(invalid="ignore"):
-        d = float(np.median(_not_nan(a)) - np.median(_not_nan(b)))
-    return d
+    with np.errstate(invalid="ignore"):  # inf - inf: both medians beyond the criterion, NaN
+        return float(np.median(_not_nan(a)) - np.median(_not_nan(b)))
 
 
 def compare_medians(a: Sequence[float], b: Sequence[float], *, claim: str, threshold: float = 0.0,
@@ -392,8 +387,7 @@ def equivalent_medians(a: Sequence[float], b: Sequence[float], *, margin: float,
     decision = compare_within(interval, (-margin, margin), statistic=_median_difference(a, b), level=level,
                               test=f"equivalence of medians within ±{margin:g} (n = {_not_nan(a).size}, "
                                    f"{_not_nan(b).size}; {1 - 2 * level:.0%} order-statistic interval of the difference)")
-    return Decision(decision.verdict, decision.test, decision.statistic, interval=decision.interval, level=level,
-                    detail={"margin": margin})
+    return replace(decision, detail={**decision.detail, "margin": margin})
 
 
 # --- claims of several parts, and what one run shows ---------------------------------------------

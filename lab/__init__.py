@@ -1,6 +1,8 @@
 """lfd-lab: a headless MuJoCo lab for learning from demonstration.
 
-`lab.make("lab/CartPole-v0")` builds an environment; `lab.list_envs()` lists them.
+`lab.make("lab/CartPole-v0")` builds an environment; `lab.list_envs()` lists them. Importing
+`lab` registers every env id with Gymnasium, so `gymnasium.make("lab/CartPole-v0")` works after
+`import lab` (`gymnasium.register_envs(lab)` says so to a linter).
 Subpackages: `lab.sim` (the only code that touches mujoco), `lab.envs` (the Gymnasium face),
 `lab.domains` (one package per domain, and the suite), `lab.experts` (LQR), `lab.learners`,
 `lab.data`, `lab.harness`.
@@ -88,6 +90,29 @@ if "NUMBA_CACHE_DIR" not in _os.environ:
                        stacklevel=2)
     else:
         _os.environ["NUMBA_CACHE_DIR"] = _kernel_cache_dir()
+
+
+# The env ids, registered with Gymnasium without importing the domains (1 s, and every
+# domain's code would join every job's import closure and fingerprint). The table is data:
+# tests/test_suite.py keeps it equal to what the suite registers, and the suite's own
+# registration (lab.envs.registry) finds these specs identical and leaves them be.
+ENV_IDS_FILE = _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), "domains", "env_ids.json")
+
+
+def _register_env_ids() -> None:
+    import json
+
+    import gymnasium
+
+    with open(ENV_IDS_FILE) as f:
+        table = json.load(f)
+    for env_id, spec in table.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=spec["entry_point"],
+                               max_episode_steps=spec["max_episode_steps"], disable_env_checker=True)
+
+
+_register_env_ids()
 
 
 def make(name: str, **config):

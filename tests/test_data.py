@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import warnings
 from pathlib import Path
@@ -350,6 +351,37 @@ def test_minari_round_trip_is_bit_identical(tmp_path, monkeypatch):
     assert equal(from_minari("lab/cartpole/expert-v0"), demos)
     assert reloaded[1].images["front"].tobytes() == demos[1].images["front"].tobytes()  # not JPEG-compressed
     assert np.signbit(reloaded[0].observations[0, 0])
+
+
+def test_minari_arrays_are_gzipped_losslessly_unless_asked_not_to(tmp_path):
+    import h5py
+
+    n = 300
+    frames = np.zeros((n, 32, 96, 3), dtype=np.uint8)  # mostly sky, as the moth's eye sees it
+    frames[:, 20:, :, 1] = np.arange(96, dtype=np.uint8)
+    traj = make_trajectory(0, n=n, name="demo-0")
+    traj = Trajectory(traj.t, traj.observations, traj.actions, traj.states, name="demo-0", images={"eye": frames})
+    demos = make_demos(traj)
+    packed = to_minari(demos, "packed-v0", data_path=tmp_path)
+    raw = to_minari(demos, "raw-v0", data_path=tmp_path, compress=False)
+
+    def filters(dataset_id):
+        found = {}
+        with h5py.File(tmp_path / dataset_id / "data" / "main_data.hdf5") as f:
+            f.visititems(lambda name, item: found.update({name: item.compression})
+                         if isinstance(item, h5py.Dataset) and item.shape else None)
+        return found
+
+    assert set(filters("packed-v0").values()) == {"gzip"}
+    assert set(filters("raw-v0").values()) == {None}
+    assert filters("packed-v0").keys() == filters("raw-v0").keys()
+    packed_mb, raw_mb = (os.path.getsize(tmp_path / d / "data" / "main_data.hdf5") for d in ("packed-v0", "raw-v0"))
+    assert packed_mb < raw_mb / 5
+    assert equal(from_minari(packed), demos) and equal(from_minari(raw), demos)
+    for a, b in zip(packed, raw):  # what Minari itself reads: the same episodes, array for array
+        assert a.observations["eye"].tobytes() == b.observations["eye"].tobytes()
+        assert a.actions.tobytes() == b.actions.tobytes() and a.infos["t"].tobytes() == b.infos["t"].tobytes()
+    assert packed.total_steps == raw.total_steps and packed.storage.metadata["dataset_size"] < raw.storage.metadata["dataset_size"]
 
 
 def test_minari_export_refuses_to_overwrite(tmp_path, demos):

@@ -138,6 +138,38 @@ def test_every_env_is_registered_with_lab_and_gymnasium(env_id):
     assert gym.make(env_id).unwrapped.__class__ is lab.make(env_id).unwrapped.__class__
 
 
+def test_import_lab_registers_exactly_the_suites_env_ids():
+    """`import lab` registers the ids from lab/domains/env_ids.json without importing a domain;
+    the table must be what the suite registers (a new domain adds its ids there)."""
+    import json
+
+    table = json.loads(open(lab.ENV_IDS_FILE).read())
+    expected = {t.env_id: {"entry_point": t.entry_point, "max_episode_steps": gym.spec(t.env_id).max_episode_steps}
+                for t in suite.tasks()}
+    assert table == expected, f"{lab.ENV_IDS_FILE} must read:\n{json.dumps(expected, indent=2)}"
+
+
+def test_gymnasium_makes_every_id_after_import_lab_alone():
+    """What a Gymnasium user writes, in a fresh interpreter: `import lab` and nothing else of
+    the lab; the domains are not imported until an env is made."""
+    import subprocess
+    import sys
+
+    script = ("import sys, gymnasium, lab\n"
+              "gymnasium.register_envs(lab)\n"
+              "assert 'lab.domains' not in sys.modules, 'import lab imported the domains'\n"
+              "for env_id in lab.list_envs():\n"
+              "    env = gymnasium.make(env_id)\n"
+              "    env.reset(seed=0)\n"
+              "    print(env_id, env.spec.max_episode_steps, type(env.unwrapped).__name__)\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    assert [line.split()[0] for line in out.splitlines()] == lab.list_envs()
+    for line in out.splitlines():
+        env_id, steps, name = line.split()
+        assert int(steps) == lab.make(env_id).spec.max_episode_steps
+        assert name == type(lab.make(env_id).unwrapped).__name__
+
+
 def test_gymnasium_vector_envs_and_standard_wrappers_work_on_every_id(env_id):
     """What a Gymnasium user does first: a vector env of two, and the usual wrappers (episode
     statistics, clipped and rescaled actions, a flat observation for the Dict-observation tasks)."""

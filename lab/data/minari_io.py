@@ -23,8 +23,8 @@ uint8 ``Box``es for frames) of the data's shapes.
 
 Everything else (names, units, rate, env_id, source, groups, cameras, each trajectory's name,
 info and fields) is the same JSON header the .npz format uses, under the dataset metadata key
-``"lab_demonstrations"``. Arrays are stored as float64 (images uint8) and come back
-bit-identical. Trajectories need ``T >= 2`` to have a step.
+``"lab_demonstrations"``. Arrays are stored as float64 (images uint8), gzip-compressed unless
+``compress=False``, and come back bit-identical. Trajectories need ``T >= 2`` to have a step.
 
 Where datasets live. ``data_path`` is the root folder of local datasets, the one Minari reads
 from ``MINARI_DATASETS_PATH`` (default ``~/.minari/datasets``); dataset ``"ns/name-v0"`` lives
@@ -53,6 +53,8 @@ if TYPE_CHECKING:  # minari pulls in gymnasium and a storage back end: import it
 
 METADATA_KEY = "lab_demonstrations"
 DATA_FORMAT = "hdf5"
+HDF5_FILE = "main_data.hdf5"  # Minari's name for the HDF5 storage's data file
+GZIP_LEVEL = 6  # zlib's default: within a few % of level 9's size at a fraction of its time
 # The Dict observation's entry for the observation vector when no sensor groups are declared.
 DEFAULT_GROUP = "observations"
 
@@ -203,6 +205,7 @@ def to_minari(
     observation_space: gym.spaces.Space | None = None,
     action_space: gym.spaces.Box | None = None,
     overwrite: bool = False,
+    compress: bool = True,
 ) -> MinariDataset:
     """Write ``demos`` as a local Minari dataset and return it opened.
 
@@ -215,6 +218,8 @@ def to_minari(
             sensor group and uint8 Boxes per camera.
         action_space: default the env's; without a spec an unbounded float64 Box (da,).
         overwrite: replace an existing dataset with this id instead of refusing.
+        compress: gzip every array of the HDF5 file (lossless; the moth's frames shrink
+            about 3.6x); False keeps Minari's own uncompressed layout.
 
     Raises:
         DemonstrationError: if ``demos`` fails validation, a trajectory is too short, a space
@@ -235,7 +240,7 @@ def to_minari(
     # A hidden sibling, skipped by minari.list_local_datasets, renamed into place when complete.
     staging = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.", suffix=".tmp"))
     try:
-        _write_storage(staging / "data", demos, dataset_id, env_spec, observation_space, action_space)
+        _write_storage(staging / "data", demos, dataset_id, env_spec, observation_space, action_space, compress)
         _replace_dir(staging, final)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
@@ -296,7 +301,7 @@ def _dataset_folder(final: Path, dataset_id: str, overwrite: bool) -> Path:
 
 
 def _write_storage(folder: Path, demos: Demonstrations, dataset_id: str, env_spec, observation_space,
-                   action_space) -> None:
+                   action_space, compress: bool) -> None:
     """The dataset's storage in ``folder``: its metadata and one episode per trajectory."""
     import minari
     from minari.dataset.minari_storage import MinariStorage
@@ -324,6 +329,34 @@ def _write_storage(folder: Path, demos: Demonstrations, dataset_id: str, env_spe
         metadata["algorithm_name"] = demos.source
     storage.update_metadata(metadata)
     storage.update_episodes([_episode(traj, demos, observation_space, action_space) for traj in demos])
+    if compress:
+        _compress(folder / HDF5_FILE)
+        storage.update_metadata({"dataset_size": storage.get_size()})
+
+
+def _compress(path: Path) -> None:
+    """Rewrite the HDF5 file at ``path`` with every array dataset gzip-compressed (level
+    ``GZIP_LEVEL``, byte shuffle first): lossless, and read by any h5py, so by Minari, as it
+    is. Minari writes its arrays uncompressed and takes no filter option."""
+    import h5py
+
+    def copy(source: h5py.Group, target: h5py.Group) -> None:
+        target.attrs.update(source.attrs)
+        for name, item in source.items():
+            if isinstance(item, h5py.Group):
+                copy(item, target.create_group(name, track_order=True))
+            elif item.shape:  # an array: chunked, so it can be filtered
+                data = target.create_dataset(name, data=item[()], dtype=item.dtype, maxshape=item.maxshape,
+                                             chunks=True, compression="gzip", compression_opts=GZIP_LEVEL,
+                                             shuffle=True)
+                data.attrs.update(item.attrs)
+            else:  # a scalar cannot be chunked
+                target.create_dataset(name, data=item[()], dtype=item.dtype).attrs.update(item.attrs)
+
+    packed = path.with_name(path.name + ".gz.tmp")
+    with h5py.File(path, "r") as source, h5py.File(packed, "w", track_order=True) as target:
+        copy(source, target)
+    os.replace(packed, path)
 
 
 def _replace_dir(new: Path, final: Path) -> None:

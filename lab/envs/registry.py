@@ -30,6 +30,10 @@ def register(env_id: str, *, entry_point: str) -> None:
         raise ValueError(f"environment {env_id!r} is already registered")
     steps = env_class(entry_point).config_class().max_episode_steps
     _ENTRY_POINTS[env_id] = entry_point
+    known = gym.registry.get(env_id)
+    if known is not None and (known.entry_point, known.max_episode_steps, known.disable_env_checker) == (
+            entry_point, steps, True):
+        return  # registered already by `import lab` (lab/domains/env_ids.json), identically
     gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps, disable_env_checker=True)
 
 

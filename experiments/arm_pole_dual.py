@@ -64,11 +64,13 @@ from scipy.stats import ConstantInputWarning, spearmanr
 from lab.data import Trajectory
 from lab.domains.arm_pole import person
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.aggregate import learner_row
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.harness.readme import claims_tally
 from lab.harness.stats import LEVEL, all_of, any_of, bootstrap_interval, compare_by_interval, compare_means, median_ci
 from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import expected_action_rmse, free_run_rmse, normalised_rmse
+from lab.learners.policy_id.external import is_spec, make_learner, takes_targets
 from lab.learners.policy_id.registry import DYNAMIC, REACTIVE, make_policy_learner
 from lab.rollout import rollout
 from lab_experiments._arm_pole import (BALANCED_SECONDS, make_env, measured, recipe_from_demonstration, run_setup,
@@ -113,6 +115,14 @@ def _prefix(recording: Trajectory, seconds: float, dt: float) -> Trajectory:
                       name=recording.name)
 
 
+def _learner(condition: Condition, seed: int):
+    """The condition's learner, unfitted: one of 000's, or a user's (``lab run arm-pole-dual
+    --learner``), scored on the observed channel as the main conditions are."""
+    if is_spec(condition.learner):
+        return make_learner(condition.learner, seed, int(condition.window))
+    return make_policy_learner(condition.learner, seed)
+
+
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     setup = run_setup(seed)
     robot = IDEAL_SERVO if condition.params.get("robot") == "ideal" else {}
@@ -148,7 +158,7 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
         fitted = {}
         for seconds in lengths:
             demo = vision_view(_prefix(train, seconds, dt), setup["pole_length"], dt, delay, condition.channel)
-            learner = make_policy_learner(condition.learner, seed).fit([demo])
+            learner = _learner(condition, seed).fit([demo])
             fitted[seconds] = (learner, demo)
             curves["rmse"].append(expected_action_rmse(learner, [test_view]))
             curves["nrmse"].append(normalised_rmse(learner, [demo], [test_view]))
@@ -156,9 +166,9 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
             balance, label_rmse = closed_loop(env, learner, labeller, seed, scale)
             curves["balance_s"].append(balance)
             curves["label_rmse"].append(label_rmse)
-    if condition.kind == "policy" and full:
+    if condition.kind == "policy" and full and takes_targets(fitted[main_length][0]):
         base, demo = fitted[main_length]
-        dagger = DAgger(make_policy_learner(condition.learner, seed).clone(**base.chosen_params_), labeller, env,
+        dagger = DAgger(base.clone(**base.chosen_params_), labeller, env,
                         iterations=int(scale.dagger_rounds), steps=env.unwrapped.config.max_episode_steps, rollouts=1,
                         beta=DAGGER_BETA, seed=seed_for(seed, 80)).fit([demo])
         rounds = [closed_loop(env, policy, labeller, seed, scale) for policy in dagger.policies_]
@@ -309,6 +319,36 @@ def aggregates(records: Records) -> dict:
     out["spearman_vs_closed_loop"] = {f"{score}_{channel}": rmse_vs_closed_loop(records, channel, score)["rho"]
                                       for score in ("rmse", "free_run_rmse") for channel in CHANNELS}
     return out
+
+
+# The learner table's scores: after the dagger_demo_seconds demonstration, and DAgger's last round.
+TABLE_CURVES = ("rmse", "nrmse", "free_run_rmse", "label_rmse")
+
+
+def learner_params(spec: str, window: int) -> dict:
+    """The condition scoring a user's learner (``lab run arm-pole-dual --learner SPEC``): a
+    policy condition on the observed channel, as the claims' main conditions."""
+    return {"kind": "policy", "learner": spec, "channel": "observed", "window": window}
+
+
+def _at_main_demonstration(records: Records, condition: str, curve: str) -> np.ndarray:
+    """Per run, ``curve``'s value for the policy fitted on the dagger_demo_seconds demonstration."""
+    return np.array([r["curves"][curve][r["scale_params"]["demo_seconds"].index(r["scale_params"]["dagger_demo_seconds"])]
+                     for r in records.of(condition)])
+
+
+def learner_table(records: Records) -> list[dict]:
+    added = [c for c in records.experiment.added_conditions if records.of(c.name)]
+    rows = []
+    for name, source, condition in [(n, "lab", n) for n in LEARNERS] + [(c.name, c.learner, c.name) for c in added]:
+        if not records.of(condition):
+            continue
+        scores = {"balance_s": records.metric(condition, "balance_s"),
+                  **{curve: _at_main_demonstration(records, condition, curve) for curve in TABLE_CURVES}}
+        if all("dagger_balance_s" in r["curves"] for r in records.of(condition)):
+            scores["dagger_balance_s"] = records.curve(condition, "dagger_balance_s")[:, -1]
+        rows.append(learner_row(name, source, scores))
+    return rows
 
 
 # --------------------------------------------------------------------------------- figures
@@ -554,6 +594,8 @@ EXPERIMENT = Experiment(
     claims=(dynamic_beats_reactive, dagger_improves, rmse_predicts_closed_loop),
     aggregates=aggregates,
     summary=readme_paragraph,
+    learner_params=learner_params,
+    learner_table=learner_table,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation, vision noise, people and learners; only "
                                                      "float summation order may differ"),
 )

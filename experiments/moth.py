@@ -35,11 +35,13 @@ from lab.data import Trajectory
 from lab.domains.moth import constants as moth_constants
 from lab.domains.moth.experts import hawkmoth
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci, proportion_ci
+from lab.harness.aggregate import learner_rows
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.harness.readme import claims_tally
 from lab.harness.stats import InsufficientData, all_of, bootstrap_interval, compare_by_interval, compare_means
 from lab.learners.features import PCA, ColumnLuminance, Concat, FeaturePolicy, HorizontalMotion, Pipeline, Standardize
 from lab.learners.policy_id.evaluation import expected_action_rmse
+from lab.learners.policy_id.external import make_learner
 from lab.learners.policy_id.registry import POLICY_LEARNERS, make_policy_learner
 from lab.rollout import rollout
 
@@ -109,12 +111,23 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     # starts with a seeded reset, so it flies as in an env of its own.
     env = moth_env(seed, float(scale.trial_seconds))
     try:
-        return _run(env, seed)
+        return _run(env, seed, condition)
     finally:
         env.close()
 
 
-def _run(env, seed: int) -> dict:
+def _learners(condition: Condition, seed: int) -> tuple[dict, list[str]]:
+    """The condition's learners, unfitted, by name (the mean first: every RMSE is normalised by
+    it), and those that fly: 000's five, or the mean and a user's learner (``lab run moth
+    --learner``), which flies alone."""
+    spec = condition.params.get("learner")
+    if spec is None:
+        return {name: make_policy_learner(name, seed) for name in LEARNERS}, list(LEARNERS)
+    return ({"mean": make_policy_learner("mean", seed), condition.name: make_learner(spec, seed, int(condition.window))},
+            [condition.name])
+
+
+def _run(env, seed: int, condition: Condition) -> dict:
     flights, flown = fly_trials(env, seed)
     train_flights, test_flight = flights[:2], flights[2]
     dt = 1.0 / moth_constants.CONTROL_RATE_HZ
@@ -132,20 +145,21 @@ def _run(env, seed: int) -> dict:
         arrays[f"path_{i}"] = np.round(f.states[:, :2], PATH_DECIMALS).tolist()
     arrays["test_headings"] = np.round(test_flight.states[:, 2], PATH_DECIMALS).tolist()
     arrays["trial_seeds"] = [int(f.info["seed"]) for f in flights]
+    learners, flying = _learners(condition, seed)
     fitted = {}
-    for name in LEARNERS:
-        learner = make_policy_learner(name, seed).fit(train)
+    for name, learner in learners.items():
+        learner.fit(train)
         fitted[name] = learner
         metrics[f"rmse_{name}"] = expected_action_rmse(learner, test)
         arrays[f"predicted_{name}"] = learner.predict_actions(test)[:, 0].tolist()
         # Through the test trial, second by second (the golden curves guard these).
         curves[f"test_rmse_{name}"] = windowed_rmse(arrays[f"predicted_{name}"], test.actions[:, 0],
                                                     int(moth_constants.CONTROL_RATE_HZ))
-    for name in LEARNERS:
+    for name in learners:
         metrics[f"nrmse_{name}"] = metrics[f"rmse_{name}"] / metrics["rmse_mean"]
 
     # Beyond the paper: each learned policy flies from the test trial's start.
-    for name in LEARNERS:
+    for name in flying:
         flown = fly_policy(env, FeaturePolicy(pipeline, fitted[name], camera=EYE), test_flight.states[0],
                            int(test_flight.info["seed"]))
         metrics[f"closed_flown_s_{name}"] = flown.T * dt
@@ -157,6 +171,17 @@ def _run(env, seed: int) -> dict:
 
 CONDITION = "demonstration"
 CONDITIONS = (Condition(CONDITION, {}),)
+# The learner table's scores (metrics.json "learners", REPORT.md): 000's, then the closed-loop flight.
+TABLE_SCORES = ("rmse", "nrmse", "closed_flown_s", "closed_collided", "closed_divergence_m")
+
+
+def learner_params(spec: str, window: int) -> dict:
+    """The condition scoring a user's learner (``lab run moth --learner SPEC``)."""
+    return {"learner": spec, "window": window}
+
+
+def learner_table(records: Records) -> list[dict]:
+    return learner_rows(records, LEARNERS, CONDITION, TABLE_SCORES)
 
 
 def _best_learner(records: Records) -> str:
@@ -588,6 +613,8 @@ EXPERIMENT = Experiment(
     aggregates=aggregates,
     golden_arrays=("test_rotation", *(f"predicted_{name}" for name in LEARNERS)),  # error_by_phase reads them
     summary=readme_paragraph,
+    learner_params=learner_params,
+    learner_table=learner_table,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic rendering, simulation and fits; only float "
                                                      "summation order may differ"),
 )

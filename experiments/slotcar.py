@@ -39,12 +39,14 @@ from lab.domains.slotcar.constants import CONTROL_RATE_HZ, TRACK, TRACK_LENGTH
 from lab.domains.slotcar.experts import camera_driver
 from lab.envs.selection import select_observations
 from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, claim, mean_ci
+from lab.harness.aggregate import learner_rows
 from lab.harness.experiment import verdict_counts
 from lab.harness.readme import claims_tally, number_word
 from lab.harness.plots import ci_error_bars, save_figure
 from lab.harness.stats import Decision, all_of, compare_mean_to, compare_means, compare_rate
 from lab.learners import DAgger
 from lab.learners.policy_id.evaluation import closed_loop_score, expected_action_rmse
+from lab.learners.policy_id.external import make_learner, takes_targets
 from lab.learners.policy_id.registry import DYNAMIC, POLICY_LEARNERS, REACTIVE, make_policy_learner
 from lab.policy import Policy
 from lab.rollout import rollout
@@ -136,6 +138,18 @@ def closed_loop(policy, env, expert, *, steps: int, seed: int, start_state, expe
             "lap_time_ratio": (steps * unwrapped.dt / laps) / expert_lap_s if laps > 0 else float("inf")}
 
 
+def _learners(condition: Condition, seed: int) -> tuple[dict, tuple[str, ...]]:
+    """The condition's learners, unfitted, by name (the mean first: every RMSE is normalised by
+    it) and those DAgger runs for: 000's five and DAgger for ``DAGGER_LEARNERS``, or the mean and
+    a user's learner (``lab run slotcar --learner``), with DAgger when it can fit labels."""
+    spec = condition.params.get("learner")
+    if spec is None:
+        return {name: make_policy_learner(name, seed) for name in LEARNERS}, DAGGER_LEARNERS
+    learner = make_learner(spec, seed, int(condition.window))
+    return {"mean": make_policy_learner("mean", seed), condition.name: learner}, (
+        (condition.name,) if takes_targets(learner) else ())
+
+
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     steps, loop_steps = int(scale.steps), int(scale.closed_loop_steps)
     env = yaw_rate_env(start_spread=TRACK_LENGTH, max_episode_steps=max(steps, loop_steps))
@@ -152,40 +166,44 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     metrics["expert_lap_s"] = expert_lap_s
 
     # 000's comparison: teacher-forced expected actions on the test half.
+    learners, dagger_learners = _learners(condition, seed)
     fitted, arrays = {}, {"test_command": test.actions[:, 0].tolist()}
-    for name in LEARNERS:
-        learner = make_policy_learner(name, seed).fit(train)
+    for name, learner in learners.items():
+        learner.fit(train)
         fitted[name] = learner
         metrics[f"rmse_{name}"] = expected_action_rmse(learner, test)
         arrays[f"predicted_{name}"] = learner.predict_actions(test)[:, 0].tolist()
-    for name in LEARNERS:
+    for name in learners:
         metrics[f"nrmse_{name}"] = metrics[f"rmse_{name}"] / metrics["rmse_mean"]
 
-    # Fig. 2B: the expert's commands replayed open loop from the same start under another draw
-    # of the imprecision (another seed for the noise).
-    replay = rollout(env, Replay(demo.actions), steps=steps, seed=seed + 20_000, options={"state": demo.states[0]},
-                     name="replay")
-    metrics["replay_drift_s"], correlations = drift_time(expert_s, arc_progress(replay.states), dt)
-    metrics["replay_deslotted"] = float(replay.T < steps)
-    arrays.update(replay_command=replay.actions[:, 0].tolist(), replay_correlation=correlations,
-                  expert_arc=np.mod(expert_s, TRACK_LENGTH).tolist(),
-                  replay_arc=np.mod(arc_progress(replay.states), TRACK_LENGTH).tolist())
+    if "learner" not in condition.params:
+        # Fig. 2B: the expert's commands replayed open loop from the same start under another draw
+        # of the imprecision (another seed for the noise).
+        replay = rollout(env, Replay(demo.actions), steps=steps, seed=seed + 20_000,
+                         options={"state": demo.states[0]}, name="replay")
+        metrics["replay_drift_s"], correlations = drift_time(expert_s, arc_progress(replay.states), dt)
+        metrics["replay_deslotted"] = float(replay.T < steps)
+        arrays.update(replay_command=replay.actions[:, 0].tolist(), replay_correlation=correlations,
+                      expert_arc=np.mod(expert_s, TRACK_LENGTH).tolist(),
+                      replay_arc=np.mod(arc_progress(replay.states), TRACK_LENGTH).tolist())
 
-    # Beyond the paper: each learned policy drives from the start of the test half.
+    # Beyond the paper: each learned policy drives from the start of the test half (a user's
+    # learner is compared with the lab's, the mean baseline with nothing).
     start = demo.states[half]
     loop_seed = seed + 10_000  # the noise of the closed-loop runs: the same for every learner
-    for name in LEARNERS:
+    driven = list(learners) if "learner" not in condition.params else [condition.name]
+    for name in driven:
         for key, value in closed_loop(fitted[name], env, expert, steps=loop_steps, seed=loop_seed, start_state=start,
                                       expert_lap_s=expert_lap_s).items():
             metrics[f"closed_{key}_{name}"] = value
     curves = {}
-    for name in DAGGER_LEARNERS:
+    for name in dagger_learners:
         # The hyperparameters cross-validation chose on the training half, fixed for every round
         # (refitting them on each round's aggregate cost 5x the rest of the job). Each round
         # drives DAGGER_ROLLOUTS rollouts from random places on the lap (the env's start
         # spread), a closed-loop run's worth of steps in all, so that a policy that de-slots
         # early still brings back a useful amount of labelled data.
-        learner = make_policy_learner(name, seed).clone(**fitted[name].chosen_params_)
+        learner = fitted[name].clone(**fitted[name].chosen_params_)
         dagger = DAgger(learner, expert, env, iterations=int(scale.dagger_rounds), rollouts=DAGGER_ROLLOUTS,
                         steps=max(1, loop_steps // DAGGER_ROLLOUTS), seed=loop_seed).fit([train])
         curves[f"dagger_rollout_rmse_{name}"] = list(dagger.errors_)
@@ -202,6 +220,18 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
 
 CONDITION = "demonstration"
 CONDITIONS = (Condition(CONDITION, {}),)
+# The learner table's scores (metrics.json "learners", REPORT.md): 000's, then closed loop and DAgger's last round.
+TABLE_SCORES = ("rmse", "nrmse", "closed_laps", "closed_deslots", "closed_command_rmse", "dagger_laps",
+                "dagger_deslots", "dagger_command_rmse")
+
+
+def learner_params(spec: str, window: int) -> dict:
+    """The condition scoring a user's learner (``lab run slotcar --learner SPEC``)."""
+    return {"learner": spec, "window": window}
+
+
+def learner_table(records: Records) -> list[dict]:
+    return learner_rows(records, LEARNERS, CONDITION, TABLE_SCORES)
 
 
 def _paired_lower(records: Records, worse: str, better: str) -> dict:
@@ -583,6 +613,8 @@ EXPERIMENT = Experiment(
     aggregates=aggregates,
     golden_arrays=("replay_correlation",),  # replay_drifts reads it
     summary=readme_paragraph,
+    learner_params=learner_params,
+    learner_table=learner_table,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation and fits; only float summation "
                                                      "order may differ"),
 )

@@ -236,11 +236,12 @@ def cmd_status(args: argparse.Namespace) -> int:
 def cmd_results(args: argparse.Namespace) -> int:
     import lab.results
 
+    chosen = {"quick": args.quick, "seeds": args.seeds, "learners": args.learners, "learner_window": args.learner_window}
     if args.csv:
-        print(f"wrote {lab.results.write_csv(args.out, args.name, quick=args.quick, seeds=args.seeds)} "
+        print(f"wrote {lab.results.write_csv(args.out, args.name, **chosen)} "
               f"(the curves: {args.out / args.name / 'curves.csv'})")
         return 0
-    table = lab.results.load(args.out, args.name, quick=args.quick, seeds=args.seeds)
+    table = lab.results.load(args.out, args.name, **chosen)
     if table.empty:
         raise ValueError(f"{args.out / args.name}: no records of {args.name}; run `lab run {args.name} --out {args.out}`")
     print(table.to_string(max_rows=20, max_cols=12))
@@ -468,6 +469,10 @@ def _add_experiment_commands(sub) -> None:
     p.add_argument("name", help="experiment name (see lab list)")
     add_status_arguments(p)
     p.add_argument("--csv", action="store_true", help="write the table as DIR/NAME/records.csv instead of printing it")
+    p.add_argument("--learner", action="append", default=[], metavar="SPEC", dest="learners",
+                   help="include the records of a learner scored with `lab run NAME --learner SPEC` (repeatable)")
+    p.add_argument("--learner-window", type=_POSITIVE_INT, default=1, metavar="K",
+                   help="the --learner-window it was run with (default 1)")
     p.set_defaults(func=cmd_results)
 
     p = sub.add_parser("verify", help="recompute a sample of stored records, compare them bit for bit; --restamp re-stamps the rest",
@@ -491,7 +496,7 @@ def _add_experiment_commands(sub) -> None:
 
     p = sub.add_parser("reproduce", help="run every experiment (or those named) and write REPORT.md")
     p.add_argument("names", nargs="*", metavar="NAME", help="experiments to run (default: all)")
-    add_run_arguments(p)
+    add_run_arguments(p, learners=False)
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("golden", help="golden learning curves for the regression tests")

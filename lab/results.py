@@ -14,6 +14,7 @@ runs nothing::
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,12 +30,19 @@ RECORD_COLUMNS = ("experiment", "condition", "seed", "status", "state", "code_fi
                   "peak_rss_mb")
 
 
-def load(out: str | Path, name: str, *, quick: bool = False, seeds: int | None = None) -> pd.DataFrame:
+def _experiment(name: str, learners: Sequence[str], learner_window: int):
+    return get_experiment(name).with_learners(learners, learner_window)
+
+
+def load(out: str | Path, name: str, *, quick: bool = False, seeds: int | None = None, learners: Sequence[str] = (),
+         learner_window: int = 1) -> pd.DataFrame:
     """One row per record of experiment ``name`` in ``out`` at the full (or ``quick``) scale's
     seeds: ``RECORD_COLUMNS``, then every scalar metric of any record (NaN where a record lacks
     it or stored None). ``state`` is what ``lab status`` calls it: fresh, restamped (fresh by
-    ``lab verify --restamp``), stale, failed or other scale; jobs with no record have no row."""
-    experiment = get_experiment(name)
+    ``lab verify --restamp``), stale, failed or other scale; jobs with no record have no row.
+    ``learners`` (and ``learner_window``): as given to ``lab run NAME --learner``, whose
+    conditions' records join the table."""
+    experiment = _experiment(name, learners, learner_window)
     scale = experiment.scale("quick" if quick else "full", seeds)
     rows, metrics = [], {}
     for job in job_states(experiment, scale, RunStore(Path(out) / name)):
@@ -52,10 +60,12 @@ def load(out: str | Path, name: str, *, quick: bool = False, seeds: int | None =
     return pd.DataFrame(rows, columns=[*RECORD_COLUMNS, *metrics])
 
 
-def curves(out: str | Path, name: str, *, quick: bool = False, seeds: int | None = None) -> pd.DataFrame:
+def curves(out: str | Path, name: str, *, quick: bool = False, seeds: int | None = None, learners: Sequence[str] = (),
+           learner_window: int = 1) -> pd.DataFrame:
     """The long-form curves of every ok record: ``CURVE_COLUMNS`` (condition, seed, trial,
-    metric, value), one row per value, in condition, seed, metric and trial order."""
-    experiment = get_experiment(name)
+    metric, value), one row per value, in condition, seed, metric and trial order (``learners``
+    as in ``load``)."""
+    experiment = _experiment(name, learners, learner_window)
     scale = experiment.scale("quick" if quick else "full", seeds)
     rows = [row[:4] + [float(row[4])]
             for job in job_states(experiment, scale, RunStore(Path(out) / name))
@@ -64,13 +74,14 @@ def curves(out: str | Path, name: str, *, quick: bool = False, seeds: int | None
     return pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
 
 
-def write_csv(out: str | Path, name: str, *, quick: bool = False, seeds: int | None = None) -> Path:
+def write_csv(out: str | Path, name: str, *, quick: bool = False, seeds: int | None = None, learners: Sequence[str] = (),
+              learner_window: int = 1) -> Path:
     """``load`` as ``out/name/records.csv`` (written atomically). The curves need no second file:
     ``lab run`` writes them as ``out/name/curves.csv``, the rows ``curves`` returns."""
     folder = Path(out) / name
     if not folder.is_dir():
         raise FileNotFoundError(f"{folder}: no records of {name} here; run `lab run {name} --out {out}` first")
     path, tmp = folder / "records.csv", folder / "records.csv.tmp"
-    load(out, name, quick=quick, seeds=seeds).to_csv(tmp, index=False)
+    load(out, name, quick=quick, seeds=seeds, learners=learners, learner_window=learner_window).to_csv(tmp, index=False)
     tmp.replace(path)  # a reader never sees half a table
     return path

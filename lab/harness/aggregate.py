@@ -159,20 +159,53 @@ def summarise(records: Records) -> dict[str, Any]:
         block: dict[str, Any] = {"seeds": len(records.of(condition))}
         for name in records.metric_names():
             if all(name in r.get("metrics", {}) for r in records.of(condition)):
-                values = records.metric(condition, name)
-                median = median_ci(values)
-                finite = np.asarray(values, dtype=np.float64)
-                finite = finite[np.isfinite(finite)]
-                if median["infinite"]:
-                    block[name] = median
-                elif finite.size and np.all((finite == 0) | (finite == 1)):
-                    block[name] = {**proportion_ci(int(finite.sum()), int(finite.size)), **median}
-                else:
-                    block[name] = {**mean_ci(values), **median}
-                # NaN ("not computed") values are left out of both: say how many, not just a smaller n
-                block[name]["missing"] = int(np.count_nonzero(np.isnan(np.asarray(values, dtype=np.float64))))
+                block[name] = summary_of(records.metric(condition, name))
         summary[condition] = block
     return summary
+
+
+def summary_of(values: np.ndarray) -> dict[str, Any]:
+    """One metric over runs, as ``summarise`` gives it (its docstring)."""
+    median = median_ci(values)
+    finite = np.asarray(values, dtype=np.float64)
+    finite = finite[np.isfinite(finite)]
+    if median["infinite"]:
+        out = median
+    elif finite.size and np.all((finite == 0) | (finite == 1)):
+        out = {**proportion_ci(int(finite.sum()), int(finite.size)), **median}
+    else:
+        out = {**mean_ci(values), **median}
+    # NaN ("not computed") values are left out of both: say how many, not just a smaller n
+    out["missing"] = int(np.count_nonzero(np.isnan(np.asarray(values, dtype=np.float64))))
+    return out
+
+
+def learner_rows(records: Records, learners: Sequence[str], condition: str, scores: Sequence[str]) -> list[dict[str, Any]]:
+    """The learner table of an experiment whose records name each score by learner
+    (``<score>_<learner>``): ``learners`` from ``condition``'s records, then each added
+    condition's learner (named as its condition) from its own; a score a learner's runs lack
+    (DAgger, run for some learners only) is left out of its row."""
+    def row(name: str, source: str, where: str) -> dict[str, Any]:
+        runs = records.of(where)
+        return learner_row(name, source, {score: records.metric(where, f"{score}_{name}") for score in scores
+                                          if runs and all(f"{score}_{name}" in r["metrics"] for r in runs)})
+
+    rows = [row(name, "lab", condition) for name in learners]
+    added = [c for c in records.experiment.added_conditions if records.of(c.name)]
+    return rows + [row(c.name, c.params["learner"], c.name) for c in added]
+
+
+def learner_row(learner: str, source: str, scores: dict[str, np.ndarray]) -> dict[str, Any]:
+    """A row of an experiment's learner table: ``learner``, where it comes from (``"lab"`` or
+    its spec), and each score over runs: its mean with the t interval, or its median with the
+    order-statistic interval where a run has it infinite (not reached)."""
+    def summary(values: np.ndarray) -> dict[str, Any]:
+        values = np.asarray(values, dtype=np.float64)
+        return median_ci(values) if np.isinf(values).any() else mean_ci(values)
+
+    runs = {len(values) for values in scores.values()}
+    return {"learner": learner, "source": source, "runs": max(runs, default=0),
+            "scores": {name: summary(values) for name, values in scores.items()}}
 
 
 def runs_block(experiment: Experiment, scale: Scale, records: Records) -> dict[str, Any]:
@@ -219,6 +252,12 @@ def write_outputs(
             figures += [str(Path(p).relative_to(root)) for p in make_figure(records, root)]
         except Exception as exc:  # a figure that cannot be drawn is reported, not fatal
             figure_errors.append(f"{getattr(make_figure, '__name__', 'figure')}: {type(exc).__name__}: {exc}")
+    learners = None
+    if experiment.learner_table is not None:
+        try:
+            learners = experiment.learner_table(records)
+        except Exception as exc:  # like a figure: reported, not fatal
+            figure_errors.append(f"learner_table: {type(exc).__name__}: {exc}")
     metrics_block = summarise(records)
     if experiment.aggregates is not None:
         extra = experiment.aggregates(records)
@@ -242,6 +281,7 @@ def write_outputs(
         ],
         "metrics": metrics_block,
         "claims": [c.evaluate(records) for c in experiment.claims],
+        **({"learners": learners} if learners is not None else {}),
         "figures": figures,
         "figure_errors": figure_errors,
         "notes": list(notes),

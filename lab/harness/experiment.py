@@ -10,11 +10,13 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from lab.harness.stats import VERDICTS, Decision
+
+LEARNER = "learner"  # the condition parameter naming its policy learner: a lab learner, or a spec from outside
 
 
 def _param(obj: Any, key: str, kind: str) -> Any:
@@ -84,7 +86,9 @@ class Claim:
         check that raised) make it ``undecided``, with the reason in ``error``: a claim on the
         seeds that happened to succeed is not a claim on the sweep."""
         result = {"id": self.id, "statement": self.statement, "expected": self.expected}
-        failed = getattr(records, "failed", [])
+        # A user's learner (lab run --learner) is scored beside the paper's, never in its claims.
+        added = {c.name for c in getattr(getattr(records, "experiment", None), "added_conditions", ())}
+        failed = [r for r in getattr(records, "failed", []) if r.get("condition") not in added]
         if failed:
             return {**result, **_undecided(), "measured": None,
                     "error": f"incomplete: {len(failed)} job(s) failed; claims need every job"}
@@ -157,6 +161,14 @@ class Experiment:
             records made with other settings are other-scale records, never mixed in.
         check_settings: ``settings -> None``, raising ``ValueError`` naming a value the
             experiment cannot run with; called on every changed setting before any job runs.
+        learner_params: for an experiment that scores policy learners, ``(spec, window) ->
+            params`` of the condition that scores a learner from outside the lab (``lab run NAME
+            --learner SPEC``; ``lab.learners.policy_id.external``), its ``LEARNER`` parameter the
+            spec; ``run`` scores that learner as it scores its own. None: it takes none.
+        learner_table: ``records -> rows``, one per learner (the experiment's own, then each
+            added one) with its scores (``lab.harness.aggregate.learner_row``), for metrics.json's
+            ``learners`` and the report.
+        added_conditions: the conditions ``with_learners`` added (the claims never read them).
     """
 
     name: str
@@ -173,6 +185,9 @@ class Experiment:
     summary: Callable[[dict[str, Any]], str] | None = None
     settings: Mapping[str, Any] = field(default_factory=dict)
     check_settings: Callable[[Mapping[str, Any]], None] | None = None
+    learner_params: Callable[[str, int], Mapping[str, Any]] | None = None
+    learner_table: Callable[[Any], list[dict[str, Any]]] | None = None
+    added_conditions: tuple[Condition, ...] = ()
     source_file: str = ""
 
     def __post_init__(self):
@@ -185,6 +200,44 @@ class Experiment:
         ids = [c.id for c in self.claims]
         if len(set(ids)) != len(ids):
             raise ValueError(f"experiment {self.name!r}: claim ids must be unique, got {ids}")
+
+    def with_learners(self, specs: Sequence[str], window: int = 1) -> Experiment:
+        """This experiment with one more condition per learner spec (``"package.module:Name"``
+        or ``"path/to/file.py:Name"``), named by its ``Name``; each spec is imported and its
+        learner made once here, so that a bad one is refused before any job runs."""
+        from lab.learners.policy_id.external import LearnerSpecError, learner_label, make_learner
+
+        if not specs:
+            return self
+        if self.learner_params is None:
+            raise SettingError(f"experiment {self.name!r} scores no policy learner, so it takes no --learner")
+        if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+            raise SettingError(f"--learner-window must be an integer >= 1, got {window!r}")
+        from lab.learners.policy_id.registry import POLICY_LEARNERS
+
+        # The lab's learner names too: an experiment names its metrics and aggregates by them.
+        taken = {**{name: f"the lab's learner {name!r}" for name in POLICY_LEARNERS},
+                 **{c.name: f"the experiment's condition {c.name!r}" for c in self.conditions}}
+        conditions = []
+        for spec in specs:
+            try:
+                name = learner_label(spec)
+                if name in taken:
+                    raise SettingError(f"learner {spec!r} is named {name!r}, as is {taken[name]}; give it another name")
+                make_learner(spec, seed=0, window=window)
+            except LearnerSpecError as error:
+                raise SettingError(str(error)) from None
+            taken[name] = f"learner {spec!r}"
+            conditions.append(Condition(name, dict(self.learner_params(spec, window))))
+        return self.with_conditions(tuple(conditions))
+
+    def with_conditions(self, conditions: Sequence[Condition]) -> Experiment:
+        """This experiment with ``conditions`` added after its own (a sweep's worker rebuilds
+        ``with_learners``'s experiment this way)."""
+        if not conditions:
+            return self
+        return replace(self, conditions=(*self.conditions, *conditions),
+                                   added_conditions=(*self.added_conditions, *conditions))
 
     def condition(self, name: str) -> Condition:
         for c in self.conditions:

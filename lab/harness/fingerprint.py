@@ -29,6 +29,12 @@ string in the domain package's ``__init__.py``, e.g. ``"lab/CartPole-v0"``) coun
 of that domain's package, as ``lab.make("cartpole")`` runs it. So a job's records stay fresh
 when another domain is added or edited.
 
+(e) a condition whose ``learner`` parameter names a learner from outside the lab (``lab run NAME
+    --learner package.module:Name`` or ``path/to/file.py:Name``): that learner's module and the
+    modules under its own top-level package and ``lab`` that it imports, as in (b); a module of
+    an installed distribution (a scikit-learn regressor) counts as that distribution's name and
+    version instead, as the other third-party code does through the record's versions.
+
 Every piece is hashed as ``code_text`` (docstrings, comments and blank lines dropped), so
 prose never makes a record stale. The closure is found from the files that exist, not from a
 list, so it follows modules as they move; it is conservative: a change anywhere in a module of
@@ -47,6 +53,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import importlib.util
 import io
 import json
 import re
@@ -63,6 +70,8 @@ EXPERIMENTS_PACKAGE = "lab_experiments"  # the package registry.load_file loads 
 JOB_PART = "job function"  # the names of the parts in a record's ``code_parts``
 PARAMS_PART = "condition parameters"
 VERSION_PART = "lab version"
+LEARNER_PART = "learner"  # part (e), named with its spec
+LEARNER_PARAM = "learner"  # the condition parameter that may name one (lab.harness.experiment.LEARNER)
 
 
 def _decode(source: bytes) -> str:
@@ -425,15 +434,62 @@ class JobCode:
     def parts(self, params: Mapping[str, Any]) -> dict[str, str]:
         """``{part: digest}``, stored with each record, so that a stale one can say what changed."""
         modules = sorted(set(self.texts) - {JOB_PART})
+        learner = params.get(LEARNER_PARAM)
+        external = {f"{LEARNER_PART} {learner}": _digest(learner_code(learner))} if _is_spec(learner) else {}
         return {
             JOB_PART: _digest(self.texts[JOB_PART]),
             **{name: _digest(self.texts[name]) for name in modules},
+            **external,
             PARAMS_PART: _digest(json.dumps(dict(params), sort_keys=True, default=str).encode()),
             VERSION_PART: self.version,
         }
 
     def fingerprint(self, params: Mapping[str, Any]) -> str:
         return _digest(json.dumps(self.parts(params)).encode())
+
+
+def _is_spec(value: Any) -> bool:
+    from lab.learners.policy_id.external import is_spec
+
+    return is_spec(value)
+
+
+def _installed_distribution(file: Path, module: str) -> str | None:
+    """``"name==version"`` of the installed distribution ``file`` belongs to, or None for a
+    file of the user's own (outside site-packages)."""
+    from importlib import metadata
+
+    if not {"site-packages", "dist-packages"} & set(file.parts):
+        return None
+    top = module.partition(".")[0]
+    names = metadata.packages_distributions().get(top, [])
+    return ", ".join(f"{name}=={metadata.version(name)}" for name in sorted(set(names))) or top
+
+
+def learner_code(spec: str) -> bytes:
+    """Part (e): the code of the learner ``spec`` names, or its distribution's version."""
+    from lab.learners.policy_id.external import module_file
+
+    module = spec.rpartition(":")[0]
+    file = module_file(spec)
+    if file is None:  # a built-in or compiled module: what the record's versions say is all we know
+        return module.encode()
+    installed = _installed_distribution(file, module)
+    if installed is not None:
+        return installed.encode()
+    roots = dict(package_roots())
+    if module.endswith(".py"):
+        name = file.stem
+    else:
+        name = module
+        top = module.partition(".")[0]
+        package = importlib.util.find_spec(top)  # a top-level name: found, not run
+        if top not in roots and package is not None and package.submodule_search_locations:
+            roots[top] = [Path(p) for p in package.submodule_search_locations]  # the user's package, followed
+    texts = [b"module " + name.encode(), _read(file)[0]]
+    for other, path in sorted(import_closure(file, name, roots).items()):
+        texts += [b"module " + other.encode(), _read(path)[0]]
+    return b"\n".join(texts)
 
 
 def job_code(experiment, roots: Mapping[str, Sequence[Path]] | None = None) -> JobCode:

@@ -7,6 +7,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from lab.atomic_io import write_text_atomic
 from lab.harness.experiment import verdict_counts
 
@@ -79,6 +81,32 @@ def decision_cell(claim: dict[str, Any]) -> str:
     return "; ".join(parts)
 
 
+def score_cell(score: dict[str, Any]) -> str:
+    """A learner table's score over runs: the mean with its 95 % interval, or, where a run has
+    none (infinite: not reached), the median with its interval."""
+    if "mean" in score:
+        if not (np.isfinite(score["ci_low"]) and np.isfinite(score["ci_high"])):  # one run: no interval
+            return format_value(score["mean"])
+        return f"{format_value(score['mean'])} [{format_value(score['ci_low'])}, {format_value(score['ci_high'])}]"
+    if "median" in score:
+        high = "∞" if score["median_ci_high"] == float("inf") else format_value(score["median_ci_high"])
+        return f"median {format_value(score['median'])} [{format_value(score['median_ci_low'])}, {high}]"
+    return "—"
+
+
+def learner_table(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The learners side by side (the experiment's own and any added with ``lab run
+    --learner``): one row each, one column per score, as Markdown lines."""
+    names = list(dict.fromkeys(name for row in rows for name in row["scores"]))
+    lines = ["| learner | from | runs | " + " | ".join(f"`{n}`" for n in names) + " |",
+             "|---|---|---|" + "---|" * len(names)]
+    for row in rows:
+        cells = [score_cell(row["scores"][n]) if n in row["scores"] else "—" for n in names]
+        source = "lab" if row["source"] == "lab" else f"`{row['source']}`"
+        lines.append(f"| {row['learner']} | {source} | {row['runs']} | " + " | ".join(_cell(c) for c in cells) + " |")
+    return lines
+
+
 def provenance_cell(r: dict[str, Any]) -> str:
     """How many ok records the current code computed and how many were re-stamped after
     verification (``lab verify --restamp``); "—" for metrics written before this was kept."""
@@ -135,6 +163,9 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
                 lines.append(f"| {VERDICT_MARKS[c['verdict']]} | `{c['id']}`: {_cell(c['statement'])} "
                              f"| {_cell(c['expected'])} | {_cell(decision_cell(c))} | {_cell(measured)} |")
             lines.append("")
+        if r.get("learners"):
+            lines += ["Learners (mean over runs with its 95 % interval; the claims read the lab's own only):", "",
+                      *learner_table(r["learners"]), ""]
         if r["failed_jobs"]:
             lines += [f"**{len(r['failed_jobs'])} job(s) failed** (tracebacks in `{name}/runs/<condition>/<seed>.json`):", ""]
             lines += [f"- {f['condition']} seed {f['seed']}: `{_cell(f['error'])}`" for f in r["failed_jobs"]]
@@ -152,4 +183,14 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
 def write_report(results: Sequence[dict[str, Any]], out_dir: Path) -> Path:
     path = Path(out_dir) / "REPORT.md"
     write_text_atomic(path, render_report(results, out_dir))
+    return path
+
+
+def write_learners_report(metrics: dict[str, Any], out_dir: Path) -> Path:
+    """``REPORT-<NAME>.md`` beside ``REPORT.md``: one experiment's report with the learners
+    added by ``lab run NAME --learner`` in its learner table (``lab reproduce``, which takes
+    none, rewrites the experiment's metrics without them)."""
+    name = metrics["experiment"]
+    path = Path(out_dir) / f"REPORT-{name}.md"
+    write_text_atomic(path, render_report([metrics], out_dir, title=f"lfd-lab report: {name} with your learners"))
     return path

@@ -11,7 +11,7 @@ from typing import Any
 from lab.harness.aggregate import write_outputs
 from lab.harness.experiment import Experiment, SettingError
 from lab.harness.registry import get_experiment, list_experiments
-from lab.harness.report import VERDICT_MARKS, claims_cell, decision_cell, write_report
+from lab.harness.report import VERDICT_MARKS, claims_cell, decision_cell, learner_table, write_learners_report, write_report
 from lab.harness.store import folder_lock
 from lab.harness.sweep import SweepResult, run_sweep
 
@@ -29,10 +29,16 @@ def run_experiment(
     force: bool = False,
     progress: bool = True,
     settings: dict[str, Any] | None = None,
+    learners: Sequence[str] = (),
+    learner_window: int = 1,
 ) -> tuple[dict[str, Any], SweepResult]:
-    """Sweep every job not yet recorded, then write curves.csv, figures and metrics.json."""
+    """Sweep every job not yet recorded, then write curves.csv, figures and metrics.json.
+    ``learners``: specs of learners from outside the lab, each scored as one more condition
+    beside the experiment's own (``Experiment.with_learners``, ``learner_window`` the window of
+    a scikit-learn regressor)."""
     if isinstance(experiment, str):
         experiment = get_experiment(experiment)
+    experiment = experiment.with_learners(learners, learner_window)
     scale = experiment.scale("quick" if quick else "full", seeds, settings)
     with folder_lock(Path(out_dir) / experiment.name):  # the sweep and the outputs it writes: one run at a time
         result = run_sweep(experiment, scale, out_dir, jobs=jobs, scheduler=scheduler, force=force, progress=progress)
@@ -65,7 +71,8 @@ def reproduce(*, quick: bool, out_dir: Path = DEFAULT_OUT, seeds: int | None = N
     return write_report(all_metrics, out_dir), ok
 
 
-def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+def add_run_arguments(parser: argparse.ArgumentParser, *, learners: bool = True) -> None:
+    """The options of ``lab run`` (``learners``: with ``--learner``, which ``lab reproduce`` has not)."""
     parser.add_argument("--quick", action="store_true", help="the small, honest scale (tests, first looks)")
     parser.add_argument("--seeds", type=int, default=None, help="number of seeds (default: the scale's)")
     parser.add_argument("--jobs", type=int, default=1, help="parallel worker processes (joblib) or Dask workers")
@@ -76,6 +83,15 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
                         help="change one of the experiment's settings (lab list shows them), e.g. --set vision=rendered")
+    if not learners:
+        return
+    parser.add_argument("--learner", action="append", default=[], metavar="SPEC", dest="learners",
+                        help="score your own policy learner beside the experiment's, on the same seeds and data: "
+                             "package.module:Name or path/to/file.py:Name, a class with fit/reset/act/observe or a "
+                             "scikit-learn regressor (repeatable; slotcar, moth, arm-pole-dual)")
+    parser.add_argument("--learner-window", type=int, default=1, metavar="K",
+                        help="a regressor given with --learner sees the K latest observations and K previous "
+                             "actions (default 1: 000's reactive inputs)")
 
 
 def cli_run(name: str, args: argparse.Namespace) -> int:
@@ -88,12 +104,16 @@ def cli_run(name: str, args: argparse.Namespace) -> int:
     try:
         metrics, result = run_experiment(name, quick=args.quick, seeds=args.seeds, out_dir=args.out, jobs=args.jobs,
                                          scheduler=args.scheduler, force=args.force, progress=not args.no_progress,
-                                         settings=settings)
+                                         settings=settings, learners=args.learners,
+                                         learner_window=args.learner_window)
     except SettingError as error:  # refused before any job ran
         raise SystemExit(f"lab run: {error}") from None
     print(summary_line(metrics, result, args.out))
     for claim in metrics["claims"]:
         print(f"  {VERDICT_MARKS[claim['verdict']]} {claim['id']}: {decision_cell(claim)}; measured {claim['measured']}")
+    if args.learners and metrics.get("learners"):
+        print("\n".join(learner_table(metrics["learners"])))
+        print(f"report with your learners beside the lab's: {write_learners_report(metrics, args.out)}")
     for failure in result.failed:
         print(f"  FAILED {failure['condition']} seed {failure['seed']}: {failure.get('error')}", file=sys.stderr)
     return 1 if result.failed else 0

@@ -30,7 +30,7 @@ from tqdm import tqdm
 
 from lab.harness.aggregate import environment_info
 from lab.harness.blas import one_blas_thread
-from lab.harness.experiment import Experiment, Scale
+from lab.harness.experiment import Condition, Experiment, Scale
 from lab.harness.fingerprint import JobCode, changed_parts, job_code
 from lab.harness.registry import get_experiment, load_file
 from lab.atomic_io import remove_partial_files
@@ -48,6 +48,7 @@ class Job:
     seed: int
     scale: Scale
     sweep_pid: int = field(default_factory=os.getpid)
+    added_conditions: tuple[Condition, ...] = ()  # the experiment's conditions beyond its own (lab run --learner)
 
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -79,8 +80,10 @@ def _execute_in_worker(job: Job) -> dict[str, Any]:
 def _load(job: Job) -> Experiment:
     # A worker with its own checkout (a remote Dask cluster) may not have the parent's path.
     if job.source_file and Path(job.source_file).is_file():
-        return load_file(Path(job.source_file))
-    return get_experiment(job.experiment)
+        experiment = load_file(Path(job.source_file))
+    else:
+        experiment = get_experiment(job.experiment)
+    return experiment.with_conditions(job.added_conditions)
 
 
 def _compute(job: Job, record: dict[str, Any]) -> dict[str, Any]:
@@ -361,7 +364,8 @@ def plan(experiment: Experiment, scale: Scale, store: RunStore, *, force: bool) 
         if s.state == FRESH and not force:
             kept.append(s.record)
         else:
-            todo.append(Job(experiment.name, experiment.source_file, s.condition, s.seed, scale))
+            todo.append(Job(experiment.name, experiment.source_file, s.condition, s.seed, scale,
+                            added_conditions=experiment.added_conditions))
     for changed, group in stale_by_change.items():  # one warning per change, not one per file
         what = "" if changed is None else f" (changed: {', '.join(changed)})"
         notes.append(f"{store.root / 'runs'}: {len(group)} record(s) computed by other code or condition "

@@ -179,8 +179,8 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     if "learner" not in condition.params:
         # Fig. 2B: the expert's commands replayed open loop from the same start under another draw
         # of the imprecision (another seed for the noise).
-        replay = rollout(env, Replay(demo.actions), steps=steps, seed=seed + 20_000,
-                         options={"state": demo.states[0]}, name="replay")
+        replay = rollout(env, Replay(demo.actions), steps=steps,
+                         seed=seed + 20_000, options={"state": demo.states[0]}, name="replay")
         metrics["replay_drift_s"], correlations = drift_time(expert_s, arc_progress(replay.states), dt)
         metrics["replay_deslotted"] = float(replay.T < steps)
         arrays.update(replay_command=replay.actions[:, 0].tolist(), replay_correlation=correlations,

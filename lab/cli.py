@@ -469,10 +469,6 @@ def _add_experiment_commands(sub) -> None:
     p.add_argument("name", help="experiment name (see lab list)")
     add_status_arguments(p)
     p.add_argument("--csv", action="store_true", help="write the table as DIR/NAME/records.csv instead of printing it")
-    p.add_argument("--learner", action="append", default=[], metavar="SPEC", dest="learners",
-                   help="include the records of a learner scored with `lab run NAME --learner SPEC` (repeatable)")
-    p.add_argument("--learner-window", type=_POSITIVE_INT, default=1, metavar="K",
-                   help="the --learner-window it was run with (default 1)")
     p.set_defaults(func=cmd_results)
 
     p = sub.add_parser("verify", help="recompute a sample of stored records, compare them bit for bit; --restamp re-stamps the rest",

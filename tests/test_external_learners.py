@@ -169,7 +169,7 @@ def test_bad_specs_are_refused_naming_the_spec_and_the_reason(user_module, spec,
 
 
 def test_a_users_learner_is_scored_beside_the_labs_on_the_same_data_without_recomputing_them(
-        tmp_path, toy_experiments, user_module):
+        tmp_path, toy_experiments, user_module, capsys):
     out = tmp_path / "out"
     run_experiment("toy-learners", quick=True, out_dir=out, progress=False)
     builtin = sorted((out / "toy-learners" / "runs" / "demonstration").glob("*.json"))
@@ -192,6 +192,18 @@ def test_a_users_learner_is_scored_beside_the_labs_on_the_same_data_without_reco
     assert record["code_parts"]["learner sklearn.linear_model:LinearRegression"]  # the distribution's version
     _, again = run_experiment("toy-learners", quick=True, out_dir=out, progress=False, learners=specs)
     assert again.ran == 0
+
+    # lab status and lab results judge and read them when told of them
+    import lab.results
+    from lab.cli import main
+
+    table = lab.results.load(out, "toy-learners", quick=True, learners=specs)
+    assert table.groupby("condition").size().to_dict() == {"demonstration": 3, "MeanPolicy": 3, "LinearRegression": 3}
+    assert set(table.state) == {"fresh"}
+    assert list(lab.results.load(out, "toy-learners", quick=True).condition.unique()) == ["demonstration"]
+    assert main(["status", "toy-learners", "--quick", "--out", str(out), "--learner", specs[1]]) == 0
+    printed = capsys.readouterr().out
+    assert f"--learner {specs[1]}` would compute 0 job(s) and keep 6" in printed
 
 
 def test_editing_a_users_learner_recomputes_its_records_only(tmp_path, toy_experiments, user_module):

@@ -42,8 +42,9 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def rerun_command(name: str, scale: str, out_dir: Path) -> str:
-    return f"lab run {name}{' --quick' if scale == 'quick' else ''} --out {out_dir}"
+def rerun_command(name: str, scale: str, out_dir: Path, learners: Sequence[str] = ()) -> str:
+    return (f"lab run {name}{' --quick' if scale == 'quick' else ''} --out {out_dir}"
+            + "".join(f" --learner {spec}" for spec in learners))
 
 
 def runs_cell(r: dict[str, Any]) -> str:
@@ -176,7 +177,8 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
             image = Path(figure).suffix.lower() in (".png", ".jpg", ".svg")
             label = Path(figure).stem if image else Path(figure).name
             lines += [f"{'!' if image else ''}[{name}: {label}]({name}/{figure})", ""]
-        lines += ["Rerun:", "", "```", rerun_command(name, r["scale"]["name"], out_dir), "```", ""]
+        added = [row["source"] for row in r.get("learners", []) if row["source"] != "lab"]
+        lines += ["Rerun:", "", "```", rerun_command(name, r["scale"]["name"], out_dir, added), "```", ""]
     return "\n".join(lines)
 
 

@@ -83,10 +83,15 @@ def add_run_arguments(parser: argparse.ArgumentParser, *, learners: bool = True)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
                         help="change one of the experiment's settings (lab list shows them), e.g. --set vision=rendered")
-    if not learners:
-        return
+    if learners:
+        add_learner_arguments(parser)
+
+
+def add_learner_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--learner`` and ``--learner-window``: of ``lab run``, and of ``lab status`` and ``lab
+    results``, which judge and read the records of the learners given."""
     parser.add_argument("--learner", action="append", default=[], metavar="SPEC", dest="learners",
-                        help="score your own policy learner beside the experiment's, on the same seeds and data: "
+                        help="your own policy learner, scored beside the experiment's on the same seeds and data: "
                              "package.module:Name or path/to/file.py:Name, a class with fit/reset/act/observe or a "
                              "scikit-learn regressor (repeatable; slotcar, moth, arm-pole-dual)")
     parser.add_argument("--learner-window", type=int, default=1, metavar="K",

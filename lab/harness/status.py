@@ -13,10 +13,10 @@ from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
-from lab.harness.experiment import Experiment, Scale
+from lab.harness.experiment import Experiment, Scale, SettingError
 from lab.harness.registry import get_experiment
 from lab.harness.report import rerun_command
-from lab.harness.runner import DEFAULT_OUT
+from lab.harness.runner import DEFAULT_OUT, add_learner_arguments
 from lab.harness.store import RunStore, is_restamped
 from lab.harness.sweep import FAILED, FRESH, MISSING, OTHER_SCALE, STALE, UNREADABLE, JobState, job_states
 
@@ -39,6 +39,7 @@ def add_status_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="judge the records against the quick scale")
     parser.add_argument("--seeds", type=int, default=None, help="number of seeds (default: the scale's)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: results)")
+    add_learner_arguments(parser)
 
 
 def _extra_records(store: RunStore, experiment: Experiment, seeds: int) -> int:
@@ -89,7 +90,7 @@ def render_status(experiment: Experiment, scale: Scale, out_dir: Path, states: S
             lines.append(f"counted as missing: {s.detail}")
     if extra:
         lines.append(f"{extra} more record(s) of seeds {scale.seeds} and up are not part of a {scale.seeds}-seed sweep")
-    command = rerun_command(experiment.name, scale.name, out_dir)
+    command = rerun_command(experiment.name, scale.name, out_dir, [c.learner for c in experiment.added_conditions])
     if scale.seeds != default:
         command = command.replace(" --out ", f" --seeds {scale.seeds} --out ", 1)
     other = total[OTHER_SCALE]
@@ -148,10 +149,12 @@ def _hours(seconds: float) -> str:
 
 
 def status(experiment: Experiment | str, *, quick: bool = False, seeds: int | None = None,
-           out_dir: Path = DEFAULT_OUT) -> str:
-    """What ``lab status NAME`` prints."""
+           out_dir: Path = DEFAULT_OUT, learners: Sequence[str] = (), learner_window: int = 1) -> str:
+    """What ``lab status NAME`` prints (with ``learners``: their conditions too, as ``lab run
+    NAME --learner`` adds them)."""
     if isinstance(experiment, str):
         experiment = get_experiment(experiment)
+    experiment = experiment.with_learners(learners, learner_window)
     scale = experiment.scale("quick" if quick else "full", seeds)
     store = RunStore(Path(out_dir) / experiment.name)
     return render_status(experiment, scale, out_dir, job_states(experiment, scale, store),
@@ -159,5 +162,10 @@ def status(experiment: Experiment | str, *, quick: bool = False, seeds: int | No
 
 
 def cli_status(name: str, args: argparse.Namespace) -> int:
-    print(status(name, quick=args.quick, seeds=args.seeds, out_dir=args.out))
+    try:
+        text = status(name, quick=args.quick, seeds=args.seeds, out_dir=args.out, learners=args.learners,
+                      learner_window=args.learner_window)
+    except SettingError as error:
+        raise SystemExit(f"lab status: {error}") from None
+    print(text)
     return 0

@@ -24,15 +24,15 @@ class LeastSquaresPolicy:
     """``a_k = W [o_k, a_{k-1}, 1]``, fitted by least squares: 000's reactive inputs."""
 
     def fit(self, demos, targets=None):
+        self.first_action = np.vstack([np.asarray(t.actions) for t in demos]).mean(axis=0)  # before any action
         inputs, outputs = [], []
         for i, trajectory in enumerate(demos):
             observations, actions = np.asarray(trajectory.observations), np.asarray(trajectory.actions)
             labels = actions if targets is None else np.asarray(targets[i])
-            previous = np.vstack([actions[:1], actions[:-1]])  # the first row: its own action, as nothing came before
+            previous = np.vstack([self.first_action, actions[:-1]])  # as act() sees it after reset()
             inputs.append(np.hstack([observations, previous, np.ones((len(actions), 1))]))
             outputs.append(labels)
         self.weights, *_ = np.linalg.lstsq(np.vstack(inputs), np.vstack(outputs), rcond=None)
-        self.first_action = np.vstack(outputs).mean(axis=0)
         self.reset()
         return self
 

@@ -119,7 +119,7 @@ def _learner(condition: Condition, seed: int):
     """The condition's learner, unfitted: one of 000's, or a user's (``lab run arm-pole-dual
     --learner``), scored on the observed channel as the main conditions are."""
     if is_spec(condition.learner):
-        return make_learner(condition.learner, seed, int(condition.window))
+        return make_learner(condition.learner, seed, condition.params.get("window", 1))
     return make_policy_learner(condition.learner, seed)
 
 
@@ -325,16 +325,9 @@ def aggregates(records: Records) -> dict:
 TABLE_CURVES = ("rmse", "nrmse", "free_run_rmse", "label_rmse")
 
 
-def learner_params(spec: str, window: int) -> dict:
-    """The condition scoring a user's learner (``lab run arm-pole-dual --learner SPEC``): a
-    policy condition on the observed channel, as the claims' main conditions."""
-    return {"kind": "policy", "learner": spec, "channel": "observed", "window": window}
-
-
 def _at_main_demonstration(records: Records, condition: str, curve: str) -> np.ndarray:
     """Per run, ``curve``'s value for the policy fitted on the dagger_demo_seconds demonstration."""
-    return np.array([r["curves"][curve][r["scale_params"]["demo_seconds"].index(r["scale_params"]["dagger_demo_seconds"])]
-                     for r in records.of(condition)])
+    return records.curve(condition, curve)[:, _lengths(records).index(_main_length(records))]
 
 
 def learner_table(records: Records) -> list[dict]:
@@ -594,7 +587,8 @@ EXPERIMENT = Experiment(
     claims=(dynamic_beats_reactive, dagger_improves, rmse_predicts_closed_loop),
     aggregates=aggregates,
     summary=readme_paragraph,
-    learner_params=learner_params,
+    # lab run arm-pole-dual --learner: a policy condition on the observed channel, as the claims' main ones
+    learner_params={"kind": "policy", "channel": "observed"},
     learner_table=learner_table,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation, vision noise, people and learners; only "
                                                      "float summation order may differ"),

@@ -123,8 +123,8 @@ def _learners(condition: Condition, seed: int) -> tuple[dict, list[str]]:
     spec = condition.params.get("learner")
     if spec is None:
         return {name: make_policy_learner(name, seed) for name in LEARNERS}, list(LEARNERS)
-    return ({"mean": make_policy_learner("mean", seed), condition.name: make_learner(spec, seed, int(condition.window))},
-            [condition.name])
+    learner = make_learner(spec, seed, condition.params.get("window", 1))
+    return {"mean": make_policy_learner("mean", seed), condition.name: learner}, [condition.name]
 
 
 def _run(env, seed: int, condition: Condition) -> dict:
@@ -175,13 +175,8 @@ CONDITIONS = (Condition(CONDITION, {}),)
 TABLE_SCORES = ("rmse", "nrmse", "closed_flown_s", "closed_collided", "closed_divergence_m")
 
 
-def learner_params(spec: str, window: int) -> dict:
-    """The condition scoring a user's learner (``lab run moth --learner SPEC``)."""
-    return {"learner": spec, "window": window}
-
-
 def learner_table(records: Records) -> list[dict]:
-    return learner_rows(records, LEARNERS, CONDITION, TABLE_SCORES)
+    return learner_rows(records, LEARNERS, CONDITION, TABLE_SCORES, rates=("closed_collided",))
 
 
 def _best_learner(records: Records) -> str:
@@ -613,7 +608,7 @@ EXPERIMENT = Experiment(
     aggregates=aggregates,
     golden_arrays=("test_rotation", *(f"predicted_{name}" for name in LEARNERS)),  # error_by_phase reads them
     summary=readme_paragraph,
-    learner_params=learner_params,
+    learner_params={},  # lab run moth --learner: a condition of its own, scored as the built-in one
     learner_table=learner_table,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic rendering, simulation and fits; only float "
                                                      "summation order may differ"),

@@ -145,7 +145,7 @@ def _learners(condition: Condition, seed: int) -> tuple[dict, tuple[str, ...]]:
     spec = condition.params.get("learner")
     if spec is None:
         return {name: make_policy_learner(name, seed) for name in LEARNERS}, DAGGER_LEARNERS
-    learner = make_learner(spec, seed, int(condition.window))
+    learner = make_learner(spec, seed, condition.params.get("window", 1))
     return {"mean": make_policy_learner("mean", seed), condition.name: learner}, (
         (condition.name,) if takes_targets(learner) else ())
 
@@ -223,11 +223,6 @@ CONDITIONS = (Condition(CONDITION, {}),)
 # The learner table's scores (metrics.json "learners", REPORT.md): 000's, then closed loop and DAgger's last round.
 TABLE_SCORES = ("rmse", "nrmse", "closed_laps", "closed_deslots", "closed_command_rmse", "dagger_laps",
                 "dagger_deslots", "dagger_command_rmse")
-
-
-def learner_params(spec: str, window: int) -> dict:
-    """The condition scoring a user's learner (``lab run slotcar --learner SPEC``)."""
-    return {"learner": spec, "window": window}
 
 
 def learner_table(records: Records) -> list[dict]:
@@ -613,7 +608,7 @@ EXPERIMENT = Experiment(
     aggregates=aggregates,
     golden_arrays=("replay_correlation",),  # replay_drifts reads it
     summary=readme_paragraph,
-    learner_params=learner_params,
+    learner_params={},  # lab run slotcar --learner: a condition of its own, scored as the built-in one
     learner_table=learner_table,
     golden=GoldenTolerance(atol=0.0, rtol=1e-9, why="deterministic simulation and fits; only float summation "
                                                      "order may differ"),

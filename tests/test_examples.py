@@ -25,5 +25,7 @@ def test_my_learners_are_scored_beside_the_labs_on_the_slotcar(tmp_path, capsys)
     report = (tmp_path / "REPORT-slotcar.md").read_text()
     assert "| LeastSquaresPolicy | `" in report and "| ridge | lab | 1 | " in report
     # LeastSquaresPolicy's fit takes DAgger's labels: DAgger ran for it as for the lab's ridge and HSE-PSR
-    row = next(line for line in report.splitlines() if line.startswith("| LeastSquaresPolicy |"))
-    assert "—" not in row
+    for learner in ("LeastSquaresPolicy", "nearest_neighbours"):  # both fit DAgger's labels: every column filled
+        row = next(line for line in report.splitlines() if line.startswith(f"| {learner} |"))
+        assert "—" not in row
+        assert row.count("|") == 12  # learner, from, runs and the 8 scores

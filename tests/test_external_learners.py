@@ -6,8 +6,10 @@ recomputing them, and outside the claims."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +25,7 @@ from lab.learners.policy_id.external import (ExternalPolicy, LearnerSpecError, W
 from lab.learners.policy_id.policies import PolicyLearner
 
 sklearn = pytest.importorskip("sklearn")
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def linear_demo(seed: int = 0, steps: int = 400, lagged: bool = False) -> Trajectory:
@@ -113,6 +116,20 @@ class Wrong(Echo):
 
 def not_a_learner():
     return object()
+
+
+class History(Echo):
+    def fit(self, demos, targets=None):
+        super().fit(demos, targets)
+        return {"loss": [1.0, 0.5]}  # a training history, as some libraries return
+
+
+def forest():
+    from sklearn.ensemble import RandomForestRegressor
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    return make_pipeline(StandardScaler(), RandomForestRegressor(n_estimators=5))
 '''
 
 
@@ -142,6 +159,20 @@ def test_a_class_with_the_policy_face_is_fitted_seeded_and_filtered_like_the_lab
     wrong = make_learner(f"{user_module}:Wrong").fit([demo])
     with pytest.raises(ValueError, match=r"Wrong.act returned .*expected 1 finite number"):
         wrong.predict_actions(demo)
+
+
+def test_a_fit_that_returns_something_else_keeps_the_fitted_learner(user_module):
+    learner = make_learner(f"{user_module}:History").fit([linear_demo(steps=20)])
+    assert learner.learner_.fitted_on == 20 and learner.predict_actions(linear_demo(steps=5)).shape == (5, 1)
+
+
+def test_every_unset_random_state_of_a_pipeline_is_the_runs_seed(user_module):
+    demo, test = linear_demo(5), linear_demo(6, steps=50)
+    a, b = (make_learner(f"{user_module}:forest", seed=7) for _ in range(2))
+    assert a.regressor.get_params()["randomforestregressor__random_state"] == 7
+    np.testing.assert_array_equal(a.fit([demo]).predict_actions(test), b.fit([demo]).predict_actions(test))
+    other = make_learner(f"{user_module}:forest", seed=8).fit([demo]).predict_actions(test)
+    assert not np.array_equal(other, a.predict_actions(test))
 
 
 def test_a_regressor_spec_is_wrapped_with_the_runs_seed():
@@ -189,7 +220,11 @@ def test_a_users_learner_is_scored_beside_the_labs_on_the_same_data_without_reco
     assert "| LinearRegression | `sklearn.linear_model:LinearRegression` | 3 | " in report
     assert "| mean | lab | 3 | " in report
     record = json.loads((out / "toy-learners" / "runs" / "LinearRegression" / "0.json").read_text())
-    assert record["code_parts"]["learner sklearn.linear_model:LinearRegression"]  # the distribution's version
+    from importlib.metadata import version
+    installed = f"scikit-learn=={version('scikit-learn')}".encode()  # an installed distribution: its version
+    assert record["code_parts"]["learner sklearn.linear_model:LinearRegression"] == hashlib.sha256(installed).hexdigest()[:16]
+    assert record["versions"]["scikit-learn"] == version("scikit-learn")
+    assert "LinearRegression" in metrics["added_metrics"] and "LinearRegression" not in metrics["metrics"]
     _, again = run_experiment("toy-learners", quick=True, out_dir=out, progress=False, learners=specs)
     assert again.ran == 0
 
@@ -215,7 +250,7 @@ def test_editing_a_users_learner_recomputes_its_records_only(tmp_path, toy_exper
     assert result.ran == 3 and result.skipped == 3
     assert any(f"learner {spec}" in note for note in result.notes)
     # and the edited code is what ran (this process had imported the file before the edit)
-    assert second["metrics"]["Echo"]["rmse_Echo"]["mean"] != first["metrics"]["Echo"]["rmse_Echo"]["mean"]
+    assert second["added_metrics"]["Echo"]["rmse_Echo"]["mean"] != first["added_metrics"]["Echo"]["rmse_Echo"]["mean"]
     user_module.write_text(user_module.read_text().replace('"""Acts with', '"""Now acts with'))  # prose only
     _, result = run_experiment("toy-learners", quick=True, out_dir=out, progress=False, learners=[spec])
     assert result.ran == 0
@@ -233,6 +268,60 @@ def test_a_failing_users_learner_fails_its_own_jobs_and_leaves_the_claims_to_the
     assert RunStore(out / "toy-learners").read("Wrong", 0)["status"] == "failed"
 
 
+def test_an_edited_package_module_and_its_parent_package_are_what_runs_next(tmp_path, toy_experiments, monkeypatch):
+    """A learner from an importable package, edited between two sweeps of one process: the
+    second sweep recomputes its records with the edited code (not the module imported first);
+    an edit to the package's __init__.py counts too."""
+    package = tmp_path / "src" / "edited_pkg_for_lab_test"
+    package.mkdir(parents=True)
+    (package / "__init__.py").write_text("SCALE = 1.0\n")
+    (package / "learners.py").write_text(textwrap.dedent(POLICY_FACE_MODULE))
+    monkeypatch.syspath_prepend(str(tmp_path / "src"))
+    spec, out = "edited_pkg_for_lab_test.learners:Echo", tmp_path / "out"
+    first, _ = run_experiment("toy-learners", quick=True, out_dir=out, progress=False, learners=[spec])
+    (package / "learners.py").write_text((package / "learners.py").read_text().replace("1.0 + seed", "2.0 + seed"))
+    second, result = run_experiment("toy-learners", quick=True, out_dir=out, progress=False, learners=[spec])
+    assert result.ran == 3
+    assert second["added_metrics"]["Echo"]["rmse_Echo"]["mean"] != first["added_metrics"]["Echo"]["rmse_Echo"]["mean"]
+    (package / "__init__.py").write_text("SCALE = 2.0\n")
+    _, result = run_experiment("toy-learners", quick=True, out_dir=out, progress=False, learners=[spec])
+    assert result.ran == 3 and any("learner edited_pkg_for_lab_test" in note for note in result.notes)
+
+
+def test_the_window_is_a_parameter_of_a_regressors_condition_only(toy_experiments, user_module):
+    experiment = get_experiment("toy-learners").with_learners(
+        [f"{user_module}:Echo", "sklearn.linear_model:LinearRegression"], window=3)
+    echo, regression = experiment.added_conditions
+    assert echo.params == {"learner": f"{user_module}:Echo"}
+    assert regression.params == {"learner": "sklearn.linear_model:LinearRegression", "window": 3}
+    with pytest.raises(SettingError, match="--learner-window is the window of a regressor given with --learner"):
+        get_experiment("toy-learners").with_learners([], window=2)
+
+
+@pytest.mark.parametrize("name, learner_table_scores", [
+    ("slotcar", {"rmse", "nrmse", "closed_laps", "closed_command_rmse"}),
+    ("moth", {"rmse", "nrmse", "closed_flown_s", "closed_collided"}),
+    ("arm-pole-dual", {"balance_s", "rmse", "nrmse", "dagger_balance_s"}),
+])
+def test_each_experiments_learner_table_reads_its_committed_records(name, learner_table_scores):
+    from lab.harness.aggregate import Records
+    from lab.harness.sweep import job_states
+
+    experiment = get_experiment(name)
+    store = RunStore(ROOT / "full_results" / name)
+    records = Records(experiment, [s.record for s in job_states(experiment, experiment.scale("full"), store)
+                                   if s.record is not None and s.record.get("status") == "ok"])
+    rows = experiment.learner_table(records)
+    assert [row["learner"] for row in rows] == [n for n in ("mean", "ridge", "kernel", "n4sid", "hsepsr")
+                                                if n in {row["learner"] for row in rows}]
+    assert len(rows) >= 4 and all(row["runs"] == 10 for row in rows)
+    for row in rows:
+        assert learner_table_scores - {"dagger_balance_s"} <= set(row["scores"])
+        assert all(np.isfinite(score.get("mean", score.get("median", np.nan))) for score in row["scores"].values())
+    if name == "moth":  # a rate, with the Wilson interval: never below 0
+        assert all(row["scores"]["closed_collided"]["ci_low"] >= 0 for row in rows)
+
+
 def test_learners_are_refused_before_any_job_runs(tmp_path, toy_experiments, user_module):
     out = tmp_path / "out"
     with pytest.raises(SettingError, match="'ridge', as is the lab's learner 'ridge'"):
@@ -241,6 +330,9 @@ def test_learners_are_refused_before_any_job_runs(tmp_path, toy_experiments, use
     with pytest.raises(SettingError, match="is named 'Echo', as is learner"):
         run_experiment("toy-learners", quick=True, out_dir=out, progress=False,
                        learners=[f"{user_module}:Echo", f"{user_module}:Echo"])
+    with pytest.raises(SettingError, match="named 'Demonstration', as is the experiment's condition 'demonstration'"):
+        get_experiment("toy-learners").with_learners(
+            [f"{user_module}:Echo".replace(":Echo", ":Demonstration")])
     with pytest.raises(SettingError, match="scores no policy learner"):
         get_experiment("toy-sweep").with_learners([f"{user_module}:Echo"])
     assert not out.exists()

@@ -13,7 +13,7 @@ import json
 import os
 import platform
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Collection, Iterator, Sequence
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -135,6 +135,8 @@ def environment_info() -> dict[str, Any]:
             "lab": lab.__version__,
             "python": sys.version.split()[0],
             **{d: version(d) for d in ("mujoco", "numpy", "scipy", "gymnasium", "control", "casadi", "dm-control")},
+            # what a user's learner most likely runs on (lab run --learner; not a dependency of the lab)
+            "scikit-learn": version("scikit-learn"),
         },
         "machine": {
             "platform": platform.platform(),
@@ -146,16 +148,17 @@ def environment_info() -> dict[str, Any]:
     }
 
 
-def summarise(records: Records) -> dict[str, Any]:
+def summarise(records: Records, conditions: Sequence[str] | None = None) -> dict[str, Any]:
     """Per condition, the number of seeds and, for every scalar metric, the median with its
     order-statistic interval and the mean with its t interval, and how many runs had it NaN
     (``missing``: left out of both). A metric with infinite values
     (a censored "not reached") has no mean: the mean of the runs that got there would hide the
     others. A metric whose every value is 0 or 1 is an indicator (a run collided, dropped the
     pole): its mean is a rate, with the Wilson interval, which stays inside [0, 1] (a t interval
-    of 0/1 values crosses 0 at 2 of 10)."""
+    of 0/1 values crosses 0 at 2 of 10). ``conditions``: those to summarise (default: every
+    condition with records)."""
     summary: dict[str, Any] = {}
-    for condition in records.conditions:
+    for condition in conditions if conditions is not None else records.conditions:
         block: dict[str, Any] = {"seeds": len(records.of(condition))}
         for name in records.metric_names():
             if all(name in r.get("metrics", {}) for r in records.of(condition)):
@@ -180,32 +183,42 @@ def summary_of(values: np.ndarray) -> dict[str, Any]:
     return out
 
 
-def learner_rows(records: Records, learners: Sequence[str], condition: str, scores: Sequence[str]) -> list[dict[str, Any]]:
+def learner_rows(records: Records, learners: Sequence[str], condition: str, scores: Sequence[str], *,
+                 rates: Collection[str] = ()) -> list[dict[str, Any]]:
     """The learner table of an experiment whose records name each score by learner
     (``<score>_<learner>``): ``learners`` from ``condition``'s records, then each added
     condition's learner (named as its condition) from its own; a score a learner's runs lack
-    (DAgger, run for some learners only) is left out of its row."""
+    (DAgger, run for some learners only) is left out of its row. ``rates``: the scores that are
+    0/1 per run (``learner_row``)."""
     def row(name: str, source: str, where: str) -> dict[str, Any]:
         runs = records.of(where)
         return learner_row(name, source, {score: records.metric(where, f"{score}_{name}") for score in scores
-                                          if runs and all(f"{score}_{name}" in r["metrics"] for r in runs)})
+                                          if runs and all(f"{score}_{name}" in r["metrics"] for r in runs)},
+                           rates=rates)
 
     rows = [row(name, "lab", condition) for name in learners]
     added = [c for c in records.experiment.added_conditions if records.of(c.name)]
     return rows + [row(c.name, c.params["learner"], c.name) for c in added]
 
 
-def learner_row(learner: str, source: str, scores: dict[str, np.ndarray]) -> dict[str, Any]:
+def learner_row(learner: str, source: str, scores: dict[str, np.ndarray], *,
+                rates: Collection[str] = ()) -> dict[str, Any]:
     """A row of an experiment's learner table: ``learner``, where it comes from (``"lab"`` or
-    its spec), and each score over runs: its mean with the t interval, or its median with the
-    order-statistic interval where a run has it infinite (not reached)."""
-    def summary(values: np.ndarray) -> dict[str, Any]:
+    its spec), and each score over runs: a rate (``rates``: 1 for a run where it happened) with
+    its Wilson interval, else the mean with its t interval, or the median with its
+    order-statistic interval where a run has it infinite (not reached). Stated, not guessed from
+    the values as ``summary_of`` does: a ratio to the mean baseline is 1 in every run, and is
+    no rate."""
+    def summary(name: str, values: np.ndarray) -> dict[str, Any]:
         values = np.asarray(values, dtype=np.float64)
+        if name in rates:
+            done = values[~np.isnan(values)]
+            return proportion_ci(int(done.sum()), int(done.size))
         return median_ci(values) if np.isinf(values).any() else mean_ci(values)
 
     runs = {len(values) for values in scores.values()}
     return {"learner": learner, "source": source, "runs": max(runs, default=0),
-            "scores": {name: summary(values) for name, values in scores.items()}}
+            "scores": {name: summary(name, values) for name, values in scores.items()}}
 
 
 def runs_block(experiment: Experiment, scale: Scale, records: Records) -> dict[str, Any]:
@@ -258,10 +271,13 @@ def write_outputs(
             learners = experiment.learner_table(records)
         except Exception as exc:  # like a figure: reported, not fatal
             figure_errors.append(f"learner_table: {type(exc).__name__}: {exc}")
-    metrics_block = summarise(records)
+    # The experiment's own conditions, and apart from them those lab run --learner added: a
+    # user's learner's name can never hide (or be hidden by) the experiment's own numbers.
+    added = [c.name for c in experiment.added_conditions if c.name in records.conditions]
+    metrics_block = summarise(records, [c for c in records.conditions if c not in added])
     if experiment.aggregates is not None:
         extra = experiment.aggregates(records)
-        clash = sorted(set(extra) & {c.name for c in experiment.conditions})
+        clash = sorted(set(extra) & set(metrics_block))
         if clash:
             raise ValueError(f"experiment {experiment.name!r}: aggregates {clash} would hide the conditions' own metrics")
         metrics_block.update(extra)
@@ -282,6 +298,7 @@ def write_outputs(
         "metrics": metrics_block,
         "claims": [c.evaluate(records) for c in experiment.claims],
         **({"learners": learners} if learners is not None else {}),
+        **({"added_metrics": summarise(records, added)} if added else {}),
         "figures": figures,
         "figure_errors": figure_errors,
         "notes": list(notes),

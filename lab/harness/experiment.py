@@ -161,10 +161,11 @@ class Experiment:
             records made with other settings are other-scale records, never mixed in.
         check_settings: ``settings -> None``, raising ``ValueError`` naming a value the
             experiment cannot run with; called on every changed setting before any job runs.
-        learner_params: for an experiment that scores policy learners, ``(spec, window) ->
-            params`` of the condition that scores a learner from outside the lab (``lab run NAME
-            --learner SPEC``; ``lab.learners.policy_id.external``), its ``LEARNER`` parameter the
-            spec; ``run`` scores that learner as it scores its own. None: it takes none.
+        learner_params: for an experiment that scores policy learners, the parameters of the
+            condition that scores a learner from outside the lab (``lab run NAME --learner SPEC``;
+            ``lab.learners.policy_id.external``), to which ``with_learners`` adds ``LEARNER`` (the
+            spec) and, for a regressor, ``window``; ``run`` scores that learner as it scores its
+            own (``make_learner(spec, seed, condition.params.get("window", 1))``). None: it takes none.
         learner_table: ``records -> rows``, one per learner (the experiment's own, then each
             added one) with its scores (``lab.harness.aggregate.learner_row``), for metrics.json's
             ``learners`` and the report.
@@ -185,7 +186,7 @@ class Experiment:
     summary: Callable[[dict[str, Any]], str] | None = None
     settings: Mapping[str, Any] = field(default_factory=dict)
     check_settings: Callable[[Mapping[str, Any]], None] | None = None
-    learner_params: Callable[[str, int], Mapping[str, Any]] | None = None
+    learner_params: Mapping[str, Any] | None = None
     learner_table: Callable[[Any], list[dict[str, Any]]] | None = None
     added_conditions: tuple[Condition, ...] = ()
     source_file: str = ""
@@ -204,31 +205,39 @@ class Experiment:
     def with_learners(self, specs: Sequence[str], window: int = 1) -> Experiment:
         """This experiment with one more condition per learner spec (``"package.module:Name"``
         or ``"path/to/file.py:Name"``), named by its ``Name``; each spec is imported and its
-        learner made once here, so that a bad one is refused before any job runs."""
-        from lab.learners.policy_id.external import LearnerSpecError, learner_label, make_learner
+        learner made once here, so that a bad one is refused before any job runs. ``window``
+        joins the parameters of a regressor's condition only (the others do not read it)."""
+        from lab.learners.policy_id.external import LearnerSpecError, WindowRegressorPolicy, learner_label, make_learner
+        from lab.learners.policy_id.registry import POLICY_LEARNERS
 
+        if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+            raise SettingError(f"--learner-window must be an integer >= 1, got {window!r}")
         if not specs:
+            if window != 1:
+                raise SettingError("--learner-window is the window of a regressor given with --learner; none is given")
             return self
         if self.learner_params is None:
             raise SettingError(f"experiment {self.name!r} scores no policy learner, so it takes no --learner")
-        if isinstance(window, bool) or not isinstance(window, int) or window < 1:
-            raise SettingError(f"--learner-window must be an integer >= 1, got {window!r}")
-        from lab.learners.policy_id.registry import POLICY_LEARNERS
-
         # The lab's learner names too: an experiment names its metrics and aggregates by them.
+        # Compared without case: a condition is a folder, and some file systems ignore case.
         taken = {**{name: f"the lab's learner {name!r}" for name in POLICY_LEARNERS},
                  **{c.name: f"the experiment's condition {c.name!r}" for c in self.conditions}}
+        taken = {name.casefold(): what for name, what in taken.items()}
         conditions = []
         for spec in specs:
             try:
                 name = learner_label(spec)
-                if name in taken:
-                    raise SettingError(f"learner {spec!r} is named {name!r}, as is {taken[name]}; give it another name")
-                make_learner(spec, seed=0, window=window)
+                if name.casefold() in taken:
+                    raise SettingError(f"learner {spec!r} is named {name!r}, as is {taken[name.casefold()]}; give it "
+                                       "another name")
+                learner = make_learner(spec, seed=0, window=window)
             except LearnerSpecError as error:
                 raise SettingError(str(error)) from None
-            taken[name] = f"learner {spec!r}"
-            conditions.append(Condition(name, dict(self.learner_params(spec, window))))
+            taken[name.casefold()] = f"learner {spec!r}"
+            params = {**self.learner_params, LEARNER: spec}
+            if isinstance(learner, WindowRegressorPolicy):
+                params["window"] = window
+            conditions.append(Condition(name, params))
         return self.with_conditions(tuple(conditions))
 
     def with_conditions(self, conditions: Sequence[Condition]) -> Experiment:

@@ -30,10 +30,12 @@ of that domain's package, as ``lab.make("cartpole")`` runs it. So a job's record
 when another domain is added or edited.
 
 (e) a condition whose ``learner`` parameter names a learner from outside the lab (``lab run NAME
-    --learner package.module:Name`` or ``path/to/file.py:Name``): that learner's module and the
-    modules under its own top-level package and ``lab`` that it imports, as in (b); a module of
-    an installed distribution (a scikit-learn regressor) counts as that distribution's name and
-    version instead, as the other third-party code does through the record's versions.
+    --learner package.module:Name`` or ``path/to/file.py:Name``): that learner's module, its
+    parent packages and the modules under its own top-level package and ``lab`` that it imports,
+    as in (b); a module of an installed distribution (a scikit-learn regressor) counts as that
+    distribution's name and version instead (an edit to an installed package shows only with a
+    new version: install your own package editable, and its files count). A single-file module's
+    imports of other single-file modules beside it are not followed.
 
 Every piece is hashed as ``code_text`` (docstrings, comments and blank lines dropped), so
 prose never makes a record stale. The closure is found from the files that exist, not from a
@@ -486,8 +488,14 @@ def learner_code(spec: str) -> bytes:
         package = importlib.util.find_spec(top)  # a top-level name: found, not run
         if top not in roots and package is not None and package.submodule_search_locations:
             roots[top] = [Path(p) for p in package.submodule_search_locations]  # the user's package, followed
+    modules = import_closure(file, name, roots)
+    parts = name.split(".")
+    for depth in range(1, len(parts)):  # importing a.b.c runs a and a.b first
+        parent, _ = _find(".".join(parts[:depth]), roots)
+        if parent is not None and parent != _NAMESPACE:
+            modules[".".join(parts[:depth])] = parent
     texts = [b"module " + name.encode(), _read(file)[0]]
-    for other, path in sorted(import_closure(file, name, roots).items()):
+    for other, path in sorted(modules.items()):
         texts += [b"module " + other.encode(), _read(path)[0]]
     return b"\n".join(texts)
 

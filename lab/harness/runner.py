@@ -116,9 +116,12 @@ def cli_run(name: str, args: argparse.Namespace) -> int:
     print(summary_line(metrics, result, args.out))
     for claim in metrics["claims"]:
         print(f"  {VERDICT_MARKS[claim['verdict']]} {claim['id']}: {decision_cell(claim)}; measured {claim['measured']}")
-    if args.learners and metrics.get("learners"):
-        print("\n".join(learner_table(metrics["learners"])))
-        print(f"report with your learners beside the lab's: {write_learners_report(metrics, args.out)}")
+    if args.learners:
+        for error in metrics["figure_errors"]:
+            print(f"  output failed: {error}", file=sys.stderr)
+        if metrics.get("learners"):
+            print("\n".join(learner_table(metrics["learners"])))
+            print(f"report with your learners beside the lab's: {write_learners_report(metrics, args.out)}")
     for failure in result.failed:
         print(f"  FAILED {failure['condition']} seed {failure['seed']}: {failure.get('error')}", file=sys.stderr)
     return 1 if result.failed else 0

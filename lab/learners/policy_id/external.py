@@ -14,7 +14,12 @@ run's seed) when its signature takes one, else with no argument. What it returns
   as many previous actions (window 1: 000's reactive inputs, ``o_k`` and ``a_{k-1}``). A
   regressor with a ``random_state`` left at None gets the run's seed.
 
-A ``PolicyLearner`` subclass is used as it is.
+A ``PolicyLearner`` subclass is used as it is. A learner that needs a history may say so with
+``min_samples() -> int`` (the shortest trajectory it can fit; DAgger drops shorter rollouts).
+
+Modules are imported once per process: the spec's own module is imported again when its file
+has changed since (a file spec is loaded by its content), the modules it imports are not (a
+new ``lab run`` process reads them anew).
 """
 
 from __future__ import annotations
@@ -100,6 +105,23 @@ def _import_file(path: Path) -> Any:
     return module
 
 
+# The content of each named module's file when this process loaded it: a module edited since
+# (between two sweeps of one session, or in a worker that ran an earlier job) is loaded again.
+_LOADED: dict[str, bytes] = {}
+
+
+def _import_current(module_name: str) -> Any:
+    module = importlib.import_module(module_name)
+    file = getattr(module, "__file__", None)
+    if not file or not Path(file).is_file():
+        return module
+    current = hashlib.sha256(Path(file).read_bytes()).digest()
+    if _LOADED.setdefault(module_name, current) != current:
+        module = importlib.reload(module)
+        _LOADED[module_name] = current
+    return module
+
+
 def load_object(spec: str) -> Any:
     """The object ``spec`` names, imported."""
     module_name, attribute = _split(spec)
@@ -110,7 +132,7 @@ def load_object(spec: str) -> Any:
                 raise LearnerSpecError(f"learner {spec!r}: no file {path}")
             module = _import_file(path)
         else:
-            module = importlib.import_module(module_name)
+            module = _import_current(module_name)
     except LearnerSpecError:
         raise
     except Exception as exc:  # the user's module failed to import: say which and why
@@ -161,8 +183,11 @@ def make_learner(spec: str, seed: int = 0, window: int = 1) -> PolicyLearner:
         return made
     if _is_regressor(made):
         params = made.get_params() if callable(getattr(made, "get_params", None)) else {}
-        if "random_state" in params and params["random_state"] is None:
-            made.set_params(random_state=seed)
+        # every random_state left unset, a pipeline's steps' too (``step__random_state``)
+        unset = {key: seed for key, value in params.items()
+                 if (key == "random_state" or key.endswith("__random_state")) and value is None}
+        if unset:
+            made.set_params(**unset)
         return WindowRegressorPolicy(made, window=window)
     missing = [m for m in POLICY_FACE if not callable(getattr(made, m, None))]
     if missing:
@@ -254,7 +279,9 @@ class ExternalPolicy(PolicyLearner):
             fitted = learner.fit(trajectories, targets=[s.targets for s in sequences])
         else:
             raise ValueError(f"{type(learner).__name__}.fit takes no targets, which DAgger's labels need")
-        self.learner_ = learner if fitted is None else fitted
+        # fit returns self (the face's contract); anything else (None, a training history) is not the learner
+        self.learner_ = fitted if fitted is not None and all(callable(getattr(fitted, m, None)) for m in POLICY_FACE) \
+            else learner
         self.observation_dim_ = int(sequences[0].observations.shape[1])
         self.action_dim_ = int(sequences[0].actions.shape[1])
         self.n_samples_ = int(sum(s.T for s in sequences))

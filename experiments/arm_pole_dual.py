@@ -323,6 +323,7 @@ def aggregates(records: Records) -> dict:
 
 # The learner table's scores: after the dagger_demo_seconds demonstration, and DAgger's last round.
 TABLE_CURVES = ("rmse", "nrmse", "free_run_rmse", "label_rmse")
+TABLE_MEDIANS = ("rmse", "nrmse", "free_run_rmse")  # as the aggregates: a diverged filter's error swamps a mean
 
 
 def _at_main_demonstration(records: Records, condition: str, curve: str) -> np.ndarray:
@@ -340,7 +341,7 @@ def learner_table(records: Records) -> list[dict]:
                   **{curve: _at_main_demonstration(records, condition, curve) for curve in TABLE_CURVES}}
         if all("dagger_balance_s" in r["curves"] for r in records.of(condition)):
             scores["dagger_balance_s"] = records.curve(condition, "dagger_balance_s")[:, -1]
-        rows.append(learner_row(name, source, scores))
+        rows.append(learner_row(name, source, scores, medians=TABLE_MEDIANS))
     return rows
 
 

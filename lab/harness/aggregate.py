@@ -202,19 +202,19 @@ def learner_rows(records: Records, learners: Sequence[str], condition: str, scor
 
 
 def learner_row(learner: str, source: str, scores: dict[str, np.ndarray], *,
-                rates: Collection[str] = ()) -> dict[str, Any]:
+                rates: Collection[str] = (), medians: Collection[str] = ()) -> dict[str, Any]:
     """A row of an experiment's learner table: ``learner``, where it comes from (``"lab"`` or
     its spec), and each score over runs: a rate (``rates``: 1 for a run where it happened) with
-    its Wilson interval, else the mean with its t interval, or the median with its
-    order-statistic interval where a run has it infinite (not reached). Stated, not guessed from
-    the values as ``summary_of`` does: a ratio to the mean baseline is 1 in every run, and is
-    no rate."""
+    its Wilson interval; the median with its order-statistic interval for ``medians`` (a score
+    whose diverged runs would swamp a mean) and where a run has it infinite (not reached); else
+    the mean with its t interval. Stated, not guessed from the values as ``summary_of`` does: a
+    ratio to the mean baseline is 1 in every run, and is no rate."""
     def summary(name: str, values: np.ndarray) -> dict[str, Any]:
         values = np.asarray(values, dtype=np.float64)
         if name in rates:
             done = values[~np.isnan(values)]
             return proportion_ci(int(done.sum()), int(done.size))
-        return median_ci(values) if np.isinf(values).any() else mean_ci(values)
+        return median_ci(values) if name in medians or np.isinf(values).any() else mean_ci(values)
 
     runs = {len(values) for values in scores.values()}
     return {"learner": learner, "source": source, "runs": max(runs, default=0),

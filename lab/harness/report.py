@@ -165,8 +165,8 @@ def render_report(results: Sequence[dict[str, Any]], out_dir: Path, *, title: st
                              f"| {_cell(c['expected'])} | {_cell(decision_cell(c))} | {_cell(measured)} |")
             lines.append("")
         if r.get("learners"):
-            lines += ["Learners (the mean over runs with its 95 % interval, a rate with its Wilson interval; the claims "
-                      "read the lab's own only):", "",
+            lines += ["Learners (over runs: the mean with its 95 % interval, a rate with its Wilson interval, or the "
+                      "median with its order-statistic interval; the claims read the lab's own only):", "",
                       *learner_table(r["learners"]), ""]
         if r["failed_jobs"]:
             lines += [f"**{len(r['failed_jobs'])} job(s) failed** (tracebacks in `{name}/runs/<condition>/<seed>.json`):", ""]

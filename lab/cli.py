@@ -245,7 +245,10 @@ def cmd_results(args: argparse.Namespace) -> int:
     if table.empty:
         raise ValueError(f"{args.out / args.name}: no records of {args.name}; run `lab run {args.name} --out {args.out}`")
     print(table.to_string(max_rows=20, max_cols=12))
-    print(f"{len(table)} record(s), {table.shape[1]} columns; `lab results {args.name} --out {args.out} --csv` "
+    same = "".join([" --quick" if args.quick else "", f" --seeds {args.seeds}" if args.seeds else "",
+                    *(f" --learner {spec}" for spec in args.learners),
+                    f" --learner-window {args.learner_window}" if args.learner_window != 1 else ""])
+    print(f"{len(table)} record(s), {table.shape[1]} columns; `lab results {args.name} --out {args.out}{same} --csv` "
           "writes them all as records.csv")
     return 0
 

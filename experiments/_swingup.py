@@ -27,7 +27,8 @@ from lab.harness.plots import learning_curves
 from lab.learners.ctd.agent import CTDAgent
 from lab.learners.ctd.critics import LinearCritic, PeriodicRBF, RFWRCritic
 from lab.learners.ctd.dyna import learning_run
-from lab_experiments._critic_diagnostics import DIAGNOSTICS, critic_measures, diagnostic_grid, true_value
+from lab_experiments._critic_diagnostics import (DIAGNOSTICS, GREEDY_DIAGNOSTICS, critic_measures, diagnostic_grid,
+                                                greedy_measures, true_value)
 
 __all__ = [
     "DT", "EARLY_TRIALS", "FINAL_TRIALS", "critic_figure", "GOLDEN", "GOOD_TIME_UP", "LEARNING_RUNS", "MENTAL_TRIALS",
@@ -152,29 +153,32 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
 
 
 def swingup_record(seed: int, *, trials: int, trial_seconds: float, mental_trials: int = 0,
-                   prime_actor: bool = False, prime_model: bool = False, **agent_options) -> dict:
+                   prime_actor: bool = False, prime_model: bool = False, greedy_diagnostics: bool = False,
+                   **agent_options) -> dict:
     """One learning run of :func:`swingup_agent` on the MJCF pendulum, as an experiment record:
     curves per real trial (``time_up``, ``mean_reward``, ``mean_abs_td``) and the metrics
     ``trials_to_45s`` (first trial from which 3 consecutive trials average T_up > 45 s, ``inf``
     if none: :func:`trials_to_reach`), ``early_time_up`` (mean
     T_up of the first ``EARLY_TRIALS``) and ``final_time_up`` (of the last ``FINAL_TRIALS``);
-    the critic's diagnostics against V* per trial (``_critic_diagnostics.DIAGNOSTICS``) and each
-    one's ``<name>_early`` and ``<name>_final`` means over the same trials.
+    the critic's diagnostics against V* per trial (``_critic_diagnostics.DIAGNOSTICS``, and with
+    ``greedy_diagnostics`` also ``GREEDY_DIAGNOSTICS``, what the value-gradient policy makes of
+    the critic) and each one's ``<name>_early`` and ``<name>_final`` means over the same trials.
     ``agent_options`` (``critic``, ``model``, ``control``, ``critic_options``, ``c`` ...) go to
     :func:`swingup_agent`."""
     steps = int(round(trial_seconds * CONTROL_RATE_HZ))
     env = lab.make("pendulum", max_episode_steps=steps)
     agent = swingup_agent(seed=seed, prime_actor=prime_actor, prime_model=prime_model, **agent_options)
+    measures = {**trial_measures(env), **critic_measures(agent.critic),
+                **(greedy_measures(agent) if greedy_diagnostics else {})}
     curves = learning_run(env, agent, trials=trials, steps=steps, mental_trials=mental_trials,
-                          mental_start=mental_start(env),
-                          trial_measures={**trial_measures(env), **critic_measures(agent.critic)}, seed=seed)
+                          mental_start=mental_start(env), trial_measures=measures, seed=seed)
     t_up = curves["time_up"]
     metrics = {
         "trials_to_45s": trials_to_reach(t_up, GOOD_TIME_UP),
         "early_time_up": float(np.mean(t_up[:EARLY_TRIALS])),
         "final_time_up": float(np.mean(t_up[-FINAL_TRIALS:])),
     }
-    for name in DIAGNOSTICS:
+    for name in DIAGNOSTICS + (GREEDY_DIAGNOSTICS if greedy_diagnostics else ()):
         metrics[f"{name}_early"] = float(np.mean(curves[name][:EARLY_TRIALS]))
         metrics[f"{name}_final"] = float(np.mean(curves[name][-FINAL_TRIALS:]))
     return {"curves": curves, "metrics": metrics}

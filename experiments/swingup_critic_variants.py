@@ -1,0 +1,185 @@
+"""Issue 38's bench for the swing-up critic: what the value-gradient policy makes of each critic,
+against V*, trial by trial, on development seeds of their own (a lab investigation of 001 §2.1.1).
+
+001 learned its swing-up V-function with RFWR; with the lab's RFWR critic (trained on each
+trial's λ-returns, ``lab.learners.ctd.critics.RFWRCritic``) the learner does not learn as Doya's
+linear RBF critic does, yet the two critics' errors against V* on the task's grid are alike
+(swingup-ablation: 0.42-0.46 against 0.37-0.43). The policy ``u = u_max tanh(B·∇V / c)`` acts on
+the critic's gradient, and mostly on the sign of ∂V/∂θ̇, so this experiment measures that, on
+the states each trial visited (``_critic_diagnostics.GREEDY_DIAGNOSTICS``): how often the
+critic's greedy torque has the sign of V*'s, the mean torque difference (N m), and the cosine
+between ∇V and ∇V*; beside the grid error and T_up.
+
+Conditions: each critic (``rfwr``: today's; ``rbf``: Doya's) in CTD from scratch and in DYNA
+with the model primed from the teacher's demonstrations (five mental trials per real trial),
+both with the learned RFWR model and the value-gradient policy acting (swingup-rbf-learner's
+learner, the critic swapped). The variants of issue 38's item 2 join as further conditions.
+
+Seeds: job seed k runs development seed ``DEVELOPMENT_SEED + k`` (1000, 1001, ...), never the
+experiments' 0-9, so that a critic chosen here is tested on seeds it was not chosen on.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from lab.harness import Condition, Experiment, Records, Scale, claim
+from lab.harness.plots import learning_curves
+from lab.harness.readme import claims_tally
+from lab.harness.stats import all_of, compare_means, equivalent_means
+from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, MENTAL_TRIALS, TRIAL_SECONDS, critic_figure, swingup_record,
+                                      time_up_figure)
+
+DEVELOPMENT_SEED = 1000  # issue 38: "development seeds only (1000+, never the experiments' 0-9)"
+LEARNER = {"model": "rfwr", "control": "value_gradient"}  # swingup-rbf-learner's, the critic swapped
+PROTOCOLS = {"ctd": {"prime_model": False, "mental_trials": 0},
+             "dyna_primed": {"prime_model": True, "mental_trials": MENTAL_TRIALS}}
+CRITICS = ("rfwr", "rbf")
+# The grid error's margin for "alike": a tenth of its scale (the error of V = 0 on the grid is ~0.5;
+# swingup-ablation's two critics differ by up to 0.08 between conditions of one critic).
+GRID_ERROR_MARGIN = 0.05
+
+
+def _name(critic: str, protocol: str) -> str:
+    return f"{critic}_{protocol}"
+
+
+CONDITIONS = tuple(Condition(_name(critic, protocol), {"critic": critic, **options})
+                   for protocol, options in PROTOCOLS.items() for critic in CRITICS)
+
+
+def run(condition: Condition, seed: int, scale: Scale) -> dict:
+    return swingup_record(DEVELOPMENT_SEED + seed, trials=scale.trials, trial_seconds=scale.trial_seconds,
+                          greedy_diagnostics=True, **LEARNER, **condition.params)
+
+
+# ---------------------------------------------------------------------------------- claims
+
+
+def _paired(records: Records, metric: str, a: str, b: str) -> tuple[np.ndarray, np.ndarray]:
+    """``metric`` of conditions ``a`` and ``b`` over the seeds both ran, in seed order (a seed's
+    two conditions share the development seed: the same noise and start draws)."""
+    va, vb = (dict(zip(records.seeds(c), records.metric(c, metric))) for c in (a, b))
+    seeds = sorted(set(va) & set(vb))
+    return np.array([va[s] for s in seeds]), np.array([vb[s] for s in seeds])
+
+
+def _differences(records: Records, metric: str) -> dict:
+    """Per protocol, the mean over runs of ``metric``(rbf) − ``metric``(rfwr)."""
+    return {protocol: float(np.mean(np.subtract(*_paired(records, metric, _name("rbf", protocol),
+                                                         _name("rfwr", protocol)))))
+            for protocol in PROTOCOLS}
+
+
+@claim("variants_grid_error_alike",
+       "The critics' errors against V* on the task's grid do not separate the RBF critic from the RFWR one "
+       "(issue 38, from swingup-ablation)",
+       expected=f"in each protocol, the mean over the last 5 trials of the grid RMSE against V*, RBF and RFWR the "
+                f"same within ±{GRID_ERROR_MARGIN} (a tenth of the error of V = 0), by two one-sided paired t tests "
+                "at 5 % (TOST; paired by development seed); both protocols must hold")
+def grid_error_alike(records: Records):
+    decision = all_of({protocol: equivalent_means(*_paired(records, "critic_error_grid_final", _name("rbf", protocol),
+                                                           _name("rfwr", protocol)),
+                                                  margin=GRID_ERROR_MARGIN, paired=True)
+                       for protocol in PROTOCOLS})
+    return decision, {"rbf_minus_rfwr": _differences(records, "critic_error_grid_final")}
+
+
+@claim("variants_greedy_sign_separates",
+       "The RBF critic's greedy torque has the sign of V*'s on more of the visited states than the RFWR critic's",
+       expected="in each protocol, the two-sided 95 % paired t interval over runs of the mean over the last 5 trials "
+                "of the sign agreement, RBF minus RFWR, above 0 (paired by development seed); both protocols must "
+                "hold")
+def greedy_sign_separates(records: Records):
+    decision = all_of({protocol: compare_means(*_paired(records, "greedy_sign_agreement_final", _name("rbf", protocol),
+                                                        _name("rfwr", protocol)), claim="greater", paired=True)
+                       for protocol in PROTOCOLS})
+    return decision, {"rbf_minus_rfwr": _differences(records, "greedy_sign_agreement_final")}
+
+
+@claim("variants_gradient_cosine_separates",
+       "The RBF critic's gradient points more nearly along V*'s than the RFWR critic's on the visited states",
+       expected="in each protocol, the two-sided 95 % paired t interval over runs of the mean over the last 5 trials "
+                "of the cosine between ∇V and ∇V*, RBF minus RFWR, above 0 (paired by development seed); both "
+                "protocols must hold")
+def gradient_cosine_separates(records: Records):
+    decision = all_of({protocol: compare_means(*_paired(records, "gradient_cosine_final", _name("rbf", protocol),
+                                                        _name("rfwr", protocol)), claim="greater", paired=True)
+                       for protocol in PROTOCOLS})
+    return decision, {"rbf_minus_rfwr": _differences(records, "gradient_cosine_final")}
+
+
+# ---------------------------------------------------------------------------------- figures
+
+
+figure_time_up = time_up_figure("variants_time_up.png", "Each critic, value-gradient policy (development seeds)")
+
+
+def figure_greedy(records: Records, out_dir) -> list:
+    """The greedy-action diagnostics per trial and condition."""
+    titles = {"greedy_sign_agreement": ("Sign of the greedy torque: agreement with V*'s on the visited states",
+                                        "fraction of visited states"),
+              "greedy_action_error": ("Greedy torque against V*'s, on the visited states", "mean |u - u*| (N m)"),
+              "gradient_cosine": ("∇V against ∇V* on the visited states", "mean cosine")}
+    return [learning_curves(records, name, out_dir / f"{name}.png", smoothing=1, hline=None, title=title, ylabel=ylabel)
+            for name, (title, ylabel) in titles.items()]
+
+
+def readme_paragraph(metrics: dict) -> str:
+    """README's swingup-critic-variants paragraph, every number read from ``metrics``."""
+    claims = {c["id"]: c for c in metrics["claims"]}
+    block = metrics["metrics"]
+    n, trials = min(metrics["runs"]["per_condition"].values()), int(metrics["scale"]["trials"])
+
+    def final(condition: str, name: str) -> str:
+        return f"{block[condition][f'{name}_final']['mean']:.2f}"
+
+    reached = {c: block[c]["trials_to_45s"]["finite"] for c in block if c in {x.name for x in CONDITIONS}}
+    verdicts = {c: claims[c]["verdict"] for c in claims}
+    sign = {"holds": "separates them", "fails": "does not separate them",
+            "undecided": "does not separate them decisively"}[verdicts["variants_greedy_sign_separates"]]
+    grid = {"holds": "are alike", "fails": "differ", "undecided": "are not shown alike or different"}[
+        verdicts["variants_grid_error_alike"]]
+    return (
+        f"**`swingup-critic-variants`** ({metrics['figure']}; {n} runs of {trials} real trials per condition on "
+        f"development seeds 1000+): what the value-gradient policy makes of each critic, against V*. The grid errors "
+        f"{grid} (last 5 trials, CTD: RBF {final('rbf_ctd', 'critic_error_grid')}, RFWR "
+        f"{final('rfwr_ctd', 'critic_error_grid')}); the sign of the greedy torque {sign} (agreement with V*'s on the "
+        f"visited states, CTD: RBF {final('rbf_ctd', 'greedy_sign_agreement')}, RFWR "
+        f"{final('rfwr_ctd', 'greedy_sign_agreement')}; DYNA primed: RBF "
+        f"{final('rbf_dyna_primed', 'greedy_sign_agreement')}, RFWR {final('rfwr_dyna_primed', 'greedy_sign_agreement')}). "
+        f"Runs reaching T_up > {GOOD_TIME_UP:.0f} s: RBF {reached['rbf_ctd']} (CTD) and {reached['rbf_dyna_primed']} "
+        f"(DYNA primed), RFWR {reached['rfwr_ctd']} and {reached['rfwr_dyna_primed']}. "
+        f"{claims_tally(metrics['claims']).capitalize()}."
+    )
+
+
+EXPERIMENT = Experiment(
+    name="swingup-critic-variants",
+    figure="lab investigation of 001 §2.1.1, issue 38",
+    description=(
+        "What the value-gradient policy makes of each swing-up critic, against V*: on the states each trial "
+        "visited, how often the critic's greedy torque has the sign of V*'s, the mean torque difference and the "
+        "cosine between the gradients, beside the grid error and T_up; the RFWR and the RBF critic, in CTD from "
+        "scratch and in DYNA with a primed model, on development seeds (1000+)."
+    ),
+    conditions=CONDITIONS,
+    scales={
+        "quick": Scale("quick", seeds=1, params={"trials": 2, "trial_seconds": 20.0}),
+        # swingup-rbf-learner's 12 real trials: the RBF learner reaches 45 s by trial ~6 from scratch
+        "full": Scale("full", seeds=10, params={"trials": 12, "trial_seconds": TRIAL_SECONDS}),
+    },
+    run=run,
+    figures=(figure_time_up, figure_greedy, critic_figure),
+    claims=(grid_error_alike, greedy_sign_separates, gradient_cosine_separates),
+    summary=readme_paragraph,
+    golden=GOLDEN,
+)
+
+
+if __name__ == "__main__":
+    from lab.harness.runner import experiment_script_main
+
+    sys.exit(experiment_script_main(EXPERIMENT.name))

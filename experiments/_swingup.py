@@ -25,7 +25,7 @@ from lab.domains.pendulum.dynamics import PendulumDynamics
 from lab.harness import Condition, GoldenTolerance, Records, Scale
 from lab.harness.plots import learning_curves
 from lab.learners.ctd.agent import CTDAgent
-from lab.learners.ctd.critics import LinearCritic, PeriodicRBF, RFWRCritic
+from lab.learners.ctd.critics import FieldTDCritic, LinearCritic, PeriodicRBF, RFWRCritic
 from lab.learners.ctd.dyna import learning_run
 from lab_experiments._critic_diagnostics import (DIAGNOSTICS, GREEDY_DIAGNOSTICS, critic_measures, diagnostic_grid,
                                                 greedy_measures, true_value)
@@ -122,13 +122,14 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
     are seeded from ``seed``.
 
     Components can be swapped, alone or together, to find what limits learning: ``critic="rbf"``
-    (Doya's linear critic on a periodic RBF grid), ``model="true"`` (the pendulum's equations,
+    (Doya's linear critic on a periodic RBF grid), ``critic="fields"`` (RFWR's local linear
+    fields learned by Doya's TD gradient step, :class:`FieldTDCritic`, at the RBF critic's η), ``model="true"`` (the pendulum's equations,
     :class:`~lab.domains.pendulum.dynamics.PendulumDynamics`) and ``control="value_gradient"``
     (u* acts instead of the actor). A primed model needs ``model="rfwr"``. ``critic_options``
     go to the critic's constructor, ``agent_kwargs`` to :class:`CTDAgent`'s (``c``,
     ``noise_sigma`` ...)."""
-    if critic not in ("rfwr", "rbf"):
-        raise ValueError(f"critic must be 'rfwr' or 'rbf', got {critic!r}")
+    if critic not in ("rfwr", "rbf", "fields"):
+        raise ValueError(f"critic must be 'rfwr', 'rbf' or 'fields', got {critic!r}")
     if model not in ("rfwr", "true"):
         raise ValueError(f"model must be 'rfwr' or 'true', got {model!r}")
     if prime_model and model != "rfwr":
@@ -137,6 +138,8 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
     options = dict(critic_options or {})
     if critic == "rfwr":
         value = RFWRCritic(seed=int(seeds[0]), **options)
+    elif critic == "fields":
+        value = FieldTDCritic(**{"eta": RBF_CRITIC_ETA, **options})
     else:
         features = PeriodicRBF()
         value = LinearCritic(features, features.n_features, **{"eta": RBF_CRITIC_ETA, **options})

@@ -10,10 +10,19 @@ the states each trial visited (``_critic_diagnostics.GREEDY_DIAGNOSTICS``): how 
 critic's greedy torque has the sign of V*'s, the mean torque difference (N m), and the cosine
 between ∇V and ∇V*; beside the grid error and T_up.
 
-Conditions: each critic (``rfwr``: today's; ``rbf``: Doya's) in CTD from scratch and in DYNA
-with the model primed from the teacher's demonstrations (five mental trials per real trial),
-both with the learned RFWR model and the value-gradient policy acting (swingup-rbf-learner's
-learner, the critic swapped). The variants of issue 38's item 2 join as further conditions.
+Conditions: each critic in CTD from scratch and in DYNA with the model primed from the teacher's
+demonstrations (five mental trials per real trial), all with the learned RFWR model and the
+value-gradient policy acting (swingup-rbf-learner's learner, the critic swapped). Critics:
+``rfwr`` (today's), ``rbf`` (Doya's), and issue 38's item 2 variants: ``fields`` (RFWR's local
+linear fields learned by Doya's TD gradient step with traces,
+``lab.learners.ctd.critics.FieldTDCritic``, at the RBF critic's η).
+
+The claims are item 1's (what separates the RBF critic from the RFWR one). Item 3's target for a
+variant, against the RBF critic on these seeds, is in metrics.json's ``target`` (computed from
+the runs): in DYNA primed, at least as many runs reaching T_up > 45 s within ``TARGET_TRIALS``
+real trials (``trials_to_45s`` ≤ 10); from scratch in CTD, the median trials to 45 s at least
+as fast (its order-statistic interval's low end at or below the RBF critic's high end:
+"intervals overlapping or better").
 
 Seeds: job seed k runs development seed ``DEVELOPMENT_SEED + k`` (1000, 1001, ...), never the
 experiments' 0-9, so that a critic chosen here is tested on seeds it was not chosen on.
@@ -28,7 +37,7 @@ import numpy as np
 from lab.harness import Condition, Experiment, Records, Scale, claim
 from lab.harness.plots import learning_curves
 from lab.harness.readme import claims_tally
-from lab.harness.stats import all_of, compare_means, equivalent_means
+from lab.harness.stats import all_of, compare_means, equivalent_means, median_ci
 from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, MENTAL_TRIALS, TRIAL_SECONDS, critic_figure, swingup_record,
                                       time_up_figure)
 
@@ -36,7 +45,8 @@ DEVELOPMENT_SEED = 1000  # issue 38: "development seeds only (1000+, never the e
 LEARNER = {"model": "rfwr", "control": "value_gradient"}  # swingup-rbf-learner's, the critic swapped
 PROTOCOLS = {"ctd": {"prime_model": False, "mental_trials": 0},
              "dyna_primed": {"prime_model": True, "mental_trials": MENTAL_TRIALS}}
-CRITICS = ("rfwr", "rbf")
+CRITICS = ("rfwr", "rbf", "fields")  # today's RFWR critic, Doya's RBF critic, and item 2's variants
+TARGET_TRIALS = 10  # issue 38's target: "reaches T_up > 45 s ... within 10 real trials"
 # The grid error's margin for "alike": a tenth of its scale (the error of V = 0 on the grid is ~0.5;
 # swingup-ablation's two critics differ by up to 0.08 between conditions of one critic).
 GRID_ERROR_MARGIN = 0.05
@@ -111,6 +121,28 @@ def gradient_cosine_separates(records: Records):
     return decision, {"rbf_minus_rfwr": _differences(records, "gradient_cosine_final")}
 
 
+def aggregates(records: Records) -> dict:
+    """Item 3's target for each critic against the RBF critic (module docstring)."""
+    present = [c.name for c in CONDITIONS if c.name in records.conditions]
+    reached = {c: int(np.sum(records.metric(c, "trials_to_45s") <= TARGET_TRIALS)) for c in present}
+    median = {c: median_ci(records.metric(c, "trials_to_45s")) for c in present}
+    target = {}
+    for critic in CRITICS:
+        dyna, ctd = _name(critic, "dyna_primed"), _name(critic, "ctd")
+        if critic == "rbf" or not {dyna, ctd, "rbf_dyna_primed", "rbf_ctd"} <= set(present):
+            continue
+        target[critic] = {
+            "dyna_primed_runs_within_10": reached[dyna], "rbf_dyna_primed_runs_within_10": reached["rbf_dyna_primed"],
+            "dyna_primed_as_often_as_rbf": reached[dyna] >= reached["rbf_dyna_primed"],
+            "ctd_median_trials_to_45s": [median[ctd]["median"], median[ctd]["median_ci_low"], median[ctd]["median_ci_high"]],
+            "rbf_ctd_median_trials_to_45s": [median["rbf_ctd"]["median"], median["rbf_ctd"]["median_ci_low"],
+                                             median["rbf_ctd"]["median_ci_high"]],
+            "ctd_as_fast_as_rbf": median[ctd]["median_ci_low"] <= median["rbf_ctd"]["median_ci_high"],
+        }
+        target[critic]["met"] = target[critic]["dyna_primed_as_often_as_rbf"] and target[critic]["ctd_as_fast_as_rbf"]
+    return {"runs_within_10_trials": reached, "target": target}
+
+
 # ---------------------------------------------------------------------------------- figures
 
 
@@ -152,8 +184,31 @@ def readme_paragraph(metrics: dict) -> str:
         f"{final('rbf_dyna_primed', 'greedy_sign_agreement')}, RFWR {final('rfwr_dyna_primed', 'greedy_sign_agreement')}). "
         f"Runs reaching T_up > {GOOD_TIME_UP:.0f} s: RBF {reached['rbf_ctd']} (CTD) and {reached['rbf_dyna_primed']} "
         f"(DYNA primed), RFWR {reached['rfwr_ctd']} and {reached['rfwr_dyna_primed']}. "
-        f"{claims_tally(metrics['claims']).capitalize()}."
+        f"{claims_tally(metrics['claims']).capitalize()}." + _target_sentence(metrics, reached)
     )
+
+
+def _target_sentence(metrics: dict, reached: dict) -> str:
+    """The variants against issue 38's target, as metrics.json's ``target`` has it."""
+    sentences = []
+    for critic, t in metrics["metrics"].get("target", {}).items():
+        if critic == "rfwr":
+            continue
+        median, rbf = t["ctd_median_trials_to_45s"], t["rbf_ctd_median_trials_to_45s"]
+        sentences.append(
+            f" The `{critic}` critic (RFWR's fields by the TD gradient step) {'meets' if t['met'] else 'misses'} item 3's "
+            f"target: in DYNA primed {t['dyna_primed_runs_within_10']} runs reach {GOOD_TIME_UP:.0f} s within "
+            f"{TARGET_TRIALS} real trials against the RBF critic's {t['rbf_dyna_primed_runs_within_10']}; from scratch "
+            f"the median trials to {GOOD_TIME_UP:.0f} s is {_trials(median)} against {_trials(rbf)} (runs reaching it at all: "
+            f"{reached[_name(critic, 'ctd')]} in CTD, {reached[_name(critic, 'dyna_primed')]} in DYNA primed).")
+    return "".join(sentences)
+
+
+def _trials(interval: list) -> str:
+    def one(v: float | None) -> str:  # metrics.json stores a never reached (inf) or unbounded end as None
+        return "∞" if v is None or v == float("inf") else f"{v:.0f}"
+
+    return f"{one(interval[0])} [{one(interval[1])}, {one(interval[2])}]"
 
 
 EXPERIMENT = Experiment(
@@ -174,6 +229,7 @@ EXPERIMENT = Experiment(
     run=run,
     figures=(figure_time_up, figure_greedy, critic_figure),
     claims=(grid_error_alike, greedy_sign_separates, gradient_cosine_separates),
+    aggregates=aggregates,
     summary=readme_paragraph,
     golden=GOLDEN,
 )

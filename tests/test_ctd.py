@@ -11,7 +11,7 @@ import lab.harness  # installs lab_experiments, the experiment helpers' package
 from lab.domains.pendulum.dynamics import PendulumDynamics
 from lab.learners.ctd.actor import LowPassNoise
 from lab.learners.ctd.agent import CTDAgent, value_gradient_action
-from lab.learners.ctd.critics import LinearCritic, PeriodicRBF, RFWRCritic, td_error
+from lab.learners.ctd.critics import FieldTDCritic, LinearCritic, PeriodicRBF, RFWRCritic, td_error
 from lab.learners.ctd.models import RFWRModel
 from lab.learners.ctd.state import wrap_state
 from lab.rollout import rollout
@@ -59,6 +59,58 @@ def test_linear_critic_converges_to_known_value_of_linear_system():
     assert -critic.w_[0] == pytest.approx(k_exact, rel=0.01)
     assert critic.value(np.array([0.5])) == pytest.approx(-k_exact * 0.25, rel=0.01)
     np.testing.assert_allclose(critic.gradient(np.array([0.5])), [-2 * k_exact * 0.5], rtol=0.01)
+
+
+def _train_on_a_damped_oscillator(critic, trajectories: int, seed: int = 0):
+    """``x_dot = A x`` (a damped oscillator, the fixed policy folded in), ``r = -xᵀ Q x``:
+    3 s trajectories from ``x0 ~ U(-1, 1)²``, stepped exactly at Δt = 1/60 s. Returns the
+    states of a 17 x 17 grid over [-0.8, 0.8]² and the true ``V = -xᵀ P x`` there, with P from
+    the Lyapunov equation of ``A - I/(2τ)``."""
+    import scipy.linalg
+
+    A, Q = np.array([[0.0, 1.0], [-1.0, -0.5]]), 0.5 * np.eye(2)
+    P = scipy.linalg.solve_continuous_lyapunov((A - np.eye(2) / (2 * TAU)).T, -Q)
+    step = scipy.linalg.expm(A * DT)
+    rng = np.random.default_rng(seed)
+    for _ in range(trajectories):
+        critic.reset()
+        x = rng.uniform(-1.0, 1.0, 2)
+        for _ in range(180):
+            xn = step @ x
+            critic.update(x, float(-x @ Q @ x), xn, dt=DT, tau=TAU, kappa=KAPPA)
+            x = xn
+    g = np.linspace(-0.8, 0.8, 17)
+    grid = np.array([[a, b] for a in g for b in g])
+    return grid, -np.einsum("ni,ij,nj->n", grid, P, grid)
+
+
+def test_field_td_critic_learns_a_linear_systems_quadratic_value():
+    """RFWR's fields learned by the TD gradient step (issue 38): after 200 trajectories the
+    grid RMSE against the true V is below 0.04, a fifth of V = 0's 0.20 (measured: 0.018 with
+    15 fields at D = 10, η = 5; 0.041 after 50 trajectories, so the bound is also a rate)."""
+    critic = FieldTDCritic(eta=5.0, norm_in=(1.0, 1.0), init_D=10.0)
+    grid, truth = _train_on_a_damped_oscillator(critic, 200)
+    error = float(np.sqrt(np.mean((np.array([critic.value(x) for x in grid]) - truth) ** 2)))
+    assert float(np.sqrt(np.mean(truth**2))) > 0.19  # V = 0's error: the scale of the bound
+    assert error < 0.04 and 5 <= critic.n_fields <= 40
+    again = FieldTDCritic(eta=5.0, norm_in=(1.0, 1.0), init_D=10.0)
+    _train_on_a_damped_oscillator(again, 200)
+    assert np.array_equal(again.params_, critic.params_) and np.array_equal(again.centers_, critic.centers_)
+
+
+def test_field_td_critic_gradient_is_its_values_and_a_new_field_keeps_v():
+    critic = FieldTDCritic(eta=5.0, norm_in=(1.0, 3.0), init_D=25.0)
+    _train_on_a_damped_oscillator(critic, 20, seed=3)
+    for x in (np.array([0.1, -0.2]), np.array([-0.35, 0.6])):
+        h = 1e-6
+        numeric = [(critic.value(x + h * e) - critic.value(x - h * e)) / (2 * h) for e in np.eye(2)]
+        np.testing.assert_allclose(critic.gradient(x), numeric, rtol=1e-5, atol=1e-8)
+    far = np.array([3.0, 3.0])  # no field near: V = 0 and nothing is covered there
+    assert not critic.covers(far) and critic.value(far) == 0.0 and np.array_equal(critic.gradient(far), [0.0, 0.0])
+    edge = np.array([0.9, 0.0])
+    before, fields = critic.value(edge), critic.n_fields
+    critic._add_field(edge)
+    assert critic.n_fields == fields + 1 and critic.value(edge) == pytest.approx(before, abs=1e-12)
 
 
 def test_linear_critic_trace_follows_euler_equations():

@@ -12,6 +12,11 @@
   Atkeson trained RFWR value functions (001 §2.1.1: "The V-function ... incrementally learned
   by ... RFWR").
 
+- :class:`FieldTDCritic` keeps RFWR's representation (receptive fields placed where no field is
+  active, each a local linear model) but learns it as :class:`LinearCritic` learns: by Doya's
+  CTD with eligibility traces on the fields' offsets and slopes, a step by the TD error instead
+  of RFWR's recursive least squares towards a target (issue 38, item 2's first variant).
+
 The agent hands its critic the wrapped state of :mod:`lab.learners.ctd.state`.
 """
 
@@ -27,7 +32,7 @@ from numpy.typing import ArrayLike
 from lab.angles import wrap_angle
 from lab.learners.rfwr import RFWR
 
-__all__ = ["Critic", "LinearCritic", "PeriodicRBF", "RFWRCritic", "td_error"]
+__all__ = ["Critic", "FieldTDCritic", "LinearCritic", "PeriodicRBF", "RFWRCritic", "td_error"]
 
 
 def td_error(r: float, v_prev: float, v: float, dt: float, tau: float) -> float:
@@ -270,4 +275,111 @@ class RFWRCritic:
             for k, xj in enumerate(reversed(self._queue), start=1):
                 self.rfwr_.update(xj, [self.value(xj) + decay**k * dt * delta])
             self._queue.append(x_prev.copy())
+        return delta
+
+
+class FieldTDCritic:
+    """``V(x) = Σ_k w̄_k(x) (b_k + β_kᵀ z_k)``, ``z_k = (x − c_k) / norm_in``, ``w̄`` the fields'
+    normalised Gaussian weights ``w_k = exp(−z_kᵀ D z_k / 2)``: RFWR's local linear models
+    (a field is added at a visited state where no field has ``w > w_gen``, with RFWR's initial
+    metric ``D = init_D``, kept), learned by Doya's CTD with eligibility traces on every
+    field's ``(b, β)`` exactly as :class:`LinearCritic` learns its weights (the features being
+    ``w̄_k`` and ``w̄_k z_k``): ``e ← e + Δt (−e/κ + ∂V/∂θ(x_{t−Δt}))``, ``θ ← θ + Δt η δ e``.
+
+    Issue 38's first candidate for an RFWR critic that learns as the RBF critic does: RFWR's
+    local RLS averages its targets over its memory, so a target that moves as V is learned
+    moves it by little; a gradient step moves it by η Δt δ every step. A new field starts at
+    ``b = V(x)`` (so adding it leaves V where it was) and ``β = 0``. ``δ`` and V are read with
+    values clipped to ``value_bounds`` (as :class:`RFWRCritic`). Weights below RFWR's activity
+    threshold (1e-3) count as 0.
+
+    Args:
+        n_in: state dimension.
+        eta: learning rate η (1/s); default 5, the RBF critic's (``RBF_CRITIC_ETA``).
+        norm_in, init_D, w_gen: as :class:`~lab.learners.rfwr.RFWR`'s (defaults: the RFWR
+            critic's ``norm_in = (1, 3)``, RFWR's ``init_D = 25`` and ``w_gen = 0.2``).
+        max_fields: a bound on the number of fields (an error beyond it: a sign of a state
+            that runs away, not of a value function that needs them).
+        value_bounds: ``(low, high)`` or None.
+    """
+
+    def __init__(self, n_in: int = 2, *, eta: float = 5.0, norm_in: ArrayLike = (1.0, 3.0),
+                 init_D: float = 25.0, w_gen: float = 0.2, max_fields: int = 5000,
+                 value_bounds: tuple[float, float] | None = (-1.0, 1.0)) -> None:
+        self.n_in = int(n_in)
+        self.eta = float(eta)
+        self.norm_in = np.broadcast_to(np.asarray(norm_in, dtype=np.float64), (self.n_in,)).copy()
+        self.init_D = float(init_D)
+        self.w_gen = float(w_gen)
+        self.max_fields = int(max_fields)
+        if value_bounds is not None and not value_bounds[0] < value_bounds[1]:
+            raise ValueError(f"value_bounds must be (low, high) with low < high, got {value_bounds}")
+        self.value_bounds = value_bounds
+        self.centers_ = np.zeros((0, self.n_in))
+        self.params_ = np.zeros((0, 1 + self.n_in))  # per field: b, then β
+        self.e_ = np.zeros_like(self.params_)
+
+    @property
+    def n_fields(self) -> int:
+        return int(self.centers_.shape[0])
+
+    def _weights(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(w (K,), z (K, n))`` at ``x``, w cut below RFWR's activity threshold."""
+        z = (x[None, :] - self.centers_) / self.norm_in
+        w = np.exp(-0.5 * self.init_D * np.sum(z * z, axis=1))
+        return np.where(w > 1e-3, w, 0.0), z
+
+    def _features(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(φ (K, 1 + n), w, z)``: ``φ_k = w̄_k [1, z_k]`` (0 where no field is active)."""
+        w, z = self._weights(x)
+        total = w.sum()
+        bar = w / total if total > 0 else w
+        return bar[:, None] * np.column_stack([np.ones(len(w)), z]), w, z
+
+    def _clip(self, v: float) -> float:
+        return v if self.value_bounds is None else min(max(v, self.value_bounds[0]), self.value_bounds[1])
+
+    def value(self, x) -> float:
+        phi, _, _ = self._features(np.asarray(x, dtype=np.float64).reshape(-1))
+        return self._clip(float(np.sum(phi * self.params_)))
+
+    def gradient(self, x) -> np.ndarray:
+        """∂V/∂x of the unclipped V (the policy's ascent direction)."""
+        x = np.asarray(x, dtype=np.float64).reshape(-1)
+        w, z = self._weights(x)
+        total = w.sum()
+        if total <= 0:
+            return np.zeros(self.n_in)
+        b, beta = self.params_[:, 0], self.params_[:, 1:]
+        local = b + np.sum(beta * z, axis=1)  # each field's prediction
+        dw = -(w * self.init_D)[:, None] * z / self.norm_in  # ∂w_k/∂x
+        bar = w / total
+        value = float(bar @ local)
+        # V = Σ w_k y_k / Σ w_k: ∂V/∂x = Σ [∂w_k (y_k − V) + w_k ∂y_k] / Σ w
+        return (local - value) @ dw / total + bar @ (beta / self.norm_in)
+
+    def covers(self, x) -> bool:
+        return bool(self._weights(np.asarray(x, dtype=np.float64).reshape(-1))[0].sum() > 0)
+
+    def reset(self) -> None:
+        """Clear the eligibility traces (the fields and their parameters are kept)."""
+        self.e_ = np.zeros_like(self.params_)
+
+    def _add_field(self, x: np.ndarray) -> None:
+        if self.n_fields >= self.max_fields:
+            raise RuntimeError(f"FieldTDCritic: more than max_fields = {self.max_fields} fields; the states run away")
+        v = self.value(x)
+        self.centers_ = np.vstack([self.centers_, x[None, :]])
+        self.params_ = np.vstack([self.params_, np.r_[v, np.zeros(self.n_in)][None, :]])
+        self.e_ = np.vstack([self.e_, np.zeros((1, 1 + self.n_in))])
+
+    def update(self, x_prev, r, x, *, dt, tau, kappa) -> float:
+        x_prev = np.asarray(x_prev, dtype=np.float64).reshape(-1)
+        x = np.asarray(x, dtype=np.float64).reshape(-1)
+        if self.n_fields == 0 or self._weights(x_prev)[0].max() <= self.w_gen:
+            self._add_field(x_prev)
+        phi_prev, _, _ = self._features(x_prev)
+        delta = td_error(r, self._clip(float(np.sum(phi_prev * self.params_))), self.value(x), dt, tau)
+        self.e_ += dt * (-self.e_ / kappa + phi_prev)
+        self.params_ += dt * self.eta * delta * self.e_
         return delta

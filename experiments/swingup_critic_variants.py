@@ -15,7 +15,9 @@ demonstrations (five mental trials per real trial), all with the learned RFWR mo
 value-gradient policy acting (swingup-rbf-learner's learner, the critic swapped). Critics:
 ``rfwr`` (today's), ``rbf`` (Doya's), and issue 38's item 2 variants: ``fields`` (RFWR's local
 linear fields learned by Doya's TD gradient step with traces,
-``lab.learners.ctd.critics.FieldTDCritic``, at the RBF critic's η).
+``lab.learners.ctd.critics.FieldTDCritic``, at the RBF critic's η) and ``replay`` (today's RFWR
+critic with replayed λ-returns: its fit at each trial's end runs 3 passes over the last 6 trials,
+real and mental, the targets recomputed with the current V before each pass).
 
 The claims are item 1's (what separates the RBF critic from the RFWR one). Item 3's target for a
 variant, against the RBF critic on these seeds, is in metrics.json's ``target`` (computed from
@@ -45,7 +47,17 @@ DEVELOPMENT_SEED = 1000  # issue 38: "development seeds only (1000+, never the e
 LEARNER = {"model": "rfwr", "control": "value_gradient"}  # swingup-rbf-learner's, the critic swapped
 PROTOCOLS = {"ctd": {"prime_model": False, "mental_trials": 0},
              "dyna_primed": {"prime_model": True, "mental_trials": MENTAL_TRIALS}}
-CRITICS = ("rfwr", "rbf", "fields")  # today's RFWR critic, Doya's RBF critic, and item 2's variants
+# Each critic by its swing_up agent options: today's RFWR critic, Doya's RBF critic, and item 2's variants.
+CRITICS = {
+    "rfwr": {"critic": "rfwr"},
+    "rbf": {"critic": "rbf"},
+    "fields": {"critic": "fields"},
+    # the λ-return fit over the last 6 trials (one real and its 5 mental in DYNA), 3 passes, the
+    # targets recomputed with the current V before each (ours: the smallest memory that holds a
+    # DYNA round, and passes enough to move a target by more than one RFWR average)
+    "replay": {"critic": "rfwr", "critic_options": {"replay_trials": 6, "replay_passes": 3}},
+}
+VARIANT_NAMES = {"fields": "RFWR's fields by the TD gradient step", "replay": "RFWR with replayed λ-returns"}
 TARGET_TRIALS = 10  # issue 38's target: "reaches T_up > 45 s ... within 10 real trials"
 # The grid error's margin for "alike": a tenth of its scale (the error of V = 0 on the grid is ~0.5;
 # swingup-ablation's two critics differ by up to 0.08 between conditions of one critic).
@@ -56,8 +68,8 @@ def _name(critic: str, protocol: str) -> str:
     return f"{critic}_{protocol}"
 
 
-CONDITIONS = tuple(Condition(_name(critic, protocol), {"critic": critic, **options})
-                   for protocol, options in PROTOCOLS.items() for critic in CRITICS)
+CONDITIONS = tuple(Condition(_name(critic, protocol), {**agent, **options})
+                   for protocol, options in PROTOCOLS.items() for critic, agent in CRITICS.items())
 
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
@@ -196,7 +208,7 @@ def _target_sentence(metrics: dict, reached: dict) -> str:
             continue
         median, rbf = t["ctd_median_trials_to_45s"], t["rbf_ctd_median_trials_to_45s"]
         sentences.append(
-            f" The `{critic}` critic (RFWR's fields by the TD gradient step) {'meets' if t['met'] else 'misses'} item 3's "
+            f" The `{critic}` critic ({VARIANT_NAMES[critic]}) {'meets' if t['met'] else 'misses'} item 3's "
             f"target: in DYNA primed {t['dyna_primed_runs_within_10']} runs reach {GOOD_TIME_UP:.0f} s within "
             f"{TARGET_TRIALS} real trials against the RBF critic's {t['rbf_dyna_primed_runs_within_10']}; from scratch "
             f"the median trials to {GOOD_TIME_UP:.0f} s is {_trials(median)} against {_trials(rbf)} (runs reaching it at all: "

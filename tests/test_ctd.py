@@ -283,6 +283,29 @@ def test_ctd_agent_on_pendulum_is_deterministic_and_finite():
     assert not np.array_equal(different, actions[: len(different)])
 
 
+def test_replayed_lambda_returns_bring_the_rfwr_critic_nearer_the_value_it_follows():
+    """Issue 38's replayed λ-returns on a 2 s path along which r = -0.5 always (so V = -0.5 τ
+    = -0.5 everywhere, the λ-returns' fixed point). RFWR's averaged targets approach it slowly;
+    three passes over the last three trials, the targets recomputed each time, faster. Measured
+    after 4 trials, the mean |V + 0.5| over the path: 0.406 with one fit per trial (today's
+    default), 0.345 replayed; we assert a gap of at least 0.03, and the same order after 8."""
+    path = np.column_stack([np.linspace(-1.0, 1.0, 121), np.zeros(121)])
+
+    def error(trials: int, **replay) -> float:
+        critic = RFWRCritic(seed=0, **replay)
+        for _ in range(trials):
+            critic.record(path[:-1], np.full(120, -0.5), path[1:], dt=DT, tau=TAU, kappa=KAPPA)
+            critic.end_trial()
+        return float(np.mean(np.abs(np.array([critic.value(x) for x in path]) + 0.5)))
+
+    replay = {"replay_trials": 3, "replay_passes": 3}
+    assert error(4, **replay) < error(4) - 0.03
+    assert error(8, **replay) < error(8) < error(4)
+    assert error(4, **replay) == error(4, **replay)  # deterministic
+    with pytest.raises(ValueError, match="replay_passes must be an integer >= 1, got 0"):
+        RFWRCritic(replay_passes=0)
+
+
 def test_agent_validates_arguments():
     with pytest.raises(ValueError):
         CTDAgent(**PENDULUM, control="greedy")

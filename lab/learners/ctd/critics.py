@@ -175,6 +175,9 @@ class RFWRCritic:
         n_in: state dimension (2 for the pendulum).
         trace_steps: length of the state queue (0 disables it).
         value_bounds: ``(low, high)`` or None (no clipping).
+        replay_trials, replay_passes: the λ-return fit's memory (trials, the last one included)
+            and its passes over it, each with the targets recomputed (``end_trial``). Default 1
+            and 1: one fit of the trial just ended.
         norm_in, init_D, **rfwr_kwargs: passed to :class:`~lab.learners.rfwr.RFWR`. Default
             ``norm_in = (1, 3)`` (ours: ~the spread of θ and of θ̇ during a swing).
     """
@@ -182,11 +185,16 @@ class RFWRCritic:
     def __init__(self, n_in: int = 2, *, target: str = "lambda_return", trace_steps: int = 0,
                  value_bounds: tuple[float, float] | None = (-1.0, 1.0),
                  norm_in: ArrayLike = (1.0, 3.0), init_D: float | ArrayLike = 25.0, seed: int = 0,
-                 **rfwr_kwargs: Any) -> None:
+                 replay_trials: int = 1, replay_passes: int = 1, **rfwr_kwargs: Any) -> None:
         if target not in ("td", "lambda_return"):
             raise ValueError(f"target must be 'td' or 'lambda_return', got {target!r}")
         if trace_steps < 0:
             raise ValueError(f"trace_steps must be >= 0, got {trace_steps}")
+        for name, count in (("replay_trials", replay_trials), ("replay_passes", replay_passes)):
+            if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {count!r}")
+        self.replay_trials, self.replay_passes = replay_trials, replay_passes
+        self._replay: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=replay_trials)
         self.target = target
         self._constants: tuple[float, float, float] | None = None
         if value_bounds is not None and not value_bounds[0] < value_bounds[1]:
@@ -232,14 +240,26 @@ class RFWRCritic:
         self._trial.clear()
 
     def end_trial(self) -> None:
-        """With ``target="lambda_return"``: fit V to the trial's λ-returns (see the class doc)."""
+        """With ``target="lambda_return"``: fit V to the trial's λ-returns (see the class doc).
+        With ``replay_trials`` > 1 the last that many trials (real and mental) are kept, and
+        with ``replay_passes`` > 1 their λ-returns are recomputed with the current V and fitted
+        again that many times (issue 38's replayed λ-returns: a target that follows V as it is
+        learned, where one fit per trial leaves RFWR's averaged target behind)."""
         if self.target != "lambda_return" or not self._trial:
             self._trial.clear()
             return
+        self._replay.append(tuple(np.concatenate(parts) for parts in zip(*self._trial)))
+        self._trial.clear()
+        for _ in range(self.replay_passes):
+            fits = [self._lambda_returns(X, rewards, X_next) for X, rewards, X_next in self._replay]
+            self.rfwr_.update_batch(np.concatenate([X for X, _ in fits]), np.concatenate([g for _, g in fits])[:, None],
+                                    shuffle=True)
+
+    def _lambda_returns(self, X: np.ndarray, rewards: np.ndarray, X_next: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(X, G)``: a trial's states and their λ-returns under the current V."""
         dt, tau, kappa = self._constants
         gamma = 1.0 - dt / tau
         lam = (1.0 - dt / kappa) / (1.0 - dt / tau)  # REFERENCES: the discrete trace decay
-        X, rewards, X_next = (np.concatenate(parts) for parts in zip(*self._trial))
         v_next = self.rfwr_.predict(X_next)[:, 0]
         if self.value_bounds is not None:
             v_next = np.clip(v_next, *self.value_bounds)
@@ -250,8 +270,7 @@ class RFWRCritic:
             returns[t] = following
         if self.value_bounds is not None:
             returns = np.clip(returns, *self.value_bounds)
-        self.rfwr_.update_batch(X, returns[:, None], shuffle=True)
-        self._trial.clear()
+        return X, returns
 
     def record(self, X_prev: np.ndarray, rewards: np.ndarray, X: np.ndarray, *, dt: float, tau: float,
                kappa: float) -> None:

@@ -197,13 +197,6 @@ def _best(records: Records, conditions: list[str]) -> tuple[str, dict]:
     return name, stats[name]
 
 
-def _paired_by_seed(records: Records, a: str, b: str, metric: str = "balance_s") -> tuple[np.ndarray, np.ndarray]:
-    """``metric`` of conditions ``a`` and ``b`` over the seeds both ran, in seed order."""
-    va, vb = (dict(zip(records.seeds(c), records.metric(c, metric))) for c in (a, b))
-    seeds = sorted(set(va) & set(vb))
-    return np.array([va[s] for s in seeds]), np.array([vb[s] for s in seeds])
-
-
 @claim("dual_dynamic_beats_reactive_closed_loop",
        "A dynamic policy (000) identifies the internal state 001's person uses, so it balances where a reactive one cannot.",
        expected="some dynamic policy balances longer in closed loop (after the dagger_demo_seconds demonstration) than "
@@ -217,7 +210,7 @@ def dynamic_beats_reactive(records: Records):
     reactive, r = _best(records, _policy_conditions(learners=REACTIVE))
     level = LEVEL / len(DYNAMIC)
     decision = any_of({
-        dyn: all_of({rea: compare_means(*_paired_by_seed(records, dyn, rea), claim="greater", paired=True, level=level)
+        dyn: all_of({rea: compare_means(*records.paired(dyn, rea, "balance_s"), claim="greater", paired=True, level=level)
                      for rea in _policy_conditions(learners=REACTIVE)})
         for dyn in _policy_conditions(learners=DYNAMIC)})
     return decision, {"best_dynamic": dynamic, "dynamic_mean_s": d["mean"], "dynamic_ci": [d["ci_low"], d["ci_high"]],

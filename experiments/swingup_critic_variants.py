@@ -80,19 +80,13 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
 # ---------------------------------------------------------------------------------- claims
 
 
-def _paired(records: Records, metric: str, a: str, b: str) -> tuple[np.ndarray, np.ndarray]:
-    """``metric`` of conditions ``a`` and ``b`` over the seeds both ran, in seed order (a seed's
-    two conditions share the development seed: the same noise and start draws)."""
-    va, vb = (dict(zip(records.seeds(c), records.metric(c, metric))) for c in (a, b))
-    seeds = sorted(set(va) & set(vb))
-    return np.array([va[s] for s in seeds]), np.array([vb[s] for s in seeds])
-
-
-def _differences(records: Records, metric: str) -> dict:
-    """Per protocol, the mean over runs of ``metric``(rbf) − ``metric``(rfwr)."""
-    return {protocol: float(np.mean(np.subtract(*_paired(records, metric, _name("rbf", protocol),
-                                                         _name("rfwr", protocol)))))
-            for protocol in PROTOCOLS}
+def _rbf_against_rfwr(records: Records, metric: str, test) -> tuple:
+    """``test(rbf, rfwr)`` of ``metric`` in each protocol, paired by development seed (a seed's
+    conditions share its noise and start draws), all of which must hold; and per protocol the
+    mean over runs of RBF's minus RFWR's."""
+    pairs = {protocol: records.paired(_name("rbf", protocol), _name("rfwr", protocol), metric) for protocol in PROTOCOLS}
+    return (all_of({protocol: test(*pair) for protocol, pair in pairs.items()}),
+            {"rbf_minus_rfwr": {protocol: float(np.mean(np.subtract(*pair))) for protocol, pair in pairs.items()}})
 
 
 @claim("variants_grid_error_alike",
@@ -102,11 +96,12 @@ def _differences(records: Records, metric: str) -> dict:
                 f"same within ±{GRID_ERROR_MARGIN} (a tenth of the error of V = 0), by two one-sided paired t tests "
                 "at 5 % (TOST; paired by development seed); both protocols must hold")
 def grid_error_alike(records: Records):
-    decision = all_of({protocol: equivalent_means(*_paired(records, "critic_error_grid_final", _name("rbf", protocol),
-                                                           _name("rfwr", protocol)),
-                                                  margin=GRID_ERROR_MARGIN, paired=True)
-                       for protocol in PROTOCOLS})
-    return decision, {"rbf_minus_rfwr": _differences(records, "critic_error_grid_final")}
+    return _rbf_against_rfwr(records, "critic_error_grid_final",
+                             lambda rbf, rfwr: equivalent_means(rbf, rfwr, margin=GRID_ERROR_MARGIN, paired=True))
+
+
+def _rbf_above(rbf, rfwr):
+    return compare_means(rbf, rfwr, claim="greater", paired=True)
 
 
 @claim("variants_greedy_sign_separates",
@@ -115,10 +110,7 @@ def grid_error_alike(records: Records):
                 "of the sign agreement, RBF minus RFWR, above 0 (paired by development seed); both protocols must "
                 "hold")
 def greedy_sign_separates(records: Records):
-    decision = all_of({protocol: compare_means(*_paired(records, "greedy_sign_agreement_final", _name("rbf", protocol),
-                                                        _name("rfwr", protocol)), claim="greater", paired=True)
-                       for protocol in PROTOCOLS})
-    return decision, {"rbf_minus_rfwr": _differences(records, "greedy_sign_agreement_final")}
+    return _rbf_against_rfwr(records, "greedy_sign_agreement_final", _rbf_above)
 
 
 @claim("variants_gradient_cosine_separates",
@@ -127,10 +119,7 @@ def greedy_sign_separates(records: Records):
                 "of the cosine between ∇V and ∇V*, RBF minus RFWR, above 0 (paired by development seed); both "
                 "protocols must hold")
 def gradient_cosine_separates(records: Records):
-    decision = all_of({protocol: compare_means(*_paired(records, "gradient_cosine_final", _name("rbf", protocol),
-                                                        _name("rfwr", protocol)), claim="greater", paired=True)
-                       for protocol in PROTOCOLS})
-    return decision, {"rbf_minus_rfwr": _differences(records, "gradient_cosine_final")}
+    return _rbf_against_rfwr(records, "gradient_cosine_final", _rbf_above)
 
 
 def aggregates(records: Records) -> dict:

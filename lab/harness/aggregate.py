@@ -70,6 +70,13 @@ class Records:
             raise ValueError(f"no successful runs of condition {condition!r}")
         return np.array([float("nan") if r["metrics"][name] is None else r["metrics"][name] for r in rows])
 
+    def paired(self, a: str, b: str, metric: str) -> tuple[np.ndarray, np.ndarray]:
+        """``metric`` of conditions ``a`` and ``b`` over the seeds both ran, in seed order (for a
+        paired test: a seed's conditions share its draws)."""
+        va, vb = (dict(zip(self.seeds(c), self.metric(c, metric))) for c in (a, b))
+        seeds = sorted(set(va) & set(vb))
+        return np.array([va[s] for s in seeds]), np.array([vb[s] for s in seeds])
+
     def curve(self, condition: str, metric: str) -> np.ndarray:
         """``(seeds, trials)``; shorter curves are padded with NaN."""
         rows = [np.asarray(r["curves"][metric], dtype=np.float64) for r in self.of(condition)]

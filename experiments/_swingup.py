@@ -32,9 +32,9 @@ from lab_experiments._critic_diagnostics import (DIAGNOSTICS, GREEDY_DIAGNOSTICS
 
 __all__ = [
     "DT", "EARLY_TRIALS", "FINAL_TRIALS", "critic_figure", "GOLDEN", "GOOD_TIME_UP", "LEARNING_RUNS", "MENTAL_TRIALS",
-    "N_DEMONSTRATIONS", "RBF_CRITIC_ETA", "SMOOTHING", "TRIAL_SECONDS", "make_run", "mental_start", "plot_time_up",
-    "swingup_agent", "swingup_record", "teacher_demonstrations", "time_up", "time_up_figure", "trial_measures",
-    "trials_to_reach",
+    "N_DEMONSTRATIONS", "ONE_FIT", "ONE_FIT_CRITIC", "RBF_CRITIC_ETA", "RFWR_CRITIC", "SMOOTHING", "TRIAL_SECONDS",
+    "make_run", "mental_start", "one_fit_conditions", "one_fit_sentence", "plot_time_up", "rfwr_critic", "swingup_agent", "swingup_record", "teacher_demonstrations",
+    "time_up", "time_up_figure", "trial_measures", "trials_to_reach",
 ]  # fmt: skip
 
 # 001's protocol (TRIAL_SECONDS, 001: "Each trial lasted 60 seconds", is the domain's episode
@@ -49,6 +49,14 @@ EARLY_TRIALS = 3  # trials of "initial performance" (001 Fig. 2 shows it by eye)
 FINAL_TRIALS = 5  # trials averaged into final_time_up
 RBF_CRITIC_ETA = 5.0  # learning rate of the RBF critic: the one tests/test_ctd.py shows learning the swing-up
 SMOOTHING = 3  # trials in the figures' trailing mean
+# 001's learner's RFWR critic fits replayed λ-returns: at each trial's end (real or mental) 3 passes
+# over the last 6 trials, the targets recomputed with the current V before each (issue 38, chosen
+# on swingup-critic-variants' development seeds: the smallest memory that holds a DYNA round, and
+# passes enough to move a target by more than one RFWR average). ONE_FIT_CRITIC is the critic
+# before issue 38, one fit of the trial just ended, kept as a named condition beside it.
+RFWR_CRITIC = {"replay_trials": 6, "replay_passes": 3}
+ONE_FIT_CRITIC = {"replay_trials": 1, "replay_passes": 1}
+ONE_FIT = "_one_fit"  # the suffix of a condition run with ONE_FIT_CRITIC (one_fit_conditions)
 DT = 1.0 / CONTROL_RATE_HZ  # the agent's control period: the env's (001: "sampled at 60Hz")
 
 # Seeded throughout: the same versions give bit-identical curves. 1e-9 relative absorbs only
@@ -113,11 +121,17 @@ def teacher_demonstrations():
     return demonstrations
 
 
+def rfwr_critic(*, seed: int, **options) -> RFWRCritic:
+    """001's learner's RFWR critic (``RFWR_CRITIC`` over :class:`RFWRCritic`'s defaults),
+    ``options`` overriding either (``ONE_FIT_CRITIC``: the critic before issue 38)."""
+    return RFWRCritic(seed=seed, **{**RFWR_CRITIC, **options})
+
+
 def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = False, critic: str = "rfwr",
                   model: str = "rfwr", control: str = "actor", critic_options: dict | None = None,
                   demonstrations=None, **agent_kwargs) -> CTDAgent:
-    """001 §2.1.1's learner: a :class:`CTDAgent` with RFWR critic, model and actor (the actor
-    acts), primed as asked from ``demonstrations`` (default: :func:`teacher_demonstrations`),
+    """001 §2.1.1's learner: a :class:`CTDAgent` with RFWR critic (:func:`rfwr_critic`: replayed
+    λ-returns), model and actor (the actor acts), primed as asked from ``demonstrations`` (default: :func:`teacher_demonstrations`),
     at the pendulum's control period and torque limit. The agent's noise and its RFWR fields
     are seeded from ``seed``.
 
@@ -126,7 +140,7 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
     fields learned by Doya's TD gradient step, :class:`FieldTDCritic`, at the RBF critic's η), ``model="true"`` (the pendulum's equations,
     :class:`~lab.domains.pendulum.dynamics.PendulumDynamics`) and ``control="value_gradient"``
     (u* acts instead of the actor). A primed model needs ``model="rfwr"``. ``critic_options``
-    go to the critic's constructor, ``agent_kwargs`` to :class:`CTDAgent`'s (``c``,
+    go to the critic's constructor (the RFWR critic's over ``RFWR_CRITIC``), ``agent_kwargs`` to :class:`CTDAgent`'s (``c``,
     ``noise_sigma`` ...)."""
     if critic not in ("rfwr", "rbf", "fields"):
         raise ValueError(f"critic must be 'rfwr', 'rbf' or 'fields', got {critic!r}")
@@ -137,7 +151,7 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
     seeds = np.random.SeedSequence([seed, 2]).generate_state(2)
     options = dict(critic_options or {})
     if critic == "rfwr":
-        value = RFWRCritic(seed=int(seeds[0]), **options)
+        value = rfwr_critic(seed=int(seeds[0]), **options)
     elif critic == "fields":
         value = FieldTDCritic(**{"eta": RBF_CRITIC_ETA, **options})
     else:
@@ -150,6 +164,32 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
         agent.fit(teacher_demonstrations() if demonstrations is None else demonstrations,
                   actor=prime_actor, model=prime_model)
     return agent
+
+
+def one_fit_conditions(conditions: tuple[Condition, ...]) -> tuple[Condition, ...]:
+    """Each of ``conditions`` again with the critic before issue 38 (``ONE_FIT_CRITIC`` over the
+    condition's own critic options), named ``<name>_one_fit``: the change of 001's learner's
+    critic, side by side on the same seeds (for :func:`make_run`'s ``agent`` parameter)."""
+    def one_fit(condition: Condition) -> Condition:
+        agent = dict(condition.params.get("agent", {}))
+        agent["critic_options"] = {**agent.get("critic_options", {}), **ONE_FIT_CRITIC}
+        return Condition(condition.name + ONE_FIT, {**condition.params, "agent": agent})
+
+    return tuple(one_fit(condition) for condition in conditions)
+
+
+def one_fit_sentence(metrics: dict, conditions: tuple[Condition, ...]) -> str:
+    """README's side-by-side of 001's learner's critic and the one before issue 38: for each of
+    ``conditions`` that has its ``_one_fit`` twin, the runs reaching T_up > 45 s with each
+    (read from metrics.json's ``metrics`` and ``runs``; "" if no condition has its twin)."""
+    block, runs = metrics["metrics"], metrics["runs"]["per_condition"]
+    pairs = [(c.name, c.name + ONE_FIT) for c in conditions if c.name in block and c.name + ONE_FIT in block]
+    if not pairs:
+        return ""
+    counts = "; ".join(f"`{a}` {block[a]['trials_to_45s']['finite']} of {runs[a]}, one fit "
+                       f"{block[b]['trials_to_45s']['finite']} of {runs[b]}" for a, b in pairs)
+    return (f" Runs reaching T_up > {GOOD_TIME_UP:.0f} s with the critic's replayed λ-returns against the critic "
+            f"before issue 38 (one fit per trial, the `{ONE_FIT[1:]}` conditions): {counts}.")
 
 
 # ---------------------------------------------------------------------------------- jobs
@@ -225,11 +265,14 @@ def critic_figure(records: Records, out_dir: Path) -> list[Path]:
                             ylabel="fraction of the grid covered")]
 
 
-def time_up_figure(filename: str, title: str, *, xlabel: str = "trial") -> Callable[[Records, Path], list[Path]]:
-    """A figure function ``(records, out_dir) -> [path]`` drawing :func:`plot_time_up` of every
-    condition into ``out_dir / filename``."""
+def time_up_figure(filename: str, title: str, *, xlabel: str = "trial",
+                   conditions: tuple[Condition, ...] | None = None) -> Callable[[Records, Path], list[Path]]:
+    """A figure function ``(records, out_dir) -> [path]`` drawing :func:`plot_time_up` of
+    ``conditions`` (default: every condition) into ``out_dir / filename``."""
+    names = None if conditions is None else [c.name for c in conditions]
 
     def figure_time_up(records: Records, out_dir: Path) -> list[Path]:
-        return [plot_time_up(records, out_dir / filename, title=title, xlabel=xlabel)]
+        shown = None if names is None else [c for c in names if c in records.conditions]
+        return [plot_time_up(records, out_dir / filename, title=title, xlabel=xlabel, conditions=shown)]
 
     return figure_time_up

@@ -27,6 +27,8 @@ Settings 001 leaves open, one moved at a time, all components as 001's:
 - ``less_noise``: exploration noise std 0.25 instead of 0.5 inside the sigmoid. Why: near the
   top (base action ≈ 0) 0.5 jitters the torque by ≈ 2 N m over 0.1 s, and T_up is measured in
   the learning trials themselves.
+- ``lab_agent_one_fit``: the RFWR critic before issue 38, one λ-return fit per trial instead of
+  the replayed λ-returns of 001's learner (``_swingup.RFWR_CRITIC``).
 
 All from scratch, no demonstration, no mental trials, 60 s trials from hanging, the same seeds
 as swingup-ctd (so ``lab_agent`` repeats its ``scratch`` runs for the trials run here).
@@ -39,7 +41,7 @@ import sys
 from lab.harness import Condition, Experiment, Records, Scale
 from lab.harness.plots import learning_curves
 from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, SMOOTHING, TRIAL_SECONDS, critic_figure, make_run,
-                                      plot_time_up)
+                                      one_fit_conditions, plot_time_up)
 
 run = make_run()
 
@@ -60,6 +62,7 @@ CONDITIONS = (
     Condition("critic_memory", {"agent": {"critic_options": {"lambda_init": 0.99, "lambda_final": 0.999}}}),
     Condition("soft_policy", {"agent": {"c": 0.5}}),
     Condition("less_noise", {"agent": {"noise_sigma": 0.25}}),
+    *one_fit_conditions((Condition("lab_agent", {"agent": {}}),)),
 )
 
 # one figure pair per question, each with the baseline and Doya's setup for reference
@@ -68,7 +71,8 @@ FIGURE_GROUPS = {
                  ("lab_agent", "true_model", "value_gradient", "rbf_critic", "doya")),
     "two_swaps": ("two components swapped (doya: all three)",
                   ("lab_agent", "true_model_value_gradient", "rbf_true_model", "rbf_value_gradient", "doya")),
-    "settings": ("one open setting moved", ("lab_agent", "critic_memory", "soft_policy", "less_noise")),
+    "settings": ("one open setting moved", ("lab_agent", "critic_memory", "soft_policy", "less_noise",
+                                            "lab_agent_one_fit")),
 }
 
 
@@ -96,7 +100,7 @@ def _group_figures(group: str):
 _RBF_SWAPS = {"rbf_critic": "alone", "rbf_value_gradient": "with the value-gradient policy",
               "rbf_true_model": "with the true model", "doya": "in Doya's full setup"}
 _RFWR = ("lab_agent", "true_model", "value_gradient", "true_model_value_gradient", "critic_memory", "soft_policy",
-         "less_noise")
+         "less_noise", "lab_agent_one_fit")
 
 
 def readme_paragraph(metrics: dict) -> str:
@@ -132,7 +136,9 @@ def readme_paragraph(metrics: dict) -> str:
         f"critic, learned model, actor) swapped for Doya's (RBF critic, true model, value-gradient policy), alone and "
         f"in every combination, or one of our open settings moved ({n} runs of {trials} trials from scratch per "
         f"condition). With the default RFWR critic {rfwr}; with Doya's RBF critic, {rbf}. "
-        f"{reading[0].upper()}{reading[1:]}."
+        f"{reading[0].upper()}{reading[1:]}. 001's learner with the critic before issue 38 (one λ-return fit per "
+        f"trial, `lab_agent_one_fit`): {of('lab_agent_one_fit')}, against {of('lab_agent')} with its replayed "
+        f"λ-returns."
     )
 
 

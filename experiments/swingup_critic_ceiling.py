@@ -6,8 +6,8 @@ after 30 trials (grid RMSE ~0.45) than the best constant (0.34), whatever single
 Three things could limit it: RFWR's representation, the states the learner visits (its
 coverage), and its targets (the λ-returns of the policy the learner acts by, whose value V^π is
 below V* for as long as that policy is poor). Each condition here removes one, on the critic's
-default settings (``RFWRCritic()``), on seeds disjoint from Figures 2-3's and the settings
-sweep's (``SEED_OFFSET`` + run):
+default settings (001's learner's, ``_swingup.rfwr_critic``: replayed λ-returns since issue 38),
+on seeds disjoint from Figures 2-3's and the settings sweep's (``SEED_OFFSET`` + run):
 
 - ``learner``: 001's learner from scratch (``swingup_agent``), as in the settings sweep; beside
   its critic a *shadow* RFWR critic is fitted, after each trial, to V* itself at the states that
@@ -18,6 +18,9 @@ sweep's (``SEED_OFFSET`` + run):
 - ``optimal_behaviour``: an RFWR critic learning from its own λ-return targets (the learner's
   update, ``RFWRCritic.record`` and ``end_trial``) on trials acted by V*'s greedy policy with the
   learner's exploration noise: the targets when behaviour is (near) optimal.
+
+``learner_one_fit`` and ``optimal_behaviour_one_fit`` repeat the two conditions whose critic
+learns from its own targets with the critic before issue 38 (one λ-return fit per trial).
 
 Measures per trial (``_critic_diagnostics``): the error against V* on the diagnostic grid and on
 the trial's states, the coverage and the number of fields.
@@ -45,7 +48,7 @@ from lab.learners.ctd.state import wrap_state
 from lab.policy import Policy
 from lab.rollout import rollout
 from lab_experiments._critic_diagnostics import DIAGNOSTICS, critic_measures, diagnostic_grid, true_value
-from lab_experiments._swingup import swingup_agent, trial_measures
+from lab_experiments._swingup import ONE_FIT, ONE_FIT_CRITIC, rfwr_critic, swingup_agent, trial_measures
 
 SEED_OFFSET = 2000  # runs 0.. use seeds 2000..: disjoint from Figures 2-3's 0..9 and the settings sweep's 1000..
 SCORE_TRIALS = 3  # the final error: the mean over the last trials, as in swingup-critic-settings
@@ -55,7 +58,11 @@ CONDITIONS = (
     Condition("learner", {"source": "learner"}),
     Condition("supervised_region", {"source": "supervised_region"}),
     Condition("optimal_behaviour", {"source": "optimal_behaviour"}),
+    # the critic before issue 38 (one λ-return fit per trial) where the critic learns from its own targets
+    Condition("learner" + ONE_FIT, {"source": "learner", "critic_options": ONE_FIT_CRITIC}),
+    Condition("optimal_behaviour" + ONE_FIT, {"source": "optimal_behaviour", "critic_options": ONE_FIT_CRITIC}),
 )
+SOURCES = {c.name: c.source for c in CONDITIONS}
 
 
 def _fit_to_v_star(critic: RFWRCritic, states: np.ndarray) -> None:
@@ -104,8 +111,9 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
     dt = env.unwrapped.dt
     critic_seed = int(np.random.SeedSequence([run_seed, 3]).generate_state(1)[0])
     rng = np.random.default_rng(np.random.SeedSequence([run_seed, 4]))
+    critic_options = dict(condition.params.get("critic_options", {}))
     if condition.source == "learner":
-        agent = swingup_agent(seed=run_seed)
+        agent = swingup_agent(seed=run_seed, critic_options=critic_options)
         shadow = RFWRCritic(seed=critic_seed)
         shadow_measures = critic_measures(shadow)
 
@@ -132,7 +140,8 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
             critic.record(X[:-1], rewards, X[1:], dt=dt, tau=DEFAULT_TAU, kappa=DEFAULT_KAPPA)
             critic.end_trial()
 
-        curves = _critic_trials(env, RFWRCritic(seed=critic_seed), own_targets, trials, steps, run_seed)
+        curves = _critic_trials(env, rfwr_critic(seed=critic_seed, **critic_options), own_targets, trials, steps,
+                                run_seed)
     final = {f"{name}_final": float(np.mean(values[-SCORE_TRIALS:])) for name, values in curves.items()}
     return {"curves": {k: list(map(float, v)) for k, v in curves.items()}, "metrics": final}
 
@@ -168,7 +177,7 @@ def aggregates(records: Records) -> dict:
     table = {}
     for condition in records.conditions:
         names = list(DIAGNOSTICS)
-        if condition == "learner":
+        if SOURCES.get(condition) == "learner":
             names += ["shadow_error_grid", "shadow_error_visited", "time_up"]
         table[condition] = {name: _final(records, condition, name) for name in names}
     truth = true_value()(diagnostic_grid())
@@ -184,19 +193,21 @@ def figure_errors(records: Records, out_dir):
     import matplotlib.pyplot as plt
 
     truth = true_value()(diagnostic_grid())
-    lines = (("learner", "critic_error", "tab:red", "learner's critic"),
-             ("learner", "shadow_error", "tab:orange", "shadow: V* on the learner's states"),
-             ("optimal_behaviour", "critic_error", "tab:green", "own targets, V*'s greedy behaviour"),
-             ("supervised_region", "critic_error", "tab:blue", "V* on the whole region"))
+    lines = (("learner", "critic_error", "tab:red", "-", "learner's critic"),
+             ("learner", "shadow_error", "tab:orange", "-", "shadow: V* on the learner's states"),
+             ("optimal_behaviour", "critic_error", "tab:green", "-", "own targets, V*'s greedy behaviour"),
+             ("supervised_region", "critic_error", "tab:blue", "-", "V* on the whole region"),
+             ("learner" + ONE_FIT, "critic_error", "tab:red", "--", "learner's critic, one fit per trial"),
+             ("optimal_behaviour" + ONE_FIT, "critic_error", "tab:green", "--", "own targets, one fit per trial"))
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.0), dpi=120, sharey=True)
     for ax, where in zip(axes, ("grid", "visited")):
-        for condition, prefix, colour, label in lines:
+        for condition, prefix, colour, style, label in lines:
             if condition not in records.conditions:
                 continue
             curve = records.curve(condition, f"{prefix}_{where}")
             mean = curve.mean(axis=0)
             trials = np.arange(1, mean.size + 1)
-            ax.plot(trials, mean, color=colour, label=label)
+            ax.plot(trials, mean, color=colour, ls=style, label=label)
             if curve.shape[0] > 1:
                 half = 1.96 * curve.std(axis=0, ddof=1) / np.sqrt(curve.shape[0])
                 ax.fill_between(trials, mean - half, mean + half, color=colour, alpha=0.2)
@@ -248,7 +259,11 @@ def readme_paragraph(metrics: dict) -> str:
         f"the grid after the {metrics['scale']['trials']} trials, where V = 0 scores "
         f"{metrics['metrics']['grid_error_of_v_zero']:.3f} and the best constant value "
         f"{metrics['metrics']['grid_error_of_best_constant']:.3f}). Every swing-up run now logs these diagnostics per "
-        f"trial (`critic_error_grid.png`, `critic_coverage_grid.png` beside each experiment's T_up figure)."
+        f"trial (`critic_error_grid.png`, `critic_coverage_grid.png` beside each experiment's T_up figure). The critic "
+        f"is 001's learner's since issue 38 (replayed λ-returns); the critic before it (one fit per trial) ends at "
+        f"{final['learner' + ONE_FIT]['critic_error_grid']['mean']:.3f} on the grid in the learner and "
+        f"{final['optimal_behaviour' + ONE_FIT]['critic_error_grid']['mean']:.3f} on its own λ-returns under V*'s "
+        f"behaviour."
     )
 
 

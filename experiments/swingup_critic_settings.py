@@ -10,10 +10,12 @@ from Figures 2-3's (``SEED_OFFSET`` + run). Per trial each run logs the critic d
 ``_critic_diagnostics`` (error on the visited states and on a fixed grid, coverage, fields) and
 T_up, which is recorded beside the score but never ranks a setting.
 
-The grid (ours): one setting moved at a time from the defaults of ``RFWRCritic`` / ``RFWR``
-(init_D 25, penalty 1e-7, forgetting lambda 0.999 -> 0.9999, init_alpha 250, w_gen 0.2), each to
-a value below and above within the ranges Schaal & Atkeson (1998) report using; then the
-critic's target (``TARGET_SETTINGS``: the λ-return's κ) and one combination. The score is the
+The grid (ours): one setting moved at a time from the defaults of 001's learner's critic
+(``_swingup.rfwr_critic``: replayed λ-returns over ``RFWRCritic`` / ``RFWR``'s init_D 25,
+penalty 1e-7, forgetting lambda 0.999 -> 0.9999, init_alpha 250, w_gen 0.2), each to a value
+below and above within the ranges Schaal & Atkeson (1998) report using; the critic before issue
+38 (``one_fit``, no replay); then the critic's target (``TARGET_SETTINGS``: the λ-return's κ)
+and one combination. The score is the
 mean over the last ``SCORE_TRIALS`` trials of ``critic_error_grid``; ``aggregates`` rank the
 settings by it, beside the grid error of V = 0 and of the best constant value.
 """
@@ -30,13 +32,14 @@ from lab.harness import Condition, Experiment, GoldenTolerance, Records, Scale, 
 from lab.harness.plots import learning_curves, save_figure
 from lab_experiments._critic_diagnostics import critic_measures, diagnostic_grid, true_value
 from lab.learners.ctd.dyna import learning_run
-from lab_experiments._swingup import swingup_agent, trial_measures
+from lab_experiments._swingup import ONE_FIT_CRITIC, swingup_agent, trial_measures
 
 SEED_OFFSET = 1000  # runs 0.. use seeds 1000..: disjoint from Figures 2-3's 0..9
 SCORE_TRIALS = 3
 
 SETTINGS = {
     "default": {},
+    "one_fit": ONE_FIT_CRITIC,  # the critic before issue 38: one λ-return fit per trial, no replay
     "init_D_5": {"init_D": 5.0},
     "init_D_100": {"init_D": 100.0},
     "penalty_1e-4": {"penalty": 1e-4},
@@ -155,7 +158,9 @@ def readme_paragraph(metrics: dict) -> str:
         f"{metrics['scale']['trials']} trials from scratch (the mean over the last {SCORE_TRIALS}), "
         f"{runs} runs per setting on seeds disjoint from Figures 2-3; T_up recorded, never "
         f"ranking. {verdict}; V = 0 scores {metrics['metrics']['grid_error_of_v_zero']:.3f} and the best constant "
-        f"value {metrics['metrics']['grid_error_of_best_constant']:.3f} on the same grid."
+        f"value {metrics['metrics']['grid_error_of_best_constant']:.3f} on the same grid. The defaults are 001's "
+        f"learner's critic since issue 38 (replayed λ-returns); the critic before it (`one_fit`, one fit per "
+        f"trial) scores {error('one_fit')}."
     )
 
 

@@ -13,18 +13,21 @@ between ∇V and ∇V*; beside the grid error and T_up.
 Conditions: each critic in CTD from scratch and in DYNA with the model primed from the teacher's
 demonstrations (five mental trials per real trial), all with the learned RFWR model and the
 value-gradient policy acting (swingup-rbf-learner's learner, the critic swapped). Critics:
-``rfwr`` (today's), ``rbf`` (Doya's), and issue 38's item 2 variants: ``fields`` (RFWR's local
-linear fields learned by Doya's TD gradient step with traces,
-``lab.learners.ctd.critics.FieldTDCritic``, at the RBF critic's η) and ``replay`` (today's RFWR
-critic with replayed λ-returns: its fit at each trial's end runs 3 passes over the last 6 trials,
-real and mental, the targets recomputed with the current V before each pass).
+``rfwr`` (the RFWR critic before issue 38: one λ-return fit per trial), ``rbf`` (Doya's), and
+issue 38's item 2 variants: ``fields`` (RFWR's local linear fields learned by Doya's TD gradient
+step with traces, ``lab.learners.ctd.critics.FieldTDCritic``, at the RBF critic's η) and
+``replay`` (the RFWR critic with replayed λ-returns: its fit at each trial's end runs 3 passes
+over the last 6 trials, real and mental, the targets recomputed with the current V before each
+pass). ``replay`` was chosen here and is 001's learner's critic since (``_swingup.RFWR_CRITIC``).
+The choice is checked under 001's learner too (its RFWR actor acting, as in swingup-ctd and
+swingup-dyna): ``rfwr``, ``rbf`` and ``replay`` in both protocols, ``<critic>_<protocol>_actor``.
 
 The claims are item 1's (what separates the RBF critic from the RFWR one). Item 3's target for a
 variant, against the RBF critic on these seeds, is in metrics.json's ``target`` (computed from
 the runs): in DYNA primed, at least as many runs reaching T_up > 45 s within ``TARGET_TRIALS``
 real trials (``trials_to_45s`` ≤ 10); from scratch in CTD, the median trials to 45 s at least
 as fast (its order-statistic interval's low end at or below the RBF critic's high end:
-"intervals overlapping or better").
+"intervals overlapping or better"); ``target_actor`` the same with the actor acting.
 
 Seeds: job seed k runs development seed ``DEVELOPMENT_SEED + k`` (1000, 1001, ...), never the
 experiments' 0-9, so that a critic chosen here is tested on seeds it was not chosen on.
@@ -40,23 +43,28 @@ from lab.harness import Condition, Experiment, Records, Scale, claim
 from lab.harness.plots import learning_curves
 from lab.harness.readme import claims_tally
 from lab.harness.stats import all_of, compare_means, equivalent_means, median_ci
-from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, MENTAL_TRIALS, TRIAL_SECONDS, critic_figure, swingup_record,
-                                      time_up_figure)
+from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, MENTAL_TRIALS, ONE_FIT_CRITIC, RFWR_CRITIC, TRIAL_SECONDS,
+                                      critic_figure, swingup_record, time_up_figure)
 
 DEVELOPMENT_SEED = 1000  # issue 38: "development seeds only (1000+, never the experiments' 0-9)"
 LEARNER = {"model": "rfwr", "control": "value_gradient"}  # swingup-rbf-learner's, the critic swapped
 PROTOCOLS = {"ctd": {"prime_model": False, "mental_trials": 0},
              "dyna_primed": {"prime_model": True, "mental_trials": MENTAL_TRIALS}}
-# Each critic by its swing_up agent options: today's RFWR critic, Doya's RBF critic, and item 2's variants.
+# Each critic by its swing_up agent options: the RFWR critic before issue 38 (one λ-return fit per
+# trial), Doya's RBF critic, and item 2's variants.
 CRITICS = {
-    "rfwr": {"critic": "rfwr"},
+    "rfwr": {"critic": "rfwr", "critic_options": ONE_FIT_CRITIC},
     "rbf": {"critic": "rbf"},
     "fields": {"critic": "fields"},
     # the λ-return fit over the last 6 trials (one real and its 5 mental in DYNA), 3 passes, the
-    # targets recomputed with the current V before each (ours: the smallest memory that holds a
-    # DYNA round, and passes enough to move a target by more than one RFWR average)
-    "replay": {"critic": "rfwr", "critic_options": {"replay_trials": 6, "replay_passes": 3}},
+    # targets recomputed with the current V before each: _swingup.RFWR_CRITIC, the variant chosen
+    # here and made 001's learner's critic
+    "replay": {"critic": "rfwr", "critic_options": RFWR_CRITIC},
 }
+# The choice checked under 001's learner itself (its actor acts, as in swingup-ctd and -dyna):
+# the critics that decide it, in the same two protocols, named <critic>_<protocol>_actor.
+ACTOR = "_actor"
+ACTOR_CRITICS = ("rfwr", "rbf", "replay")
 VARIANT_NAMES = {"fields": "RFWR's fields by the TD gradient step", "replay": "RFWR with replayed λ-returns"}
 TARGET_TRIALS = 10  # issue 38's target: "reaches T_up > 45 s ... within 10 real trials"
 # The grid error's margin for "alike": a tenth of its scale (the error of V = 0 on the grid is ~0.5;
@@ -64,17 +72,19 @@ TARGET_TRIALS = 10  # issue 38's target: "reaches T_up > 45 s ... within 10 real
 GRID_ERROR_MARGIN = 0.05
 
 
-def _name(critic: str, protocol: str) -> str:
-    return f"{critic}_{protocol}"
+def _name(critic: str, protocol: str, control: str = "") -> str:
+    return f"{critic}_{protocol}{control}"
 
 
-CONDITIONS = tuple(Condition(_name(critic, protocol), {**agent, **options})
-                   for protocol, options in PROTOCOLS.items() for critic, agent in CRITICS.items())
+CONDITIONS = (tuple(Condition(_name(critic, protocol), {**agent, **options})
+                    for protocol, options in PROTOCOLS.items() for critic, agent in CRITICS.items())
+              + tuple(Condition(_name(critic, protocol, ACTOR), {**CRITICS[critic], **options, "control": "actor"})
+                      for protocol, options in PROTOCOLS.items() for critic in ACTOR_CRITICS))
 
 
 def run(condition: Condition, seed: int, scale: Scale) -> dict:
     return swingup_record(DEVELOPMENT_SEED + seed, trials=scale.trials, trial_seconds=scale.trial_seconds,
-                          greedy_diagnostics=True, **LEARNER, **condition.params)
+                          greedy_diagnostics=True, **{**LEARNER, **condition.params})
 
 
 # ---------------------------------------------------------------------------------- claims
@@ -122,41 +132,59 @@ def gradient_cosine_separates(records: Records):
     return _rbf_against_rfwr(records, "gradient_cosine_final", _rbf_above)
 
 
+def _targets(reached: dict, median: dict, critics, control: str = "") -> dict:
+    """Item 3's target of each of ``critics`` against the RBF critic, under ``control`` (the
+    conditions' suffix), for those whose four conditions all have records."""
+    def interval(condition: str) -> list:
+        m = median[condition]
+        return [m["median"], m["median_ci_low"], m["median_ci_high"]]
+
+    rbf_dyna, rbf_ctd = _name("rbf", "dyna_primed", control), _name("rbf", "ctd", control)
+    target = {}
+    for critic in critics:
+        dyna, ctd = _name(critic, "dyna_primed", control), _name(critic, "ctd", control)
+        if critic == "rbf" or not {dyna, ctd, rbf_dyna, rbf_ctd} <= set(reached):
+            continue
+        target[critic] = {
+            "dyna_primed_runs_within_10": reached[dyna], "rbf_dyna_primed_runs_within_10": reached[rbf_dyna],
+            "dyna_primed_as_often_as_rbf": reached[dyna] >= reached[rbf_dyna],
+            "ctd_median_trials_to_45s": interval(ctd), "rbf_ctd_median_trials_to_45s": interval(rbf_ctd),
+            "ctd_as_fast_as_rbf": median[ctd]["median_ci_low"] <= median[rbf_ctd]["median_ci_high"],
+        }
+        target[critic]["met"] = target[critic]["dyna_primed_as_often_as_rbf"] and target[critic]["ctd_as_fast_as_rbf"]
+    return target
+
+
 def aggregates(records: Records) -> dict:
-    """Item 3's target for each critic against the RBF critic (module docstring)."""
+    """Item 3's target for each critic against the RBF critic (module docstring), with the
+    value-gradient policy acting (``target``) and with 001's actor acting (``target_actor``)."""
     present = [c.name for c in CONDITIONS if c.name in records.conditions]
     reached = {c: int(np.sum(records.metric(c, "trials_to_45s") <= TARGET_TRIALS)) for c in present}
     median = {c: median_ci(records.metric(c, "trials_to_45s")) for c in present}
-    target = {}
-    for critic in CRITICS:
-        dyna, ctd = _name(critic, "dyna_primed"), _name(critic, "ctd")
-        if critic == "rbf" or not {dyna, ctd, "rbf_dyna_primed", "rbf_ctd"} <= set(present):
-            continue
-        target[critic] = {
-            "dyna_primed_runs_within_10": reached[dyna], "rbf_dyna_primed_runs_within_10": reached["rbf_dyna_primed"],
-            "dyna_primed_as_often_as_rbf": reached[dyna] >= reached["rbf_dyna_primed"],
-            "ctd_median_trials_to_45s": [median[ctd]["median"], median[ctd]["median_ci_low"], median[ctd]["median_ci_high"]],
-            "rbf_ctd_median_trials_to_45s": [median["rbf_ctd"]["median"], median["rbf_ctd"]["median_ci_low"],
-                                             median["rbf_ctd"]["median_ci_high"]],
-            "ctd_as_fast_as_rbf": median[ctd]["median_ci_low"] <= median["rbf_ctd"]["median_ci_high"],
-        }
-        target[critic]["met"] = target[critic]["dyna_primed_as_often_as_rbf"] and target[critic]["ctd_as_fast_as_rbf"]
-    return {"runs_within_10_trials": reached, "target": target}
+    return {"runs_within_10_trials": reached, "target": _targets(reached, median, CRITICS),
+            "target_actor": _targets(reached, median, ACTOR_CRITICS, ACTOR)}
 
 
 # ---------------------------------------------------------------------------------- figures
 
 
-figure_time_up = time_up_figure("variants_time_up.png", "Each critic, value-gradient policy (development seeds)")
+VALUE_GRADIENT_CONDITIONS = tuple(c for c in CONDITIONS if not c.name.endswith(ACTOR))
+figure_time_up = time_up_figure("variants_time_up.png", "Each critic, value-gradient policy (development seeds)",
+                                conditions=VALUE_GRADIENT_CONDITIONS)
+figure_time_up_actor = time_up_figure("variants_actor_time_up.png",
+                                      "Each critic in 001's learner, its actor acting (development seeds)",
+                                      conditions=tuple(c for c in CONDITIONS if c.name.endswith(ACTOR)))
 
 
 def figure_greedy(records: Records, out_dir) -> list:
-    """The greedy-action diagnostics per trial and condition."""
+    """The greedy-action diagnostics per trial and condition, the value-gradient policy acting."""
     titles = {"greedy_sign_agreement": ("Sign of the greedy torque: agreement with V*'s on the visited states",
                                         "fraction of visited states"),
               "greedy_action_error": ("Greedy torque against V*'s, on the visited states", "mean |u - u*| (N m)"),
               "gradient_cosine": ("∇V against ∇V* on the visited states", "mean cosine")}
-    return [learning_curves(records, name, out_dir / f"{name}.png", smoothing=1, hline=None, title=title, ylabel=ylabel)
+    shown = [c.name for c in VALUE_GRADIENT_CONDITIONS if c.name in records.conditions]
+    return [learning_curves(records, name, out_dir / f"{name}.png", conditions=shown, smoothing=1, hline=None,
+                            title=title, ylabel=ylabel)
             for name, (title, ylabel) in titles.items()]
 
 
@@ -190,18 +218,22 @@ def readme_paragraph(metrics: dict) -> str:
 
 
 def _target_sentence(metrics: dict, reached: dict) -> str:
-    """The variants against issue 38's target, as metrics.json's ``target`` has it."""
+    """The variants against issue 38's target, as metrics.json's ``target`` and ``target_actor``
+    have it (the RBF critic is the reference, the RFWR critic before issue 38 what is mended)."""
     sentences = []
-    for critic, t in metrics["metrics"].get("target", {}).items():
-        if critic == "rfwr":
-            continue
-        median, rbf = t["ctd_median_trials_to_45s"], t["rbf_ctd_median_trials_to_45s"]
-        sentences.append(
-            f" The `{critic}` critic ({VARIANT_NAMES[critic]}) {'meets' if t['met'] else 'misses'} item 3's "
-            f"target: in DYNA primed {t['dyna_primed_runs_within_10']} runs reach {GOOD_TIME_UP:.0f} s within "
-            f"{TARGET_TRIALS} real trials against the RBF critic's {t['rbf_dyna_primed_runs_within_10']}; from scratch "
-            f"the median trials to {GOOD_TIME_UP:.0f} s is {_trials(median)} against {_trials(rbf)} (runs reaching it at all: "
-            f"{reached[_name(critic, 'ctd')]} in CTD, {reached[_name(critic, 'dyna_primed')]} in DYNA primed).")
+    for key, control, where in (("target", "", ""), ("target_actor", ACTOR, " in 001's learner (its actor acting)")):
+        for critic, t in metrics["metrics"].get(key, {}).items():
+            if critic == "rfwr":
+                continue
+            median, rbf = t["ctd_median_trials_to_45s"], t["rbf_ctd_median_trials_to_45s"]
+            sentences.append(
+                f" The `{critic}` critic ({VARIANT_NAMES[critic]}){where} {'meets' if t['met'] else 'misses'} item "
+                f"3's target: in DYNA primed {t['dyna_primed_runs_within_10']} runs reach {GOOD_TIME_UP:.0f} s within "
+                f"{TARGET_TRIALS} real trials against the RBF critic's {t['rbf_dyna_primed_runs_within_10']}; from "
+                f"scratch the median trials to {GOOD_TIME_UP:.0f} s is {_trials(median)} against {_trials(rbf)} (runs "
+                f"reaching it at all: {reached[_name(critic, 'ctd', control)]} in CTD, "
+                f"{reached[_name(critic, 'dyna_primed', control)]} in DYNA primed; the RFWR critic before issue 38: "
+                f"{reached[_name('rfwr', 'ctd', control)]} and {reached[_name('rfwr', 'dyna_primed', control)]}).")
     return "".join(sentences)
 
 
@@ -228,7 +260,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=10, params={"trials": 12, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
-    figures=(figure_time_up, figure_greedy, critic_figure),
+    figures=(figure_time_up, figure_time_up_actor, figure_greedy, critic_figure),
     claims=(grid_error_alike, greedy_sign_separates, gradient_cosine_separates),
     aggregates=aggregates,
     summary=readme_paragraph,

@@ -11,6 +11,9 @@ is one pass of supervised learning over the teacher's five demonstrations (CasAD
 
 Conditions (001's a-d): ``scratch``, ``primed_actor``, ``primed_model``, ``primed_actor_model``.
 001 also primed the value function ("qualitatively the same"); that condition is not run here.
+Each is run again with the critic before issue 38 (``<name>_one_fit``: one λ-return fit per
+trial, where 001's learner now replays the last trials' λ-returns, ``_swingup.RFWR_CRITIC``) on
+the same seeds, so the change shows side by side; the claims read 001's four.
 
 Choices where 001 is silent (ours): a run "reaches" good performance at the first trial of
 the first window of 3 consecutive trials whose mean T_up exceeds 45 s (``trials_to_45s``,
@@ -32,18 +35,20 @@ from lab.harness.experiment import verdict_counts
 from lab.harness.readme import and_list, number_word
 from lab.harness.stats import compare_means, compare_medians, equivalent_medians, median_ci
 from lab.harness.plots import learning_curves
-from lab_experiments._swingup import (EARLY_TRIALS, FINAL_TRIALS, GOLDEN, GOOD_TIME_UP, N_DEMONSTRATIONS, critic_figure,
-                                      make_run, time_up_figure)
+from lab_experiments._swingup import (EARLY_TRIALS, FINAL_TRIALS, GOLDEN, GOOD_TIME_UP, N_DEMONSTRATIONS,
+                                      critic_figure, make_run, one_fit_conditions, one_fit_sentence,
+                                      time_up_figure)
 
 run = make_run()
 
 
-CONDITIONS = (
+PAPER_CONDITIONS = (
     Condition("scratch", {"prime_actor": False, "prime_model": False}),
     Condition("primed_actor", {"prime_actor": True, "prime_model": False}),
     Condition("primed_model", {"prime_actor": False, "prime_model": True}),
     Condition("primed_actor_model", {"prime_actor": True, "prime_model": True}),
 )
+CONDITIONS = PAPER_CONDITIONS + one_fit_conditions(PAPER_CONDITIONS)
 
 
 # "The same" number of trials, within: 001 reads "the same" off averaged curves of 10 runs; a
@@ -107,7 +112,11 @@ def aggregates(records: Records) -> dict:
     return {"critic": table, "coverage_grid_minus_scratch": narrowing}
 
 
-figure_time_up = time_up_figure("fig2_time_up.png", "001 Fig. 2: CTD swing-up, T_up per 60 s trial")
+figure_time_up = time_up_figure("fig2_time_up.png", "001 Fig. 2: CTD swing-up, T_up per 60 s trial",
+                                conditions=PAPER_CONDITIONS)
+figure_time_up_one_fit = time_up_figure("fig2_time_up_one_fit.png",
+                                        "001 Fig. 2 with the critic before issue 38 (one λ-return fit per trial)",
+                                        conditions=one_fit_conditions(PAPER_CONDITIONS))
 
 
 def figure_td_error(records: Records, out_dir):
@@ -213,6 +222,7 @@ def readme_paragraph(metrics: dict) -> str:
         f"model and actor, in {metrics['scale']['trial_seconds']:.0f} s trials from hanging, from scratch or with the "
         f"actor, the model or both primed from the CasADi teacher's {number_word(N_DEMONSTRATIONS)} demonstrations. At full "
         f"scale ({n} runs per condition, {trials} trials) {verdict}.{horizon}"
+        + one_fit_sentence(metrics, PAPER_CONDITIONS)
     )
 
 
@@ -235,7 +245,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=10, params={"trials": 70, "trial_seconds": 60.0}),
     },
     run=run,
-    figures=(figure_time_up, figure_td_error, critic_figure),
+    figures=(figure_time_up, figure_time_up_one_fit, figure_td_error, critic_figure),
     claims=(primed_model_no_speedup, primed_actor_early_boost, primed_actor_same_finish),
     aggregates=aggregates,
     summary=readme_paragraph,

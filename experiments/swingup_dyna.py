@@ -11,6 +11,8 @@ demonstrations), and ``ctd_scratch``, plain CTD from scratch with the same seeds
 claim "learning from scratch is significantly faster than in Figure 2" is decided inside this
 experiment (it equals swingup-ctd's ``scratch`` run for run, at this experiment's trial count).
 Trial counts are compared in real trials; a mental trial costs no interaction with the world.
+Each condition is run again with the critic before issue 38 (``<name>_one_fit``, as in
+swingup-ctd); the claims read 001's conditions.
 """
 
 from __future__ import annotations
@@ -22,16 +24,18 @@ from lab.harness.experiment import verdict_counts
 from lab.harness.readme import and_list, number_word
 from lab.harness.stats import compare_median_to, compare_medians, median_ci
 from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, LEARNING_RUNS, MENTAL_TRIALS, N_DEMONSTRATIONS,
-                                      TRIAL_SECONDS, critic_figure, make_run, time_up_figure)
+                                      TRIAL_SECONDS, critic_figure, make_run, one_fit_conditions, one_fit_sentence,
+                                      time_up_figure)
 
 run = make_run()
 
 
-CONDITIONS = (
+PAPER_CONDITIONS = (
     Condition("scratch", {"prime_model": False, "mental_trials": MENTAL_TRIALS}),
     Condition("primed_model", {"prime_model": True, "mental_trials": MENTAL_TRIALS}),
     Condition("ctd_scratch", {"prime_model": False, "mental_trials": 0}),
 )
+CONDITIONS = PAPER_CONDITIONS + one_fit_conditions(PAPER_CONDITIONS)
 
 
 @claim("dyna_primed_model_2_3_trials",
@@ -57,7 +61,10 @@ def scratch_faster(records: Records):
 
 
 figure_time_up = time_up_figure("fig3_time_up.png", "001 Fig. 3: DYNA-CTD swing-up, T_up per real 60 s trial",
-                                xlabel="real trial")
+                                xlabel="real trial", conditions=PAPER_CONDITIONS)
+figure_time_up_one_fit = time_up_figure("fig3_time_up_one_fit.png",
+                                        "001 Fig. 3 with the critic before issue 38 (one λ-return fit per trial)",
+                                        xlabel="real trial", conditions=one_fit_conditions(PAPER_CONDITIONS))
 
 
 def readme_paragraph(metrics: dict) -> str:
@@ -95,7 +102,7 @@ def readme_paragraph(metrics: dict) -> str:
         f"trials ({reached['ctd_scratch']} of {runs['ctd_scratch']} with plain CTD), where 001 needs about 2-3 trials "
         f"with a primed model; {verdict}. These counts and `swingup-ctd`'s are fragile: issue 13's recompute, with "
         f"code that rounds differently only in the last bits, moved several of them while every condition's mean T_up "
-        f"stayed inside its earlier 95 % CI."
+        f"stayed inside its earlier 95 % CI." + one_fit_sentence(metrics, PAPER_CONDITIONS)
     )
 
 
@@ -114,7 +121,7 @@ EXPERIMENT = Experiment(
         "full": Scale("full", seeds=LEARNING_RUNS, params={"trials": 10, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
-    figures=(figure_time_up, critic_figure),
+    figures=(figure_time_up, figure_time_up_one_fit, critic_figure),
     claims=(primed_model_2_3_trials, scratch_faster),
     summary=readme_paragraph,
     golden=GOLDEN,

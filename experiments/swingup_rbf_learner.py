@@ -20,8 +20,8 @@ from __future__ import annotations
 import sys
 
 from lab.harness import Condition, Experiment, Scale
-from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, MENTAL_TRIALS, TRIAL_SECONDS, critic_figure, make_run,
-                                      time_up_figure)
+from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, LEARNING_RUNS, MENTAL_TRIALS, TRIAL_SECONDS, critic_figure,
+                                      make_run, time_up_figure)
 
 LEARNER = {"critic": "rbf", "model": "rfwr", "control": "value_gradient"}  # swingup-ablation's rbf_value_gradient
 
@@ -100,9 +100,9 @@ EXPERIMENT = Experiment(
     conditions=CONDITIONS,
     scales={
         "quick": Scale("quick", seeds=1, params={"trials": 2, "trial_seconds": 20.0}),
-        # 5 runs of 12 real trials (the CPU left in one session): this learner reaches 45 s by trial
-        # ~6 from scratch, so 12 trials show whether priming or DYNA bring that forward
-        "full": Scale("full", seeds=5, params={"trials": 12, "trial_seconds": TRIAL_SECONDS}),
+        # 001's 10 runs (5 until issue 38) of 12 real trials: this learner reaches 45 s by trial ~6
+        # from scratch, so 12 trials show whether priming or DYNA bring that forward
+        "full": Scale("full", seeds=LEARNING_RUNS, params={"trials": 12, "trial_seconds": TRIAL_SECONDS}),
     },
     run=run,
     figures=(figure_time_up, critic_figure),

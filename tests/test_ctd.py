@@ -65,7 +65,8 @@ def _train_on_a_damped_oscillator(critic, trajectories: int, seed: int = 0):
     """``x_dot = A x`` (a damped oscillator, the fixed policy folded in), ``r = -xᵀ Q x``:
     3 s trajectories from ``x0 ~ U(-1, 1)²``, stepped exactly at Δt = 1/60 s. Returns the
     states of a 17 x 17 grid over [-0.8, 0.8]² and the true ``V = -xᵀ P x`` there, with P from
-    the Lyapunov equation of ``A - I/(2τ)``."""
+    the Lyapunov equation of ``A - I/(2τ)``. A critic with an end-of-trial fit
+    (``end_trial``) runs it after each trajectory."""
     import scipy.linalg
 
     A, Q = np.array([[0.0, 1.0], [-1.0, -0.5]]), 0.5 * np.eye(2)
@@ -79,6 +80,7 @@ def _train_on_a_damped_oscillator(critic, trajectories: int, seed: int = 0):
             xn = step @ x
             critic.update(x, float(-x @ Q @ x), xn, dt=DT, tau=TAU, kappa=KAPPA)
             x = xn
+        getattr(critic, "end_trial", lambda: None)()
     g = np.linspace(-0.8, 0.8, 17)
     grid = np.array([[a, b] for a in g for b in g])
     return grid, -np.einsum("ni,ij,nj->n", grid, P, grid)
@@ -96,6 +98,27 @@ def test_field_td_critic_learns_a_linear_systems_quadratic_value():
     again = FieldTDCritic(eta=5.0, norm_in=(1.0, 1.0), init_D=10.0)
     _train_on_a_damped_oscillator(again, 200)
     assert np.array_equal(again.params_, critic.params_) and np.array_equal(again.centers_, critic.centers_)
+
+
+def _grid_error(critic, grid, truth) -> float:
+    return float(np.sqrt(np.mean((np.array([critic.value(x) for x in grid]) - truth) ** 2)))
+
+
+def test_replayed_lambda_returns_learn_a_linear_systems_quadratic_value():
+    """001's learner's RFWR critic (issue 38: 3 passes over the last 6 trials' λ-returns at each
+    trial's end, ``_swingup.RFWR_CRITIC``) on the damped oscillator: after 60 trajectories its
+    grid RMSE against the true V is below 0.095, half of V = 0's 0.20, and below 3/4 of the
+    critic before issue 38 (one fit per trial). Measured: 0.079 against 0.130 (0.107 against
+    0.156 after 10); deterministic."""
+    from lab_experiments._swingup import ONE_FIT_CRITIC, rfwr_critic
+
+    grid, truth = _train_on_a_damped_oscillator(replayed := rfwr_critic(seed=0), 60)
+    _, _ = _train_on_a_damped_oscillator(one_fit := rfwr_critic(seed=0, **ONE_FIT_CRITIC), 60)
+    error, before = _grid_error(replayed, grid, truth), _grid_error(one_fit, grid, truth)
+    assert float(np.sqrt(np.mean(truth**2))) > 0.19  # V = 0's error: the scale of the bound
+    assert error < 0.095 and error < 0.75 * before, (error, before)
+    _train_on_a_damped_oscillator(again := rfwr_critic(seed=0), 60)
+    assert _grid_error(again, grid, truth) == error and again.rfwr_.n_updates_ == replayed.rfwr_.n_updates_
 
 
 def test_field_td_critic_gradient_is_its_values_and_a_new_field_keeps_v():
@@ -427,11 +450,14 @@ def _compiled_and_python_runs(options: dict, *, trials: int, steps: int):
     return runs
 
 
-@pytest.mark.parametrize("prime", [{}, {"prime_actor": True}, {"prime_model": True}, {"model": "true"}])
+@pytest.mark.parametrize("prime", [{}, {"prime_actor": True}, {"prime_model": True}, {"model": "true"},
+                                   {"critic_options": {"replay_trials": 1, "replay_passes": 1}}])
 def test_compiled_agent_step_gives_the_python_steps_numbers_bit_for_bit(prime):
     """The compiled step and mental trial (lab.learners.ctd.compiled) against the Python step
-    they replace, over real and DYNA mental trials, with the learned and the true model: the
-    same curves and the same learned RFWR states, exactly."""
+    they replace, over real and DYNA mental trials, with the learned and the true model, with
+    001's learner's critic (replayed λ-returns: 3 real and 3 mental trials fill its memory of
+    6) and the one before issue 38 (one fit per trial): the same curves and the same learned
+    RFWR states, exactly."""
     (fast_curves, fast), (slow_curves, slow) = _compiled_and_python_runs(prime, trials=3, steps=300)
     for name in fast_curves:
         np.testing.assert_array_equal(fast_curves[name], slow_curves[name])

@@ -95,6 +95,11 @@ def test_swingup_agent_swaps_components_and_refuses_unknown_ones():
     default = swingup_agent(seed=0)
     assert isinstance(default.critic, RFWRCritic) and isinstance(default.model, RFWRModel)
     assert default.control == "actor"
+    # 001's learner's critic replays λ-returns (issue 38); critic_options override it, setting by setting
+    assert (default.critic.replay_trials, default.critic.replay_passes) == (6, 3)
+    before = swingup_agent(seed=0, critic_options={"replay_trials": 1, "replay_passes": 1, "init_D": 5.0})
+    assert (before.critic.replay_trials, before.critic.replay_passes) == (1, 1)
+    assert swingup_agent(seed=0, critic_options={"init_D": 5.0}).critic.replay_passes == 3
     doya = swingup_agent(seed=0, critic="rbf", model="true", control="value_gradient")
     assert isinstance(doya.critic, LinearCritic) and isinstance(doya.model, PendulumDynamics)
     assert doya.control == "value_gradient"
@@ -165,3 +170,14 @@ def test_learning_run_needs_the_mental_start_and_keeps_the_agents_measures():
         learning_run(None, agent, trials=1, steps=10, mental_trials=1)
     with pytest.raises(ValueError, match="clash"):
         learning_run(None, agent, trials=1, steps=10, trial_measures={"mean_reward": len})
+
+
+def test_one_fit_conditions_name_the_critic_before_issue_38_and_keep_each_conditions_options():
+    from lab.harness import Condition
+    from lab_experiments._swingup import ONE_FIT_CRITIC, one_fit_conditions
+
+    memory = Condition("critic_memory", {"agent": {"critic_options": {"lambda_init": 0.99}, "c": 0.5}, "x": 1})
+    (twin,) = one_fit_conditions((memory,))
+    assert twin.name == "critic_memory_one_fit" and twin.params["x"] == 1
+    assert twin.params["agent"] == {"critic_options": {"lambda_init": 0.99, **ONE_FIT_CRITIC}, "c": 0.5}
+    assert memory.params["agent"]["critic_options"] == {"lambda_init": 0.99}  # the original is untouched

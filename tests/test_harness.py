@@ -666,8 +666,10 @@ def test_cartpole_lqr_claims_fail_on_records_that_contradict_them():
 
 
 def _swingup_records(experiment, metrics_by_condition, seeds=10):
+    """The claims' verdicts on records of the conditions given (the claims read 001's conditions
+    only; the ``_one_fit`` twins are reported beside them)."""
     rows = [{"condition": c.name, "seed": s, "status": "ok", "metrics": metrics_by_condition[c.name](s)}
-            for c in experiment.conditions for s in range(seeds)]
+            for c in experiment.conditions if c.name in metrics_by_condition for s in range(seeds)]
     return {cl.id: cl.evaluate(Records(experiment, rows))["verdict"] for cl in experiment.claims}
 
 

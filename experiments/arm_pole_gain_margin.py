@@ -141,16 +141,6 @@ def run(condition: Condition, seed: int, scale: Scale) -> dict:
 
 
 # ---------------------------------------------------------------------------------- claims
-def _paired_lowest(records: Records, a: str, b: str) -> tuple[np.ndarray, np.ndarray]:
-    """``lowest_gain`` of conditions ``a`` and ``b`` on the runs both have (seed order)."""
-    seeds = sorted(set(records.seeds(a)) & set(records.seeds(b)))
-    rows = {c: {r["seed"]: r for r in records.of(c)} for c in (a, b)}
-    return tuple(np.array([_lowest(rows[c][s]) for s in seeds]) for c in (a, b))
-
-
-def _lowest(record: dict) -> float:
-    value = record["metrics"]["lowest_gain"]  # None in the record: gain 1 did not balance
-    return float("nan") if value is None else float(value)
 
 
 @claim("gain_recipe_wider_margin_than_copy",
@@ -159,7 +149,7 @@ def _lowest(record: dict) -> float:
        expected="runs in which the recipe's window reaches a lower gain than the N4SID policy copied from the "
                 "commands (a copy that does not balance at gain 1 counts against the copy): " + _RATE_RULE)
 def recipe_wider_margin(records: Records):
-    copied, recipe = _paired_lowest(records, "n4sid_commanded", "recipe")
+    copied, recipe = records.paired("n4sid_commanded", "recipe", "lowest_gain")  # NaN: gain 1 did not balance
     wider = np.where(np.isnan(copied), np.isfinite(recipe), recipe < copied)
     share = float(np.mean(wider))
     decision = compare_rate(int(np.sum(wider)), int(wider.size), RUNS_BEYOND, claim="greater")
@@ -176,8 +166,8 @@ def recipe_wider_margin(records: Records):
                 "at gain 1 counts against the claim): " + _RATE_RULE)
 def channel_below_window(records: Records):
     rows = records.of("n4sid_commanded")
-    channel = np.array([r["metrics"]["channel_gain_in_band"] for r in rows])
-    lowest = np.array([_lowest(r) for r in rows])
+    channel = records.metric("n4sid_commanded", "channel_gain_in_band")
+    lowest = records.metric("n4sid_commanded", "lowest_gain")
     below = np.isfinite(lowest) & (channel < lowest)
     share = float(np.mean(below))
     decision = compare_rate(int(np.sum(below)), int(below.size), RUNS_BEYOND, claim="greater")

@@ -70,9 +70,7 @@ def _first_error(records: Records, estimator: str, kind: str, level: float) -> n
 def _paired_gap(records: Records, a: tuple[str, str, float], b: tuple[str, str, float]) -> np.ndarray:
     """Run by run (matched by seed: a seed's conditions share its system draw and trial seeds),
     the first-improvement error of condition ``a`` minus that of ``b``."""
-    (ca, cb) = (condition_name(*a), condition_name(*b))
-    va, vb = (dict(zip(records.seeds(c), records.metric(c, "first_improvement_error"))) for c in (ca, cb))
-    return np.array([va[s] - vb[s] for s in sorted(set(va) & set(vb))])
+    return np.subtract(*records.paired(condition_name(*a), condition_name(*b), "first_improvement_error"))
 
 
 def _one_shot_fraction(records: Records, condition: str) -> float:

@@ -124,4 +124,16 @@ MUTANTS = (
            'return {**params, "lags": self.lags, "use_previous_action": True}',
            'return {**params, "lags": self.lags, "use_previous_action": False}', ("tests/test_external_learners.py",),
            "a regressor's window without the previous actions it is documented to see"),
+    Mutant("replayed-targets-not-recomputed", "lab/learners/ctd/critics.py",
+           "        for _ in range(self.replay_passes):\n"
+           "            fits = [self._lambda_returns(X, rewards, X_next) for X, rewards, X_next in self._replay]\n",
+           "        fits = [self._lambda_returns(X, rewards, X_next) for X, rewards, X_next in self._replay]\n"
+           "        for _ in range(self.replay_passes):\n",
+           ("tests/test_ctd.py::test_replayed_lambda_returns_bring_the_rfwr_critic_nearer_the_value_it_follows",
+            *golden("swingup-ctd")),
+           "replayed λ-returns fitted again with the targets of the first pass (issue 38: the target must follow V)"),
+    Mutant("swingup-learner-critic-without-replay", "experiments/_swingup.py",
+           "return RFWRCritic(seed=seed, **{**RFWR_CRITIC, **options})", "return RFWRCritic(seed=seed, **options)",
+           ("tests/test_dyna.py::test_swingup_agent_swaps_components_and_refuses_unknown_ones", *golden("swingup-ctd")),
+           "001's learner silently back on the critic before issue 38"),
 )

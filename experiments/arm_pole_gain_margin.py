@@ -165,13 +165,12 @@ def recipe_wider_margin(records: Records):
                 "gain at which the N4SID policy copied from the commands still balances (a copy that does not balance "
                 "at gain 1 counts against the claim): " + _RATE_RULE)
 def channel_below_window(records: Records):
-    rows = records.of("n4sid_commanded")
     channel = records.metric("n4sid_commanded", "channel_gain_in_band")
     lowest = records.metric("n4sid_commanded", "lowest_gain")
     below = np.isfinite(lowest) & (channel < lowest)
     share = float(np.mean(below))
     decision = compare_rate(int(np.sum(below)), int(below.size), RUNS_BEYOND, claim="greater")
-    return decision, {"share_of_runs": share, "runs": len(rows),
+    return decision, {"share_of_runs": share, "runs": int(channel.size),
                       "channel_gain_in_band": mean_ci(channel),
                       "copy_lowest_gain_median": float(np.nanmedian(lowest)) if np.isfinite(lowest).any() else None,
                       "copy_balances_at_gain_1": int(np.isfinite(lowest).sum())}

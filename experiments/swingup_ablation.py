@@ -2,9 +2,11 @@
 swapped, or with one of our open settings moved (a lab investigation, not a figure of 001).
 
 001's learner (``swingup-ctd``'s ``scratch``) has an RFWR value function, an RFWR model of the
-dynamics and an RFWR actor that acts. At full scale it learns slowly: over trials 10-30 most
-runs sit at T_up ≈ 25-40 s with a mean reward (cos θ) of 0-0.3, swinging up but balancing
-only part of the time, and few runs reach 45 s within 50 trials.
+dynamics and an RFWR actor that acts. With the critic before issue 38 (one λ-return fit per
+trial, ``lab_agent_one_fit`` here) it learned slowly at full scale: over trials 10-30 most runs
+sat at T_up ≈ 25-40 s with a mean reward (cos θ) of 0-0.3, swinging up but balancing only part
+of the time, and few runs reached 45 s within 50 trials. Since issue 38 its critic replays the
+last trials' λ-returns (``_swingup.RFWR_CRITIC``); every RFWR condition here has that critic.
 
 Components (every subset of the three swaps, so each swap is seen alone and in pairs):
 
@@ -18,8 +20,10 @@ Components (every subset of the three swaps, so each swap is seen alone and in p
 Settings 001 leaves open, one moved at a time, all components as 001's:
 
 - ``critic_memory``: the RFWR critic forgets like the actor (λ 0.99 → 0.999 instead of RFWR's
-  0.999 → 0.9999). Why: a critic field sees ~600 updates per 60 s trial, so RFWR's memory of
-  ~10⁴ updates averages ~16 trials of targets computed under older policies;
+  0.999 → 0.9999). Why (argued for the critic before issue 38): a critic field saw ~600 updates
+  per 60 s trial, so RFWR's memory of ~10⁴ updates averaged ~16 trials of targets computed under
+  older policies (the replayed fit makes 18 times as many updates per trial, so its memory now
+  spans about one trial's worth of fits);
 - ``soft_policy``: ``c = 0.5`` instead of 0.1 in ``u* = u_max tanh(∂f/∂uᵀ ∂V/∂xᵀ / c)``. Why:
   with 0.1, u* is bang-bang wherever V has a slope, and noise inside the saturated sigmoid
   barely perturbs the torque (std ≈ 0.05 N m at the clip against ≈ 2 N m at 0), so braking
@@ -100,7 +104,7 @@ def _group_figures(group: str):
 _RBF_SWAPS = {"rbf_critic": "alone", "rbf_value_gradient": "with the value-gradient policy",
               "rbf_true_model": "with the true model", "doya": "in Doya's full setup"}
 _RFWR = ("lab_agent", "true_model", "value_gradient", "true_model_value_gradient", "critic_memory", "soft_policy",
-         "less_noise", "lab_agent_one_fit")
+         "less_noise")  # lab_agent_one_fit, the critic before issue 38, is named apart
 
 
 def readme_paragraph(metrics: dict) -> str:

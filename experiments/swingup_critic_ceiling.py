@@ -1,13 +1,16 @@
 """Where the swing-up critic's error against V* comes from (issue 19, item 2): a lab
 investigation.
 
-``swingup-critic-settings`` found 001's learner's RFWR critic further from the optimal value V*
-after 30 trials (grid RMSE ~0.45) than the best constant (0.34), whatever single setting moved.
+``swingup-critic-settings`` found 001's learner's RFWR critic before issue 38 (one λ-return fit
+per trial) further from the optimal value V* after 30 trials (grid RMSE ~0.45) than the best
+constant (0.34), whatever single setting moved.
 Three things could limit it: RFWR's representation, the states the learner visits (its
 coverage), and its targets (the λ-returns of the policy the learner acts by, whose value V^π is
 below V* for as long as that policy is poor). Each condition here removes one, on the critic's
-default settings (001's learner's, ``_swingup.rfwr_critic``: replayed λ-returns since issue 38),
-on seeds disjoint from Figures 2-3's and the settings sweep's (``SEED_OFFSET`` + run):
+default settings (001's learner's, ``_swingup.rfwr_critic``: replayed λ-returns since issue 38,
+for the critics that learn from their own targets; the shadow and ``supervised_region``, fitted
+to V* directly, have no end-of-trial fit to replay), on seeds disjoint from Figures 2-3's and
+the settings sweep's (``SEED_OFFSET`` + run):
 
 - ``learner``: 001's learner from scratch (``swingup_agent``), as in the settings sweep; beside
   its critic a *shadow* RFWR critic is fitted, after each trial, to V* itself at the states that
@@ -223,7 +226,9 @@ def figure_errors(records: Records, out_dir):
 
 
 def figure_time_up(records: Records, out_dir):
-    return [learning_curves(records, "time_up", out_dir / "learner_time_up.png", smoothing=1,
+    """The learner's T_up with each critic (the other sources act by V*'s greedy policy and log none)."""
+    learners = [c for c in records.conditions if SOURCES.get(c) == "learner"]
+    return [learning_curves(records, "time_up", out_dir / "learner_time_up.png", conditions=learners, smoothing=1,
                             title="swingup-critic-ceiling: the learner's T_up (for reference)", ylabel="T_up (s)")]
 
 

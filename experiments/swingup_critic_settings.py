@@ -53,7 +53,7 @@ SETTINGS = {
 }
 # The critic's target: its lambda-return's trace time constant kappa, an agent setting (Doya's
 # 0.1 s; at kappa = tau = 1 s the target is the trial's Monte Carlo return, bootstrapped only at
-# its end). Fitted once per trial, the lambda-return at kappa = 0.1 s weighs the critic's own
+# its end). Fitted once per trial (``one_fit``), the lambda-return at kappa = 0.1 s weighs the critic's own
 # previous values by gamma (1 - lambda) / (1 - gamma lambda) ~ 0.9, so V moves ~10 % of the way
 # to the policy's value per trial; a longer kappa should let it track the policy faster.
 TARGET_SETTINGS = {"kappa_0.3": {"kappa": 0.3}, "kappa_1": {"kappa": 1.0}}
@@ -143,8 +143,9 @@ def readme_paragraph(metrics: dict) -> str:
         return f"{v['mean']:.3f} [{v['ci_low']:.3f}, {v['ci_high']:.3f}]"
 
     default = table["default"]
-    below = [name for name in ranking if name != "default" and table[name]["ci_high"] < default["ci_low"]]
-    best = next(name for name in ranking if name != "default")
+    moved = [name for name in ranking if name not in ("default", "one_fit")]  # one_fit is the critic before, named apart
+    below = [name for name in moved if table[name]["ci_high"] < default["ci_low"]]
+    best = moved[0]
     if below:
         verdict = (f"{', '.join(f'{_setting_label(n)} ({error(n)})' for n in below)} "
                    f"{'lies' if len(below) == 1 else 'lie'} below the defaults' interval ({error('default')})")

@@ -205,14 +205,16 @@ def readme_paragraph(metrics: dict) -> str:
         verdicts["variants_grid_error_alike"]]
     return (
         f"**`swingup-critic-variants`** ({metrics['figure']}; {n} runs of {trials} real trials per condition on "
-        f"development seeds 1000+): what the value-gradient policy makes of each critic, against V*. The grid errors "
-        f"{grid} (last 5 trials, CTD: RBF {final('rbf_ctd', 'critic_error_grid')}, RFWR "
+        f"development seeds 1000+): what the value-gradient policy makes of each critic, against V*, the RBF critic "
+        f"beside the RFWR critic before issue 38 (one λ-return fit per trial). The grid errors "
+        f"{grid} (last 5 trials, CTD: RBF {final('rbf_ctd', 'critic_error_grid')}, RFWR one fit "
         f"{final('rfwr_ctd', 'critic_error_grid')}); the sign of the greedy torque {sign} (agreement with V*'s on the "
-        f"visited states, CTD: RBF {final('rbf_ctd', 'greedy_sign_agreement')}, RFWR "
+        f"visited states, CTD: RBF {final('rbf_ctd', 'greedy_sign_agreement')}, RFWR one fit "
         f"{final('rfwr_ctd', 'greedy_sign_agreement')}; DYNA primed: RBF "
-        f"{final('rbf_dyna_primed', 'greedy_sign_agreement')}, RFWR {final('rfwr_dyna_primed', 'greedy_sign_agreement')}). "
+        f"{final('rbf_dyna_primed', 'greedy_sign_agreement')}, RFWR one fit "
+        f"{final('rfwr_dyna_primed', 'greedy_sign_agreement')}). "
         f"Runs reaching T_up > {GOOD_TIME_UP:.0f} s: RBF {reached['rbf_ctd']} (CTD) and {reached['rbf_dyna_primed']} "
-        f"(DYNA primed), RFWR {reached['rfwr_ctd']} and {reached['rfwr_dyna_primed']}. "
+        f"(DYNA primed), RFWR one fit {reached['rfwr_ctd']} and {reached['rfwr_dyna_primed']}. "
         f"{claims_tally(metrics['claims']).capitalize()}." + _target_sentence(metrics, reached)
     )
 

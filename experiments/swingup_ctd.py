@@ -35,7 +35,7 @@ from lab.harness.experiment import verdict_counts
 from lab.harness.readme import and_list, number_word
 from lab.harness.stats import compare_means, compare_medians, equivalent_medians, median_ci
 from lab.harness.plots import learning_curves
-from lab_experiments._swingup import (EARLY_TRIALS, FINAL_TRIALS, GOLDEN, GOOD_TIME_UP, N_DEMONSTRATIONS,
+from lab_experiments._swingup import (EARLY_TRIALS, FINAL_TRIALS, GOLDEN, GOOD_TIME_UP, N_DEMONSTRATIONS, ONE_FIT,
                                       critic_figure, make_run, one_fit_conditions, one_fit_sentence,
                                       time_up_figure)
 
@@ -95,17 +95,18 @@ def aggregates(records: Records) -> dict:
     """The critic against V* per condition (``_critic_diagnostics``): the fraction of the task's
     region its trusted fields cover and its error there, over the first ``EARLY_TRIALS`` and the
     last trials, with 95 % t intervals over runs; and, for the hypothesis that priming lowers the
-    finish by narrowing exploration, each primed condition's mean coverage minus scratch's (Welch
-    95 % interval)."""
+    finish by narrowing exploration, each primed condition's mean coverage minus scratch's with
+    the same critic (``scratch`` or ``scratch_one_fit``; Welch 95 % interval)."""
     names = ("critic_coverage_grid", "critic_error_grid", "critic_error_visited")
     table = {c: {f"{n}_{when}": mean_ci(records.metric(c, f"{n}_{when}")) for n in names for when in ("early", "final")}
              for c in records.conditions}
     narrowing = {}
     for c in records.conditions:
-        if c == "scratch" or len(records.metric(c, "critic_coverage_grid_early")) < 2:
+        reference = "scratch" + ONE_FIT if c.endswith(ONE_FIT) else "scratch"
+        if c == reference or reference not in records.conditions or len(records.metric(c, "critic_coverage_grid_early")) < 2:
             continue
         for when in ("early", "final"):
-            primed, scratch = (records.metric(k, f"critic_coverage_grid_{when}") for k in (c, "scratch"))
+            primed, scratch = (records.metric(k, f"critic_coverage_grid_{when}") for k in (c, reference))
             interval = stats.ttest_ind(primed, scratch, equal_var=False).confidence_interval()
             narrowing.setdefault(c, {})[when] = {"difference": float(np.mean(primed) - np.mean(scratch)),
                                                  "ci_low": float(interval.low), "ci_high": float(interval.high)}

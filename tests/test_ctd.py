@@ -15,7 +15,7 @@ from lab.learners.ctd.critics import FieldTDCritic, LinearCritic, PeriodicRBF, R
 from lab.learners.ctd.models import RFWRModel
 from lab.learners.ctd.state import wrap_state
 from lab.rollout import rollout
-from lab_experiments._swingup import RBF_CRITIC_ETA
+from lab_experiments._swingup import ONE_FIT_CRITIC, RBF_CRITIC_ETA
 
 DT, TAU, KAPPA = 1.0 / 60.0, 1.0, 0.1
 U_MAX = 5.0  # the pendulum's torque limit (Doya 2000)
@@ -86,22 +86,22 @@ def _train_on_a_damped_oscillator(critic, trajectories: int, seed: int = 0):
     return grid, -np.einsum("ni,ij,nj->n", grid, P, grid)
 
 
+def _grid_error(critic, grid, truth) -> float:
+    return float(np.sqrt(np.mean((np.array([critic.value(x) for x in grid]) - truth) ** 2)))
+
+
 def test_field_td_critic_learns_a_linear_systems_quadratic_value():
     """RFWR's fields learned by the TD gradient step (issue 38): after 200 trajectories the
     grid RMSE against the true V is below 0.04, a fifth of V = 0's 0.20 (measured: 0.018 with
     15 fields at D = 10, η = 5; 0.041 after 50 trajectories, so the bound is also a rate)."""
     critic = FieldTDCritic(eta=5.0, norm_in=(1.0, 1.0), init_D=10.0)
     grid, truth = _train_on_a_damped_oscillator(critic, 200)
-    error = float(np.sqrt(np.mean((np.array([critic.value(x) for x in grid]) - truth) ** 2)))
+    error = _grid_error(critic, grid, truth)
     assert float(np.sqrt(np.mean(truth**2))) > 0.19  # V = 0's error: the scale of the bound
     assert error < 0.04 and 5 <= critic.n_fields <= 40
     again = FieldTDCritic(eta=5.0, norm_in=(1.0, 1.0), init_D=10.0)
     _train_on_a_damped_oscillator(again, 200)
     assert np.array_equal(again.params_, critic.params_) and np.array_equal(again.centers_, critic.centers_)
-
-
-def _grid_error(critic, grid, truth) -> float:
-    return float(np.sqrt(np.mean((np.array([critic.value(x) for x in grid]) - truth) ** 2)))
 
 
 def test_replayed_lambda_returns_learn_a_linear_systems_quadratic_value():
@@ -110,7 +110,7 @@ def test_replayed_lambda_returns_learn_a_linear_systems_quadratic_value():
     grid RMSE against the true V is below 0.095, half of V = 0's 0.20, and below 3/4 of the
     critic before issue 38 (one fit per trial). Measured: 0.079 against 0.130 (0.107 against
     0.156 after 10); deterministic."""
-    from lab_experiments._swingup import ONE_FIT_CRITIC, rfwr_critic
+    from lab_experiments._swingup import rfwr_critic
 
     grid, truth = _train_on_a_damped_oscillator(replayed := rfwr_critic(seed=0), 60)
     _, _ = _train_on_a_damped_oscillator(one_fit := rfwr_critic(seed=0, **ONE_FIT_CRITIC), 60)
@@ -310,8 +310,8 @@ def test_replayed_lambda_returns_bring_the_rfwr_critic_nearer_the_value_it_follo
     """Issue 38's replayed λ-returns on a 2 s path along which r = -0.5 always (so V = -0.5 τ
     = -0.5 everywhere, the λ-returns' fixed point). RFWR's averaged targets approach it slowly;
     three passes over the last three trials, the targets recomputed each time, faster. Measured
-    after 4 trials, the mean |V + 0.5| over the path: 0.406 with one fit per trial (today's
-    default), 0.345 replayed; we assert a gap of at least 0.03, and the same order after 8."""
+    after 4 trials, the mean |V + 0.5| over the path: 0.406 with one fit per trial (RFWRCritic's
+    default, the critic before issue 38), 0.345 replayed; we assert a gap of at least 0.03, and the same order after 8."""
     path = np.column_stack([np.linspace(-1.0, 1.0, 121), np.zeros(121)])
 
     def error(trials: int, **replay) -> float:
@@ -451,7 +451,7 @@ def _compiled_and_python_runs(options: dict, *, trials: int, steps: int):
 
 
 @pytest.mark.parametrize("prime", [{}, {"prime_actor": True}, {"prime_model": True}, {"model": "true"},
-                                   {"critic_options": {"replay_trials": 1, "replay_passes": 1}}])
+                                   {"critic_options": ONE_FIT_CRITIC}])
 def test_compiled_agent_step_gives_the_python_steps_numbers_bit_for_bit(prime):
     """The compiled step and mental trial (lab.learners.ctd.compiled) against the Python step
     they replace, over real and DYNA mental trials, with the learned and the true model, with

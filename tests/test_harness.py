@@ -302,6 +302,23 @@ def test_a_figure_that_fails_mid_write_leaves_the_old_one_and_no_partial_file(tm
     assert [p.name for p in path.parent.iterdir()] == ["value.png"]
 
 
+def test_a_figure_draws_the_conditions_asked_for_and_refuses_an_empty_choice(tmp_path, toy_experiments):
+    """A figure titled for some conditions (a one-fit figure, say) whose conditions have no
+    records must not fall back to drawing every condition."""
+    from lab.harness.plots import bars, learning_curves
+
+    run_sweep(get_experiment("toy-sweep"), get_experiment("toy-sweep").scale("quick"), tmp_path, progress=False)
+    store = RunStore(tmp_path / "toy-sweep")
+    records = Records(get_experiment("toy-sweep"), [store.read(c, s) for c in ("flat", "up") for s in range(4)])
+    drawn = learning_curves(records, "value", tmp_path / "up.png", conditions=["up"], title="t", ylabel="y")
+    assert drawn.read_bytes().startswith(b"\x89PNG")
+    for draw in (learning_curves, bars):
+        with pytest.raises(ValueError, match="no condition to draw"):
+            draw(records, "value" if draw is learning_curves else "final", tmp_path / "none.png", conditions=[],
+                 title="t", ylabel="y")
+    assert not (tmp_path / "none.png").exists()
+
+
 def _experiment_from_source(tmp_path, monkeypatch, name: str, source: str):
     """Experiment ``name`` from ``source``, written as an experiment file in a folder on
     LAB_EXPERIMENTS_PATH."""

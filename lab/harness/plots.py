@@ -55,6 +55,16 @@ def smooth(values: np.ndarray, window: int) -> np.ndarray:
     return np.convolve(padded, kernel / window, mode="valid")
 
 
+def _chosen(records: Records, conditions: Sequence[str] | None) -> list[str]:
+    """The conditions a figure draws: ``conditions``, or every one with records when None. An
+    empty choice is refused (a figure titled for some conditions must not show all of them)."""
+    if conditions is None:
+        return list(records.conditions)
+    if not conditions:
+        raise ValueError("no condition to draw: none of the conditions asked for has records")
+    return list(conditions)
+
+
 def learning_curves(
     records: Records,
     metric: str,
@@ -69,10 +79,12 @@ def learning_curves(
     smoothing: int = 1,
     logy: bool = False,
 ) -> Path:
-    """One line per condition: mean over seeds with a shaded 95 % CI band (see ``_band``).
-    ``hline``: a reference level drawn dashed, or ``{label: level}`` for several, labelled."""
+    """One line per condition (``conditions``, default every condition with records): mean over
+    seeds with a shaded 95 % CI band (see ``_band``). ``hline``: a reference level drawn dashed,
+    or ``{label: level}`` for several, labelled."""
+    names = _chosen(records, conditions)
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
-    for condition in conditions or records.conditions:
+    for condition in names:
         curves = records.curve(condition, metric)
         if smoothing > 1:
             curves = np.array([smooth(c, smoothing) for c in curves])
@@ -111,7 +123,7 @@ def bars(
     logy: bool = False,
 ) -> Path:
     """One bar per condition: mean over seeds with a 95 % CI error bar."""
-    names = list(conditions or records.conditions)
+    names = _chosen(records, conditions)
     means, err = ci_error_bars([mean_ci(records.metric(c, metric)) for c in names])
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     ax.bar(np.arange(len(names)), means, yerr=err, capsize=4, color="tab:blue", alpha=0.8)

@@ -44,6 +44,7 @@ import sys
 
 from lab.harness import Condition, Experiment, Records, Scale
 from lab.harness.plots import learning_curves
+from lab.harness.readme import and_list
 from lab_experiments._swingup import (GOLDEN, GOOD_TIME_UP, SMOOTHING, TRIAL_SECONDS, critic_figure, make_run,
                                       one_fit_conditions, plot_time_up)
 
@@ -119,8 +120,14 @@ def readme_paragraph(metrics: dict) -> str:
     memory = reached["critic_memory"] > max(reached[c] for c in _RFWR if c != "critic_memory")
     others = [c for c in _RFWR if c != "critic_memory" or not memory]
     top = max(reached[c] for c in others)
-    rfwr = f"at most {top} of {n} runs reached {good}" if top else f"no run reached {good}"
-    rfwr += " whatever else was swapped"
+    if top == n:  # name the conditions where every run got there
+        full = [c for c in others if reached[c] == n]
+        rest = max((reached[c] for c in others if c not in full), default=0)
+        rfwr = (f"every run reached {good} with {and_list([f'`{c}`' for c in full])}, at most {rest} of {n} in the "
+                "other conditions")
+    else:
+        rfwr = f"at most {top} of {n} runs reached {good}" if top else f"no run reached {good}"
+        rfwr += " whatever else was swapped"
     if memory:
         rfwr += f", except with a shorter critic memory ({of('critic_memory')})"
     first, *rest = _RBF_SWAPS
@@ -139,7 +146,7 @@ def readme_paragraph(metrics: dict) -> str:
         f"**`swingup-ablation`** (a {metrics['figure']}): why the swing-up learner is slow, its components (RFWR "
         f"critic, learned model, actor) swapped for Doya's (RBF critic, true model, value-gradient policy), alone and "
         f"in every combination, or one of our open settings moved ({n} runs of {trials} trials from scratch per "
-        f"condition). With the default RFWR critic {rfwr}; with Doya's RBF critic, {rbf}. "
+        f"condition). With 001's RFWR critic (replayed λ-returns since issue 38) {rfwr}; with Doya's RBF critic, {rbf}. "
         f"{reading[0].upper()}{reading[1:]}. 001's learner with the critic before issue 38 (one λ-return fit per "
         f"trial, `lab_agent_one_fit`): {of('lab_agent_one_fit')}, against {of('lab_agent')} with its replayed "
         f"λ-returns."

@@ -131,17 +131,18 @@ def swingup_agent(*, seed: int, prime_actor: bool = False, prime_model: bool = F
                   model: str = "rfwr", control: str = "actor", critic_options: dict | None = None,
                   demonstrations=None, **agent_kwargs) -> CTDAgent:
     """001 §2.1.1's learner: a :class:`CTDAgent` with RFWR critic (:func:`rfwr_critic`: replayed
-    λ-returns), model and actor (the actor acts), primed as asked from ``demonstrations`` (default: :func:`teacher_demonstrations`),
-    at the pendulum's control period and torque limit. The agent's noise and its RFWR fields
-    are seeded from ``seed``.
+    λ-returns), model and actor (the actor acts), primed as asked from ``demonstrations``
+    (default: :func:`teacher_demonstrations`), at the pendulum's control period and torque
+    limit. The agent's noise and its RFWR fields are seeded from ``seed``.
 
     Components can be swapped, alone or together, to find what limits learning: ``critic="rbf"``
     (Doya's linear critic on a periodic RBF grid), ``critic="fields"`` (RFWR's local linear
-    fields learned by Doya's TD gradient step, :class:`FieldTDCritic`, at the RBF critic's η), ``model="true"`` (the pendulum's equations,
+    fields learned by Doya's TD gradient step, :class:`FieldTDCritic`, at the RBF critic's η),
+    ``model="true"`` (the pendulum's equations,
     :class:`~lab.domains.pendulum.dynamics.PendulumDynamics`) and ``control="value_gradient"``
     (u* acts instead of the actor). A primed model needs ``model="rfwr"``. ``critic_options``
-    go to the critic's constructor (the RFWR critic's over ``RFWR_CRITIC``), ``agent_kwargs`` to :class:`CTDAgent`'s (``c``,
-    ``noise_sigma`` ...)."""
+    go to the critic's constructor (the RFWR critic's over ``RFWR_CRITIC``), ``agent_kwargs``
+    to :class:`CTDAgent`'s (``c``, ``noise_sigma`` ...)."""
     if critic not in ("rfwr", "rbf", "fields"):
         raise ValueError(f"critic must be 'rfwr', 'rbf' or 'fields', got {critic!r}")
     if model not in ("rfwr", "true"):

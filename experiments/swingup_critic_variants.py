@@ -252,8 +252,10 @@ EXPERIMENT = Experiment(
     description=(
         "What the value-gradient policy makes of each swing-up critic, against V*: on the states each trial "
         "visited, how often the critic's greedy torque has the sign of V*'s, the mean torque difference and the "
-        "cosine between the gradients, beside the grid error and T_up; the RFWR and the RBF critic, in CTD from "
-        "scratch and in DYNA with a primed model, on development seeds (1000+)."
+        "cosine between the gradients, beside the grid error and T_up; the RFWR critic before issue 38, the RBF "
+        "critic and issue 38's two variants (fields, replay), in CTD from scratch and in DYNA with a primed model, "
+        "with the value-gradient policy acting and (RFWR, RBF, replay) with 001's actor acting, on development "
+        "seeds (1000+)."
     ),
     conditions=CONDITIONS,
     scales={
